@@ -1,0 +1,138 @@
+#pragma once
+/// @file calibrate.hpp
+/// The calibration tasks: accelerometer from still poses, magnetometer from a tumble.
+
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "imucal/calibration.hpp"
+#include "imucal/expected.hpp"
+#include "imucal/export.hpp"
+#include "imucal/feature_point.hpp"
+#include "imucal/firmware_params.hpp"
+#include "imucal/registry.hpp"
+#include "imucal/solver.hpp"
+#include "imucal/static_detector.hpp"
+
+namespace imucal {
+
+/// Standard gravity, m/s² (the default accelerometer target; the course uses 9.8).
+inline constexpr double kStandardGravity_mps2 = 9.80665;
+
+/// Where the initial guess comes from.
+enum class InitialGuess {
+  kAuto,    ///< course_lm on near-SI data: the course's p_init; otherwise from the data
+  kData,    ///< algebraic ellipsoid/sphere fit of the data (copes with raw counts)
+  kCourse,  ///< the course's p_init: k = 1, b = 0.1 (accel) or 0.01 (mag)
+};
+
+struct AccelTaskOptions {
+  std::string model = "diag_k";
+  std::string solver = "ceres_lm";
+  double gravity_mps2 = kStandardGravity_mps2;  ///< target magnitude (1 = the course's analysis experiment)
+  InitialGuess initial = InitialGuess::kAuto;
+  SolverOptions solver_options;
+  StaticOptions static_options;
+  std::optional<FirmwareCalibration> decalibrate;  ///< undo this before fitting
+  std::string raw_unit = "m/s^2";
+  IMUCAL_EXPORT bool is_valid(std::string* why) const;
+};
+
+struct MagTaskOptions {
+  std::string model = "ellipsoid";
+  std::string solver = "ceres_lm";
+  /// Field magnitude to fit to, gauss; nullopt: divide by the mean norm and fit to 1 (course).
+  std::optional<double> field_gauss;
+  InitialGuess initial = InitialGuess::kAuto;
+  SolverOptions solver_options;
+  std::optional<FirmwareCalibration> decalibrate;
+  std::string raw_unit = "gauss";
+  IMUCAL_EXPORT bool is_valid(std::string* why) const;
+};
+
+/// RMS and largest |residual| of |calibrated| − target.
+struct Residuals {
+  double rms = 0;
+  double max = 0;
+  std::size_t n = 0;
+};
+
+/// What the calibration was fitted to.
+struct Target {
+  double value = 0;
+  std::string unit;    ///< "m/s^2", "gauss", "normalized"
+  std::string source;  ///< "default", "user", "normalized"
+  double mean_norm = 0;  ///< normalized targets: the raw mean norm divided out (raw units)
+};
+
+/// One feature point as the report shows it.
+struct PointReport {
+  FeaturePoint point;                ///< raw (decalibrated) mean, covariance, span
+  Vec3 calibrated = Vec3::Zero();    ///< after the new calibration
+  double residual_before = 0;        ///< |raw| − target (raw data, no calibration)
+  double residual_after = 0;         ///< |calibrated| − target
+  double residual_autopilot = 0;     ///< |logged| − target, where the data was decalibrated
+  double pitch_deg = 0, roll_deg = 0;  ///< from the calibrated reading
+  double weight = 1;                 ///< robust weight at the solution
+};
+
+/// One sensor's calibration and everything needed to judge it.
+struct SensorResult {
+  Calibration calibration;
+  SolveSummary summary;
+  Target target;
+  Residuals before, after;
+  std::optional<Residuals> autopilot;  ///< with the autopilot's calibration (decalibrated data)
+  std::vector<PointReport> points;     ///< accelerometer feature points (empty for mag)
+  int distinct_orientations = 0;
+  std::vector<std::string> poses_covered;  ///< course poses seen (accel)
+  std::optional<StaticDetection> detection;
+  std::size_t samples_used = 0;
+  std::vector<std::string> warnings;
+  /// One paragraph: model, parameters ± 1σ, residuals before → after.
+  IMUCAL_EXPORT std::string brief() const;
+};
+
+/// Accelerometer from feature points (given, or from detect_static()).
+IMUCAL_EXPORT Expected<SensorResult> calibrate_accel_points(const Registry& registry,
+                                                            std::vector<FeaturePoint> points,
+                                                            const AccelTaskOptions& options);
+/// Accelerometer from a recording: detects holds (helped by gyro samples if any), then fits.
+IMUCAL_EXPORT Expected<SensorResult> calibrate_accel(const Registry& registry,
+                                                     std::span<const Sample> accel,
+                                                     std::span<const Sample> gyro,
+                                                     const AccelTaskOptions& options);
+/// Magnetometer from every sample of a tumble.
+IMUCAL_EXPORT Expected<SensorResult> calibrate_mag(const Registry& registry,
+                                                   std::span<const Sample> mag,
+                                                   const MagTaskOptions& options);
+/// Magnetometer from bare vectors (a .mat matrix with no time base).
+IMUCAL_EXPORT Expected<SensorResult> calibrate_mag_vectors(const Registry& registry,
+                                                           std::span<const Vec3> mag,
+                                                           const MagTaskOptions& options);
+
+/// A sensor that could not be calibrated, and why.
+struct SensorFailure {
+  SensorId sensor;
+  Error error;
+};
+
+/// Everything imucal-batch produces for one input file.
+struct InputResult {
+  std::string imucal_version;
+  std::string input;    ///< path as given
+  std::string format;   ///< reader name
+  std::vector<std::string> warnings;
+  std::vector<SensorResult> calibrations;
+  std::vector<SensorFailure> failures;
+};
+
+/// The JSON document of docs/json-schema.md (keys stable, numbers at full precision).
+IMUCAL_EXPORT std::string to_json(const InputResult& result, int indent = 2);
+
+/// imucal's version string.
+IMUCAL_EXPORT std::string_view version();
+
+}  // namespace imucal

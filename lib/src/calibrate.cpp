@@ -1,0 +1,437 @@
+#include "imucal/calibrate.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "detail/algebraic_fit.hpp"
+#include "imucal/orientation.hpp"
+
+namespace imucal {
+
+std::string_view version() { return IMUCAL_VERSION_STRING; }
+
+namespace {
+
+bool positive_finite(double v) { return v > 0 && std::isfinite(v); }
+
+}  // namespace
+
+bool AccelTaskOptions::is_valid(std::string* why) const {
+  if (!positive_finite(gravity_mps2)) {
+    if (why) *why = "gravity must be a positive number of m/s^2";
+    return false;
+  }
+  return solver_options.is_valid(why) && static_options.is_valid(why);
+}
+
+bool MagTaskOptions::is_valid(std::string* why) const {
+  if (field_gauss && !positive_finite(*field_gauss)) {
+    if (why) *why = "field magnitude must be a positive number of gauss";
+    return false;
+  }
+  return solver_options.is_valid(why);
+}
+
+namespace {
+
+Residuals residual_stats(std::span<const Vec3> pts, const Affine& a, double target) {
+  Residuals r;
+  double ss = 0;
+  for (const Vec3& x : pts) {
+    const double e = a.apply(x).norm() - target;
+    ss += e * e;
+    r.max = std::max(r.max, std::abs(e));
+  }
+  r.n = pts.size();
+  r.rms = pts.empty() ? 0 : std::sqrt(ss / static_cast<double>(pts.size()));
+  return r;
+}
+
+// Initial native parameters for `model` on `pts`.
+std::vector<double> initial_guess(const SensorModel& model, std::span<const Vec3> pts,
+                                  double target, InitialGuess mode, bool course_solver,
+                                  double course_bias, std::vector<std::string>* notes) {
+  const int np = model.num_params();
+  if (mode == InitialGuess::kAuto) {
+    // The course's p_init only makes sense for data already near the target units.
+    std::vector<double> norms;
+    for (const Vec3& x : pts) norms.push_back(x.norm());
+    std::nth_element(norms.begin(), norms.begin() + static_cast<std::ptrdiff_t>(norms.size() / 2), norms.end());
+    const double med = norms[norms.size() / 2];
+    const bool si_like = med > 0.5 * target && med < 2 * target;
+    mode = (course_solver && si_like) ? InitialGuess::kCourse : InitialGuess::kData;
+  }
+  if (mode == InitialGuess::kCourse) {
+    std::vector<double> p(np, 0.0);
+    const auto names = model.param_names();
+    for (int k = 0; k < np; ++k)
+      if (names[k].size() == 2 && names[k][0] == 'b') p[k] = course_bias;
+    notes->push_back("initial guess: the course's p_init (k = 1, b = " + std::to_string(course_bias) + ")");
+    return p;
+  }
+  using detail::QuadricFamily;
+  const QuadricFamily first = np <= 6 ? QuadricFamily::kAxisAligned : QuadricFamily::kGeneral;
+  for (QuadricFamily f : {first, QuadricFamily::kAxisAligned, QuadricFamily::kSphere}) {
+    if (static_cast<int>(pts.size()) < detail::min_points(f)) continue;
+    auto a = detail::fit_quadric(pts, f, target);
+    if (a) {
+      std::vector<double> p = model.from_affine(*a);
+      std::string why;
+      if (model.is_valid(p.data(), &why)) return p;
+    }
+  }
+  // Last resort: centre on the mean, scale to the target.
+  Vec3 mean = Vec3::Zero();
+  for (const Vec3& x : pts) mean += x;
+  mean /= static_cast<double>(pts.size());
+  double rn = 0;
+  for (const Vec3& x : pts) rn += (x - mean).norm();
+  rn /= static_cast<double>(pts.size());
+  Affine a;
+  a.M = Mat3::Identity() * (rn > 0 ? target / rn : 1.0);
+  a.b = -mean;
+  notes->push_back("initial guess: no ellipsoid fits the points; started from their centroid");
+  return model.from_affine(a);
+}
+
+// σ of each point's magnitude residual at p, from the covariance of its mean.
+std::vector<double> absolute_weights(const SensorModel& model, const double* p,
+                                     std::span<const Vec3> pts, std::span<const Mat3> cov) {
+  const Affine a = model.affine(p);
+  std::vector<double> w(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const Vec3 y = a.apply(pts[i]);
+    const Vec3 g = a.M.transpose() * (y / y.norm());
+    const double var = g.dot(cov[i] * g);
+    w[i] = var > 0 ? 1.0 / std::sqrt(var) : 1.0;
+  }
+  return w;
+}
+
+// Relative weights for isotropic raw noise: σ_i ∝ |Mᵀu_i|.
+std::vector<double> relative_weights(const SensorModel& model, const double* p,
+                                     std::span<const Vec3> pts) {
+  const Affine a = model.affine(p);
+  std::vector<double> w(pts.size());
+  double sum = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const Vec3 y = a.apply(pts[i]);
+    const double n = y.norm();
+    w[i] = n > 0 ? 1.0 / (a.M.transpose() * (y / n)).norm() : 1.0;
+    sum += w[i];
+  }
+  const double mean = sum / static_cast<double>(std::max<std::size_t>(1, pts.size()));
+  for (double& x : w) x /= mean;  // scale-free: keep cost in target units
+  return w;
+}
+
+struct FitInput {
+  std::string model, solver;
+  std::vector<Vec3> points;
+  std::vector<Mat3> cov;          // empty: unknown noise
+  std::vector<std::int64_t> t_us;
+  double target = 1;
+  InitialGuess initial = InitialGuess::kAuto;
+  SolverOptions solver_options;
+  double course_bias = 0.1;
+  bool check_orientations = false;
+};
+
+struct FitOutput {
+  const SensorModel* model = nullptr;
+  SolveSummary summary;
+  std::vector<std::string> notes;
+  int distinct = 0;
+};
+
+Expected<FitOutput> fit(const Registry& registry, const FitInput& in) {
+  auto model = registry.model(in.model);
+  if (!model) return model.error();
+  auto solver = registry.solver(in.solver);
+  if (!solver) return solver.error();
+  FitOutput out;
+  out.model = *model;
+  const SensorModel& m = **model;
+  const bool course = (*solver)->name() == "course_lm";
+  std::vector<double> p0 = initial_guess(m, in.points, in.target, in.initial, course, in.course_bias, &out.notes);
+
+  if (in.check_orientations) {
+    std::vector<Vec3> dirs;
+    const Affine a0 = m.affine(p0.data());
+    for (const Vec3& x : in.points) dirs.push_back(a0.apply(x));
+    out.distinct = count_distinct_directions(dirs, 15.0);
+    if (out.distinct < m.min_orientations()) {
+      return make_error(ErrorCode::kInsufficientData,
+                        m.name() + " needs >= " + std::to_string(m.min_orientations()) +
+                            " distinct orientations, got " + std::to_string(out.distinct) +
+                            " (poses closer than 15 deg count once); hold the board in more poses" +
+                            (m.name() != "diag_k" && out.distinct >= 6 ? " or use --accel-model diag_k" : ""));
+    }
+  }
+
+  MagnitudeProblem problem;
+  problem.model = &m;
+  problem.points = in.points;
+  problem.target = in.target;
+  problem.initial = p0;
+  problem.t_us = in.t_us;
+  std::vector<double> w;
+  // course_lm reproduces the course: unweighted.
+  const bool absolute = !in.cov.empty() && !course;
+  const int rounds = absolute ? 2 : 1;
+  for (int round = 0; round < rounds; ++round) {
+    if (!course) {
+      w = absolute ? absolute_weights(m, problem.initial.data(), in.points, in.cov)
+                   : relative_weights(m, problem.initial.data(), in.points);
+      problem.weights = w;
+      problem.weights_absolute = absolute;
+    }
+    auto s = (*solver)->solve(problem, in.solver_options);
+    if (!s) return s.error();
+    // Keep the first round's history: it starts from the initial guess.
+    if (round > 0) {
+      std::vector<double> h = out.summary.cost_history;
+      const int it = out.summary.iterations;
+      out.summary = std::move(*s);
+      out.summary.iterations += it;
+      h.insert(h.end(), out.summary.cost_history.begin() + 1, out.summary.cost_history.end());
+      out.summary.cost_history = h;
+    } else {
+      out.summary = std::move(*s);
+    }
+    problem.initial = out.summary.params;
+  }
+  return out;
+}
+
+Calibration make_calibration(const FitOutput& f, SensorId id, const std::string& solver,
+                             const std::string& raw_unit, const std::string& cal_unit) {
+  Calibration c;
+  c.sensor = id;
+  c.model = f.model->name();
+  c.solver = solver;
+  c.param_names = f.model->param_names();
+  c.params = f.summary.params;
+  c.sigma = f.summary.sigma;
+  c.covariance = f.summary.covariance;
+  c.affine = f.model->affine(c.params.data());
+  c.raw_unit = raw_unit;
+  c.calibrated_unit = cal_unit;
+  return c;
+}
+
+// Exactly-repeated readings: a frozen sensor (or a stream that repeats its last value).
+Expected<void> check_frozen(std::span<const Vec3> v, std::string_view what,
+                            std::vector<std::string>* warnings) {
+  if (v.size() < 2) return {};
+  std::size_t same = 0;
+  bool all_same = true;
+  for (std::size_t i = 1; i < v.size(); ++i) {
+    const bool eq = v[i] == v[i - 1];
+    same += eq ? 1 : 0;
+    all_same = all_same && v[i] == v[0];
+  }
+  if (all_same) {
+    std::ostringstream os;
+    os << what << " is frozen: all " << v.size() << " readings are identical (" << v[0].x() << ", "
+       << v[0].y() << ", " << v[0].z() << "); check the sensor and the logging";
+    return make_error(ErrorCode::kInsufficientData, os.str());
+  }
+  if (same * 10 > v.size() * 9) {
+    warnings->push_back(std::string(what) + ": " + std::to_string(same) + " of " +
+                        std::to_string(v.size() - 1) +
+                        " consecutive readings repeat exactly (stuck or duplicated stream?)");
+  }
+  return {};
+}
+
+}  // namespace
+
+Expected<SensorResult> calibrate_accel_points(const Registry& registry, std::vector<FeaturePoint> points,
+                                              const AccelTaskOptions& options) {
+  std::string why;
+  if (!options.is_valid(&why)) return make_error(ErrorCode::kInvalidArgument, why);
+  SensorResult res;
+  std::vector<Vec3> logged, raw;
+  for (FeaturePoint& fp : points) {
+    logged.push_back(fp.mean);
+    if (options.decalibrate) {
+      const Mat3 Minv = options.decalibrate->forward.M.inverse();
+      fp.mean = options.decalibrate->to_raw(fp.mean);
+      fp.cov = Minv * fp.cov * Minv.transpose();
+    }
+    raw.push_back(fp.mean);
+  }
+  if (auto fz = check_frozen(raw, "accelerometer", &res.warnings); !fz) return fz.error();
+  FitInput in;
+  in.model = options.model;
+  in.solver = options.solver;
+  in.points = raw;
+  bool all_cov = !points.empty();
+  for (const FeaturePoint& fp : points) all_cov = all_cov && fp.has_cov();
+  if (all_cov)
+    for (const FeaturePoint& fp : points) in.cov.push_back(fp.cov);
+  for (const FeaturePoint& fp : points) in.t_us.push_back(fp.t_begin_us);
+  in.target = options.gravity_mps2;
+  in.initial = options.initial;
+  in.solver_options = options.solver_options;
+  in.course_bias = 0.1;
+  in.check_orientations = true;
+  auto f = fit(registry, in);
+  if (!f) return f.error();
+  res.summary = f->summary;
+  res.distinct_orientations = f->distinct;
+  res.warnings.insert(res.warnings.end(), f->notes.begin(), f->notes.end());
+  res.calibration = make_calibration(*f, SensorId{SensorKind::kAccel, 0}, options.solver,
+                                     options.raw_unit, "m/s^2");
+  res.target = Target{options.gravity_mps2, "m/s^2",
+                      options.gravity_mps2 == kStandardGravity_mps2 ? "default" : "user", 0};
+  const Affine& a = res.calibration.affine;
+  res.before = residual_stats(raw, Affine{}, options.gravity_mps2);
+  res.after = residual_stats(raw, a, options.gravity_mps2);
+  if (options.decalibrate) res.autopilot = residual_stats(logged, Affine{}, options.gravity_mps2);
+  std::vector<double> w(points.size(), 1.0);
+  for (const DownWeighted& d : res.summary.down_weighted) w[d.index] = d.weight;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    PointReport pr;
+    pr.point = points[i];
+    pr.calibrated = a.apply(raw[i]);
+    pr.point.label = label_pose(pr.calibrated);
+    pr.residual_before = raw[i].norm() - options.gravity_mps2;
+    pr.residual_after = pr.calibrated.norm() - options.gravity_mps2;
+    pr.residual_autopilot = logged[i].norm() - options.gravity_mps2;
+    pitch_roll_deg(pr.calibrated, &pr.pitch_deg, &pr.roll_deg);
+    pr.weight = w[i];
+    res.points.push_back(pr);
+    if (pr.point.label != "other" &&
+        std::find(res.poses_covered.begin(), res.poses_covered.end(), pr.point.label) == res.poses_covered.end()) {
+      res.poses_covered.push_back(pr.point.label);
+    }
+  }
+  res.samples_used = 0;
+  for (const FeaturePoint& fp : points) res.samples_used += fp.count;
+  if (res.samples_used == 0) res.samples_used = points.size();
+  return res;
+}
+
+Expected<SensorResult> calibrate_accel(const Registry& registry, std::span<const Sample> accel,
+                                       std::span<const Sample> gyro, const AccelTaskOptions& options) {
+  std::string why;
+  if (!options.is_valid(&why)) return make_error(ErrorCode::kInvalidArgument, why);
+  if (accel.empty()) return make_error(ErrorCode::kInsufficientData, "no accelerometer samples");
+  {
+    std::vector<Vec3> v;
+    v.reserve(accel.size());
+    for (const Sample& s : accel) v.push_back(s.value);
+    std::vector<std::string> ignore;
+    if (auto fz = check_frozen(v, "accelerometer", &ignore); !fz) return fz.error();
+  }
+  StaticDetection det = detect_static(accel, gyro, options.static_options);
+  if (det.intervals.empty()) {
+    std::ostringstream os;
+    os << "no still periods found in " << accel.size() << " accelerometer samples ("
+       << det.rejected_short << " too short, " << det.rejected_drift << " rotating, "
+       << det.rejected_gyro << " turning by gyro); hold the board still for at least "
+       << options.static_options.min_hold_s << " s in each pose";
+    return make_error(ErrorCode::kInsufficientData, os.str());
+  }
+  std::vector<FeaturePoint> fps = make_feature_points(accel, det.intervals);
+  auto res = calibrate_accel_points(registry, std::move(fps), options);
+  if (!res) {
+    Error e = res.error();
+    e.message += " (" + std::to_string(det.intervals.size()) + " still periods detected)";
+    return e;
+  }
+  res->detection = std::move(det);
+  return res;
+}
+
+Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span<const Vec3> mag,
+                                             const MagTaskOptions& options) {
+  std::string why;
+  if (!options.is_valid(&why)) return make_error(ErrorCode::kInvalidArgument, why);
+  SensorResult res;
+  std::vector<Vec3> raw(mag.begin(), mag.end());
+  if (options.decalibrate)
+    for (Vec3& v : raw) v = options.decalibrate->to_raw(v);
+  if (auto fz = check_frozen(raw, "magnetometer", &res.warnings); !fz) return fz.error();
+  double norm_sum = 0;
+  for (const Vec3& v : raw) norm_sum += v.norm();
+  const double mean_norm = norm_sum / static_cast<double>(std::max<std::size_t>(1, raw.size()));
+  const bool normalized = !options.field_gauss.has_value();
+  const double scale = normalized ? mean_norm : 1.0;  // the course divides by the mean norm
+  FitInput in;
+  in.model = options.model;
+  in.solver = options.solver;
+  in.points.reserve(raw.size());
+  for (const Vec3& v : raw) in.points.push_back(v / scale);
+  in.target = normalized ? 1.0 : *options.field_gauss;
+  in.initial = options.initial;
+  in.solver_options = options.solver_options;
+  in.course_bias = 0.01;
+  auto f = fit(registry, in);
+  if (!f) return f.error();
+  res.summary = f->summary;
+  res.warnings.insert(res.warnings.end(), f->notes.begin(), f->notes.end());
+  res.calibration = make_calibration(*f, SensorId{SensorKind::kMag, 0}, options.solver, options.raw_unit,
+                                     normalized ? "normalized" : "gauss");
+  res.calibration.normalized = normalized;
+  res.calibration.normalization = scale;
+  // Back to raw units: M_n (x/s + b_n) = (M_n/s)(x + s b_n).
+  res.calibration.affine.M /= scale;
+  res.calibration.affine.b *= scale;
+  res.target = normalized ? Target{1.0, "normalized", "normalized", mean_norm}
+                          : Target{*options.field_gauss, "gauss", "user", mean_norm};
+  const Affine& a = res.calibration.affine;
+  Affine before;
+  before.M /= scale;
+  res.before = residual_stats(raw, before, in.target);
+  res.after = residual_stats(raw, a, in.target);
+  if (options.decalibrate) res.autopilot = residual_stats(mag, before, in.target);
+  res.samples_used = raw.size();
+
+  // Coverage: a fit on a cap of the sphere is refused, not returned.
+  Mat3 S = Mat3::Zero();
+  Vec3 mean_dir = Vec3::Zero();
+  for (const Vec3& v : raw) {
+    const Vec3 u = a.apply(v).normalized();
+    mean_dir += u;
+    S += u * u.transpose();
+  }
+  mean_dir /= static_cast<double>(raw.size());
+  S /= static_cast<double>(raw.size());
+  const Mat3 C = S - mean_dir * mean_dir.transpose();
+  const double min_spread = Eigen::SelfAdjointEigenSolver<Mat3>(C).eigenvalues().minCoeff();
+  std::vector<Vec3> dirs;
+  for (std::size_t i = 0; i < raw.size(); i += std::max<std::size_t>(1, raw.size() / 2000)) dirs.push_back(a.apply(raw[i]));
+  res.distinct_orientations = count_distinct_directions(dirs, 15.0);
+  double sigma_b = 0;
+  for (int k = 0; k < static_cast<int>(res.calibration.param_names.size()); ++k) {
+    if (res.calibration.param_names[k][0] == 'b') sigma_b = std::max(sigma_b, res.calibration.sigma[k]);
+  }
+  const double rel_sigma_b = sigma_b / (normalized ? 1.0 : in.target);
+  if (mean_dir.norm() > 0.6 || min_spread < 0.01 || rel_sigma_b > 0.05) {
+    std::ostringstream os;
+    os.precision(3);
+    os << "magnetometer samples cover only part of the sphere (mean direction length "
+       << mean_dir.norm() << ", smallest spread " << min_spread << ", offset 1-sigma "
+       << 100 * rel_sigma_b << " % of the field); tumble the board through all orientations";
+    return make_error(ErrorCode::kInsufficientData, os.str());
+  }
+  return res;
+}
+
+Expected<SensorResult> calibrate_mag(const Registry& registry, std::span<const Sample> mag,
+                                     const MagTaskOptions& options) {
+  std::vector<Vec3> v;
+  v.reserve(mag.size());
+  for (const Sample& s : mag) v.push_back(s.value);
+  if (v.empty()) return make_error(ErrorCode::kInsufficientData, "no magnetometer samples");
+  auto res = calibrate_mag_vectors(registry, v, options);
+  if (res) res->calibration.sensor = mag.front().id;
+  return res;
+}
+
+}  // namespace imucal

@@ -1,0 +1,136 @@
+// The firmwares' calibration formulas (shared/docs/firmware.md §b) as affine maps, so that
+// undoing them is Affine::invert.
+#include <cmath>
+
+#include "imucal/firmware_params.hpp"
+
+namespace imucal {
+
+Mat3 euler_deg(double roll, double pitch, double yaw);  // detail/rotations.cpp
+
+namespace {
+
+struct Lookup {
+  const ParamSet& p;
+  std::vector<std::string>* used;
+  bool has(const std::string& k) const { return p.count(k) != 0; }
+  double get(const std::string& k, double def) const {
+    auto it = p.find(k);
+    if (it == p.end()) return def;
+    used->push_back(k);
+    return it->second;
+  }
+};
+
+Expected<Mat3> rot(int value) { return rotation_from_enum(value); }
+
+Expected<FirmwareCalibration> px4(const ParamSet& params, SensorId id) {
+  FirmwareCalibration fc;
+  fc.firmware = Firmware::kPx4;
+  fc.sensor = id;
+  Lookup L{params, &fc.used};
+  const std::string pre = (id.kind == SensorKind::kAccel ? "CAL_ACC" : "CAL_MAG") + std::to_string(id.instance) + "_";
+  if (!L.has(pre + "XOFF") && !L.has(pre + "XSCALE")) {
+    return make_error(ErrorCode::kNotFound, "no " + pre + "XOFF/" + pre + "XSCALE parameters for " +
+                                                std::string(to_string(id.kind)) + std::to_string(id.instance));
+  }
+  const Vec3 off(L.get(pre + "XOFF", 0), L.get(pre + "YOFF", 0), L.get(pre + "ZOFF", 0));
+  Mat3 S = Mat3::Identity();
+  S(0, 0) = L.get(pre + "XSCALE", 1);
+  S(1, 1) = L.get(pre + "YSCALE", 1);
+  S(2, 2) = L.get(pre + "ZSCALE", 1);
+  if (id.kind == SensorKind::kMag) {
+    S(0, 1) = S(1, 0) = L.get(pre + "XODIAG", 0);
+    S(0, 2) = S(2, 0) = L.get(pre + "YODIAG", 0);
+    S(1, 2) = S(2, 1) = L.get(pre + "ZODIAG", 0);
+    if (L.get("CAL_MAG_COMP_TYP", 0) != 0)
+      fc.warnings.push_back("CAL_MAG_COMP_TYP is set: power compensation (CAL_MAGn_*COMP) is not undone");
+  } else if (L.get("TC_A_ENABLE", 0) != 0) {
+    fc.warnings.push_back("TC_A_ENABLE is set: the thermal offset is not undone");
+  }
+  const int r = static_cast<int>(L.get(pre + "ROT", -1));
+  auto R = rot(r < 0 ? static_cast<int>(L.get("SENS_BOARD_ROT", 0)) : r);
+  if (!R) return R.error();
+  const Mat3 board = euler_deg(L.get("SENS_BOARD_X_OFF", 0), L.get("SENS_BOARD_Y_OFF", 0), L.get("SENS_BOARD_Z_OFF", 0));
+  // logged = R·S·(raw − off)  (accel: S diagonal, i.e. (raw − off) ⊙ k).
+  fc.forward.M = board * *R * S;
+  fc.forward.b = -off;
+  return fc;
+}
+
+Expected<FirmwareCalibration> ardupilot(const ParamSet& params, SensorId id) {
+  FirmwareCalibration fc;
+  fc.firmware = Firmware::kArduPilot;
+  fc.sensor = id;
+  Lookup L{params, &fc.used};
+  if (id.instance < 0 || id.instance > 2)
+    return make_error(ErrorCode::kUnsupported, "ArduPilot parameters cover instances 0..2 only");
+  const std::string n = id.instance == 0 ? "" : std::to_string(id.instance + 1);
+  if (id.kind == SensorKind::kAccel) {
+    const std::string o = "INS_ACC" + n + "OFFS_", s = "INS_ACC" + n + "SCAL_";
+    if (!L.has(o + "X") && !L.has(s + "X"))
+      return make_error(ErrorCode::kNotFound, "no " + o + "X/" + s + "X parameters for accel" + std::to_string(id.instance));
+    const Vec3 off(L.get(o + "X", 0), L.get(o + "Y", 0), L.get(o + "Z", 0));
+    Vec3 k(L.get(s + "X", 1), L.get(s + "Y", 1), L.get(s + "Z", 1));
+    if (k.isZero()) {
+      fc.warnings.push_back(s + "* are zero (\"not calibrated\"): taken as 1");
+      k = Vec3::Ones();
+    }
+    if (L.get("INS_TCAL1_ENABLE", 0) != 0)
+      fc.warnings.push_back("INS_TCAL1_ENABLE is set: the temperature correction is not undone");
+    auto R = rot(static_cast<int>(L.get("AHRS_ORIENTATION", 0)));
+    if (!R) return R.error();
+    // logged = Rot(AHRS_ORIENTATION)·((raw − OFFS) ⊙ SCAL).
+    fc.forward.M = *R * k.asDiagonal();
+    fc.forward.b = -off;
+    return fc;
+  }
+  const std::string ofs = "COMPASS_OFS" + n + "_", dia = "COMPASS_DIA" + n + "_", odi = "COMPASS_ODI" + n + "_";
+  if (!L.has(ofs + "X"))
+    return make_error(ErrorCode::kNotFound, "no " + ofs + "X parameters for mag" + std::to_string(id.instance));
+  const Vec3 off_mG(L.get(ofs + "X", 0), L.get(ofs + "Y", 0), L.get(ofs + "Z", 0));
+  Mat3 M = Mat3::Identity();
+  M(0, 0) = L.get(dia + "X", 1);
+  M(1, 1) = L.get(dia + "Y", 1);
+  M(2, 2) = L.get(dia + "Z", 1);
+  if (M.diagonal().isZero()) M.diagonal().setOnes();  // firmware treats all-zero DIA as 1
+  M(0, 1) = M(1, 0) = L.get(odi + "X", 0);
+  M(0, 2) = M(2, 0) = L.get(odi + "Y", 0);
+  M(1, 2) = M(2, 1) = L.get(odi + "Z", 0);
+  double s = L.get(id.instance == 0 ? "COMPASS_SCALE" : "COMPASS_SCALE" + n, 0);
+  if (!(s >= 1 / 1.5 && s <= 1.5)) s = 1;
+  if (L.get("COMPASS_MOTCT", 0) != 0)
+    fc.warnings.push_back("COMPASS_MOTCT is set: motor compensation is not undone");
+  const std::string ext = id.instance == 0 ? "COMPASS_EXTERNAL" : "COMPASS_EXTERN" + n;
+  const std::string ori = id.instance == 0 ? "COMPASS_ORIENT" : "COMPASS_ORIENT" + n;
+  const bool external = L.get(ext, 0) != 0;
+  auto R = rot(static_cast<int>(external ? L.get(ori, 0) : L.get("AHRS_ORIENTATION", 0)));
+  if (!R) return R.error();
+  // logged_mG = M·(s·(R·raw_mG + OFS)); in gauss: (s·M·R)·(raw + Rᵀ·OFS/1000).
+  fc.forward.M = s * M * *R;
+  fc.forward.b = R->transpose() * off_mG / 1000.0;
+  return fc;
+}
+
+}  // namespace
+
+Expected<FirmwareCalibration> firmware_calibration(const ParamSet& params, SensorId sensor) {
+  if (sensor.kind == SensorKind::kGyro)
+    return make_error(ErrorCode::kUnsupported, "undoing gyro calibration is not supported");
+  bool has_px4 = false, has_ap = false;
+  for (const auto& [k, v] : params) {
+    (void)v;
+    has_px4 = has_px4 || k.rfind("CAL_ACC", 0) == 0 || k.rfind("CAL_MAG", 0) == 0;
+    has_ap = has_ap || k.rfind("INS_ACC", 0) == 0 || k.rfind("COMPASS_", 0) == 0;
+  }
+  if (has_px4) {
+    auto r = px4(params, sensor);
+    if (r || !has_ap) return r;
+  }
+  if (has_ap) return ardupilot(params, sensor);
+  return make_error(ErrorCode::kNotFound,
+                    "no PX4 (CAL_ACCn_*, CAL_MAGn_*) or ArduPilot (INS_ACC*, COMPASS_*) calibration "
+                    "parameters found");
+}
+
+}  // namespace imucal

@@ -1,0 +1,126 @@
+#include "detail/algebraic_fit.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <string>
+
+namespace imucal::detail {
+
+int min_points(QuadricFamily family) {
+  switch (family) {
+    case QuadricFamily::kSphere: return 4;
+    case QuadricFamily::kAxisAligned: return 6;
+    case QuadricFamily::kGeneral: return 9;
+  }
+  return 9;
+}
+
+namespace {
+
+constexpr int kMaxTerms = 10;
+using Row = Eigen::Matrix<double, kMaxTerms, 1>;
+
+// Design row of one centred, scaled point for the family; returns the number of terms.
+int design_row(const Vec3& u, QuadricFamily family, Row* row) {
+  const double x = u.x(), y = u.y(), z = u.z();
+  switch (family) {
+    case QuadricFamily::kSphere:
+      *row << x * x + y * y + z * z, 2 * x, 2 * y, 2 * z, 1, 0, 0, 0, 0, 0;
+      return 5;
+    case QuadricFamily::kAxisAligned:
+      *row << x * x, y * y, z * z, 2 * x, 2 * y, 2 * z, 1, 0, 0, 0;
+      return 7;
+    case QuadricFamily::kGeneral:
+      *row << x * x, y * y, z * z, 2 * x * y, 2 * x * z, 2 * y * z, 2 * x, 2 * y, 2 * z, 1;
+      return 10;
+  }
+  return 0;
+}
+
+// Unpacks coefficients into x'Ax + 2g'x + c = 0.
+void unpack(const Eigen::VectorXd& th, QuadricFamily family, Mat3* A, Vec3* g, double* c) {
+  A->setZero();
+  switch (family) {
+    case QuadricFamily::kSphere:
+      *A = Mat3::Identity() * th(0);
+      *g << th(1), th(2), th(3);
+      *c = th(4);
+      break;
+    case QuadricFamily::kAxisAligned:
+      A->diagonal() << th(0), th(1), th(2);
+      *g << th(3), th(4), th(5);
+      *c = th(6);
+      break;
+    case QuadricFamily::kGeneral:
+      *A << th(0), th(3), th(4), th(3), th(1), th(5), th(4), th(5), th(2);
+      *g << th(6), th(7), th(8);
+      *c = th(9);
+      break;
+  }
+}
+
+}  // namespace
+
+Expected<Affine> fit_quadric(std::span<const Vec3> points, QuadricFamily family, double target) {
+  const int need = min_points(family);
+  if (static_cast<int>(points.size()) < need) {
+    return make_error(ErrorCode::kInsufficientData,
+                      "algebraic fit needs at least " + std::to_string(need) + " points, got " +
+                          std::to_string(points.size()));
+  }
+  // Centre and scale so that the design matrix is well conditioned whatever the units
+  // (raw counts near 33000 as well as gauss).
+  Vec3 mean = Vec3::Zero();
+  for (const Vec3& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  double ms = 0;
+  for (const Vec3& p : points) ms += (p - mean).squaredNorm();
+  const double scale = std::sqrt(ms / static_cast<double>(points.size()));
+  if (!(scale > 0) || !std::isfinite(scale)) {
+    return make_error(ErrorCode::kInsufficientData, "all points are identical (a frozen sensor?)");
+  }
+  Eigen::Matrix<double, kMaxTerms, kMaxTerms> S = Eigen::Matrix<double, kMaxTerms, kMaxTerms>::Zero();
+  Row row;
+  int n_terms = 0;
+  for (const Vec3& p : points) {
+    n_terms = design_row((p - mean) / scale, family, &row);
+    S.selfadjointView<Eigen::Lower>().rankUpdate(row);
+  }
+  Eigen::MatrixXd Sn = S.topLeftCorner(n_terms, n_terms).selfadjointView<Eigen::Lower>();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Sn);
+  if (es.info() != Eigen::Success) {
+    return make_error(ErrorCode::kNoConvergence, "algebraic fit: eigen decomposition failed");
+  }
+  Eigen::VectorXd th = es.eigenvectors().col(0);
+  Mat3 A;
+  Vec3 g;
+  double c = 0;
+  unpack(th, family, &A, &g, &c);
+  if (A.trace() < 0) {
+    A = -A, g = -g, c = -c;
+  }
+  Eigen::LDLT<Mat3> ldlt(A);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) {
+    return make_error(ErrorCode::kInsufficientData,
+                      "the points do not lie on an ellipsoid (too little of the sphere covered?)");
+  }
+  const Vec3 uc = -ldlt.solve(g);
+  const double k = uc.dot(A * uc) - c;
+  Eigen::SelfAdjointEigenSolver<Mat3> ea(A / k);
+  if (!(k > 0) || ea.eigenvalues().minCoeff() <= 0) {
+    return make_error(ErrorCode::kInsufficientData,
+                      "the fitted quadric is not an ellipsoid (too little of the sphere covered?)");
+  }
+  // In original units: (x − xc)ᵀ Q (x − xc) = 1 with Q = A / (k s²); M = target · sqrt(Q).
+  const Vec3 xc = mean + scale * uc;
+  const Vec3 ev = ea.eigenvalues().cwiseSqrt() * (target / scale);
+  Affine out;
+  out.M = ea.eigenvectors() * ev.asDiagonal() * ea.eigenvectors().transpose();
+  out.b = -xc;
+  if (!out.M.allFinite() || !out.b.allFinite()) {
+    return make_error(ErrorCode::kNoConvergence, "algebraic fit produced non-finite values");
+  }
+  return out;
+}
+
+}  // namespace imucal::detail

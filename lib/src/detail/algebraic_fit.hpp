@@ -1,0 +1,26 @@
+#pragma once
+// Closed-form (algebraic) quadric fits: the ellipsoid_lsq solver and every initial guess.
+
+#include <span>
+
+#include "imucal/expected.hpp"
+#include "imucal/sensor_model.hpp"
+
+namespace imucal::detail {
+
+enum class QuadricFamily {
+  kSphere,       ///< centre + radius (4 unknowns)
+  kAxisAligned,  ///< centre + 3 semi-axes along x, y, z (6)
+  kGeneral,      ///< centre + symmetric shape (9)
+};
+
+/// Fits the family's quadric to `points` (total least squares on the algebraic distance,
+/// after centring and scaling), and returns the affine map that sends it onto the sphere of
+/// radius `target`: symmetric positive definite M, b = −centre. Errors when the fitted
+/// quadric is not an ellipsoid or too few points are given.
+Expected<Affine> fit_quadric(std::span<const Vec3> points, QuadricFamily family, double target);
+
+/// Minimum number of points the family needs.
+int min_points(QuadricFamily family);
+
+}  // namespace imucal::detail

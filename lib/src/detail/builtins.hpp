@@ -1,0 +1,16 @@
+#pragma once
+// The explicit registration functions of the built-in plugins (no static initialisers).
+namespace imucal {
+class Registry;
+void register_diag_k(Registry& registry);
+void register_misalign(Registry& registry);
+void register_ellipsoid(Registry& registry);
+void register_ceres_lm(Registry& registry);
+void register_ellipsoid_lsq(Registry& registry);
+void register_course_lm(Registry& registry);
+void register_csv(Registry& registry);
+void register_psp(Registry& registry);
+void register_mat(Registry& registry);
+void register_imutk_text(Registry& registry);
+void register_json(Registry& registry);
+}  // namespace imucal

@@ -1,0 +1,47 @@
+#pragma once
+// Turns a small templated functor into a SensorModel with autodiff Jacobians (Ceres Jet),
+// so a model is written once, as its equation.
+
+#include <ceres/jet.h>
+
+#include "imucal/sensor_model.hpp"
+
+namespace imucal::detail {
+
+/// F provides `template <class T> static void affine(const T* p, Eigen::Matrix<T,3,3>& M,
+/// Eigen::Matrix<T,3,1>& b)` for its N native parameters.
+template <class F, int N>
+class ModelAdapter : public SensorModel {
+ public:
+  int num_params() const override { return N; }
+
+  Affine affine(const double* p) const override {
+    Eigen::Matrix<double, 3, 3> M;
+    Eigen::Matrix<double, 3, 1> b;
+    F::affine(p, M, b);
+    return Affine{M, b};
+  }
+
+  Affine affine_jacobian(const double* p, AffineJacobian* jac) const override {
+    using J = ceres::Jet<double, N>;
+    J pj[N];
+    for (int k = 0; k < N; ++k) pj[k] = J(p[k], k);
+    Eigen::Matrix<J, 3, 3> M;
+    Eigen::Matrix<J, 3, 1> b;
+    F::affine(pj, M, b);
+    Affine a;
+    jac->dM.assign(N, Mat3::Zero());
+    jac->db.assign(N, Vec3::Zero());
+    for (int r = 0; r < 3; ++r) {
+      a.b(r) = b(r).a;
+      for (int k = 0; k < N; ++k) jac->db[k](r) = b(r).v(k);
+      for (int c = 0; c < 3; ++c) {
+        a.M(r, c) = M(r, c).a;
+        for (int k = 0; k < N; ++k) jac->dM[k](r, c) = M(r, c).v(k);
+      }
+    }
+    return a;
+  }
+};
+
+}  // namespace imucal::detail

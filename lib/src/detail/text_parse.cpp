@@ -1,0 +1,1 @@
+#include "detail/text_parse.hpp"

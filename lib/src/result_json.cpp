@@ -1,0 +1,116 @@
+#include <nlohmann/json.hpp>
+
+#include "imucal/calibrate.hpp"
+
+namespace imucal {
+
+namespace {
+
+using json = nlohmann::ordered_json;
+
+json vec(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }
+json mat(const Mat3& m) {
+  json out = json::array();
+  for (int r = 0; r < 3; ++r) out.push_back(json::array({m(r, 0), m(r, 1), m(r, 2)}));
+  return out;
+}
+json residuals(const Residuals& r) { return json{{"rms", r.rms}, {"max", r.max}}; }
+
+json sensor_json(const SensorResult& s) {
+  const Calibration& c = s.calibration;
+  json j;
+  j["sensor"] = std::string(to_string(c.sensor.kind));
+  j["instance"] = c.sensor.instance;
+  j["model"] = c.model;
+  j["solver"] = c.solver;
+  j["M"] = mat(c.affine.M);
+  j["b"] = vec(c.affine.b);
+  j["raw_unit"] = c.raw_unit;
+  j["calibrated_unit"] = c.calibrated_unit;
+  json params = json::object(), sigma = json::object();
+  for (std::size_t k = 0; k < c.params.size(); ++k) {
+    params[c.param_names[k]] = c.params[k];
+    sigma[c.param_names[k]] = k < c.sigma.size() ? c.sigma[k] : 0.0;
+  }
+  j["params"] = params;
+  j["sigma"] = sigma;
+  json cov = json::array();
+  for (Eigen::Index r = 0; r < c.covariance.rows(); ++r) {
+    json row = json::array();
+    for (Eigen::Index q = 0; q < c.covariance.cols(); ++q) row.push_back(c.covariance(r, q));
+    cov.push_back(row);
+  }
+  j["covariance"] = cov;
+  j["target"] = {{"value", s.target.value}, {"unit", s.target.unit}, {"source", s.target.source}};
+  if (c.normalized) j["target"]["mean_norm"] = s.target.mean_norm;
+  j["normalized"] = c.normalized;
+  j["normalization"] = c.normalization;
+  json res = {{"before", residuals(s.before)}, {"after", residuals(s.after)}, {"n", s.after.n}};
+  if (s.autopilot) res["autopilot"] = residuals(*s.autopilot);
+  j["residual"] = res;
+  j["iterations"] = s.summary.iterations;
+  j["termination"] = std::string(to_string(s.summary.termination));
+  j["message"] = s.summary.message;
+  j["cost_history"] = s.summary.cost_history;
+  j["final_cost"] = s.summary.final_cost;
+  j["residual_sigma"] = s.summary.residual_sigma;
+  j["condition"] = s.summary.condition;
+  j["distinct_orientations"] = s.distinct_orientations;
+  j["poses_covered"] = s.poses_covered;
+  j["samples_used"] = s.samples_used;
+  json pts = json::array();
+  for (const PointReport& p : s.points) {
+    pts.push_back({{"label", p.point.label},
+                   {"raw", vec(p.point.mean)},
+                   {"calibrated", vec(p.calibrated)},
+                   {"count", p.point.count},
+                   {"t_begin_us", p.point.t_begin_us},
+                   {"t_end_us", p.point.t_end_us},
+                   {"pitch_deg", p.pitch_deg},
+                   {"roll_deg", p.roll_deg},
+                   {"residual_before", p.residual_before},
+                   {"residual_after", p.residual_after},
+                   {"weight", p.weight}});
+  }
+  j["points"] = pts;
+  json dw = json::array();
+  for (const DownWeighted& d : s.summary.down_weighted)
+    dw.push_back({{"index", d.index}, {"t_us", d.t_us}, {"residual", d.residual}, {"weight", d.weight}});
+  j["down_weighted"] = dw;
+  if (s.detection) {
+    j["still_detection"] = {{"intervals", s.detection->intervals.size()},
+                            {"window_samples", s.detection->window_samples},
+                            {"noise_floor", s.detection->noise_floor},
+                            {"threshold", s.detection->threshold},
+                            {"rejected_short", s.detection->rejected_short},
+                            {"rejected_rotating", s.detection->rejected_drift},
+                            {"rejected_gyro", s.detection->rejected_gyro}};
+  }
+  j["warnings"] = s.warnings;
+  return j;
+}
+
+}  // namespace
+
+std::string to_json(const InputResult& r, int indent) {
+  json j;
+  j["imucal_version"] = r.imucal_version;
+  j["input"] = r.input;
+  j["format"] = r.format;
+  j["warnings"] = r.warnings;
+  json cals = json::array();
+  for (const SensorResult& s : r.calibrations) cals.push_back(sensor_json(s));
+  j["calibrations"] = cals;
+  json fails = json::array();
+  for (const SensorFailure& f : r.failures) {
+    fails.push_back({{"sensor", std::string(to_string(f.sensor.kind))},
+                     {"instance", f.sensor.instance},
+                     {"error", std::string(to_string(f.error.code))},
+                     {"message", f.error.message}});
+  }
+  j["failures"] = fails;
+  // Non-finite numbers (a rank-deficient condition) become null rather than invalid JSON.
+  return j.dump(indent, ' ', false, json::error_handler_t::replace) + "\n";
+}
+
+}  // namespace imucal

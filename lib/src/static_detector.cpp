@@ -1,0 +1,184 @@
+#include "imucal/static_detector.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace imucal {
+
+bool StaticOptions::is_valid(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(window_s > 0)) return fail("window_s must be positive");
+  if (!(min_hold_s >= 0)) return fail("min_hold_s must not be negative");
+  if (!(variance_factor > 1)) return fail("variance_factor must exceed 1");
+  if (!(max_drift_deg > 0)) return fail("max_drift_deg must be positive");
+  if (!(gyro_sigma_factor > 0)) return fail("gyro_sigma_factor must be positive");
+  return true;
+}
+
+namespace {
+
+// Windowed mean and total variance (sum over axes) of centred windows of w samples.
+// Prefix sums in long double: raw counts near 33000 would lose the variance in double.
+struct Windows {
+  std::vector<double> var;   // +inf where the window does not fit
+  std::vector<Vec3> mean;
+};
+
+Windows window_stats(std::span<const Sample> s, std::size_t w) {
+  const std::size_t n = s.size();
+  Windows out;
+  out.var.assign(n, INFINITY);
+  out.mean.assign(n, Vec3::Zero());
+  if (n < w || w < 2) return out;
+  const Vec3 ref = s[0].value;
+  std::vector<long double> sx(3 * (n + 1), 0), sxx(3 * (n + 1), 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int a = 0; a < 3; ++a) {
+      const long double v = s[i].value(a) - ref(a);
+      sx[3 * (i + 1) + a] = sx[3 * i + a] + v;
+      sxx[3 * (i + 1) + a] = sxx[3 * i + a] + v * v;
+    }
+  }
+  const std::size_t h = w / 2;
+  for (std::size_t c = h; c + (w - h) <= n; ++c) {
+    const std::size_t lo = c - h, hi = lo + w;
+    long double tot = 0;
+    for (int a = 0; a < 3; ++a) {
+      const long double m = (sx[3 * hi + a] - sx[3 * lo + a]) / w;
+      const long double q = (sxx[3 * hi + a] - sxx[3 * lo + a]) / w;
+      tot += std::max<long double>(0, q - m * m);
+      out.mean[c](a) = static_cast<double>(m) + ref(a);
+    }
+    out.var[c] = static_cast<double>(tot * w / (w - 1));
+  }
+  return out;
+}
+
+double percentile(std::vector<double> v, double q) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  if (v.empty()) return INFINITY;
+  auto it = v.begin() + static_cast<std::ptrdiff_t>(q * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), it, v.end());
+  return *it;
+}
+
+double median_dt_s(std::span<const Sample> s) {
+  std::vector<double> dt;
+  for (std::size_t i = 1; i < s.size(); ++i) dt.push_back(static_cast<double>(s[i].t_us - s[i - 1].t_us));
+  if (dt.empty()) return 0;
+  auto mid = dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2);
+  std::nth_element(dt.begin(), mid, dt.end());
+  return *mid * 1e-6;
+}
+
+}  // namespace
+
+StaticDetection detect_static(std::span<const Sample> accel, std::span<const Sample> gyro,
+                              const StaticOptions& options) {
+  StaticDetection det;
+  const std::size_t n = accel.size();
+  if (n < 5) return det;
+  const double dt = median_dt_s(accel);
+  const std::size_t w = dt > 0 ? std::max<std::size_t>(5, static_cast<std::size_t>(std::lround(options.window_s / dt)))
+                               : std::min<std::size_t>(n, 50);
+  det.window_samples = w;
+  const Windows aw = window_stats(accel, w);
+  det.noise_floor = percentile(aw.var, 0.05);
+  det.threshold = options.variance_factor * det.noise_floor;
+  std::vector<char> still(n, 0);
+  for (std::size_t i = 0; i < n; ++i) still[i] = aw.var[i] < det.threshold;
+
+  // Gyro: still also needs a low gyro variance and a mean rate near the bias.
+  std::vector<char> gyro_moving(n, 0);
+  if (gyro.size() >= w) {
+    const Windows gw = window_stats(gyro, w);
+    const double gfloor = percentile(gw.var, 0.05);
+    std::vector<std::size_t> nearest(n);
+    std::size_t j = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      while (j + 1 < gyro.size() &&
+             std::llabs(gyro[j + 1].t_us - accel[i].t_us) <= std::llabs(gyro[j].t_us - accel[i].t_us)) {
+        ++j;
+      }
+      nearest[i] = j;
+    }
+    // Bias: per-axis median of gyro window means where the accelerometer is still.
+    Vec3 bias = Vec3::Zero();
+    for (int a = 0; a < 3; ++a) {
+      std::vector<double> m;
+      for (std::size_t i = 0; i < n; ++i)
+        if (still[i] && std::isfinite(gw.var[nearest[i]])) m.push_back(gw.mean[nearest[i]](a));
+      bias(a) = m.empty() ? 0.0 : percentile(m, 0.5);
+    }
+    const double rate_limit = options.gyro_sigma_factor * std::sqrt(gfloor / static_cast<double>(w));
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t g = nearest[i];
+      const bool ok = gw.var[g] < options.variance_factor * gfloor &&
+                      (gw.mean[g] - bias).norm() < rate_limit;
+      gyro_moving[i] = !ok;
+    }
+  }
+
+  // Scale of the readings (about g in the data's own units) for the absolute drift allowance:
+  // half the per-axis range of still-window means.
+  double half_range = 0;
+  {
+    Vec3 lo = Vec3::Constant(INFINITY), hi = Vec3::Constant(-INFINITY);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!still[i]) continue;
+      lo = lo.cwiseMin(aw.mean[i]);
+      hi = hi.cwiseMax(aw.mean[i]);
+    }
+    if (lo.allFinite()) half_range = ((hi - lo) / 2).maxCoeff();
+  }
+  const double sin_drift = std::sin(options.max_drift_deg * M_PI / 180.0);
+
+  std::size_t i = 0;
+  while (i < n) {
+    if (!still[i]) {
+      ++i;
+      continue;
+    }
+    std::size_t k = i;
+    while (k + 1 < n && still[k + 1]) ++k;
+    const std::size_t a = i, b = k;
+    i = k + 1;
+    const double dur_s = static_cast<double>(accel[b].t_us - accel[a].t_us) * 1e-6;
+    if (dur_s < options.min_hold_s || b - a + 1 < 8) {
+      ++det.rejected_short;
+      continue;
+    }
+    bool gyro_bad = false;
+    std::size_t moving = 0;
+    for (std::size_t q = a; q <= b; ++q) moving += gyro_moving[q] ? 1 : 0;
+    // Allow isolated gyro blips (a tap on the table); reject a run that turns.
+    gyro_bad = moving * 10 > (b - a + 1);
+    if (gyro_bad) {
+      ++det.rejected_gyro;
+      continue;
+    }
+    // Drift: means of the first and last quarter must agree within noise or the allowance.
+    const std::size_t len = b - a + 1, qn = len / 4;
+    Vec3 m1 = Vec3::Zero(), m4 = Vec3::Zero();
+    for (std::size_t q = 0; q < qn; ++q) {
+      m1 += accel[a + q].value;
+      m4 += accel[b - q].value;
+    }
+    m1 /= static_cast<double>(qn);
+    m4 /= static_cast<double>(qn);
+    const double noise = std::sqrt(2.0 * det.noise_floor / static_cast<double>(qn));
+    const double allowed = std::max(6.0 * noise, half_range * sin_drift);
+    if ((m4 - m1).norm() > allowed) {
+      ++det.rejected_drift;
+      continue;
+    }
+    det.intervals.push_back(StaticInterval{a, b, accel[a].t_us, accel[b].t_us});
+  }
+  return det;
+}
+
+}  // namespace imucal

@@ -1,0 +1,8 @@
+# Built-in plugins: each folder adds its sources to imucal_objects and is registered by
+# Registry::with_builtins() through its explicit register_<name>() function.
+foreach(p models/diag_k models/misalign models/ellipsoid
+          solvers/ceres_lm solvers/ellipsoid_lsq solvers/course_lm
+          readers/csv readers/psp readers/mat readers/imutk_text
+          exporters/json)
+  add_subdirectory(${p})
+endforeach()

@@ -1,0 +1,314 @@
+#include "plugins/readers/csv/csv.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cstring>
+#include <thread>
+
+#include "detail/text_parse.hpp"
+#include "imucal/registry.hpp"
+
+namespace imucal {
+namespace {
+
+constexpr int kNoColumn = -1;
+// Column index of t, ax, ay, az, gx, gy, gz, mx, my, mz.
+using ColumnMap = std::array<int, 10>;
+constexpr const char* kNames[10] = {"t", "ax", "ay", "az", "gx", "gy", "gz", "mx", "my", "mz"};
+
+bool parse_header(std::string_view line, ColumnMap* map, int* n_cols) {
+  map->fill(kNoColumn);
+  int col = 0;
+  std::size_t pos = 0;
+  bool any = false;
+  while (pos <= line.size()) {
+    std::size_t c = line.find(',', pos);
+    if (c == std::string_view::npos) c = line.size();
+    std::string f(detail::trim(line.substr(pos, c - pos)));
+    std::transform(f.begin(), f.end(), f.begin(), [](unsigned char ch) { return std::tolower(ch); });
+    if (f.size() >= 2 && f.front() == '"' && f.back() == '"') f = f.substr(1, f.size() - 2);
+    for (int k = 0; k < 10; ++k) {
+      if (f == kNames[k] && (*map)[k] == kNoColumn) {
+        (*map)[k] = col;
+        any = any || k > 0;
+      }
+    }
+    ++col;
+    pos = c + 1;
+  }
+  *n_cols = col;
+  return any;
+}
+
+struct ParsedRow {
+  std::int64_t line = 0;
+  double t = 0;
+  bool has_t = false;
+  std::uint8_t groups = 0;  // bit 0 accel, 1 gyro, 2 mag
+  Vec3 v[3];
+};
+
+struct ChunkOut {
+  std::vector<ParsedRow> rows;
+  std::vector<std::pair<std::int64_t, std::string>> problems;  // (line, message)
+};
+
+class CsvReader final : public Reader {
+ public:
+  CsvReader(SampleSink& sink, const ReaderOptions& o) : sink_(sink), opt_(o) {}
+
+  void feed(std::span<const std::byte> bytes) override {
+    if (failed_) return;
+    std::string_view text = detail::as_text(bytes);
+    if (!pending_.empty()) {
+      // Complete the line left over from the previous chunk.
+      const auto nl = text.find('\n');
+      if (nl == std::string_view::npos) {
+        pending_.append(text);
+        return;
+      }
+      pending_.append(text.substr(0, nl + 1));
+      const std::string line = std::move(pending_);
+      pending_.clear();
+      process(line, false);
+      text.remove_prefix(nl + 1);
+    }
+    const auto last_nl = text.rfind('\n');
+    if (last_nl == std::string_view::npos) {
+      pending_.assign(text);
+      return;
+    }
+    process(text.substr(0, last_nl + 1), false);
+    pending_.assign(text.substr(last_nl + 1));
+  }
+
+  void finish() override {
+    if (!pending_.empty() && !failed_) {
+      if (!header_done_) {
+        process(pending_ + "\n", false);
+      } else {
+        sink_.on_error("line " + std::to_string(line_ + 1) +
+                           ": the file does not end with a newline; if it was cut short, this "
+                           "last row may be truncated",
+                       true);
+        process(pending_, true);
+      }
+      pending_.clear();
+    }
+    if (!header_done_ && !failed_) fail("no header line found");
+  }
+
+ private:
+  void fail(const std::string& why) {
+    failed_ = true;
+    sink_.on_error(why, false);
+  }
+
+  // Whole lines only (a final unterminated line when `last_unterminated`).
+  void process(std::string_view text, bool last_unterminated) {
+    if (!header_done_) {
+      const auto nl = text.find('\n');
+      const std::string_view line = detail::trim(text.substr(0, nl));
+      ++line_;
+      if (!parse_header(line, &map_, &n_cols_)) {
+        fail("line 1: the header names none of ax,ay,az,gx,gy,gz,mx,my,mz (got \"" +
+             std::string(line.substr(0, 80)) + "\")");
+        return;
+      }
+      for (int g = 0; g < 3; ++g) {
+        int have = 0;
+        for (int a = 0; a < 3; ++a) have += map_[1 + 3 * g + a] != kNoColumn;
+        if (have != 0 && have != 3) {
+          fail(std::string("line 1: the header has only some of ") + kNames[1 + 3 * g] + "," +
+               kNames[2 + 3 * g] + "," + kNames[3 + 3 * g]);
+          return;
+        }
+      }
+      if (map_[0] == kNoColumn) {
+        sink_.on_error("no t column: samples are numbered at an assumed 100 Hz", true);
+      }
+      header_done_ = true;
+      if (nl == std::string_view::npos) return;
+      text.remove_prefix(nl + 1);
+    }
+    if (text.empty()) return;
+    // Split on newline boundaries for parallel parsing of big chunks.
+    unsigned nt = opt_.threads == 0 ? std::max(1u, std::thread::hardware_concurrency()) : opt_.threads;
+    if (text.size() < (4u << 20)) nt = 1;
+    std::vector<std::string_view> parts;
+    std::size_t start = 0;
+    for (unsigned k = 1; k < nt; ++k) {
+      std::size_t cut = text.size() * k / nt;
+      cut = text.find('\n', std::max(cut, start));
+      if (cut == std::string_view::npos) break;
+      parts.push_back(text.substr(start, cut + 1 - start));
+      start = cut + 1;
+    }
+    parts.push_back(text.substr(start));
+    std::vector<std::int64_t> first_line(parts.size());
+    std::int64_t ln = line_;
+    for (std::size_t k = 0; k < parts.size(); ++k) {
+      first_line[k] = ln + 1;
+      ln += static_cast<std::int64_t>(std::count(parts[k].begin(), parts[k].end(), '\n'));
+    }
+    if (last_unterminated) ++ln;
+    std::vector<ChunkOut> outs(parts.size());
+    auto work = [&](std::size_t k) { parse_chunk(parts[k], first_line[k], last_unterminated && k + 1 == parts.size(), &outs[k]); };
+    if (parts.size() == 1) {
+      work(0);
+    } else {
+      std::vector<std::thread> pool;
+      for (std::size_t k = 0; k < parts.size(); ++k) pool.emplace_back(work, k);
+      for (auto& t : pool) t.join();
+    }
+    line_ = ln;
+    for (ChunkOut& o : outs) emit(o);
+  }
+
+  void parse_chunk(std::string_view text, std::int64_t line, bool last_unterminated, ChunkOut* out) const {
+    out->rows.reserve(text.size() / 60 + 1);
+    std::array<std::string_view, 64> fields{};
+    std::size_t pos = 0;
+    while (pos < text.size()) {
+      std::size_t nl = text.find('\n', pos);
+      const bool unterminated = nl == std::string_view::npos;
+      if (unterminated) nl = text.size();
+      std::string_view row = text.substr(pos, nl - pos);
+      pos = nl + 1;
+      const std::int64_t this_line = line++;
+      if (!row.empty() && row.back() == '\r') row.remove_suffix(1);
+      if (detail::trim(row).empty()) continue;
+      int nf = 0;
+      std::size_t fp = 0;
+      while (nf < 64) {
+        const std::size_t c = row.find(',', fp);
+        fields[nf++] = row.substr(fp, c == std::string_view::npos ? std::string_view::npos : c - fp);
+        if (c == std::string_view::npos) break;
+        fp = c + 1;
+      }
+      if (nf != n_cols_) {
+        out->problems.emplace_back(this_line, (unterminated && last_unterminated ? "truncated last line: " : "") +
+                                                  std::string("expected ") + std::to_string(n_cols_) +
+                                                  " fields, got " + std::to_string(nf) + "; row dropped");
+        continue;
+      }
+      ParsedRow r;
+      r.line = this_line;
+      if (map_[0] != kNoColumn) {
+        if (!detail::parse_number(fields[map_[0]], &r.t) || !std::isfinite(r.t)) {
+          out->problems.emplace_back(this_line, "time field \"" + std::string(fields[map_[0]].substr(0, 24)) +
+                                                    "\" is not a finite number; row dropped");
+          continue;
+        }
+        r.has_t = true;
+      }
+      for (int g = 0; g < 3; ++g) {
+        const int c0 = map_[1 + 3 * g];
+        if (c0 == kNoColumn) continue;
+        int empty = 0;
+        bool ok = true;
+        std::string bad;
+        for (int a = 0; a < 3; ++a) {
+          const std::string_view f = fields[map_[1 + 3 * g + a]];
+          if (detail::trim(f).empty()) {
+            ++empty;
+            continue;
+          }
+          double v = 0;
+          if (!detail::parse_number(f, &v) || !std::isfinite(v)) {
+            ok = false;
+            bad = std::string(kNames[1 + 3 * g + a]) + " = \"" + std::string(detail::trim(f).substr(0, 24)) + "\"";
+          }
+          r.v[g](a) = v;
+        }
+        if (empty == 3) continue;  // not sampled in this row
+        if (empty != 0) {
+          ok = false;
+          bad = std::string(kNames[1 + 3 * g]) + ".." + kNames[3 + 3 * g] + " partly empty";
+        }
+        if (!ok) {
+          out->problems.emplace_back(this_line, bad + " is not a finite number; reading dropped");
+          continue;
+        }
+        r.groups |= static_cast<std::uint8_t>(1u << g);
+      }
+      if (r.groups != 0) out->rows.push_back(r);
+    }
+  }
+
+  void emit(ChunkOut& o) {
+    auto pit = o.problems.begin();
+    for (const ParsedRow& r : o.rows) {
+      while (pit != o.problems.end() && pit->first < r.line) {
+        report(pit->first, pit->second);
+        ++pit;
+      }
+      std::int64_t t_us = 0;
+      if (r.has_t) {
+        long long us = 0;
+        if (!detail::seconds_to_us(r.t, &us)) {
+          report(r.line, "time out of range; row dropped");
+          continue;
+        }
+        t_us = us;
+      } else {
+        t_us = index_ * 10000;  // assumed 100 Hz
+      }
+      ++index_;
+      for (int g = 0; g < 3; ++g) {
+        if (!(r.groups & (1u << g))) continue;
+        if (have_last_[g] && t_us <= last_t_[g]) {
+          report(r.line, std::string(to_string(static_cast<SensorKind>(g))) + " time " +
+                             (t_us == last_t_[g] ? "repeats" : "goes backwards") + " (" +
+                             std::to_string(t_us) + " us after " + std::to_string(last_t_[g]) +
+                             " us); reading dropped");
+          continue;
+        }
+        have_last_[g] = true;
+        last_t_[g] = t_us;
+        Sample s;
+        s.t_us = t_us;
+        s.id = SensorId{static_cast<SensorKind>(g), 0};
+        s.value = g == 2 ? Vec3(r.v[g] * opt_.mag_to_gauss) : r.v[g];
+        sink_.on_sample(s);
+      }
+    }
+    for (; pit != o.problems.end(); ++pit) report(pit->first, pit->second);
+  }
+
+  void report(std::int64_t line, const std::string& msg) {
+    sink_.on_error("line " + std::to_string(line) + ": " + msg, true);
+  }
+
+  SampleSink& sink_;
+  ReaderOptions opt_;
+  std::string pending_;
+  bool header_done_ = false;
+  bool failed_ = false;
+  ColumnMap map_{};
+  int n_cols_ = 0;
+  std::int64_t line_ = 0;
+  std::int64_t index_ = 0;
+  bool have_last_[3] = {false, false, false};
+  std::int64_t last_t_[3] = {0, 0, 0};
+};
+
+bool probe(std::span<const std::byte> head) {
+  const std::string_view line = detail::first_line(detail::as_text(head));
+  if (line.find(',') == std::string_view::npos) return false;
+  ColumnMap m;
+  int n = 0;
+  return parse_header(line, &m, &n);
+}
+
+std::unique_ptr<Reader> create(SampleSink& sink, const ReaderOptions& o) {
+  return std::make_unique<CsvReader>(sink, o);
+}
+
+}  // namespace
+
+void register_csv(Registry& registry) {
+  registry.add_reader(ReaderInfo{"csv", "CSV with a header naming t,ax..az,gx..gz,mx..mz", &probe, &create});
+}
+
+}  // namespace imucal

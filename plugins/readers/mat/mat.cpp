@@ -1,0 +1,163 @@
+#include "plugins/readers/mat/mat.hpp"
+
+#include <matio.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cstring>
+#include <string>
+
+#include "imucal/registry.hpp"
+
+namespace imucal {
+namespace {
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+
+bool is_3xn(const matvar_t* v) {
+  return v != nullptr && v->rank == 2 && v->isComplex == 0 && v->class_type != MAT_C_CELL &&
+         v->class_type != MAT_C_STRUCT && v->class_type != MAT_C_CHAR && v->class_type != MAT_C_SPARSE &&
+         (v->dims[0] == 3 || v->dims[1] == 3);
+}
+
+// matio reads files, not memory: the bytes go to an anonymous in-memory file.
+class MatReader final : public Reader {
+ public:
+  MatReader(SampleSink& sink, const ReaderOptions& o) : sink_(sink), opt_(o) {}
+  void feed(std::span<const std::byte> bytes) override { buf_.insert(buf_.end(), bytes.begin(), bytes.end()); }
+  void finish() override {
+    const int fd = ::memfd_create("imucal-mat", MFD_CLOEXEC);
+    if (fd < 0) return fail("cannot create an in-memory file for matio");
+    std::size_t done = 0;
+    while (done < buf_.size()) {
+      const ssize_t n = ::write(fd, buf_.data() + done, buf_.size() - done);
+      if (n <= 0) {
+        ::close(fd);
+        return fail("cannot buffer the file for matio");
+      }
+      done += static_cast<std::size_t>(n);
+    }
+    const std::string path = "/proc/self/fd/" + std::to_string(fd);
+    Mat_LogInitFunc("imucal", [](int, char*) {});  // matio's own messages stay quiet
+    mat_t* mat = Mat_Open(path.c_str(), MAT_ACC_RDONLY);
+    if (mat == nullptr) {
+      ::close(fd);
+      return fail("matio cannot open this as a MATLAB file (damaged or truncated?)");
+    }
+    read(mat);
+    Mat_Close(mat);
+    ::close(fd);
+  }
+
+ private:
+  void fail(const std::string& why) { sink_.on_error(why, false); }
+
+  void read(mat_t* mat) {
+    matvar_t* var = nullptr;
+    if (!opt_.mat_variable.empty()) {
+      var = Mat_VarRead(mat, opt_.mat_variable.c_str());
+      if (var == nullptr) return fail("no variable '" + opt_.mat_variable + "' in the file");
+      if (!is_3xn(var)) {
+        Mat_VarFree(var);
+        return fail("variable '" + opt_.mat_variable + "' is not a real 3xN or Nx3 matrix");
+      }
+    } else {
+      std::vector<std::string> names;
+      std::string list;
+      matvar_t* info = nullptr;
+      while ((info = Mat_VarReadNextInfo(mat)) != nullptr) {
+        if (is_3xn(info)) names.emplace_back(info->name ? info->name : "");
+        list += std::string(list.empty() ? "" : ", ") + (info->name ? info->name : "?");
+        Mat_VarFree(info);
+      }
+      std::string pick;
+      for (const char* want : {"accraw", "magraw", "mag", "acc", "accel", "data"}) {
+        for (const auto& n : names)
+          if (pick.empty() && lower(n) == want) pick = n;
+      }
+      if (pick.empty() && names.size() == 1) pick = names[0];
+      if (pick.empty()) {
+        return fail(names.empty() ? "no real 3xN or Nx3 matrix in the file (variables: " + list + ")"
+                                  : "several 3xN matrices (" + list + "); name one with --var");
+      }
+      var = Mat_VarRead(mat, pick.c_str());
+      if (var == nullptr) return fail("cannot read variable '" + pick + "'");
+    }
+    std::string name = var->name ? var->name : "";
+    SensorKind kind = SensorKind::kAccel;
+    if (opt_.sensor) {
+      kind = *opt_.sensor;
+    } else if (lower(name).find("mag") != std::string::npos) {
+      kind = SensorKind::kMag;
+    } else if (lower(name).find("acc") == std::string::npos) {
+      Mat_VarFree(var);
+      return fail("cannot tell whether '" + name + "' holds accelerometer or magnetometer data; say --sensors accel|mag");
+    }
+    if (var->class_type != MAT_C_DOUBLE) {
+      // Convert any numeric class by reading element-wise below.
+    }
+    const std::size_t rows = var->dims[0], cols = var->dims[1];
+    // 3×N: columns are vectors (the course's layout); N×3: rows are. 3×3: columns.
+    const bool columns = rows == 3;
+    const std::size_t n = columns ? cols : rows;
+    auto at = [&](std::size_t r, std::size_t c) -> double {
+      const std::size_t i = c * rows + r;  // column-major
+      switch (var->class_type) {
+        case MAT_C_DOUBLE: return static_cast<const double*>(var->data)[i];
+        case MAT_C_SINGLE: return static_cast<const float*>(var->data)[i];
+        case MAT_C_INT32: return static_cast<const std::int32_t*>(var->data)[i];
+        case MAT_C_UINT32: return static_cast<const std::uint32_t*>(var->data)[i];
+        case MAT_C_INT16: return static_cast<const std::int16_t*>(var->data)[i];
+        case MAT_C_UINT16: return static_cast<const std::uint16_t*>(var->data)[i];
+        case MAT_C_INT8: return static_cast<const std::int8_t*>(var->data)[i];
+        case MAT_C_UINT8: return static_cast<const std::uint8_t*>(var->data)[i];
+        default: return NAN;
+      }
+    };
+    if (var->data == nullptr || n == 0) {
+      Mat_VarFree(var);
+      return fail("variable '" + name + "' is empty");
+    }
+    for (std::size_t k = 0; k < n; ++k) {
+      Vec3 v;
+      for (int a = 0; a < 3; ++a) v(a) = columns ? at(static_cast<std::size_t>(a), k) : at(k, static_cast<std::size_t>(a));
+      if (!v.allFinite()) {
+        sink_.on_error(name + " vector " + std::to_string(k + 1) + ": not a finite number; dropped", true);
+        continue;
+      }
+      if (kind == SensorKind::kAccel) {
+        sink_.on_feature(GivenFeature{SensorId{kind, 0}, v, 0, static_cast<std::int64_t>(k + 1)});
+      } else {
+        sink_.on_sample(Sample{static_cast<std::int64_t>(k), SensorId{kind, 0}, v});
+      }
+    }
+    sink_.on_param("mat_variable_columns", static_cast<double>(n));
+    Mat_VarFree(var);
+  }
+
+  SampleSink& sink_;
+  ReaderOptions opt_;
+  std::vector<std::byte> buf_;
+};
+
+bool probe(std::span<const std::byte> head) {
+  const std::string_view s(reinterpret_cast<const char*>(head.data()), std::min<std::size_t>(head.size(), 128));
+  return s.rfind("MATLAB 5.0 MAT-file", 0) == 0 || s.rfind("MATLAB 7.3 MAT-file", 0) == 0;
+}
+
+std::unique_ptr<Reader> create(SampleSink& sink, const ReaderOptions& o) {
+  return std::make_unique<MatReader>(sink, o);
+}
+
+}  // namespace
+
+void register_mat(Registry& registry) {
+  registry.add_reader(ReaderInfo{"mat", "MATLAB .mat (3xN or Nx3 matrix, via matio)", &probe, &create});
+}
+
+}  // namespace imucal

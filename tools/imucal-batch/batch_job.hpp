@@ -1,0 +1,33 @@
+#pragma once
+// One input of imucal-batch: read, calibrate each sensor, render the text table.
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "imucal/imucal.hpp"
+
+namespace imucal::batch {
+
+struct JobOptions {
+  std::vector<SensorKind> sensors;  // empty: every accel and mag found
+  AccelTaskOptions accel;
+  MagTaskOptions mag;
+  ReaderOptions reader;
+  std::string format;               // forced reader name, empty = detect
+  std::string gyro_file;            // imu_tk: gyro samples of the same recording
+  std::optional<ParamSet> decal_params;
+  int decal_instance = 0;
+  bool verbose = false;
+};
+
+struct JobResult {
+  InputResult result;
+  std::string text;       // table for stdout
+  std::string fatal;      // the input could not be read at all
+  bool ok() const { return fatal.empty() && result.failures.empty() && !result.calibrations.empty(); }
+};
+
+JobResult run_job(const Registry& registry, const std::string& path, const JobOptions& options);
+
+}  // namespace imucal::batch

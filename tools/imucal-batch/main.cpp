@@ -1,0 +1,249 @@
+// imucal-batch: calibrates accelerometers and magnetometers from recorded files.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <fmt/format.h>
+#include <iostream>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "batch_job.hpp"
+
+namespace fs = std::filesystem;
+using namespace imucal;
+
+namespace {
+
+constexpr const char* kExamples = R"(
+Examples:
+  imucal-batch recording.csv                      accel (still poses) and mag (tumble) from CSV
+  imucal-batch --gravity 9.8 --solver course_lm AccRaw.mat
+                                                  the course's basic experiment, course numbers
+  imucal-batch --gravity 1 AccRaw.mat             the analysis experiment (K/9.8, same b)
+  imucal-batch --sensors mag --decal-params px4.params e3_m_A.bin
+                                                  undo PX4's calibration, then fit the magnetometer
+  imucal-batch --accel-model misalign --gyro-file xsens_gyro.mat xsens_acc.mat
+                                                  imu_tk's Xsens recording in raw counts
+  imucal-batch --out results/ --jobs 2 logs/*.csv many files, one <stem>.json each
+
+Exit status: 0 every input calibrated, 1 some input or sensor failed (the others are
+still processed and written), 2 usage error.
+)";
+
+Expected<double> mag_unit_factor(const std::string& u) {
+  if (u == "gauss" || u == "G") return 1.0;
+  if (u == "mG" || u == "mgauss") return 1e-3;
+  if (u == "uT") return 1e-2;
+  if (u == "nT") return 1e-5;
+  return make_error(ErrorCode::kInvalidArgument, "unknown --mag-unit '" + u + "' (use gauss, mG, uT or nT)");
+}
+
+Expected<InitialGuess> initial_from(const std::string& s) {
+  if (s == "auto") return InitialGuess::kAuto;
+  if (s == "data") return InitialGuess::kData;
+  if (s == "course") return InitialGuess::kCourse;
+  return make_error(ErrorCode::kInvalidArgument, "unknown --initial '" + s + "' (use auto, data or course)");
+}
+
+int usage_error(const std::string& msg) {
+  std::cerr << "imucal-batch: " << msg << "\n(see imucal-batch --help)\n";
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"imucal-batch: calibrate accelerometers and magnetometers from recorded files\n"
+               "(CSV, MATLAB PSP binary logger, MATLAB .mat, imu_tk text; format detected from content)"};
+  app.footer(kExamples);
+  std::vector<std::string> inputs;
+  std::string sensors_s, accel_model = "diag_k", mag_model = "ellipsoid", solver = "ceres_lm", robust = "none";
+  std::string out_dir, json_file, mag_unit = "gauss", channels, var, format, decal_file, gyro_file, initial = "auto";
+  double gravity = kStandardGravity_mps2, field_gauss = 0, robust_scale = 0, period_s = 0, min_hold_s = 1.0,
+         window_s = 1.0;
+  int jobs = 1, decal_instance = 0, max_iter = 200;
+  bool quiet = false, verbose = false, show_version = false;
+  app.add_option("FILE", inputs, "input files");
+  app.add_option("--sensors", sensors_s, "sensors to calibrate: accel, mag or accel,mag (default: all found)");
+  app.add_option("--accel-model", accel_model, "accelerometer model: diag_k (course, default), misalign");
+  app.add_option("--mag-model", mag_model, "magnetometer model: ellipsoid (default), diag_k, misalign");
+  app.add_option("--solver", solver, "ceres_lm (default), ellipsoid_lsq, course_lm");
+  app.add_option("--robust", robust, "robust loss: none (default), huber, cauchy");
+  app.add_option("--robust-scale", robust_scale, "robust loss scale in weighted-residual units (0 = auto)");
+  app.add_option("--gravity", gravity, "accelerometer target, m/s^2 (default 9.80665; the course uses 9.8)");
+  app.add_option("--field-gauss", field_gauss, "magnetometer target, gauss (default: normalise to 1)");
+  app.add_option("--mag-unit", mag_unit, "unit of magnetometer input: gauss (default), mG, uT, nT");
+  app.add_option("--channels", channels, "channel map for PSP files, e.g. ax,ay,az,fx,fy,fz (- ignores)");
+  app.add_option("--var", var, "variable to read from a .mat file");
+  app.add_option("--format", format, "force a reader: csv, psp, mat, imutk_text");
+  app.add_option("--period", period_s, "sample period of inputs without time (PSP V01), s");
+  app.add_option("--gyro-file", gyro_file, "gyro samples of the same recording (imu_tk pair), helps hold detection");
+  app.add_option("--decal-params", decal_file, "undo the autopilot's calibration given by this .params/.param file");
+  app.add_option("--decal-instance", decal_instance, "sensor instance whose parameters --decal-params uses (default 0)");
+  app.add_option("--initial", initial, "initial guess: auto (default), data, course");
+  app.add_option("--max-iterations", max_iter, "solver iteration limit (default 200)");
+  app.add_option("--min-hold", min_hold_s, "shortest still hold that becomes a feature point, s (default 1)");
+  app.add_option("--window", window_s, "still-detection window, s (default 1)");
+  app.add_option("--out", out_dir, "write <input-stem>.json for each input into this folder");
+  app.add_option("--json", json_file, "write the JSON result of a single input to this file");
+  app.add_option("-j,--jobs", jobs, "files processed in parallel (default 1)");
+  app.add_flag("-q,--quiet", quiet, "print only failures");
+  app.add_flag("-v,--verbose", verbose, "print solver details, every feature point and every warning");
+  app.add_flag("--version", show_version, "print the version and exit");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  if (show_version) {
+    std::cout << "imucal-batch " << version() << "\n";
+    return 0;
+  }
+  if (inputs.empty()) return usage_error("no input files given");
+  if (!json_file.empty() && inputs.size() != 1) return usage_error("--json takes a single input; use --out DIR for several");
+  if (jobs < 1) return usage_error("--jobs must be at least 1");
+
+  const Registry registry = Registry::with_builtins();
+  batch::JobOptions jo;
+  jo.verbose = verbose;
+  if (!sensors_s.empty()) {
+    std::stringstream ss(sensors_s);
+    std::string s;
+    while (std::getline(ss, s, ',')) {
+      auto k = sensor_kind_from_string(s);
+      if (!k || *k == SensorKind::kGyro) return usage_error("--sensors takes accel and/or mag, not '" + s + "'");
+      jo.sensors.push_back(*k);
+    }
+  }
+  for (const auto& m : {accel_model, mag_model})
+    if (auto r = registry.model(m); !r) return usage_error(r.error().message);
+  if (auto r = registry.solver(solver); !r) return usage_error(r.error().message);
+  auto loss = robust_loss_from_string(robust);
+  if (!loss) return usage_error(loss.error().message);
+  auto unit = mag_unit_factor(mag_unit);
+  if (!unit) return usage_error(unit.error().message);
+  auto init = initial_from(initial);
+  if (!init) return usage_error(init.error().message);
+  if (!format.empty())
+    if (auto r = registry.reader(format); !r) return usage_error(r.error().message);
+  if (!channels.empty()) {
+    auto c = parse_channel_map(channels);
+    if (!c) return usage_error(c.error().message);
+    jo.reader.channels = *c;
+  }
+  if (!decal_file.empty()) {
+    auto p = load_param_file(decal_file);
+    if (!p) return usage_error(p.error().message);
+    jo.decal_params = *p;
+  }
+  jo.decal_instance = decal_instance;
+  jo.reader.mag_to_gauss = *unit;
+  jo.reader.mat_variable = var;
+  jo.reader.assumed_period_s = period_s;
+  jo.reader.threads = jobs > 1 ? 1 : 0;
+  jo.format = format;
+  jo.gyro_file = gyro_file;
+  SolverOptions so;
+  so.robust = *loss;
+  so.robust_scale = robust_scale;
+  so.max_iterations = max_iter;
+  so.threads = jobs > 1 ? 1 : std::max(1u, std::thread::hardware_concurrency());
+  jo.accel.model = accel_model;
+  jo.accel.solver = solver;
+  jo.accel.gravity_mps2 = gravity;
+  jo.accel.initial = *init;
+  jo.accel.solver_options = so;
+  jo.accel.static_options.min_hold_s = min_hold_s;
+  jo.accel.static_options.window_s = window_s;
+  jo.mag.model = mag_model;
+  jo.mag.solver = solver;
+  jo.mag.initial = *init;
+  jo.mag.solver_options = so;
+  if (field_gauss != 0) jo.mag.field_gauss = field_gauss;
+  std::string why;
+  if (!jo.accel.is_valid(&why) || !jo.mag.is_valid(&why) || !jo.reader.is_valid(&why)) return usage_error(why);
+
+  // Output names must not collide.
+  std::vector<std::string> out_paths(inputs.size());
+  if (!out_dir.empty()) {
+    std::error_code ec;
+    fs::create_directories(out_dir, ec);
+    if (ec) return usage_error("--out " + out_dir + ": " + ec.message());
+    std::set<std::string> seen;
+    for (std::size_t i = 0; i < inputs.size(); ++i) {
+      out_paths[i] = (fs::path(out_dir) / (fs::path(inputs[i]).stem().string() + ".json")).string();
+      if (!seen.insert(out_paths[i]).second)
+        return usage_error("two inputs would both write " + out_paths[i] + "; rename one or run them separately");
+    }
+  } else if (!json_file.empty()) {
+    out_paths[0] = json_file;
+  }
+
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  std::vector<batch::JobResult> results(inputs.size());
+  std::vector<char> done(inputs.size(), 0);
+  std::atomic<std::size_t> next{0}, finished{0};
+  std::mutex out_mu;
+  std::size_t printed = 0;
+  bool any_failed = false;
+  auto flush_in_order = [&] {
+    // Print tables in input order as soon as the earlier ones are done.
+    while (printed < inputs.size() && done[printed]) {
+      const batch::JobResult& jr = results[printed];
+      if (tty && !quiet) std::cerr << "\r\033[K";
+      if (!jr.fatal.empty()) {
+        std::cout << inputs[printed] << ": FAILED: " << jr.fatal << "\n";
+      } else if (!quiet || !jr.ok()) {
+        std::cout << jr.text;
+      }
+      std::cout.flush();
+      ++printed;
+    }
+  };
+  auto worker = [&] {
+    for (;;) {
+      const std::size_t i = next++;
+      if (i >= inputs.size()) return;
+      if (!quiet) {
+        std::lock_guard<std::mutex> lk(out_mu);
+        if (tty) {
+          const std::size_t f = finished.load();
+          const int width = 30, filled = static_cast<int>(width * f / inputs.size());
+          std::cerr << fmt::format("\r\033[K[{}{}] {}/{} {}", std::string(filled, '#'), std::string(width - filled, '.'),
+                                   f, inputs.size(), inputs[i]);
+        } else {
+          std::cerr << fmt::format("imucal-batch: [{}/{}] {}\n", i + 1, inputs.size(), inputs[i]);
+        }
+        std::cerr.flush();
+      }
+      batch::JobResult jr = batch::run_job(registry, inputs[i], jo);
+      if (jr.fatal.empty() && !out_paths[i].empty()) {
+        auto w = write_file_atomic(out_paths[i], to_json(jr.result));
+        if (!w) jr.fatal = w.error().message;
+      }
+      std::lock_guard<std::mutex> lk(out_mu);
+      any_failed = any_failed || !jr.ok();
+      results[i] = std::move(jr);
+      done[i] = 1;
+      ++finished;
+      flush_in_order();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int k = 0; k < std::min<int>(jobs, static_cast<int>(inputs.size())); ++k) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
+  if (tty && !quiet) std::cerr << "\r\033[K";
+  if (!quiet) {
+    std::size_t ok = 0;
+    for (const auto& r : results) ok += r.ok() ? 1 : 0;
+    std::cerr << fmt::format("imucal-batch: {} of {} input{} calibrated\n", ok, inputs.size(), inputs.size() == 1 ? "" : "s");
+  }
+  return any_failed ? 1 : 0;
+}

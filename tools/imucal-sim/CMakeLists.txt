@@ -1,0 +1,6 @@
+# The simulator is a small library so that tests and benchmarks share it with the tool.
+add_library(imucal_sim STATIC simulate.cpp)
+target_include_directories(imucal_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(imucal_sim PUBLIC imucal_objects PRIVATE imucal_warnings)
+add_executable(imucal-sim main.cpp)
+target_link_libraries(imucal-sim PRIVATE imucal_sim imucal::imucal CLI11::CLI11 fmt::fmt imucal_warnings)

@@ -1,0 +1,67 @@
+// imucal-sim: writes a synthetic recording with known calibration errors as imucal CSV.
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include <cstdio>
+
+#include "simulate.hpp"
+
+using namespace imucal;
+
+int main(int argc, char** argv) {
+  CLI::App app{"imucal-sim: synthetic IMU recording (poses + tumble) with known truth, as CSV"};
+  std::string out, truth_out;
+  int poses = 10;
+  double rows = 0, tumble_s = 60, rate = 100, accel_noise = 0.02, mag_noise = 0.002;
+  unsigned seed = 1;
+  app.add_option("-o,--out", out, "CSV file to write")->required();
+  app.add_option("--poses", poses, "still poses: 10 = the course's, other n = spread over the sphere");
+  app.add_option("--tumble", tumble_s, "tumble duration after the poses, s");
+  app.add_option("--rows", rows, "make the recording this many rows long (extends the tumble)");
+  app.add_option("--rate", rate, "sample rate, Hz");
+  app.add_option("--accel-noise", accel_noise, "accelerometer noise, m/s^2 per axis");
+  app.add_option("--mag-noise", mag_noise, "magnetometer noise, gauss per axis");
+  app.add_option("--seed", seed, "random seed");
+  app.add_option("--truth", truth_out, "write the true calibration as JSON here");
+  CLI11_PARSE(app, argc, argv);
+  sim::RecordingOptions o;
+  o.rate_hz = rate;
+  o.tumble_s = tumble_s;
+  o.accel_noise = accel_noise;
+  o.mag_noise = mag_noise;
+  o.seed = seed;
+  const auto dirs = poses == 10 ? sim::course_directions() : sim::sphere_directions(poses);
+  if (rows > 0) {
+    const double pose_s = poses * o.hold_s + (poses - 1) * o.move_s;
+    o.tumble_s = std::max(0.0, rows / rate - pose_s);
+  }
+  const sim::Truth truth = sim::example_truth();
+  const std::vector<Sample> s = sim::simulate_recording(truth, dirs, o);
+  const std::size_t n = s.size() / 3;
+  std::string text = "t,ax,ay,az,gx,gy,gz,mx,my,mz\n";
+  text.reserve(n * 100);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 &a = s[i].value, &g = s[n + i].value, &m = s[2 * n + i].value;
+    fmt::format_to(std::back_inserter(text), "{:.6f},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g}\n",
+                   static_cast<double>(s[i].t_us) * 1e-6, a.x(), a.y(), a.z(), g.x(), g.y(), g.z(), m.x(), m.y(), m.z());
+  }
+  if (auto w = write_file_atomic(out, text); !w) {
+    std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());
+    return 1;
+  }
+  if (!truth_out.empty()) {
+    auto aff = [](const Affine& a) {
+      return fmt::format("{{\"M\": [[{},{},{}],[{},{},{}],[{},{},{}]], \"b\": [{},{},{}]}}", a.M(0, 0), a.M(0, 1),
+                         a.M(0, 2), a.M(1, 0), a.M(1, 1), a.M(1, 2), a.M(2, 0), a.M(2, 1), a.M(2, 2), a.b(0), a.b(1),
+                         a.b(2));
+    };
+    const std::string j = fmt::format("{{\"accel\": {}, \"mag\": {}, \"field_gauss\": {}}}\n", aff(truth.accel),
+                                      aff(truth.mag), o.field_world_gauss.norm());
+    if (auto w = write_file_atomic(truth_out, j); !w) {
+      std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());
+      return 1;
+    }
+  }
+  std::fprintf(stderr, "imucal-sim: wrote %zu rows to %s\n", n, out.c_str());
+  return 0;
+}
