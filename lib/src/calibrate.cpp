@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include "detail/algebraic_fit.hpp"
@@ -51,8 +52,9 @@ Residuals residual_stats(std::span<const Vec3> pts, const Affine& a, double targ
 
 // Initial native parameters for `model` on `pts`.
 std::vector<double> initial_guess(const SensorModel& model, std::span<const Vec3> pts,
-                                  double target, InitialGuess mode, bool course_solver,
-                                  double course_bias, std::vector<std::string>* notes) {
+                                  double target, double si_reference, InitialGuess mode,
+                                  bool course_solver, double course_bias,
+                                  std::vector<std::string>* notes) {
   const int np = model.num_params();
   if (mode == InitialGuess::kAuto) {
     // The course's p_init only makes sense for data already near the target units.
@@ -60,7 +62,9 @@ std::vector<double> initial_guess(const SensorModel& model, std::span<const Vec3
     for (const Vec3& x : pts) norms.push_back(x.norm());
     std::nth_element(norms.begin(), norms.begin() + static_cast<std::ptrdiff_t>(norms.size() / 2), norms.end());
     const double med = norms[norms.size() / 2];
-    const bool si_like = med > 0.5 * target && med < 2 * target;
+    // SI-like: the data's own magnitude is near what the sensor reads in SI units (the
+    // course starts from k = 1 even when its target is g = 1).
+    const bool si_like = med > 0.5 * si_reference && med < 2 * si_reference;
     mode = (course_solver && si_like) ? InitialGuess::kCourse : InitialGuess::kData;
   }
   if (mode == InitialGuess::kCourse) {
@@ -136,7 +140,9 @@ struct FitInput {
   InitialGuess initial = InitialGuess::kAuto;
   SolverOptions solver_options;
   double course_bias = 0.1;
+  double si_reference = 1;        // what |raw| is near for data in SI units
   bool check_orientations = false;
+  bool noise_bias_correction = false;  // E|y + n| = |y| + σ²/|y|: raise the target to match
 };
 
 struct FitOutput {
@@ -155,7 +161,8 @@ Expected<FitOutput> fit(const Registry& registry, const FitInput& in) {
   out.model = *model;
   const SensorModel& m = **model;
   const bool course = (*solver)->name() == "course_lm";
-  std::vector<double> p0 = initial_guess(m, in.points, in.target, in.initial, course, in.course_bias, &out.notes);
+  std::vector<double> p0 =
+      initial_guess(m, in.points, in.target, in.si_reference, in.initial, course, in.course_bias, &out.notes);
 
   if (in.check_orientations) {
     std::vector<Vec3> dirs;
@@ -202,6 +209,26 @@ Expected<FitOutput> fit(const Registry& registry, const FitInput& in) {
       out.summary = std::move(*s);
     }
     problem.initial = out.summary.params;
+  }
+  if (in.noise_bias_correction && !course) {
+    // Noisy vectors are longer on average: E|y + n| ≈ |y| + σ²/|y| for isotropic noise of σ
+    // per axis. Fitting |y + n| to t would shrink M by that much; fit to t + σ²/t instead.
+    const double s2 = out.summary.residual_sigma * out.summary.residual_sigma;
+    if (s2 > 0 && s2 / in.target > 1e-12 * in.target) {
+      problem.target = in.target + s2 / in.target;
+      auto s = (*solver)->solve(problem, in.solver_options);
+      if (!s) return s.error();
+      const int it = out.summary.iterations;
+      std::vector<double> h = out.summary.cost_history;
+      out.summary = std::move(*s);
+      out.summary.iterations += it;
+      h.insert(h.end(), out.summary.cost_history.begin() + 1, out.summary.cost_history.end());
+      out.summary.cost_history = h;
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "noise-bias correction: fitted to %.9g (target + sigma^2/target, sigma = %.3g)",
+                    problem.target, std::sqrt(s2));
+      out.notes.push_back(buf);
+    }
   }
   return out;
 }
@@ -278,6 +305,7 @@ Expected<SensorResult> calibrate_accel_points(const Registry& registry, std::vec
   in.initial = options.initial;
   in.solver_options = options.solver_options;
   in.course_bias = 0.1;
+  in.si_reference = kStandardGravity_mps2;
   in.check_orientations = true;
   auto f = fit(registry, in);
   if (!f) return f.error();
@@ -371,8 +399,17 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   in.initial = options.initial;
   in.solver_options = options.solver_options;
   in.course_bias = 0.01;
+  in.si_reference = in.target;
+  in.noise_bias_correction = true;
   auto f = fit(registry, in);
-  if (!f) return f.error();
+  if (!f) {
+    if (f.error().code == ErrorCode::kInsufficientData && f.error().message.find("rank-deficient") != std::string::npos) {
+      return make_error(ErrorCode::kInsufficientData,
+                        "magnetometer samples cover only part of the sphere, so the fit is not determined (" +
+                            f.error().message + "); tumble the board through all orientations");
+    }
+    return f.error();
+  }
   res.summary = f->summary;
   res.warnings.insert(res.warnings.end(), f->notes.begin(), f->notes.end());
   res.calibration = make_calibration(*f, SensorId{SensorKind::kMag, 0}, options.solver, options.raw_unit,

@@ -137,6 +137,42 @@ StaticDetection detect_static(std::span<const Sample> accel, std::span<const Sam
   }
   const double sin_drift = std::sin(options.max_drift_deg * M_PI / 180.0);
 
+  // Quarter-means drift check of one candidate hold.
+  auto drifts = [&](std::size_t a, std::size_t b) {
+    const std::size_t len = b - a + 1, qn = std::max<std::size_t>(1, len / 4);
+    Vec3 m1 = Vec3::Zero(), m4 = Vec3::Zero();
+    for (std::size_t q = 0; q < qn; ++q) {
+      m1 += accel[a + q].value;
+      m4 += accel[b - q].value;
+    }
+    m1 /= static_cast<double>(qn);
+    m4 /= static_cast<double>(qn);
+    const double noise = std::sqrt(2.0 * det.noise_floor / static_cast<double>(qn));
+    return (m4 - m1).norm() > std::max(6.0 * noise, half_range * sin_drift);
+  };
+  auto consider = [&](std::size_t a, std::size_t b) {
+    const double dur_s = static_cast<double>(accel[b].t_us - accel[a].t_us) * 1e-6;
+    if (dur_s < options.min_hold_s || b - a + 1 < 8) {
+      ++det.rejected_short;
+      return;
+    }
+    std::size_t moving = 0;
+    for (std::size_t q = a; q <= b; ++q) moving += gyro_moving[q] ? 1 : 0;
+    // Allow isolated gyro blips (a tap on the table); reject a run that turns.
+    if (moving * 10 > (b - a + 1)) {
+      ++det.rejected_gyro;
+      return;
+    }
+    if (drifts(a, b)) {
+      ++det.rejected_drift;
+      return;
+    }
+    det.intervals.push_back(StaticInterval{a, b, accel[a].t_us, accel[b].t_us});
+  };
+
+  // A low-variance run may hold a pose, then turn slowly, then hold another: cut it where
+  // the block means leave the segment's first block by more than the drift allowance.
+  const std::size_t block = std::max<std::size_t>(8, w / 4);
   std::size_t i = 0;
   while (i < n) {
     if (!still[i]) {
@@ -147,36 +183,24 @@ StaticDetection detect_static(std::span<const Sample> accel, std::span<const Sam
     while (k + 1 < n && still[k + 1]) ++k;
     const std::size_t a = i, b = k;
     i = k + 1;
-    const double dur_s = static_cast<double>(accel[b].t_us - accel[a].t_us) * 1e-6;
-    if (dur_s < options.min_hold_s || b - a + 1 < 8) {
-      ++det.rejected_short;
-      continue;
+    auto block_mean = [&](std::size_t from) {
+      Vec3 m = Vec3::Zero();
+      const std::size_t to = std::min(b, from + block - 1);
+      for (std::size_t q = from; q <= to; ++q) m += accel[q].value;
+      return Vec3(m / static_cast<double>(to - from + 1));
+    };
+    const double noise_block = std::sqrt(2.0 * det.noise_floor / static_cast<double>(block));
+    const double allowed = std::max(6.0 * noise_block, half_range * sin_drift);
+    std::size_t seg = a;
+    Vec3 ref = block_mean(a);
+    for (std::size_t q = a + block; q + block - 1 <= b; q += block) {
+      if ((block_mean(q) - ref).norm() > allowed) {
+        consider(seg, q - 1);
+        seg = q;
+        ref = block_mean(q);
+      }
     }
-    bool gyro_bad = false;
-    std::size_t moving = 0;
-    for (std::size_t q = a; q <= b; ++q) moving += gyro_moving[q] ? 1 : 0;
-    // Allow isolated gyro blips (a tap on the table); reject a run that turns.
-    gyro_bad = moving * 10 > (b - a + 1);
-    if (gyro_bad) {
-      ++det.rejected_gyro;
-      continue;
-    }
-    // Drift: means of the first and last quarter must agree within noise or the allowance.
-    const std::size_t len = b - a + 1, qn = len / 4;
-    Vec3 m1 = Vec3::Zero(), m4 = Vec3::Zero();
-    for (std::size_t q = 0; q < qn; ++q) {
-      m1 += accel[a + q].value;
-      m4 += accel[b - q].value;
-    }
-    m1 /= static_cast<double>(qn);
-    m4 /= static_cast<double>(qn);
-    const double noise = std::sqrt(2.0 * det.noise_floor / static_cast<double>(qn));
-    const double allowed = std::max(6.0 * noise, half_range * sin_drift);
-    if ((m4 - m1).norm() > allowed) {
-      ++det.rejected_drift;
-      continue;
-    }
-    det.intervals.push_back(StaticInterval{a, b, accel[a].t_us, accel[b].t_us});
+    consider(seg, b);
   }
   return det;
 }

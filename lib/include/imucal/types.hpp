@@ -3,6 +3,7 @@
 /// Basic value types shared by every stage: vectors, sensor identities and samples.
 
 #include <Eigen/Core>
+#include <Eigen/LU>  // Affine::invert, FirmwareCalibration::to_raw
 #include <cstdint>
 #include <optional>
 #include <string>

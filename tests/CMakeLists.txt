@@ -1,0 +1,30 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Tests read the real recordings beside the clone when they are there (and skip saying so
+# when not); nothing from ../shared is copied into the repository.
+set(IMUCAL_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "shared real data folder")
+
+function(imucal_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE imucal_testing imucal_sim GTest::gtest_main PkgConfig::MATIO
+                        nlohmann_json::nlohmann_json)
+  # Tests keep -Wall -Wextra but not the library's -Wconversion (index arithmetic everywhere).
+  target_compile_options(${name} PRIVATE -Wall -Wextra $<$<BOOL:${IMUCAL_WERROR}>:-Werror>)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    IMUCAL_SHARED_DATA="${IMUCAL_SHARED_DATA}"
+    IMUCAL_BATCH_EXE="$<TARGET_FILE:imucal-batch>"
+    IMUCAL_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
+imucal_test(contract_test contract/model_contract_test.cpp contract/solver_contract_test.cpp)
+imucal_test(recovery_test recovery/recovery_test.cpp recovery/efficiency_test.cpp)
+imucal_test(course_test course/course_test.cpp)
+imucal_test(unit_test unit/static_detector_test.cpp unit/firmware_params_test.cpp unit/readers_test.cpp
+            unit/algebraic_fit_test.cpp unit/orientation_test.cpp)
+imucal_test(real_data_test real/xsens_test.cpp)
+imucal_test(cli_test cli/cli_test.cpp)
+add_dependencies(cli_test imucal-batch)

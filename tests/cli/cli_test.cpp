@@ -1,0 +1,172 @@
+// imucal-batch as a user runs it: exit codes, messages naming file and position, no partial
+// or temporary output files.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+
+#include "imucal/imucal.hpp"
+#include "simulate.hpp"
+#include "support/test_util.hpp"
+
+namespace imucal {
+namespace {
+
+namespace fs = std::filesystem;
+const std::string kExe = IMUCAL_BATCH_EXE;
+
+std::string csv_of(const std::vector<Sample>& all, bool with_mag = true) {
+  const std::size_t n = all.size() / 3;
+  std::string s = with_mag ? "t,ax,ay,az,gx,gy,gz,mx,my,mz\n" : "t,ax,ay,az,gx,gy,gz\n";
+  char line[400];
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 &a = all[i].value, &g = all[n + i].value, &m = all[2 * n + i].value;
+    if (with_mag) {
+      std::snprintf(line, sizeof line, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", all[i].t_us * 1e-6, a.x(),
+                    a.y(), a.z(), g.x(), g.y(), g.z(), m.x(), m.y(), m.z());
+    } else {
+      std::snprintf(line, sizeof line, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", all[i].t_us * 1e-6, a.x(), a.y(), a.z(),
+                    g.x(), g.y(), g.z());
+    }
+    s += line;
+  }
+  return s;
+}
+
+std::string good_csv() {
+  static const std::string s = csv_of(sim::simulate_recording(sim::example_truth(), sim::course_directions(), {}));
+  return s;
+}
+
+int batch(const std::string& args, std::string* out) { return test::run(kExe + " " + args, out); }
+
+TEST(Cli, HelpVersionAndUsageErrors) {
+  std::string out;
+  EXPECT_EQ(batch("--help", &out), 0);
+  EXPECT_NE(out.find("Examples"), std::string::npos);
+  EXPECT_NE(out.find("--accel-model"), std::string::npos);
+  EXPECT_EQ(batch("--version", &out), 0);
+  EXPECT_NE(out.find(std::string(version())), std::string::npos);
+  EXPECT_EQ(batch("", &out), 2);
+  EXPECT_EQ(batch("--accel-model nope x.csv", &out), 2);
+  EXPECT_NE(out.find("known: diag_k, misalign, ellipsoid"), std::string::npos) << out;
+  EXPECT_EQ(batch("--json a.json x.csv y.csv", &out), 2);
+  EXPECT_EQ(batch("--bogus-flag x.csv", &out), 2);
+}
+
+TEST(Cli, CalibratesACsvAndWritesTheDocumentedJson) {
+  const std::string in = test::tmp_path("good.csv"), js = test::tmp_path("good.json");
+  test::write_text(in, good_csv());
+  std::string out;
+  ASSERT_EQ(batch("--json " + js + " " + in, &out), 0) << out;
+  EXPECT_NE(out.find("accel0: model diag_k"), std::string::npos) << out;
+  EXPECT_NE(out.find("mag0: model ellipsoid"), std::string::npos) << out;
+  const auto j = nlohmann::json::parse(test::read_text(js));
+  for (const char* k : {"imucal_version", "input", "format", "warnings", "calibrations"}) EXPECT_TRUE(j.contains(k)) << k;
+  ASSERT_EQ(j["calibrations"].size(), 2u);
+  for (const auto& c : j["calibrations"]) {
+    for (const char* k : {"sensor", "instance", "model", "solver", "M", "b", "params", "sigma", "target", "normalized",
+                          "residual", "iterations", "termination", "cost_history", "points"}) {
+      EXPECT_TRUE(c.contains(k)) << k;
+    }
+    EXPECT_EQ(c["M"].size(), 3u);
+    EXPECT_TRUE(c["residual"].contains("before") && c["residual"]["after"].contains("rms") && c["residual"].contains("n"));
+  }
+  const sim::Truth t = sim::example_truth();
+  const auto& mag = j["calibrations"][1];
+  EXPECT_EQ(mag["sensor"], "mag");
+  EXPECT_EQ(mag["normalized"], true);
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(mag["b"][a].get<double>(), t.mag.b(a), 2e-3);
+}
+
+TEST(Cli, EmptyMissingAndForeignFilesGetClearErrorsAndNoOutput) {
+  const std::string empty = test::tmp_path("empty.csv"), png = test::tmp_path("pic.csv"), js = test::tmp_path("none.json");
+  test::write_text(empty, "");
+  test::write_text(png, std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDR", 16));
+  fs::remove(js);
+  std::string out;
+  EXPECT_EQ(batch("--json " + js + " " + empty, &out), 1);
+  EXPECT_NE(out.find(empty + ": the file is empty"), std::string::npos) << out;
+  EXPECT_EQ(batch("--json " + js + " " + png, &out), 1);
+  EXPECT_NE(out.find("unrecognised format"), std::string::npos) << out;
+  EXPECT_EQ(batch("--json " + js + " /nonexistent/file.csv", &out), 1);
+  EXPECT_NE(out.find("/nonexistent/file.csv: cannot open"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(js));
+}
+
+TEST(Cli, TooFewOrientationsAndFrozenSensorsAreRefusedWithTheReason) {
+  std::vector<Vec3> four = {Vec3(0, 0, -1), Vec3(0, 0, 1), Vec3(1, 0, 0), Vec3(0, 1, 0)};
+  sim::RecordingOptions o;
+  o.tumble_s = 0;
+  const std::string few = test::tmp_path("few.csv");
+  test::write_text(few, csv_of(sim::simulate_recording(sim::example_truth(), four, o), false));
+  std::string out;
+  EXPECT_EQ(batch(few, &out), 1);
+  EXPECT_NE(out.find("diag_k needs >= 6 distinct orientations, got 4"), std::string::npos) << out;
+  const std::string frozen = test::tmp_path("frozen.csv");
+  std::string s = "t,ax,ay,az\n";
+  for (int i = 0; i < 500; ++i) s += std::to_string(i * 0.01) + ",0.1,0.2,-9.7\n";
+  test::write_text(frozen, s);
+  EXPECT_EQ(batch(frozen, &out), 1);
+  EXPECT_NE(out.find("frozen: all 500 readings are identical"), std::string::npos) << out;
+}
+
+TEST(Cli, MagnetometerCapIsRefused) {
+  // Samples only within 40 degrees of +z: a partial sphere.
+  std::mt19937_64 rng(4);
+  std::normal_distribution<double> n(0, 1);
+  std::string s = "t,mx,my,mz\n";
+  char line[200];
+  int k = 0;
+  while (k < 3000) {
+    const Vec3 u = Vec3(n(rng), n(rng), n(rng)).normalized();
+    if (u.z() < std::cos(40 * M_PI / 180)) continue;
+    const Vec3 m = 0.5 * u + Vec3(0.1, -0.05, 0.2) + 0.002 * Vec3(n(rng), n(rng), n(rng));
+    std::snprintf(line, sizeof line, "%.3f,%.9g,%.9g,%.9g\n", k * 0.01, m.x(), m.y(), m.z());
+    s += line;
+    ++k;
+  }
+  const std::string cap = test::tmp_path("cap.csv");
+  test::write_text(cap, s);
+  std::string out;
+  EXPECT_EQ(batch(cap, &out), 1);
+  EXPECT_NE(out.find("part of the sphere"), std::string::npos) << out;
+}
+
+TEST(Cli, BadRowsAreCountedInWarningsAndTheRestIsCalibrated) {
+  std::string csv = good_csv();
+  // Damage three rows and cut the last line short.
+  std::size_t pos = 0;
+  for (int i = 0; i < 200; ++i) pos = csv.find('\n', pos + 1);
+  const std::size_t e = csv.find(',', pos + 1);
+  csv.replace(e + 1, csv.find(',', e + 1) - e - 1, "nan");
+  csv.resize(csv.size() - 4);
+  const std::string in = test::tmp_path("damaged.csv"), js = test::tmp_path("damaged.json");
+  test::write_text(in, csv);
+  std::string out;
+  ASSERT_EQ(batch("--json " + js + " " + in, &out), 0) << out;
+  const auto j = nlohmann::json::parse(test::read_text(js));
+  std::string w;
+  for (const auto& x : j["warnings"]) w += x.get<std::string>() + "\n";
+  EXPECT_NE(w.find("line 201: ax = \"nan\""), std::string::npos) << w;
+  EXPECT_NE(w.find("does not end with a newline"), std::string::npos) << w;
+}
+
+TEST(Cli, ManyInputsOneFailsOthersStillWrittenNoTemporaries) {
+  const fs::path dir = test::tmp_path("outdir");
+  fs::remove_all(dir);
+  const std::string a = test::tmp_path("a.csv"), b = test::tmp_path("b.csv");
+  test::write_text(a, good_csv());
+  test::write_text(b, "t,ax,ay,az\n");
+  std::string out;
+  EXPECT_EQ(batch("--jobs 2 --out " + dir.string() + " " + a + " " + b, &out), 1) << out;
+  EXPECT_TRUE(fs::exists(dir / "a.json"));
+  EXPECT_TRUE(fs::exists(dir / "b.json"));  // the failure, explained, in JSON
+  const auto j = nlohmann::json::parse(test::read_text((dir / "b.json").string()));
+  EXPECT_EQ(j["calibrations"].size(), 0u);
+  EXPECT_GE(j["failures"].size(), 1u);
+  for (const auto& f : fs::directory_iterator(dir)) EXPECT_EQ(f.path().extension(), ".json") << f.path();
+}
+
+}  // namespace
+}  // namespace imucal
