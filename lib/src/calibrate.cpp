@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "detail/algebraic_fit.hpp"
+#include "detail/weighted_problem.hpp"
 #include "imucal/orientation.hpp"
 
 namespace imucal {
@@ -56,6 +57,13 @@ std::vector<double> initial_guess(const SensorModel& model, std::span<const Vec3
                                   bool course_solver, double course_bias,
                                   std::vector<std::string>* notes) {
   const int np = model.num_params();
+  // A strided subsample is plenty for a starting point (the solver uses every point).
+  std::vector<Vec3> sub;
+  if (pts.size() > 50000) {
+    const std::size_t stride = pts.size() / 50000 + 1;
+    for (std::size_t i = 0; i < pts.size(); i += stride) sub.push_back(pts[i]);
+    pts = sub;
+  }
   if (mode == InitialGuess::kAuto) {
     // The course's p_init only makes sense for data already near the target units.
     std::vector<double> norms;
@@ -212,21 +220,23 @@ Expected<FitOutput> fit(const Registry& registry, const FitInput& in) {
   }
   if (in.noise_bias_correction && !course) {
     // Noisy vectors are longer on average: E|y + n| ≈ |y| + σ²/|y| for isotropic noise of σ
-    // per axis. Fitting |y + n| to t would shrink M by that much; fit to t + σ²/t instead.
+    // per axis, so fitting |y + n| to t shrinks M by (1 + σ²/t²). The least-squares solution
+    // for target αt is α times the one for t (same b: the course's gravity-scaling property),
+    // so the correction is exact without a second solve.
     const double s2 = out.summary.residual_sigma * out.summary.residual_sigma;
-    if (s2 > 0 && s2 / in.target > 1e-12 * in.target) {
-      problem.target = in.target + s2 / in.target;
-      auto s = (*solver)->solve(problem, in.solver_options);
-      if (!s) return s.error();
-      const int it = out.summary.iterations;
-      std::vector<double> h = out.summary.cost_history;
-      out.summary = std::move(*s);
-      out.summary.iterations += it;
-      h.insert(h.end(), out.summary.cost_history.begin() + 1, out.summary.cost_history.end());
-      out.summary.cost_history = h;
-      char buf[160];
-      std::snprintf(buf, sizeof buf, "noise-bias correction: fitted to %.9g (target + sigma^2/target, sigma = %.3g)",
-                    problem.target, std::sqrt(s2));
+    const double alpha = 1 + s2 / (in.target * in.target);
+    if (s2 > 0 && alpha > 1 + 1e-15) {
+      Affine a = m.affine(out.summary.params.data());
+      a.M *= alpha;
+      problem.target = in.target * alpha;
+      out.summary.params = m.from_affine(a);
+      detail::RobustSpec none;
+      if (in.solver_options.robust != RobustLoss::kNone) none = detail::resolve_robust(problem, in.solver_options, out.summary.params.data());
+      if (auto fin = detail::finish_summary(problem, in.solver_options, none, &out.summary); !fin) return fin.error();
+      char buf[200];
+      std::snprintf(buf, sizeof buf,
+                    "noise-bias correction: M scaled by %.9g (|c| of noisy samples averages target + sigma^2/target, "
+                    "sigma = %.3g)", alpha, std::sqrt(s2));
       out.notes.push_back(buf);
     }
   }

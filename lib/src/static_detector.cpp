@@ -58,6 +58,17 @@ Windows window_stats(std::span<const Sample> s, std::size_t w) {
   return out;
 }
 
+// The noise floor: the k-th smallest window variance, k = min(5 % of windows, 3 s of
+// windows). Still time can be a tiny part of a long recording (10 holds in hours of tumble),
+// so a plain percentile would land in the motion.
+double floor_of(std::vector<double> v, std::size_t three_seconds) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  if (v.empty()) return INFINITY;
+  const std::size_t k = std::min(v.size() - 1, std::min(v.size() / 20, three_seconds));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
 double percentile(std::vector<double> v, double q) {
   v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
   if (v.empty()) return INFINITY;
@@ -87,7 +98,7 @@ StaticDetection detect_static(std::span<const Sample> accel, std::span<const Sam
                                : std::min<std::size_t>(n, 50);
   det.window_samples = w;
   const Windows aw = window_stats(accel, w);
-  det.noise_floor = percentile(aw.var, 0.05);
+  det.noise_floor = floor_of(aw.var, 3 * w);
   det.threshold = options.variance_factor * det.noise_floor;
   std::vector<char> still(n, 0);
   for (std::size_t i = 0; i < n; ++i) still[i] = aw.var[i] < det.threshold;
@@ -96,7 +107,7 @@ StaticDetection detect_static(std::span<const Sample> accel, std::span<const Sam
   std::vector<char> gyro_moving(n, 0);
   if (gyro.size() >= w) {
     const Windows gw = window_stats(gyro, w);
-    const double gfloor = percentile(gw.var, 0.05);
+    const double gfloor = floor_of(gw.var, 3 * w);
     std::vector<std::size_t> nearest(n);
     std::size_t j = 0;
     for (std::size_t i = 0; i < n; ++i) {

@@ -3,11 +3,42 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <chrono>
+#include <span>
 #include <map>
 
 namespace imucal::batch {
 
 namespace {
+
+// Keeps each sensor's samples in its own vector as they arrive (no copy, no regrouping).
+class StreamSink final : public SampleBuffer {
+ public:
+  using Key = std::pair<int, int>;
+  void on_sample(const Sample& s) override { stream(s.id).push_back(s); }
+  void on_samples(std::span<const Sample> v) override {
+    for (const Sample& s : v) stream(s.id).push_back(s);
+  }
+  std::map<Key, std::vector<Sample>>& streams() { return streams_; }
+  std::size_t count() const {
+    std::size_t n = 0;
+    for (const auto& [k, v] : streams_) n += v.size();
+    return n;
+  }
+
+ private:
+  std::vector<Sample>& stream(SensorId id) {
+    const Key k{static_cast<int>(id.kind), id.instance};
+    if (last_ == nullptr || k != last_key_) {
+      last_key_ = k;
+      last_ = &streams_[k];
+    }
+    return *last_;
+  }
+  std::map<Key, std::vector<Sample>> streams_;
+  Key last_key_{-1, -1};
+  std::vector<Sample>* last_ = nullptr;
+};
 
 std::string sensor_name(SensorId id) { return std::string(to_string(id.kind)) + std::to_string(id.instance); }
 
@@ -20,25 +51,42 @@ bool wanted(const JobOptions& o, SensorKind k) {
 
 JobResult run_job(const Registry& registry, const std::string& path, const JobOptions& options) {
   JobResult jr;
+  using Clock = std::chrono::steady_clock;
+  auto t0 = Clock::now();
+  std::vector<std::pair<std::string, double>> timings;
+  auto lap = [&](const std::string& what) {
+    const auto t = Clock::now();
+    timings.emplace_back(what, std::chrono::duration<double, std::milli>(t - t0).count());
+    t0 = t;
+  };
   InputResult& r = jr.result;
   r.imucal_version = std::string(version());
   r.input = path;
-  SampleBuffer buf;
+  StreamSink buf;
   ReaderOptions ro = options.reader;
   if (!ro.sensor && options.sensors.size() == 1) ro.sensor = options.sensors[0];
+  if (!options.sensors.empty()) {
+    // Decode only what is asked for (the gyro helps hold detection, so it comes with accel).
+    ro.sensors = 0;
+    for (SensorKind k : options.sensors) {
+      ro.sensors |= 1u << static_cast<unsigned>(k);
+      if (k == SensorKind::kAccel) ro.sensors |= 1u << static_cast<unsigned>(SensorKind::kGyro);
+    }
+  }
   auto fmt_name = read_file(registry, path, buf, ro, options.format);
   if (!fmt_name) {
     jr.fatal = fmt_name.error().message;
     return jr;
   }
   r.format = *fmt_name;
+  lap("read " + std::to_string(buf.count()) + " samples");
   for (const auto& w : buf.warnings()) r.warnings.push_back(w);
   if (buf.warning_count() > buf.warnings().size()) {
     r.warnings.push_back(fmt::format("... and {} more problems of the same kinds", buf.warning_count() - buf.warnings().size()));
   }
   if (!buf.fatal().empty()) {
     // Data before the damage is still used, but say where it stopped.
-    if (buf.samples().empty() && buf.features().empty()) {
+    if (buf.count() == 0 && buf.features().empty()) {
       jr.fatal = path + ": " + buf.fatal();
       return jr;
     }
@@ -63,8 +111,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   }
 
   // Which sensors are there.
-  std::map<std::pair<int, int>, std::vector<Sample>> by_id;
-  for (const Sample& s : buf.samples()) by_id[{static_cast<int>(s.id.kind), s.id.instance}].push_back(s);
+  std::map<std::pair<int, int>, std::vector<Sample>>& by_id = buf.streams();
   if (!gyro_extra.empty()) by_id[{static_cast<int>(SensorKind::kGyro), 0}] = gyro_extra;
   std::map<int, std::vector<GivenFeature>> given;
   for (const GivenFeature& g : buf.features()) given[g.id.instance].push_back(g);
@@ -115,6 +162,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
       } else {
         r.failures.push_back({id, res.error()});
       }
+      lap("calibrate " + sensor_name(id));
     }
   }
   if (wanted(options, SensorKind::kMag)) {
@@ -128,6 +176,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
       } else {
         r.failures.push_back({id, res.error()});
       }
+      lap("calibrate " + sensor_name(id));
     }
   }
   if (r.calibrations.empty() && r.failures.empty()) {
@@ -153,6 +202,9 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     if (show < r.warnings.size()) t += fmt::format("    ... {} more (-v shows all; all are in the JSON)\n", r.warnings.size() - show);
   }
   if (options.verbose) {
+    t += "  time:";
+    for (const auto& [what, ms] : timings) t += fmt::format(" {} {:.1f} ms;", what, ms);
+    t += "\n";
     for (const SensorResult& s : r.calibrations) {
       t += fmt::format("  {} solver: {}\n", sensor_name(s.calibration.sensor), s.summary.brief());
       for (const PointReport& p : s.points) {

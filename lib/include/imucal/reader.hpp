@@ -32,6 +32,9 @@ struct ReaderOptions {
   std::string mat_variable;
   /// Sample period assumed where the source has no time base, s (PSP V01: 0 = record index).
   double assumed_period_s = 0.0;
+  /// Sensors wanted, bit per SensorKind (1 accel, 2 gyro, 4 mag); readers may skip decoding
+  /// the others. Default: all.
+  unsigned sensors = 7;
   /// Threads a reader may use to parse one large chunk (CSV); 0 = hardware concurrency.
   unsigned threads = 0;
   IMUCAL_EXPORT bool is_valid(std::string* why) const;

@@ -3,6 +3,7 @@
 /// The push interface every reader writes into, and SampleBuffer, the sink that keeps it all.
 
 #include <map>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -30,6 +31,11 @@ class IMUCAL_EXPORT SampleSink {
   virtual void on_format(std::string_view format) { (void)format; }
   /// One decoded sample, in the units of SensorKind (or raw counts where the source has them).
   virtual void on_sample(const Sample& sample) { (void)sample; }
+  /// Many samples at once, in source order (readers that decode in bulk); defaults to
+  /// on_sample() for each.
+  virtual void on_samples(std::span<const Sample> samples) {
+    for (const Sample& s : samples) on_sample(s);
+  }
   /// One averaged feature point given by the source.
   virtual void on_feature(const GivenFeature& feature) { (void)feature; }
   /// A parameter found in the source (firmware parameter or metadata).
@@ -44,6 +50,7 @@ class IMUCAL_EXPORT SampleBuffer : public SampleSink {
  public:
   void on_format(std::string_view format) override { format_ = std::string(format); }
   void on_sample(const Sample& sample) override { samples_.push_back(sample); }
+  void on_samples(std::span<const Sample> s) override { samples_.insert(samples_.end(), s.begin(), s.end()); }
   void on_feature(const GivenFeature& feature) override { features_.push_back(feature); }
   void on_param(std::string_view name, double value) override { params_[std::string(name)] = value; }
   void on_error(std::string_view message, bool recoverable) override;

@@ -16,7 +16,7 @@ struct StaticOptions {
   double window_s = 1.0;        ///< sliding-window length for the variance test, s
   double min_hold_s = 1.0;      ///< shortest hold that becomes a feature point, s
   /// A window is still when its accelerometer variance is below this many times the noise
-  /// floor (the 5th percentile of window variances over the recording).
+  /// floor (the k-th smallest window variance, k = min(5 % of windows, 3 s worth)).
   double variance_factor = 6.0;
   /// Largest rotation allowed across one hold (angle between the means of its first and last
   /// quarter), degrees; guards against slow tumbles that have a low variance.

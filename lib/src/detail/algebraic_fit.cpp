@@ -69,24 +69,37 @@ Expected<Affine> fit_quadric(std::span<const Vec3> points, QuadricFamily family,
                           std::to_string(points.size()));
   }
   // Centre and scale so that the design matrix is well conditioned whatever the units
-  // (raw counts near 33000 as well as gauss).
+  // (raw counts near 33000 as well as gauss); a strided subsample gives both well enough.
+  const std::size_t stride = points.size() / 20000 + 1;
   Vec3 mean = Vec3::Zero();
-  for (const Vec3& p : points) mean += p;
-  mean /= static_cast<double>(points.size());
+  std::size_t ns = 0;
+  for (std::size_t i = 0; i < points.size(); i += stride, ++ns) mean += points[i];
+  mean /= static_cast<double>(ns);
   double ms = 0;
-  for (const Vec3& p : points) ms += (p - mean).squaredNorm();
-  const double scale = std::sqrt(ms / static_cast<double>(points.size()));
+  for (std::size_t i = 0; i < points.size(); i += stride) ms += (points[i] - mean).squaredNorm();
+  const double scale = std::sqrt(ms / static_cast<double>(ns));
   if (!(scale > 0) || !std::isfinite(scale)) {
     return make_error(ErrorCode::kInsufficientData, "all points are identical (a frozen sensor?)");
   }
-  Eigen::Matrix<double, kMaxTerms, kMaxTerms> S = Eigen::Matrix<double, kMaxTerms, kMaxTerms>::Zero();
+  // Scatter matrix of the design rows: upper triangle, by hand (a 10×10 rank update per
+  // point through Eigen's generic path costs several times more).
+  double up[55] = {};
   Row row;
   int n_terms = 0;
+  const double inv = 1.0 / scale;
   for (const Vec3& p : points) {
-    n_terms = design_row((p - mean) / scale, family, &row);
-    S.selfadjointView<Eigen::Lower>().rankUpdate(row);
+    n_terms = design_row((p - mean) * inv, family, &row);
+    int idx = 0;
+    for (int r = 0; r < n_terms; ++r)
+      for (int c = r; c < n_terms; ++c) up[idx++] += row(r) * row(c);
   }
-  Eigen::MatrixXd Sn = S.topLeftCorner(n_terms, n_terms).selfadjointView<Eigen::Lower>();
+  Eigen::Matrix<double, kMaxTerms, kMaxTerms> S = Eigen::Matrix<double, kMaxTerms, kMaxTerms>::Zero();
+  {
+    int idx = 0;
+    for (int r = 0; r < n_terms; ++r)
+      for (int c = r; c < n_terms; ++c) S(c, r) = S(r, c) = up[idx++];
+  }
+  Eigen::MatrixXd Sn = S.topLeftCorner(n_terms, n_terms);
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Sn);
   if (es.info() != Eigen::Success) {
     return make_error(ErrorCode::kNoConvergence, "algebraic fit: eigen decomposition failed");

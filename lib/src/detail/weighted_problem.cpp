@@ -73,35 +73,105 @@ Normal evaluate_normal(const MagnitudeProblem& problem, const double* p, const R
   const int np = problem.model->num_params();
   AffineJacobian jac;
   const Affine a = problem.model->affine_jacobian(p, &jac);
+  // Every model is affine, so work in the 12 affine coordinates a = (vec M row-major, b):
+  // ∂r/∂a = w·[u ⊗ (x+b); Mᵀu] with u = M(x+b)/n. Both halves are linear in
+  // z = [(x+b)⊗(x+b) (6 distinct products); x+b] / n, so ∂r/∂a = w·L·z for a 12×9 L fixed
+  // per evaluation. Per point that is a 9×9 symmetric update (45 products) whatever the
+  // model; then H = Aᵀ L (Σ ρ' w² z zᵀ) Lᵀ A and g = Aᵀ L Σ ρ' w r z, with A = ∂a/∂p.
+  using Vec9 = Eigen::Matrix<double, 9, 1>;
+  using Mat9 = Eigen::Matrix<double, 9, 9>;
+  struct Part {
+    double cost = 0, chi2 = 0, irls_ss = 0;
+    double Z[45] = {};  // upper triangle of Σ ρ' w² z zᵀ, row by row
+    double gamma[9] = {};
+  };
   const unsigned nt = std::max(1u, threads);
-  std::vector<Normal> part(nt);
-  for (auto& q : part) {
-    q.g = Eigen::VectorXd::Zero(np);
-    q.H = Eigen::MatrixXd::Zero(np, np);
-  }
-  parallel_chunks(problem.points.size(), nt, [&](unsigned t, std::size_t lo, std::size_t hi) {
-    Normal& q = part[t];
-    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 16, 1> row(np);
-    double r = 0;
+  std::vector<Part> part(nt);
+  const Mat3 M = a.M;
+  const Vec3 b = a.b;
+  const double t = problem.target;
+  const bool plain = robust.loss == RobustLoss::kNone;
+  parallel_chunks(problem.points.size(), nt, [&](unsigned th, std::size_t lo, std::size_t hi) {
+    Part q;
+    double z[9];
     for (std::size_t i = lo; i < hi; ++i) {
-      residual_row(a, jac, problem.points[i], problem.target, weight_of(problem, i), &r,
-                   with_derivatives ? row.data() : nullptr);
-      const double s = r * r;
-      q.cost += robust_rho(robust, s);
-      if (with_derivatives) {
-        const double rw = robust_weight(robust, s);
-        q.g.noalias() += (rw * r) * row;
-        q.H.selfadjointView<Eigen::Lower>().rankUpdate(row, rw);
+      const Vec3 xb = problem.points[i] + b;
+      const Vec3 y = M * xb;
+      const double n = y.norm();
+      const double w = weight_of(problem, i);
+      const double r = w * (n - t);
+      const double sq = r * r;
+      const double rw = plain ? 1.0 : robust_weight(robust, sq);
+      q.cost += plain ? sq : robust_rho(robust, sq);
+      q.chi2 += sq;
+      q.irls_ss += rw * sq;
+      if (!with_derivatives || !(n > 0)) continue;
+      const double f = w / n;
+      z[0] = f * xb.x() * xb.x();
+      z[1] = f * xb.x() * xb.y();
+      z[2] = f * xb.x() * xb.z();
+      z[3] = f * xb.y() * xb.y();
+      z[4] = f * xb.y() * xb.z();
+      z[5] = f * xb.z() * xb.z();
+      z[6] = f * xb.x();
+      z[7] = f * xb.y();
+      z[8] = f * xb.z();
+      int idx = 0;
+      for (int r1 = 0; r1 < 9; ++r1) {
+        const double zr = rw * z[r1];
+        for (int c = r1; c < 9; ++c) q.Z[idx++] += zr * z[c];
+      }
+      const double rr = rw * r;
+      for (int k = 0; k < 9; ++k) q.gamma[k] += rr * z[k];
+    }
+    part[th] = q;
+  });
+  struct Sum {
+    double cost = 0, chi2 = 0, irls_ss = 0;
+    Mat9 Z = Mat9::Zero();
+    Vec9 gamma = Vec9::Zero();
+  } sum;
+  for (const Part& q : part) {
+    sum.cost += q.cost;
+    sum.chi2 += q.chi2;
+    sum.irls_ss += q.irls_ss;
+    int idx = 0;
+    for (int r1 = 0; r1 < 9; ++r1) {
+      for (int c = r1; c < 9; ++c) {
+        sum.Z(r1, c) += q.Z[idx];
+        if (c != r1) sum.Z(c, r1) += q.Z[idx];
+        ++idx;
+      }
+      sum.gamma(r1) += q.gamma[r1];
+    }
+  }
+  Normal out;
+  out.cost = sum.cost;
+  out.chi2 = sum.chi2;
+  out.irls_ss = sum.irls_ss;
+  if (with_derivatives) {
+    // L maps z to ∂r/∂a (see above); pair index of (k, j), k ≤ j, in z.
+    static constexpr int kPair[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
+    Eigen::Matrix<double, 12, 9> L = Eigen::Matrix<double, 12, 9>::Zero();
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        for (int k = 0; k < 3; ++k) L(3 * i + j, kPair[k][j]) += M(i, k);
+    L.block<3, 3>(9, 6) = M.transpose() * M;
+    Eigen::MatrixXd A(12, np);
+    for (int k = 0; k < np; ++k) {
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) A(3 * r + c, k) = jac.dM[k](r, c);
+        A(9 + r, k) = jac.db[k](r);
       }
     }
-  });
-  Normal out = std::move(part[0]);
-  for (unsigned t = 1; t < nt; ++t) {
-    out.cost += part[t].cost;
-    out.g += part[t].g;
-    out.H += part[t].H;
+    const Eigen::MatrixXd LA = L.transpose() * A;  // 9 × np
+    out.H = LA.transpose() * sum.Z * LA;
+    out.H = 0.5 * (out.H + out.H.transpose());
+    out.g = LA.transpose() * sum.gamma;
+  } else {
+    out.H = Eigen::MatrixXd::Zero(np, np);
+    out.g = Eigen::VectorXd::Zero(np);
   }
-  out.H = out.H.selfadjointView<Eigen::Lower>();
   out.finite = std::isfinite(out.cost) && out.g.allFinite() && out.H.allFinite();
   return out;
 }
@@ -199,20 +269,11 @@ Expected<void> finish_summary(const MagnitudeProblem& problem, const SolverOptio
   double sigma2 = 1.0;
   if (!problem.weights_absolute) {
     // Robust: the weighted sum of squares of the inliers stands for the noise level.
-    double ss = 0;
-    const std::vector<double> r = magnitude_residuals(problem, s->params.data());
-    for (std::size_t i = 0; i < r.size(); ++i) {
-      const double wr = r[i] * weight_of(problem, i);
-      ss += robust_weight(robust, wr * wr) * wr * wr;
-    }
-    sigma2 = ss / std::max(1.0, dof);
-  }
-  if (problem.weights_absolute) {
+    sigma2 = nrm.irls_ss / std::max(1.0, dof);
+  } else {
     // Known noise, but a model that does not explain the data (χ²/dof far above 1, e.g.
     // unmodelled cross-axis terms or correlated noise) must not report optimistic σ.
-    const std::vector<double> r = magnitude_residuals(problem, s->params.data());
-    double chi2 = 0;
-    for (std::size_t i = 0; i < r.size(); ++i) chi2 += std::pow(r[i] * weight_of(problem, i), 2);
+    const double chi2 = nrm.chi2;
     const double k = std::max(1.0, dof);
     // Wilson–Hilferty 99.9 % quantile of χ²(k).
     const double q999 = k * std::pow(1 - 2 / (9 * k) + 3.09 * std::sqrt(2 / (9 * k)), 3);

@@ -27,6 +27,8 @@ RobustSpec resolve_robust(const MagnitudeProblem& problem, const SolverOptions& 
 /// matrix H = Σ ρ' w² ∂r/∂pᵀ ∂r/∂p at p.
 struct Normal {
   double cost = 0;
+  double chi2 = 0;         ///< Σ (w r)², without the loss
+  double irls_ss = 0;      ///< Σ ρ'·(w r)², the inliers' weighted sum of squares
   Eigen::VectorXd g;
   Eigen::MatrixXd H;
   bool finite = true;

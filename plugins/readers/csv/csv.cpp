@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <span>
 #include <cstring>
 #include <thread>
 
@@ -49,7 +50,13 @@ struct ParsedRow {
 };
 
 struct ChunkOut {
-  std::vector<ParsedRow> rows;
+  std::int64_t lines = 0;  // lines in the chunk
+  std::int64_t rows = 0;   // rows that gave at least one reading
+  // Readings in row order; their line within the chunk. Without a t column, t_us holds the
+  // row's ordinal in the chunk until emit() numbers it.
+  std::vector<Sample> samples;
+  std::vector<std::int32_t> sample_line;
+  std::int64_t line_base = 0;
   std::vector<std::pair<std::int64_t, std::string>> problems;  // (line, message)
 };
 
@@ -127,6 +134,11 @@ class CsvReader final : public Reader {
       if (map_[0] == kNoColumn) {
         sink_.on_error("no t column: samples are numbered at an assumed 100 Hz", true);
       }
+      wanted_.assign(static_cast<std::size_t>(n_cols_), false);
+      if (map_[0] != kNoColumn) wanted_[map_[0]] = true;
+      for (int g = 0; g < 3; ++g)
+        if (map_[1 + 3 * g] != kNoColumn && (opt_.sensors & (1u << g)))
+          for (int a = 0; a < 3; ++a) wanted_[map_[1 + 3 * g + a]] = true;
       header_done_ = true;
       if (nl == std::string_view::npos) return;
       text.remove_prefix(nl + 1);
@@ -145,15 +157,9 @@ class CsvReader final : public Reader {
       start = cut + 1;
     }
     parts.push_back(text.substr(start));
-    std::vector<std::int64_t> first_line(parts.size());
-    std::int64_t ln = line_;
-    for (std::size_t k = 0; k < parts.size(); ++k) {
-      first_line[k] = ln + 1;
-      ln += static_cast<std::int64_t>(std::count(parts[k].begin(), parts[k].end(), '\n'));
-    }
-    if (last_unterminated) ++ln;
     std::vector<ChunkOut> outs(parts.size());
-    auto work = [&](std::size_t k) { parse_chunk(parts[k], first_line[k], last_unterminated && k + 1 == parts.size(), &outs[k]); };
+    // Each worker numbers its lines from 1 and counts them; the offsets are fixed up after.
+    auto work = [&](std::size_t k) { parse_chunk(parts[k], 1, last_unterminated && k + 1 == parts.size(), &outs[k]); };
     if (parts.size() == 1) {
       work(0);
     } else {
@@ -161,12 +167,91 @@ class CsvReader final : public Reader {
       for (std::size_t k = 0; k < parts.size(); ++k) pool.emplace_back(work, k);
       for (auto& t : pool) t.join();
     }
+    std::int64_t ln = line_;
+    for (ChunkOut& o : outs) {
+      o.line_base = ln;
+      for (auto& pr : o.problems) pr.first += ln;
+      std::sort(o.problems.begin(), o.problems.end(),
+                [](const auto& a, const auto& b) { return a.first < b.first; });
+      ln += o.lines;
+    }
     line_ = ln;
     for (ChunkOut& o : outs) emit(o);
   }
 
+  // The common case: every field a plain finite number. Anything else (empty fields, text,
+  // NaN, a wrong count) returns false and takes the careful path that explains it.
+  bool fast_row(std::string_view row, std::int64_t line, ChunkOut* out) const {
+    double v[64];
+    const char* p = row.data();
+    const char* end = p + row.size();
+    int nf = 0;
+    while (true) {
+      if (nf >= 64 || nf >= n_cols_) return false;
+      if (!wanted_[nf]) {
+        // A column nobody asked for: skip to its end without decoding it.
+        const void* c = std::memchr(p, ',', static_cast<std::size_t>(end - p));
+        ++nf;
+        if (c == nullptr) {
+          p = end;
+          break;
+        }
+        p = static_cast<const char*>(c) + 1;
+        continue;
+      }
+      while (p < end && *p == ' ') ++p;
+      if (p < end && *p == '+') ++p;
+      const auto [q, ec] = std::from_chars(p, end, v[nf]);
+      if (ec != std::errc() || q == p || !std::isfinite(v[nf])) return false;
+      p = q;
+      while (p < end && *p == ' ') ++p;
+      ++nf;
+      if (p == end) break;
+      if (*p != ',') return false;
+      ++p;
+    }
+    if (nf != n_cols_) return false;
+    ParsedRow r;
+    r.line = line;
+    if (map_[0] != kNoColumn) {
+      r.t = v[map_[0]];
+      r.has_t = true;
+    }
+    for (int g = 0; g < 3; ++g) {
+      if (map_[1 + 3 * g] == kNoColumn || !(opt_.sensors & (1u << g))) continue;
+      r.v[g] = Vec3(v[map_[1 + 3 * g]], v[map_[2 + 3 * g]], v[map_[3 + 3 * g]]);
+      r.groups |= static_cast<std::uint8_t>(1u << g);
+    }
+    push_row(r, out);
+    return true;
+  }
+
+  // Converts a parsed row into samples (worker side).
+  void push_row(const ParsedRow& r, ChunkOut* out) const {
+    std::int64_t t_us = out->rows;
+    if (r.has_t) {
+      long long us = 0;
+      if (!detail::seconds_to_us(r.t, &us)) {
+        out->problems.emplace_back(r.line, "time out of range; row dropped");
+        return;
+      }
+      t_us = us;
+    }
+    ++out->rows;
+    for (int g = 0; g < 3; ++g) {
+      if (!(r.groups & (1u << g))) continue;
+      Sample smp;
+      smp.t_us = t_us;
+      smp.id = SensorId{static_cast<SensorKind>(g), 0};
+      smp.value = g == 2 ? Vec3(r.v[g] * opt_.mag_to_gauss) : r.v[g];
+      out->samples.push_back(smp);
+      out->sample_line.push_back(static_cast<std::int32_t>(r.line));
+    }
+  }
+
   void parse_chunk(std::string_view text, std::int64_t line, bool last_unterminated, ChunkOut* out) const {
-    out->rows.reserve(text.size() / 60 + 1);
+    out->samples.reserve(text.size() / 30 + 1);
+    out->sample_line.reserve(text.size() / 30 + 1);
     std::array<std::string_view, 64> fields{};
     std::size_t pos = 0;
     while (pos < text.size()) {
@@ -176,7 +261,9 @@ class CsvReader final : public Reader {
       std::string_view row = text.substr(pos, nl - pos);
       pos = nl + 1;
       const std::int64_t this_line = line++;
+      ++out->lines;
       if (!row.empty() && row.back() == '\r') row.remove_suffix(1);
+      if (fast_row(row, this_line, out)) continue;
       if (detail::trim(row).empty()) continue;
       int nf = 0;
       std::size_t fp = 0;
@@ -204,7 +291,7 @@ class CsvReader final : public Reader {
       }
       for (int g = 0; g < 3; ++g) {
         const int c0 = map_[1 + 3 * g];
-        if (c0 == kNoColumn) continue;
+        if (c0 == kNoColumn || !(opt_.sensors & (1u << g))) continue;
         int empty = 0;
         bool ok = true;
         std::string bad;
@@ -232,48 +319,39 @@ class CsvReader final : public Reader {
         }
         r.groups |= static_cast<std::uint8_t>(1u << g);
       }
-      if (r.groups != 0) out->rows.push_back(r);
+      if (r.groups != 0) push_row(r, out);
     }
   }
 
+  // Sequential: time order per sensor across chunks, then the samples go out in one batch.
   void emit(ChunkOut& o) {
     auto pit = o.problems.begin();
-    for (const ParsedRow& r : o.rows) {
-      while (pit != o.problems.end() && pit->first < r.line) {
+    std::size_t keep = 0;
+    const bool numbered = map_[0] == kNoColumn;
+    for (std::size_t i = 0; i < o.samples.size(); ++i) {
+      Sample s = o.samples[i];
+      const std::int64_t line = o.line_base + o.sample_line[i];
+      while (pit != o.problems.end() && pit->first < line) {
         report(pit->first, pit->second);
         ++pit;
       }
-      std::int64_t t_us = 0;
-      if (r.has_t) {
-        long long us = 0;
-        if (!detail::seconds_to_us(r.t, &us)) {
-          report(r.line, "time out of range; row dropped");
-          continue;
-        }
-        t_us = us;
-      } else {
-        t_us = index_ * 10000;  // assumed 100 Hz
+      if (numbered) s.t_us = (index_ + s.t_us) * 10000;  // assumed 100 Hz
+      const int g = static_cast<int>(s.id.kind);
+      if (have_last_[g] && s.t_us <= last_t_[g]) {
+        report(line, std::string(to_string(s.id.kind)) + " time " +
+                         (s.t_us == last_t_[g] ? "repeats" : "goes backwards") + " (" + std::to_string(s.t_us) +
+                         " us after " + std::to_string(last_t_[g]) + " us); reading dropped");
+        continue;
       }
-      ++index_;
-      for (int g = 0; g < 3; ++g) {
-        if (!(r.groups & (1u << g))) continue;
-        if (have_last_[g] && t_us <= last_t_[g]) {
-          report(r.line, std::string(to_string(static_cast<SensorKind>(g))) + " time " +
-                             (t_us == last_t_[g] ? "repeats" : "goes backwards") + " (" +
-                             std::to_string(t_us) + " us after " + std::to_string(last_t_[g]) +
-                             " us); reading dropped");
-          continue;
-        }
-        have_last_[g] = true;
-        last_t_[g] = t_us;
-        Sample s;
-        s.t_us = t_us;
-        s.id = SensorId{static_cast<SensorKind>(g), 0};
-        s.value = g == 2 ? Vec3(r.v[g] * opt_.mag_to_gauss) : r.v[g];
-        sink_.on_sample(s);
-      }
+      have_last_[g] = true;
+      last_t_[g] = s.t_us;
+      o.samples[keep++] = s;
     }
+    index_ += o.rows;
+    sink_.on_samples(std::span<const Sample>(o.samples.data(), keep));
     for (; pit != o.problems.end(); ++pit) report(pit->first, pit->second);
+    o.samples = {};
+    o.sample_line = {};
   }
 
   void report(std::int64_t line, const std::string& msg) {
@@ -286,6 +364,7 @@ class CsvReader final : public Reader {
   bool header_done_ = false;
   bool failed_ = false;
   ColumnMap map_{};
+  std::vector<bool> wanted_;
   int n_cols_ = 0;
   std::int64_t line_ = 0;
   std::int64_t index_ = 0;
