@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "detail/algebraic_fit.hpp"
+#include "detail/parallel.hpp"
 #include "detail/weighted_problem.hpp"
 #include "imucal/orientation.hpp"
 
@@ -38,14 +39,23 @@ bool MagTaskOptions::is_valid(std::string* why) const {
 
 namespace {
 
-Residuals residual_stats(std::span<const Vec3> pts, const Affine& a, double target) {
+Residuals residual_stats(std::span<const Vec3> pts, const Affine& a, double target, unsigned threads = 1) {
+  struct Part {
+    double ss = 0, mx = 0;
+  };
+  std::vector<Part> part(std::max(1u, threads));
+  detail::parallel_chunks(pts.size(), std::max(1u, threads), [&](unsigned t, std::size_t lo, std::size_t hi) {
+    Part q;
+    for (std::size_t i = lo; i < hi; ++i) {
+      const double e = a.apply(pts[i]).norm() - target;
+      q.ss += e * e;
+      q.mx = std::max(q.mx, std::abs(e));
+    }
+    part[t] = q;
+  });
   Residuals r;
   double ss = 0;
-  for (const Vec3& x : pts) {
-    const double e = a.apply(x).norm() - target;
-    ss += e * e;
-    r.max = std::max(r.max, std::abs(e));
-  }
+  for (const Part& q : part) ss += q.ss, r.max = std::max(r.max, q.mx);
   r.n = pts.size();
   r.rms = pts.empty() ? 0 : std::sqrt(ss / static_cast<double>(pts.size()));
   return r;
@@ -124,24 +134,31 @@ std::vector<double> absolute_weights(const SensorModel& model, const double* p,
 
 // Relative weights for isotropic raw noise: σ_i ∝ |Mᵀu_i|.
 std::vector<double> relative_weights(const SensorModel& model, const double* p,
-                                     std::span<const Vec3> pts) {
+                                     std::span<const Vec3> pts, unsigned threads) {
   const Affine a = model.affine(p);
+  const Mat3 Mt = a.M.transpose();
   std::vector<double> w(pts.size());
+  std::vector<double> sums(std::max(1u, threads), 0.0);
+  detail::parallel_chunks(pts.size(), std::max(1u, threads), [&](unsigned t, std::size_t lo, std::size_t hi) {
+    double sum = 0;
+    for (std::size_t i = lo; i < hi; ++i) {
+      const Vec3 y = a.apply(pts[i]);
+      const double n = y.norm();
+      w[i] = n > 0 ? n / (Mt * y).norm() : 1.0;
+      sum += w[i];
+    }
+    sums[t] = sum;
+  });
   double sum = 0;
-  for (std::size_t i = 0; i < pts.size(); ++i) {
-    const Vec3 y = a.apply(pts[i]);
-    const double n = y.norm();
-    w[i] = n > 0 ? 1.0 / (a.M.transpose() * (y / n)).norm() : 1.0;
-    sum += w[i];
-  }
-  const double mean = sum / static_cast<double>(std::max<std::size_t>(1, pts.size()));
-  for (double& x : w) x /= mean;  // scale-free: keep cost in target units
+  for (double x : sums) sum += x;
+  const double inv_mean = static_cast<double>(std::max<std::size_t>(1, pts.size())) / sum;
+  for (double& x : w) x *= inv_mean;  // scale-free: keep cost in target units
   return w;
 }
 
 struct FitInput {
   std::string model, solver;
-  std::vector<Vec3> points;
+  std::span<const Vec3> points;
   std::vector<Mat3> cov;          // empty: unknown noise
   std::vector<std::int64_t> t_us;
   double target = 1;
@@ -199,7 +216,7 @@ Expected<FitOutput> fit(const Registry& registry, const FitInput& in) {
   for (int round = 0; round < rounds; ++round) {
     if (!course) {
       w = absolute ? absolute_weights(m, problem.initial.data(), in.points, in.cov)
-                   : relative_weights(m, problem.initial.data(), in.points);
+                   : relative_weights(m, problem.initial.data(), in.points, in.solver_options.threads);
       problem.weights = w;
       problem.weights_absolute = absolute;
     }
@@ -226,13 +243,27 @@ Expected<FitOutput> fit(const Registry& registry, const FitInput& in) {
     const double s2 = out.summary.residual_sigma * out.summary.residual_sigma;
     const double alpha = 1 + s2 / (in.target * in.target);
     if (s2 > 0 && alpha > 1 + 1e-15) {
-      Affine a = m.affine(out.summary.params.data());
-      a.M *= alpha;
-      problem.target = in.target * alpha;
-      out.summary.params = m.from_affine(a);
-      detail::RobustSpec none;
-      if (in.solver_options.robust != RobustLoss::kNone) none = detail::resolve_robust(problem, in.solver_options, out.summary.params.data());
-      if (auto fin = detail::finish_summary(problem, in.solver_options, none, &out.summary); !fin) return fin.error();
+      // p' = from_affine(α·affine(p)); carry the covariance through that map's Jacobian
+      // (model arithmetic only, no pass over the data).
+      auto scaled = [&](const std::vector<double>& p) {
+        Affine a = m.affine(p.data());
+        a.M *= alpha;
+        return m.from_affine(a);
+      };
+      const std::vector<double> p_fit = out.summary.params;
+      const int np = m.num_params();
+      Eigen::MatrixXd T(np, np);
+      for (int k = 0; k < np; ++k) {
+        std::vector<double> pp = p_fit, pm = p_fit;
+        const double h = 1e-7 * std::max(1.0, std::abs(p_fit[k]));
+        pp[k] += h;
+        pm[k] -= h;
+        const std::vector<double> fp = scaled(pp), fm = scaled(pm);
+        for (int r = 0; r < np; ++r) T(r, k) = (fp[r] - fm[r]) / (2 * h);
+      }
+      out.summary.params = scaled(p_fit);
+      out.summary.covariance = T * out.summary.covariance * T.transpose();
+      for (int k = 0; k < np; ++k) out.summary.sigma[k] = std::sqrt(std::max(0.0, out.summary.covariance(k, k)));
       char buf[200];
       std::snprintf(buf, sizeof buf,
                     "noise-bias correction: M scaled by %.9g (|c| of noisy samples averages target + sigma^2/target, "
@@ -391,9 +422,13 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   std::string why;
   if (!options.is_valid(&why)) return make_error(ErrorCode::kInvalidArgument, why);
   SensorResult res;
-  std::vector<Vec3> raw(mag.begin(), mag.end());
-  if (options.decalibrate)
-    for (Vec3& v : raw) v = options.decalibrate->to_raw(v);
+  const unsigned threads = std::max(1u, options.solver_options.threads);
+  std::vector<Vec3> decal;
+  if (options.decalibrate) {
+    decal.reserve(mag.size());
+    for (const Vec3& v : mag) decal.push_back(options.decalibrate->to_raw(v));
+  }
+  const std::span<const Vec3> raw = options.decalibrate ? std::span<const Vec3>(decal) : mag;
   if (auto fz = check_frozen(raw, "magnetometer", &res.warnings); !fz) return fz.error();
   double norm_sum = 0;
   for (const Vec3& v : raw) norm_sum += v.norm();
@@ -403,8 +438,15 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   FitInput in;
   in.model = options.model;
   in.solver = options.solver;
-  in.points.reserve(raw.size());
-  for (const Vec3& v : raw) in.points.push_back(v / scale);
+  std::vector<Vec3> scaled;
+  if (normalized) {
+    scaled.resize(raw.size());
+    const double inv = 1.0 / scale;
+    for (std::size_t i = 0; i < raw.size(); ++i) scaled[i] = raw[i] * inv;
+    in.points = scaled;
+  } else {
+    in.points = raw;
+  }
   in.target = normalized ? 1.0 : *options.field_gauss;
   in.initial = options.initial;
   in.solver_options = options.solver_options;
@@ -434,21 +476,24 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   const Affine& a = res.calibration.affine;
   Affine before;
   before.M /= scale;
-  res.before = residual_stats(raw, before, in.target);
-  res.after = residual_stats(raw, a, in.target);
-  if (options.decalibrate) res.autopilot = residual_stats(mag, before, in.target);
+  res.before = residual_stats(raw, before, in.target, threads);
+  res.after = residual_stats(raw, a, in.target, threads);
+  if (options.decalibrate) res.autopilot = residual_stats(mag, before, in.target, threads);
   res.samples_used = raw.size();
 
-  // Coverage: a fit on a cap of the sphere is refused, not returned.
+  // Coverage: a fit on a cap of the sphere is refused, not returned. (A strided subsample
+  // of at most 100000 directions measures the spread as well as all of them.)
   Mat3 S = Mat3::Zero();
   Vec3 mean_dir = Vec3::Zero();
-  for (const Vec3& v : raw) {
-    const Vec3 u = a.apply(v).normalized();
+  const std::size_t stride = raw.size() / 100000 + 1;
+  std::size_t used = 0;
+  for (std::size_t i = 0; i < raw.size(); i += stride, ++used) {
+    const Vec3 u = a.apply(raw[i]).normalized();
     mean_dir += u;
     S += u * u.transpose();
   }
-  mean_dir /= static_cast<double>(raw.size());
-  S /= static_cast<double>(raw.size());
+  mean_dir /= static_cast<double>(used);
+  S /= static_cast<double>(used);
   const Mat3 C = S - mean_dir * mean_dir.transpose();
   const double min_spread = Eigen::SelfAdjointEigenSolver<Mat3>(C).eigenvalues().minCoeff();
   std::vector<Vec3> dirs;

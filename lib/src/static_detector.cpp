@@ -34,26 +34,38 @@ Windows window_stats(std::span<const Sample> s, std::size_t w) {
   out.var.assign(n, INFINITY);
   out.mean.assign(n, Vec3::Zero());
   if (n < w || w < 2) return out;
-  const Vec3 ref = s[0].value;
-  std::vector<long double> sx(3 * (n + 1), 0), sxx(3 * (n + 1), 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    for (int a = 0; a < 3; ++a) {
-      const long double v = s[i].value(a) - ref(a);
-      sx[3 * (i + 1) + a] = sx[3 * i + a] + v;
-      sxx[3 * (i + 1) + a] = sxx[3 * i + a] + v * v;
-    }
-  }
+  // Sliding sums of (x − ref), ref = the window's first sample at the last refresh, so raw
+  // counts near 33000 keep their variance; refreshed exactly every 4096 steps so rounding
+  // cannot accumulate.
   const std::size_t h = w / 2;
-  for (std::size_t c = h; c + (w - h) <= n; ++c) {
-    const std::size_t lo = c - h, hi = lo + w;
-    long double tot = 0;
-    for (int a = 0; a < 3; ++a) {
-      const long double m = (sx[3 * hi + a] - sx[3 * lo + a]) / w;
-      const long double q = (sxx[3 * hi + a] - sxx[3 * lo + a]) / w;
-      tot += std::max<long double>(0, q - m * m);
-      out.mean[c](a) = static_cast<double>(m) + ref(a);
+  Vec3 ref = s[0].value, sum = Vec3::Zero(), sq = Vec3::Zero();
+  auto refresh = [&](std::size_t lo) {
+    ref = s[lo].value;
+    sum.setZero();
+    sq.setZero();
+    for (std::size_t q = lo; q < lo + w; ++q) {
+      const Vec3 d = s[q].value - ref;
+      sum += d;
+      sq += d.cwiseProduct(d);
     }
-    out.var[c] = static_cast<double>(tot * w / (w - 1));
+  };
+  refresh(0);
+  const double inv_w = 1.0 / static_cast<double>(w);
+  const double bessel = static_cast<double>(w) / static_cast<double>(w - 1);
+  for (std::size_t lo = 0;; ++lo) {
+    const std::size_t c = lo + h;
+    const Vec3 m = sum * inv_w;
+    const Vec3 v = (sq * inv_w - m.cwiseProduct(m)).cwiseMax(0.0);
+    out.var[c] = v.sum() * bessel;
+    out.mean[c] = m + ref;
+    if (lo + w >= n) break;
+    if ((lo + 1) % 4096 == 0) {
+      refresh(lo + 1);
+    } else {
+      const Vec3 d_out = s[lo].value - ref, d_in = s[lo + w].value - ref;
+      sum += d_in - d_out;
+      sq += d_in.cwiseProduct(d_in) - d_out.cwiseProduct(d_out);
+    }
   }
   return out;
 }

@@ -19,6 +19,7 @@ class StreamSink final : public SampleBuffer {
   void on_samples(std::span<const Sample> v) override {
     for (const Sample& s : v) stream(s.id).push_back(s);
   }
+  void on_size_hint(std::size_t n) override { hint_ = n; }
   std::map<Key, std::vector<Sample>>& streams() { return streams_; }
   std::size_t count() const {
     std::size_t n = 0;
@@ -32,12 +33,14 @@ class StreamSink final : public SampleBuffer {
     if (last_ == nullptr || k != last_key_) {
       last_key_ = k;
       last_ = &streams_[k];
+      if (last_->empty() && hint_ > 0) last_->reserve(hint_);
     }
     return *last_;
   }
   std::map<Key, std::vector<Sample>> streams_;
   Key last_key_{-1, -1};
   std::vector<Sample>* last_ = nullptr;
+  std::size_t hint_ = 0;
 };
 
 std::string sensor_name(SensorId id) { return std::string(to_string(id.kind)) + std::to_string(id.instance); }

@@ -31,6 +31,8 @@ class IMUCAL_EXPORT SampleSink {
   virtual void on_format(std::string_view format) { (void)format; }
   /// One decoded sample, in the units of SensorKind (or raw counts where the source has them).
   virtual void on_sample(const Sample& sample) { (void)sample; }
+  /// A reader's estimate of how many readings per sensor are coming (so a sink can reserve).
+  virtual void on_size_hint(std::size_t readings_per_sensor) { (void)readings_per_sensor; }
   /// Many samples at once, in source order (readers that decode in bulk); defaults to
   /// on_sample() for each.
   virtual void on_samples(std::span<const Sample> samples) {

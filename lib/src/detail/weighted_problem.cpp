@@ -1,5 +1,7 @@
 #include "detail/weighted_problem.hpp"
 
+#include "detail/parallel.hpp"
+
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -49,21 +51,42 @@ double weight_of(const MagnitudeProblem& p, std::size_t i) {
   return p.weights.empty() ? 1.0 : p.weights[i];
 }
 
-template <class Fn>
-void parallel_chunks(std::size_t n, unsigned threads, Fn&& fn) {
-  // Small problems are not worth a thread.
-  if (threads <= 1 || n < 20000) {
-    fn(0, std::size_t{0}, n);
-    return;
+}  // namespace
+
+namespace {
+
+// Sums of one range of points without a robust loss: the hot loop of every large fit.
+// Plain arrays so that the compiler vectorises it; built for AVX2 too where the CPU has it.
+struct PlainSums {
+  double cost = 0;
+  double Z[81] = {};  // Σ w² z zᵀ (full 9×9, row-major)
+  double gamma[9] = {};
+};
+
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void plain_sums(const Vec3* pts, const double* weights, std::size_t lo, std::size_t hi, const double* M,
+                const double* b, double target, bool deriv, PlainSums* out) {
+  PlainSums q;
+  for (std::size_t i = lo; i < hi; ++i) {
+    const double x0 = pts[i].x() + b[0], x1 = pts[i].y() + b[1], x2 = pts[i].z() + b[2];
+    const double y0 = M[0] * x0 + M[1] * x1 + M[2] * x2;
+    const double y1 = M[3] * x0 + M[4] * x1 + M[5] * x2;
+    const double y2 = M[6] * x0 + M[7] * x1 + M[8] * x2;
+    const double n = std::sqrt(y0 * y0 + y1 * y1 + y2 * y2);
+    const double w = weights != nullptr ? weights[i] : 1.0;
+    const double r = w * (n - target);
+    q.cost += r * r;
+    if (!deriv || !(n > 0)) continue;
+    const double f = w / n;
+    const double z[9] = {f * x0 * x0, f * x0 * x1, f * x0 * x2, f * x1 * x1, f * x1 * x2,
+                         f * x2 * x2, f * x0,      f * x1,      f * x2};
+    for (int a = 0; a < 9; ++a)
+      for (int c = 0; c < 9; ++c) q.Z[a * 9 + c] += z[a] * z[c];
+    for (int k = 0; k < 9; ++k) q.gamma[k] += r * z[k];
   }
-  std::vector<std::thread> pool;
-  const std::size_t per = (n + threads - 1) / threads;
-  for (unsigned t = 0; t < threads; ++t) {
-    const std::size_t lo = t * per, hi = std::min(n, lo + per);
-    if (lo >= hi) break;
-    pool.emplace_back([&fn, t, lo, hi] { fn(t, lo, hi); });
-  }
-  for (auto& th : pool) th.join();
+  *out = q;
 }
 
 }  // namespace
@@ -91,6 +114,22 @@ Normal evaluate_normal(const MagnitudeProblem& problem, const double* p, const R
   const Vec3 b = a.b;
   const double t = problem.target;
   const bool plain = robust.loss == RobustLoss::kNone;
+  if (plain) {
+    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> Mr = M;
+    parallel_chunks(problem.points.size(), nt, [&](unsigned th, std::size_t lo, std::size_t hi) {
+      PlainSums ps;
+      plain_sums(problem.points.data(), problem.weights.empty() ? nullptr : problem.weights.data(), lo, hi,
+                 Mr.data(), b.data(), t, with_derivatives, &ps);
+      Part q;
+      q.cost = q.chi2 = q.irls_ss = ps.cost;
+      int idx = 0;
+      for (int r1 = 0; r1 < 9; ++r1) {
+        for (int c = r1; c < 9; ++c) q.Z[idx++] = ps.Z[r1 * 9 + c];
+        q.gamma[r1] = ps.gamma[r1];
+      }
+      part[th] = q;
+    });
+  } else
   parallel_chunks(problem.points.size(), nt, [&](unsigned th, std::size_t lo, std::size_t hi) {
     Part q;
     double z[9];

@@ -144,6 +144,12 @@ class CsvReader final : public Reader {
       text.remove_prefix(nl + 1);
     }
     if (text.empty()) return;
+    if (!hinted_ && text.size() > (1u << 20)) {
+      // Rows ≈ bytes / length of the first data line.
+      const auto nl = text.find('\n');
+      if (nl != std::string_view::npos && nl > 0) sink_.on_size_hint(text.size() / (nl + 1) + 16);
+      hinted_ = true;
+    }
     // Split on newline boundaries for parallel parsing of big chunks.
     unsigned nt = opt_.threads == 0 ? std::max(1u, std::thread::hardware_concurrency()) : opt_.threads;
     if (text.size() < (4u << 20)) nt = 1;
@@ -362,6 +368,7 @@ class CsvReader final : public Reader {
   ReaderOptions opt_;
   std::string pending_;
   bool header_done_ = false;
+  bool hinted_ = false;
   bool failed_ = false;
   ColumnMap map_{};
   std::vector<bool> wanted_;
