@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <array>
 #include <filesystem>
+#include <set>
 
 #include "imucal/imucal.hpp"
 #include "simulate.hpp"
@@ -166,6 +168,101 @@ TEST(Cli, ManyInputsOneFailsOthersStillWrittenNoTemporaries) {
   EXPECT_EQ(j["calibrations"].size(), 0u);
   EXPECT_GE(j["failures"].size(), 1u);
   for (const auto& f : fs::directory_iterator(dir)) EXPECT_EQ(f.path().extension(), ".json") << f.path();
+}
+
+}  // namespace
+}  // namespace imucal
+
+namespace imucal {
+namespace {
+
+std::string psp_v01(const std::vector<std::array<float, 6>>& recs) {
+  std::string s = "MWLOGV01";
+  const std::uint32_t t = 946684800;
+  s.append(reinterpret_cast<const char*>(&t), 4);
+  s.push_back(6);
+  s.push_back(2);
+  const std::uint16_t rec = 24;
+  s.append(reinterpret_cast<const char*>(&rec), 2);
+  for (const auto& r : recs) s.append(reinterpret_cast<const char*>(r.data()), 24);
+  return s;
+}
+
+TEST(Cli, CoursePspFileWithFeatureChannelsAndPx4Decalibration) {
+  // The course's e3_A.bin shape: accel on channels 1-3 as PX4 calibrated it, one feature
+  // point per pose on channels 4-6. Decalibrating with the PX4 parameters must give back the
+  // sensor's own error, which the fit then finds.
+  Affine truth;
+  truth.M = Vec3(0.9912, 0.9974, 0.9947).asDiagonal();
+  truth.b << 0.0168, 0.2691, 0.1253;
+  const Vec3 off(0.05, -0.1, 0.2), k(1.01, 0.99, 1.005);  // PX4's current calibration
+  std::vector<std::array<float, 6>> recs;
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> n(0, 0.0005);
+  for (const Pose& p : course_poses()) {
+    const Vec3 raw = truth.M.inverse() * (9.8 * p.direction) - truth.b + Vec3(n(rng), n(rng), n(rng));
+    const Vec3 logged = (raw - off).cwiseProduct(k);  // PX4: (raw − off) ⊙ scale
+    for (int i = 0; i < 20; ++i) {
+      recs.push_back({static_cast<float>(logged.x()), static_cast<float>(logged.y()), static_cast<float>(logged.z()), 0, 0, 0});
+    }
+    recs.push_back({0, 0, 0, static_cast<float>(logged.x()), static_cast<float>(logged.y()), static_cast<float>(logged.z())});
+  }
+  const std::string bin = test::tmp_path("e3_A.bin"), par = test::tmp_path("px4.params"), js = test::tmp_path("e3.json");
+  test::write_text(bin, psp_v01(recs));
+  test::write_text(par, "1\t1\tCAL_ACC0_XOFF\t0.05\t9\n1\t1\tCAL_ACC0_YOFF\t-0.1\t9\n1\t1\tCAL_ACC0_ZOFF\t0.2\t9\n"
+                        "1\t1\tCAL_ACC0_XSCALE\t1.01\t9\n1\t1\tCAL_ACC0_YSCALE\t0.99\t9\n1\t1\tCAL_ACC0_ZSCALE\t1.005\t9\n");
+  std::string out;
+  ASSERT_EQ(batch("--gravity 9.8 --decal-params " + par + " --json " + js + " " + bin, &out), 0) << out;
+  const auto j = nlohmann::json::parse(test::read_text(js));
+  EXPECT_EQ(j["format"], "psp");
+  const auto& c = j["calibrations"][0];
+  EXPECT_EQ(c["points"].size(), 10u);
+  EXPECT_TRUE(c["residual"].contains("autopilot"));
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(c["M"][a][a].get<double>(), truth.M(a, a), 2e-4);
+    EXPECT_NEAR(c["b"][a].get<double>(), truth.b(a), 2e-3);  // float32 storage and noise
+  }
+  EXPECT_EQ(c["points"][0]["label"], "up");
+  EXPECT_EQ(c["points"][4]["label"], "forward");
+}
+
+TEST(Cli, RobustLossListsTheOutliersAndKeepsTheFit) {
+  // A tumble with 2 % of the samples disturbed (a screwdriver passing by).
+  std::mt19937_64 rng(12);
+  const Affine truth = sim::example_truth().mag;
+  std::vector<Vec3> v = sim::simulate_mag_sphere(truth, 3000, 0.5, 0.002, rng);
+  for (std::size_t i = 0; i < v.size(); i += 50) v[i] += Vec3(0.15, -0.1, 0.12);
+  std::string s = "t,mx,my,mz\n";
+  char line[160];
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    std::snprintf(line, sizeof line, "%.3f,%.9g,%.9g,%.9g\n", i * 0.01, v[i].x(), v[i].y(), v[i].z());
+    s += line;
+  }
+  const std::string in = test::tmp_path("outliers.csv"), plain = test::tmp_path("plain.json"), rob = test::tmp_path("robust.json");
+  test::write_text(in, s);
+  std::string out;
+  ASSERT_EQ(batch("--field-gauss 0.5 --json " + plain + " " + in, &out), 0) << out;
+  ASSERT_EQ(batch("--field-gauss 0.5 --robust cauchy --json " + rob + " " + in, &out), 0) << out;
+  const auto p = nlohmann::json::parse(test::read_text(plain))["calibrations"][0];
+  const auto r = nlohmann::json::parse(test::read_text(rob))["calibrations"][0];
+  double err_plain = 0, err_robust = 0;
+  for (int a = 0; a < 3; ++a) {
+    err_plain += std::pow(p["b"][a].get<double>() - truth.b(a), 2);
+    err_robust += std::pow(r["b"][a].get<double>() - truth.b(a), 2);
+  }
+  EXPECT_LT(std::sqrt(err_robust), 1e-3);
+  EXPECT_LT(err_robust * 10, err_plain);
+  // Every injected outlier that changes the magnitude visibly (a disturbance across the field
+  // direction cannot be seen by any magnitude fit) is among the most down-weighted points.
+  std::set<std::size_t> worst;
+  for (std::size_t i = 0; i < 60 && i < r["down_weighted"].size(); ++i) worst.insert(r["down_weighted"][i]["index"].get<std::size_t>());
+  int visible = 0;
+  for (std::size_t i = 0; i < v.size(); i += 50) {
+    if (std::abs(truth.apply(v[i]).norm() - 0.5) < 10 * 0.002) continue;
+    ++visible;
+    EXPECT_TRUE(worst.count(i)) << "outlier " << i << " not listed";
+  }
+  EXPECT_GT(visible, 40);
 }
 
 }  // namespace

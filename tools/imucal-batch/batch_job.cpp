@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
 #include <span>
 #include <map>
 
@@ -52,7 +53,11 @@ bool wanted(const JobOptions& o, SensorKind k) {
 
 }  // namespace
 
-JobResult run_job(const Registry& registry, const std::string& path, const JobOptions& options) {
+JobResult run_job(const Registry& registry, const std::string& path, const JobOptions& options,
+                  const std::function<void(const std::string&)>& status) {
+  auto say = [&](const std::string& what) {
+    if (status) status(what);
+  };
   JobResult jr;
   using Clock = std::chrono::steady_clock;
   auto t0 = Clock::now();
@@ -75,6 +80,11 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
       ro.sensors |= 1u << static_cast<unsigned>(k);
       if (k == SensorKind::kAccel) ro.sensors |= 1u << static_cast<unsigned>(SensorKind::kGyro);
     }
+  }
+  {
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    say(ec ? std::string("reading") : fmt::format("reading {:.1f} MB", static_cast<double>(size) / 1e6));
   }
   auto fmt_name = read_file(registry, path, buf, ro, options.format);
   if (!fmt_name) {
@@ -147,6 +157,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
 
   if (wanted(options, SensorKind::kAccel)) {
     for (const SensorId id : accel_ids) {
+      say("calibrating " + sensor_name(id));
       AccelTaskOptions ao = options.accel;
       if (!decal_for(id, &ao.decalibrate)) continue;
       Expected<SensorResult> res = make_error(ErrorCode::kInsufficientData, "");
@@ -170,6 +181,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   }
   if (wanted(options, SensorKind::kMag)) {
     for (const SensorId id : mag_ids) {
+      say("calibrating " + sensor_name(id));
       MagTaskOptions mo = options.mag;
       if (!decal_for(id, &mo.decalibrate)) continue;
       auto res = calibrate_mag(registry, by_id[{static_cast<int>(SensorKind::kMag), id.instance}], mo);

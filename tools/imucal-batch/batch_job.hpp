@@ -1,6 +1,7 @@
 #pragma once
 // One input of imucal-batch: read, calibrate each sensor, render the text table.
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -28,6 +29,8 @@ struct JobResult {
   bool ok() const { return fatal.empty() && result.failures.empty() && !result.calibrations.empty(); }
 };
 
-JobResult run_job(const Registry& registry, const std::string& path, const JobOptions& options);
+/// `status` (may be empty) hears each stage as it starts ("reading 98 MB", "calibrating mag0").
+JobResult run_job(const Registry& registry, const std::string& path, const JobOptions& options,
+                  const std::function<void(const std::string&)>& status = {});
 
 }  // namespace imucal::batch

@@ -211,19 +211,21 @@ int main(int argc, char** argv) {
     for (;;) {
       const std::size_t i = next++;
       if (i >= inputs.size()) return;
-      if (!quiet) {
+      auto status = [&](const std::string& stage) {
+        if (quiet) return;
         std::lock_guard<std::mutex> lk(out_mu);
         if (tty) {
+          // A bar over the inputs, and the stage of this one (a long input shows its progress).
           const std::size_t f = finished.load();
           const int width = 30, filled = static_cast<int>(width * f / inputs.size());
-          std::cerr << fmt::format("\r\033[K[{}{}] {}/{} {}", std::string(filled, '#'), std::string(width - filled, '.'),
-                                   f, inputs.size(), inputs[i]);
-        } else {
+          std::cerr << fmt::format("\r\033[K[{}{}] {}/{} {}: {}", std::string(filled, '#'),
+                                   std::string(width - filled, '.'), f, inputs.size(), inputs[i], stage);
+        } else if (stage.rfind("reading", 0) == 0) {
           std::cerr << fmt::format("imucal-batch: [{}/{}] {}\n", i + 1, inputs.size(), inputs[i]);
         }
         std::cerr.flush();
-      }
-      batch::JobResult jr = batch::run_job(registry, inputs[i], jo);
+      };
+      batch::JobResult jr = batch::run_job(registry, inputs[i], jo, status);
       if (jr.fatal.empty() && !out_paths[i].empty()) {
         auto w = write_file_atomic(out_paths[i], to_json(jr.result));
         if (!w) jr.fatal = w.error().message;
