@@ -20,6 +20,7 @@ add_library(imucal_objects OBJECT
   src/result_text.cpp
   src/result_json.cpp
   src/atomic_write.cpp
+  src/field_model.cpp
   src/detail/algebraic_fit.cpp
   src/detail/weighted_problem.cpp
   src/detail/rotations.cpp
@@ -31,11 +32,13 @@ target_include_directories(imucal_objects PUBLIC
   $<INSTALL_INTERFACE:include>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR})
 target_compile_definitions(imucal_objects PRIVATE imucal_EXPORTS
-  IMUCAL_VERSION_STRING="${PROJECT_VERSION}")
+  IMUCAL_VERSION_STRING="${PROJECT_VERSION}"
+  IMUCAL_SOURCE_MAGNETIC_DIR="${PROJECT_SOURCE_DIR}/data/magnetic"
+  IMUCAL_INSTALL_MAGNETIC_DIR="${CMAKE_INSTALL_PREFIX}/share/imucal/magnetic")
 set_target_properties(imucal_objects PROPERTIES CXX_VISIBILITY_PRESET hidden
                       VISIBILITY_INLINES_HIDDEN ON)
 target_link_libraries(imucal_objects PUBLIC Eigen3::Eigen
-  PRIVATE Ceres::ceres PkgConfig::MATIO nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE Ceres::ceres PkgConfig::MATIO ${GeographicLib_LIBRARIES} nlohmann_json::nlohmann_json Threads::Threads
           imucal_warnings)
 generate_export_header(imucal_objects BASE_NAME imucal
   EXPORT_FILE_NAME ${CMAKE_CURRENT_BINARY_DIR}/include/imucal/export.hpp)
