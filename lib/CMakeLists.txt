@@ -21,6 +21,8 @@ add_library(imucal_objects OBJECT
   src/result_json.cpp
   src/atomic_write.cpp
   src/field_model.cpp
+  src/quality.cpp
+  src/projection.cpp
   src/detail/algebraic_fit.cpp
   src/detail/weighted_problem.cpp
   src/detail/rotations.cpp

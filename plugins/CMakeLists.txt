@@ -3,6 +3,6 @@
 foreach(p models/diag_k models/misalign models/ellipsoid
           solvers/ceres_lm solvers/ellipsoid_lsq solvers/course_lm
           readers/csv readers/psp readers/mat readers/imutk_text
-          exporters/json)
+          exporters/json exporters/px4_params exporters/ardupilot_params)
   add_subdirectory(${p})
 endforeach()

@@ -15,7 +15,8 @@ function(imucal_test name)
   target_compile_definitions(${name} PRIVATE
     IMUCAL_SHARED_DATA="${IMUCAL_SHARED_DATA}"
     IMUCAL_BATCH_EXE="$<TARGET_FILE:imucal-batch>"
-    IMUCAL_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+    IMUCAL_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+    IMUCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
@@ -24,7 +25,13 @@ imucal_test(contract_test contract/model_contract_test.cpp contract/solver_contr
 imucal_test(recovery_test recovery/recovery_test.cpp recovery/efficiency_test.cpp)
 imucal_test(course_test course/course_test.cpp)
 imucal_test(unit_test unit/static_detector_test.cpp unit/firmware_params_test.cpp unit/readers_test.cpp
-            unit/algebraic_fit_test.cpp unit/orientation_test.cpp)
+            unit/algebraic_fit_test.cpp unit/orientation_test.cpp
+            unit/field_test.cpp unit/export_test.cpp unit/quality_test.cpp)
 imucal_test(real_data_test real/xsens_test.cpp)
 imucal_test(cli_test cli/cli_test.cpp)
 add_dependencies(cli_test imucal-batch)
+
+# Python tests (independent implementations from PyPI, installed by scripts/test.sh into .venv).
+add_test(NAME python_tests COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/python/run.sh)
+set_tests_properties(python_tests PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
+  ENVIRONMENT "IMUCAL_BATCH=$<TARGET_FILE:imucal-batch>")

@@ -356,7 +356,10 @@ Expected<SensorResult> calibrate_accel_points(const Registry& registry, std::vec
   res.calibration = make_calibration(*f, SensorId{SensorKind::kAccel, 0}, options.solver,
                                      options.raw_unit, "m/s^2");
   res.target = Target{options.gravity_mps2, "m/s^2",
-                      options.gravity_mps2 == kStandardGravity_mps2 ? "default" : "user", 0};
+                      !options.target_source.empty()                ? options.target_source
+                      : options.gravity_mps2 == kStandardGravity_mps2 ? "default"
+                                                                      : "user",
+                      0};
   const Affine& a = res.calibration.affine;
   res.before = residual_stats(raw, Affine{}, options.gravity_mps2);
   res.after = residual_stats(raw, a, options.gravity_mps2);
@@ -472,7 +475,8 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   res.calibration.affine.M /= scale;
   res.calibration.affine.b *= scale;
   res.target = normalized ? Target{1.0, "normalized", "normalized", mean_norm}
-                          : Target{*options.field_gauss, "gauss", "user", mean_norm};
+                          : Target{*options.field_gauss, "gauss",
+                                   options.target_source.empty() ? "user" : options.target_source, mean_norm};
   const Affine& a = res.calibration.affine;
   Affine before;
   before.M /= scale;

@@ -35,6 +35,8 @@ Registry Registry::with_builtins() {
   register_csv(r);
   register_imutk_text(r);
   register_json(r);
+  register_px4_params(r);
+  register_ardupilot_params(r);
   return r;
 }
 

@@ -87,10 +87,46 @@ json sensor_json(const SensorResult& s) {
                             {"rejected_gyro", s.detection->rejected_gyro}};
   }
   j["warnings"] = s.warnings;
+  if (s.quality) {
+    const Quality& q = *s.quality;
+    json checks = json::array();
+    for (const Check& ck : q.checks) {
+      checks.push_back({{"name", ck.name}, {"who", ck.who}, {"value", ck.value}, {"unit", ck.unit},
+                        {"threshold", ck.threshold}, {"pass", ck.pass}, {"message", ck.message}});
+    }
+    json qj = {{"verdict", q.verdict}, {"checks", checks}, {"advice", q.advice}};
+    if (s.calibration.sensor.kind == SensorKind::kAccel) {
+      qj["tilt_error_deg"] = q.tilt_error_deg;
+      qj["faces_covered"] = q.faces_covered;
+    } else {
+      qj["heading_error_deg"] = q.heading_error_deg;
+      qj["inclination_deg"] = q.inclination_deg;
+    }
+    if (q.sphere) {
+      const SphereCoverage& sc = *q.sphere;
+      qj["coverage"] = {{"gaps_pct", sc.gaps_pct},       {"variance_pct", sc.variance_pct},
+                        {"wobble_pct", sc.wobble_pct},   {"fit_error_pct", sc.fit_error_pct},
+                        {"cells_occupied", sc.occupied}, {"cells", sc.cells},
+                        {"geodesic_sections_hit", sc.geodesic_hit}, {"geodesic", sc.geodesic}};
+    }
+    j["quality"] = qj;
+  }
   return j;
 }
 
+json field_json(const ExpectedField& f) {
+  return json{{"F_nT", f.F_nT}, {"H_nT", f.H_nT}, {"X_nT", f.X_nT}, {"Y_nT", f.Y_nT}, {"Z_nT", f.Z_nT},
+              {"I_deg", f.I_deg}, {"D_deg", f.D_deg}, {"g_mps2", f.g_mps2}, {"model", f.model}, {"date", f.date},
+              {"year", f.year}, {"warnings", f.warnings}};
+}
+
 }  // namespace
+
+std::string field_to_json(const ExpectedField& f, const GeoPosition& p, int indent) {
+  json j = field_json(f);
+  j["position"] = {{"lat_deg", p.lat_deg}, {"lon_deg", p.lon_deg}, {"alt_m", p.alt_m}};
+  return j.dump(indent) + "\n";
+}
 
 std::string to_json(const InputResult& r, int indent) {
   json j;
@@ -109,6 +145,20 @@ std::string to_json(const InputResult& r, int indent) {
                      {"message", f.error.message}});
   }
   j["failures"] = fails;
+  if (r.field && r.position) {
+    json fj = field_json(*r.field);
+    fj["source"] = r.field->model;
+    fj["position"] = {{"lat_deg", r.position->lat_deg}, {"lon_deg", r.position->lon_deg},
+                      {"alt_m", r.position->alt_m}, {"source", r.position->source}};
+    j["field"] = fj;
+  } else {
+    j["field"] = {{"source", "none"},
+                  {"message", "no WMM: no position given (--lat/--lon); magnetometer normalised to its mean norm"}};
+  }
+  if (r.dip) {
+    j["dip"] = {{"mean_deg", r.dip->mean_deg}, {"spread_deg", r.dip->spread_deg}, {"poses", r.dip->poses}};
+    if (r.dip->expected_deg) j["dip"]["expected_deg"] = *r.dip->expected_deg;
+  }
   // Non-finite numbers (a rank-deficient condition) become null rather than invalid JSON.
   return j.dump(indent, ' ', false, json::error_handler_t::replace) + "\n";
 }

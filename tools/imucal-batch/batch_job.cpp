@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <filesystem>
 #include <span>
@@ -105,6 +106,25 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     }
     r.warnings.push_back("stopped reading: " + buf.fatal());
   }
+  JobOptions opt = options;  // targets may come from the position
+  if (options.position) {
+    auto f = expected_field(*options.position);
+    if (!f) {
+      jr.fatal = f.error().message;
+      return jr;
+    }
+    r.position = options.position;
+    r.field = *f;
+    for (const auto& w : f->warnings) r.warnings.push_back("field: " + w);
+    if (!options.gravity_given) {
+      opt.accel.gravity_mps2 = f->g_mps2;
+      opt.accel.target_source = "normal_gravity";
+    }
+    if (!options.field_given) {
+      opt.mag.field_gauss = f->F_gauss();
+      opt.mag.target_source = f->model;
+    }
+  }
   std::vector<Sample> gyro_extra;
   if (!options.gyro_file.empty()) {
     SampleBuffer gb;
@@ -142,6 +162,19 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     return true;
   };
 
+  // Raw counts (imu_tk) are not m/s^2 or gauss: say so, so that no firmware check or export
+  // pretends they are.
+  auto median_norm = [](const std::vector<Sample>& v) {
+    std::vector<double> n;
+    for (std::size_t i = 0; i < v.size(); i += v.size() / 1000 + 1) n.push_back(v[i].value.norm());
+    if (n.empty()) return 0.0;
+    std::nth_element(n.begin(), n.begin() + static_cast<std::ptrdiff_t>(n.size() / 2), n.end());
+    return n[n.size() / 2];
+  };
+  for (const auto& [k, v] : by_id) {
+    if (k.first == static_cast<int>(SensorKind::kAccel) && median_norm(v) > 50) opt.accel.raw_unit = "counts";
+    if (k.first == static_cast<int>(SensorKind::kMag) && median_norm(v) > 20) opt.mag.raw_unit = "counts";
+  }
   std::vector<SensorId> accel_ids, mag_ids;
   for (const auto& [k, v] : by_id) {
     (void)v;
@@ -158,7 +191,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   if (wanted(options, SensorKind::kAccel)) {
     for (const SensorId id : accel_ids) {
       say("calibrating " + sensor_name(id));
-      AccelTaskOptions ao = options.accel;
+      AccelTaskOptions ao = opt.accel;
       if (!decal_for(id, &ao.decalibrate)) continue;
       Expected<SensorResult> res = make_error(ErrorCode::kInsufficientData, "");
       if (given.count(id.instance)) {
@@ -182,7 +215,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   if (wanted(options, SensorKind::kMag)) {
     for (const SensorId id : mag_ids) {
       say("calibrating " + sensor_name(id));
-      MagTaskOptions mo = options.mag;
+      MagTaskOptions mo = opt.mag;
       if (!decal_for(id, &mo.decalibrate)) continue;
       auto res = calibrate_mag(registry, by_id[{static_cast<int>(SensorKind::kMag), id.instance}], mo);
       if (res) {
@@ -203,10 +236,115 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
                                                 (have.empty() ? std::string() : " (found" + have + ")")}});
   }
 
+  // Judge each result: coverage, firmware checks, uncertainty in degrees, advice.
+  QualityContext qc;
+  qc.field = r.field;
+  qc.registry = &registry;
+  const SensorResult* acc_res = nullptr;
+  const SensorResult* mag_res = nullptr;
+  for (SensorResult& s : r.calibrations) {
+    std::vector<Vec3> raw;
+    if (s.calibration.sensor.kind == SensorKind::kAccel) {
+      for (const PointReport& p : s.points) raw.push_back(p.point.mean);
+      if (s.calibration.sensor.instance == 0) acc_res = &s;
+    } else {
+      const auto& v = by_id[{static_cast<int>(s.calibration.sensor.kind), s.calibration.sensor.instance}];
+      std::optional<FirmwareCalibration> fc;
+      if (options.decal_params) {
+        auto f = firmware_calibration(*options.decal_params, SensorId{s.calibration.sensor.kind, options.decal_instance});
+        if (f) fc = *f;
+      }
+      raw.reserve(v.size());
+      for (const Sample& x : v) raw.push_back(fc ? fc->to_raw(x.value) : x.value);
+      if (s.calibration.sensor.instance == 0) mag_res = &s;
+    }
+    s.quality = assess(s, raw, qc);
+  }
+  // Dip consistency: the angle between calibrated gravity and field in each still pose.
+  if (acc_res != nullptr && mag_res != nullptr) {
+    const auto& mv = by_id[{static_cast<int>(SensorKind::kMag), 0}];
+    std::optional<FirmwareCalibration> fc;
+    if (options.decal_params) {
+      auto f = firmware_calibration(*options.decal_params, SensorId{SensorKind::kMag, options.decal_instance});
+      if (f) fc = *f;
+    }
+    std::vector<double> ang;
+    for (const PointReport& p : acc_res->points) {
+      if (p.point.t_end_us <= p.point.t_begin_us) continue;
+      Vec3 sum = Vec3::Zero();
+      std::size_t n = 0;
+      auto it = std::lower_bound(mv.begin(), mv.end(), p.point.t_begin_us,
+                                 [](const Sample& s, std::int64_t t) { return s.t_us < t; });
+      for (; it != mv.end() && it->t_us <= p.point.t_end_us; ++it, ++n) sum += fc ? fc->to_raw(it->value) : it->value;
+      if (n < 3) continue;
+      const Vec3 m = mag_res->calibration.apply(sum / static_cast<double>(n));
+      ang.push_back(std::acos(std::clamp(m.normalized().dot(p.calibrated.normalized()), -1.0, 1.0)) * 180 / M_PI);
+    }
+    if (ang.size() >= 3) {
+      DipReport d;
+      d.poses = ang.size();
+      for (double a : ang) d.mean_deg += a / static_cast<double>(ang.size());
+      for (double a : ang) d.spread_deg += (a - d.mean_deg) * (a - d.mean_deg) / static_cast<double>(ang.size() - 1);
+      d.spread_deg = std::sqrt(d.spread_deg);
+      if (r.field) d.expected_deg = 90 + r.field->I_deg;
+      r.dip = d;
+    }
+  }
+  // Firmware parameter files.
+  for (const std::string& e : options.exports) {
+    auto ex = registry.exporter(e);
+    if (!ex) {
+      jr.export_errors.push_back(ex.error().message);
+      continue;
+    }
+    auto text = (*ex)->render(r, options.export_options);
+    if (!text) {
+      jr.export_errors.push_back("--export " + e + ": " + text.error().message);
+      continue;
+    }
+    const std::string out = (std::filesystem::path(options.export_dir.empty() ? "." : options.export_dir) /
+                             (std::filesystem::path(path).stem().string() + (*ex)->file_extension())).string();
+    if (auto w = write_file_atomic(out, *text); !w) {
+      jr.export_errors.push_back(w.error().message);
+    } else {
+      jr.exported.push_back(out);
+    }
+  }
+
   // Text table.
   std::string& t = jr.text;
   t += fmt::format("{} [{}]\n", path, r.format);
-  for (const SensorResult& s : r.calibrations) t += s.brief();
+  if (r.field) {
+    t += fmt::format("  field (WMM {} at {:.5f}, {:.5f}, {:.0f} m, {}): F {:.0f} nT, I {:.2f} deg, D {:.2f} deg; g {:.5f} m/s^2\n",
+                     r.field->model, r.position->lat_deg, r.position->lon_deg, r.position->alt_m, r.field->date,
+                     r.field->F_nT, r.field->I_deg, r.field->D_deg, r.field->g_mps2);
+  } else {
+    t += "  field: no WMM (no position given: --lat/--lon); magnetometer normalised to its mean norm\n";
+  }
+  for (const SensorResult& s : r.calibrations) {
+    t += s.brief();
+    if (!s.quality) continue;
+    const Quality& q = *s.quality;
+    if (s.calibration.sensor.kind == SensorKind::kAccel) {
+      t += fmt::format("    uncertainty: worst-case tilt error {:.3g} deg (1 sigma)\n", q.tilt_error_deg);
+    } else {
+      if (q.sphere)
+        t += fmt::format("    coverage: gaps {:.1f} %, variance {:.2f} %, wobble {:.2f} %, {} of 100 cells, {} of 80 sections\n",
+                         q.sphere->gaps_pct, q.sphere->variance_pct, q.sphere->wobble_pct, q.sphere->occupied,
+                         q.sphere->geodesic_hit);
+      t += fmt::format("    uncertainty: worst-case heading error {:.3g} deg (1 sigma) at inclination {:.1f} deg\n",
+                       q.heading_error_deg, q.inclination_deg);
+    }
+    t += "    verdict: " + q.verdict + "\n";
+    for (const auto& a : q.advice) t += "    advice: " + a + "\n";
+  }
+  if (r.dip) {
+    t += fmt::format("  dip: gravity-to-field angle {:.2f} +- {:.2f} deg over {} poses", r.dip->mean_deg, r.dip->spread_deg,
+                     r.dip->poses);
+    t += r.dip->expected_deg ? fmt::format(" (WMM expects {:.2f})\n", *r.dip->expected_deg) : std::string("\n");
+  }
+  for (const auto& e : jr.exported) t += "  wrote " + e + "\n";
+  for (const auto& e : jr.export_errors) t += "  EXPORT FAILED: " + e + "\n";
   for (const SensorFailure& f : r.failures) {
     t += fmt::format("  {}: FAILED: {}\n", sensor_name(f.sensor), f.error.message);
   }

@@ -20,13 +20,23 @@ struct JobOptions {
   std::optional<ParamSet> decal_params;
   int decal_instance = 0;
   bool verbose = false;
+  std::optional<GeoPosition> position;  // --lat/--lon: WMM target and local gravity
+  bool gravity_given = false;           // --gravity wins over local gravity
+  bool field_given = false;             // --field-gauss wins over the WMM
+  std::vector<std::string> exports;     // exporter names (px4, ardupilot)
+  ExportOptions export_options;
+  std::string export_dir;               // where <stem>.params goes
 };
 
 struct JobResult {
   InputResult result;
   std::string text;       // table for stdout
   std::string fatal;      // the input could not be read at all
-  bool ok() const { return fatal.empty() && result.failures.empty() && !result.calibrations.empty(); }
+  std::vector<std::string> export_errors;
+  std::vector<std::string> exported;   // files written
+  bool ok() const {
+    return fatal.empty() && result.failures.empty() && !result.calibrations.empty() && export_errors.empty();
+  }
 };
 
 /// `status` (may be empty) hears each stage as it starts ("reading 98 MB", "calibrating mag0").

@@ -8,6 +8,8 @@
 #include <fmt/format.h>
 #include <iostream>
 #include <mutex>
+#include <optional>
+#include <sstream>
 #include <set>
 #include <thread>
 
@@ -66,7 +68,11 @@ int main(int argc, char** argv) {
   double gravity = kStandardGravity_mps2, field_gauss = 0, robust_scale = 0, period_s = 0, min_hold_s = 1.0,
          window_s = 1.0;
   int jobs = 1, decal_instance = 0, max_iter = 200;
-  bool quiet = false, verbose = false, show_version = false;
+  bool quiet = false, verbose = false, show_version = false, project = false;
+  std::optional<double> lat, lon;
+  double alt_m = 0;
+  std::string date, field_query;
+  std::vector<std::string> exports;
   app.add_option("FILE", inputs, "input files");
   app.add_option("--sensors", sensors_s, "sensors to calibrate: accel, mag or accel,mag (default: all found)");
   app.add_option("--accel-model", accel_model, "accelerometer model: diag_k (course, default), misalign");
@@ -88,6 +94,13 @@ int main(int argc, char** argv) {
   app.add_option("--max-iterations", max_iter, "solver iteration limit (default 200)");
   app.add_option("--min-hold", min_hold_s, "shortest still hold that becomes a feature point, s (default 1)");
   app.add_option("--window", window_s, "still-detection window, s (default 1)");
+  app.add_option("--lat", lat, "latitude of the calibration site, deg: WMM field and local gravity as targets");
+  app.add_option("--lon", lon, "longitude of the calibration site, deg");
+  app.add_option("--alt-m", alt_m, "height above the WGS84 ellipsoid, m (default 0)");
+  app.add_option("--date", date, "date of the recording, YYYY-MM-DD (default today)");
+  app.add_option("--field", field_query, "print the expected field and gravity at LAT,LON[,ALT_M[,DATE]] and exit");
+  app.add_option("--export", exports, "also write firmware parameters: px4 (<stem>.params), ardupilot (<stem>.param)");
+  app.add_flag("--project", project, "let --export drop what the firmware cannot store (reports the error)");
   app.add_option("--out", out_dir, "write <input-stem>.json for each input into this folder");
   app.add_option("--json", json_file, "write the JSON result of a single input to this file");
   app.add_option("-j,--jobs", jobs, "files processed in parallel (default 1)");
@@ -104,6 +117,42 @@ int main(int argc, char** argv) {
   }
   if (show_version) {
     std::cout << "imucal-batch " << version() << "\n";
+    return 0;
+  }
+  if (!field_query.empty()) {
+    // imucal-batch --field LAT,LON[,ALT_M[,DATE]]
+    std::vector<std::string> f;
+    std::stringstream ss(field_query);
+    std::string x;
+    while (std::getline(ss, x, ',')) f.push_back(x);
+    if (f.size() < 2 || f.size() > 4) return usage_error("--field takes LAT,LON[,ALT_M[,DATE]]");
+    GeoPosition p;
+    try {
+      p.lat_deg = std::stod(f[0]);
+      p.lon_deg = std::stod(f[1]);
+      if (f.size() > 2) p.alt_m = std::stod(f[2]);
+    } catch (const std::exception&) {
+      return usage_error("--field " + field_query + ": LAT, LON and ALT_M must be numbers");
+    }
+    if (f.size() > 3) {
+      auto y = parse_year(f[3]);
+      if (!y) return usage_error(y.error().message);
+      p.year = *y;
+    }
+    p.source = "user";
+    auto ef = expected_field(p);
+    if (!ef) return usage_error(ef.error().message);
+    for (const auto& w : ef->warnings) std::cerr << "imucal-batch: warning: " << w << "\n";
+    if (!json_file.empty()) {
+      if (auto w = write_file_atomic(json_file, field_to_json(*ef, p)); !w) {
+        std::cerr << "imucal-batch: " << w.error().message << "\n";
+        return 1;
+      }
+    }
+    std::cout << fmt::format("{} at {:.6f}, {:.6f}, {:.1f} m on {}:\n  F {:.1f} nT  H {:.1f} nT  X {:.1f} nT  Y {:.1f} nT  Z {:.1f} nT\n"
+                             "  I {:.3f} deg  D {:.3f} deg\n  normal gravity {:.6f} m/s^2\n",
+                             ef->model, p.lat_deg, p.lon_deg, p.alt_m, ef->date, ef->F_nT, ef->H_nT, ef->X_nT, ef->Y_nT,
+                             ef->Z_nT, ef->I_deg, ef->D_deg, ef->g_mps2);
     return 0;
   }
   if (inputs.empty()) return usage_error("no input files given");
@@ -144,6 +193,32 @@ int main(int argc, char** argv) {
     jo.decal_params = *p;
   }
   jo.decal_instance = decal_instance;
+  if (lat.has_value() != lon.has_value()) return usage_error("--lat and --lon go together");
+  if (lat) {
+    GeoPosition p;
+    p.lat_deg = *lat;
+    p.lon_deg = *lon;
+    p.alt_m = alt_m;
+    p.source = "user";
+    if (!date.empty()) {
+      auto y = parse_year(date);
+      if (!y) return usage_error(y.error().message);
+      p.year = *y;
+    }
+    // Validate once here so that a bad position is a usage error, not a per-file failure.
+    auto ef = expected_field(p);
+    if (!ef) return usage_error(ef.error().message);
+    jo.position = p;
+  } else if (!date.empty()) {
+    return usage_error("--date needs --lat and --lon");
+  }
+  jo.gravity_given = app.count("--gravity") > 0;
+  jo.field_given = app.count("--field-gauss") > 0;
+  for (const auto& e : exports)
+    if (auto r = registry.exporter(e); !r || e == "json") return usage_error("--export takes px4 or ardupilot, not '" + e + "'");
+  jo.exports = exports;
+  jo.export_options.allow_projection = project;
+  jo.export_dir = !out_dir.empty() ? out_dir : !json_file.empty() ? fs::path(json_file).parent_path().string() : ".";
   jo.reader.mag_to_gauss = *unit;
   jo.reader.mat_variable = var;
   jo.reader.assumed_period_s = period_s;

@@ -11,6 +11,8 @@
 #include "imucal/expected.hpp"
 #include "imucal/export.hpp"
 #include "imucal/feature_point.hpp"
+#include "imucal/field_model.hpp"
+#include "imucal/quality.hpp"
 #include "imucal/firmware_params.hpp"
 #include "imucal/registry.hpp"
 #include "imucal/solver.hpp"
@@ -37,6 +39,7 @@ struct AccelTaskOptions {
   StaticOptions static_options;
   std::optional<FirmwareCalibration> decalibrate;  ///< undo this before fitting
   std::string raw_unit = "m/s^2";
+  std::string target_source;  ///< recorded as target.source; empty: "default" or "user"
   IMUCAL_EXPORT bool is_valid(std::string* why) const;
 };
 
@@ -49,6 +52,7 @@ struct MagTaskOptions {
   SolverOptions solver_options;
   std::optional<FirmwareCalibration> decalibrate;
   std::string raw_unit = "gauss";
+  std::string target_source;  ///< recorded as target.source; empty: "user" or "normalized"
   IMUCAL_EXPORT bool is_valid(std::string* why) const;
 };
 
@@ -91,6 +95,7 @@ struct SensorResult {
   std::optional<StaticDetection> detection;
   std::size_t samples_used = 0;
   std::vector<std::string> warnings;
+  std::optional<Quality> quality;      ///< coverage, checks, uncertainty in degrees, advice
   /// One paragraph: model, parameters ± 1σ, residuals before → after.
   IMUCAL_EXPORT std::string brief() const;
 };
@@ -119,6 +124,13 @@ struct SensorFailure {
   Error error;
 };
 
+/// Angle between calibrated gravity and calibrated field over still poses (dip consistency).
+struct DipReport {
+  double mean_deg = 0, spread_deg = 0;  ///< mean and standard deviation over poses
+  std::optional<double> expected_deg;   ///< 90 + WMM inclination, when a position is known
+  std::size_t poses = 0;
+};
+
 /// Everything imucal-batch produces for one input file.
 struct InputResult {
   std::string imucal_version;
@@ -127,7 +139,14 @@ struct InputResult {
   std::vector<std::string> warnings;
   std::vector<SensorResult> calibrations;
   std::vector<SensorFailure> failures;
+  std::optional<GeoPosition> position;  ///< where the field came from, if known
+  std::optional<ExpectedField> field;   ///< WMM and normal gravity there
+  std::optional<DipReport> dip;
 };
+
+/// The expected field as JSON (imucal-batch --field): F_nT, H_nT, X_nT, Y_nT, Z_nT, I_deg,
+/// D_deg, g_mps2, model, date.
+IMUCAL_EXPORT std::string field_to_json(const ExpectedField& f, const GeoPosition& p, int indent = 2);
 
 /// The JSON document of docs/json-schema.md (keys stable, numbers at full precision).
 IMUCAL_EXPORT std::string to_json(const InputResult& result, int indent = 2);

@@ -1,0 +1,428 @@
+#include "imucal/quality.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "imucal/calibrate.hpp"
+#include "imucal/registry.hpp"
+
+namespace imucal {
+
+namespace {
+
+constexpr double kDeg = 180.0 / M_PI;
+// MotionCal's band edges (degrees of latitude).
+constexpr double kCapDeg = 78.52, kTropicDeg = 42.84;
+
+std::string fmt(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+// Cell layout: 0 north cap; 1..15 north temperate; 16..49 north tropical; 50..83 south
+// tropical; 84..98 south temperate; 99 south cap. Longitude λ = atan2(y, x) + π.
+struct Band {
+  int first, count;
+  double lat_lo, lat_hi;
+};
+constexpr Band kBands[] = {{0, 1, kCapDeg, 90},           {1, 15, kTropicDeg, kCapDeg},
+                           {16, 34, 0, kTropicDeg},       {50, 34, -kTropicDeg, 0},
+                           {84, 15, -kCapDeg, -kTropicDeg}, {99, 1, -90, -kCapDeg}};
+
+Vec3 cell_centre(int cell) {
+  for (const Band& b : kBands) {
+    if (cell < b.first || cell >= b.first + b.count) continue;
+    // Equal-area centre latitude: halfway in z.
+    const double z = 0.5 * (std::sin(b.lat_lo / kDeg) + std::sin(b.lat_hi / kDeg));
+    const double lon = (cell - b.first + 0.5) * 2 * M_PI / b.count - M_PI;
+    const double r = std::sqrt(std::max(0.0, 1 - z * z));
+    return b.count == 1 ? Vec3(0, 0, b.lat_lo > 0 ? 1 : -1) : Vec3(r * std::cos(lon), r * std::sin(lon), z);
+  }
+  return Vec3::UnitZ();
+}
+
+struct Icosa {
+  std::vector<Vec3> v;
+  std::vector<std::array<int, 3>> faces;
+  Icosa() {
+    const double p = (1 + std::sqrt(5.0)) / 2;
+    for (int s1 : {-1, 1})
+      for (int s2 : {-1, 1}) {
+        v.push_back(Vec3(0, s1, s2 * p).normalized());
+        v.push_back(Vec3(s1, s2 * p, 0).normalized());
+        v.push_back(Vec3(s2 * p, 0, s1).normalized());
+      }
+    const double edge = (v[0] - v[1]).norm();
+    double e2 = 1e9;
+    for (std::size_t i = 1; i < v.size(); ++i) e2 = std::min(e2, (v[0] - v[i]).norm());
+    (void)edge;
+    for (int a = 0; a < 12; ++a)
+      for (int b = a + 1; b < 12; ++b)
+        for (int c = b + 1; c < 12; ++c) {
+          if (std::abs((v[a] - v[b]).norm() - e2) < 1e-9 && std::abs((v[b] - v[c]).norm() - e2) < 1e-9 &&
+              std::abs((v[a] - v[c]).norm() - e2) < 1e-9) {
+            std::array<int, 3> f{a, b, c};
+            if ((v[b] - v[a]).cross(v[c] - v[a]).dot(v[a] + v[b] + v[c]) < 0) std::swap(f[1], f[2]);
+            faces.push_back(f);
+          }
+        }
+  }
+};
+
+bool inside(const Vec3& p, const Vec3& q, const Vec3& r, const Vec3& d) {
+  const double e = -1e-12;
+  return p.cross(q).dot(d) >= e && q.cross(r).dot(d) >= e && r.cross(p).dot(d) >= e;
+}
+
+}  // namespace
+
+int motioncal_cell(const Vec3& dir) {
+  const Vec3 u = dir.normalized();
+  const double lat = std::asin(std::clamp(u.z(), -1.0, 1.0)) * kDeg;
+  const double lon = std::atan2(u.y(), u.x()) + M_PI;  // 0..2π
+  for (const Band& b : kBands) {
+    if (lat > b.lat_hi || lat < b.lat_lo) continue;
+    if (lat == b.lat_lo && b.lat_lo != -90 && lat != 0) continue;  // edges belong to the band nearer the equator
+    const int k = std::min(b.count - 1, static_cast<int>(lon / (2 * M_PI) * b.count));
+    return b.first + k;
+  }
+  return 99;
+}
+
+int geodesic_section(const Vec3& dir) {
+  static const Icosa ico;
+  const Vec3 d = dir.normalized();
+  for (std::size_t f = 0; f < ico.faces.size(); ++f) {
+    const Vec3 &a = ico.v[ico.faces[f][0]], &b = ico.v[ico.faces[f][1]], &c = ico.v[ico.faces[f][2]];
+    if (!inside(a, b, c, d)) continue;
+    const Vec3 mab = (a + b).normalized(), mbc = (b + c).normalized(), mca = (c + a).normalized();
+    const Vec3* sub[4][3] = {{&a, &mab, &mca}, {&mab, &b, &mbc}, {&mca, &mbc, &c}, {&mab, &mbc, &mca}};
+    for (int s = 0; s < 4; ++s)
+      if (inside(*sub[s][0], *sub[s][1], *sub[s][2], d)) return static_cast<int>(4 * f) + s;
+    return static_cast<int>(4 * f) + 3;
+  }
+  return 0;
+}
+
+SphereCoverage sphere_coverage(std::span<const Vec3> cal) {
+  SphereCoverage c;
+  if (cal.empty()) return c;
+  std::array<Vec3, 100> sum;
+  sum.fill(Vec3::Zero());
+  double mean = 0;
+  for (const Vec3& v : cal) mean += v.norm();
+  mean /= static_cast<double>(cal.size());
+  double var = 0;
+  for (const Vec3& v : cal) {
+    const int k = motioncal_cell(v);
+    ++c.cells[k];
+    sum[k] += v;
+    c.geodesic[geodesic_section(v)] = true;
+    var += std::pow(v.norm() - mean, 2);
+  }
+  c.variance_pct = 100 * std::sqrt(var / static_cast<double>(cal.size())) / mean;
+  c.fit_error_pct = c.variance_pct;
+  c.gaps_pct = 0;
+  Vec3 wob = Vec3::Zero();
+  for (int k = 0; k < 100; ++k) {
+    const int n = c.cells[k];
+    c.gaps_pct += n == 0 ? 1.0 : n == 1 ? 0.2 : n == 2 ? 0.01 : 0.0;
+    if (n > 0) {
+      ++c.occupied;
+      wob += sum[k] / n - cell_centre(k) * mean;
+    }
+  }
+  if (c.occupied > 0) c.wobble_pct = 100 * (wob / c.occupied).norm() / mean;
+  c.geodesic_hit = static_cast<int>(std::count(c.geodesic.begin(), c.geodesic.end(), true));
+  return c;
+}
+
+std::string describe_direction(const Vec3& f) {
+  const Vec3 u = f.normalized();
+  // Which way each axis points for a reading along u (FRD; a still board reads "up").
+  struct Face {
+    Vec3 d;
+    const char* name;
+  };
+  static const Face faces[] = {{Vec3(0, 0, -1), "level"},      {Vec3(0, 0, 1), "upside down"},
+                               {Vec3(-1, 0, 0), "nose down"},  {Vec3(1, 0, 0), "nose up"},
+                               {Vec3(0, -1, 0), "right side down"}, {Vec3(0, 1, 0), "left side down"}};
+  std::vector<std::pair<double, const char*>> near;
+  for (const Face& fc : faces) {
+    const double c = u.dot(fc.d);
+    if (c > 0.3) near.emplace_back(c, fc.name);
+  }
+  std::sort(near.begin(), near.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  if (near.size() == 1 || (near.size() > 1 && near[0].first > 0.95)) return near[0].second;
+  if (near.size() == 2) {
+    const double ang = std::atan2(near[1].first, near[0].first) * kDeg;
+    return "tilted " + fmt("%.0f", ang) + " deg from " + near[0].second + " toward " + near[1].second;
+  }
+  if (near.size() >= 3) return std::string("on a corner between ") + near[0].second + ", " + near[1].second + " and " + near[2].second;
+  return "other";
+}
+
+namespace {
+
+// Direction error (worst over `dirs`, 1σ, degrees) of calibrated vectors under cov.
+double worst_direction_error_deg(const SensorModel& m, const std::vector<double>& p, const Eigen::MatrixXd& cov,
+                                 const std::vector<Vec3>& dirs, double target) {
+  const int n = m.num_params();
+  if (cov.rows() != n) return 0;
+  const Affine a = m.affine(p.data());
+  double worst = 0;
+  for (const Vec3& d : dirs) {
+    const Vec3 u = d.normalized();
+    const Vec3 x = a.invert(target * u);
+    Eigen::MatrixXd J(3, n);
+    for (int k = 0; k < n; ++k) {
+      std::vector<double> pp = p, pm = p;
+      const double h = 1e-7 * std::max(1.0, std::abs(p[k]));
+      pp[k] += h;
+      pm[k] -= h;
+      J.col(k) = (m.apply(pp.data(), x).normalized() - m.apply(pm.data(), x).normalized()) / (2 * h);
+    }
+    const Mat3 P = Mat3::Identity() - u * u.transpose();
+    const Mat3 S = P * (J * cov * J.transpose()) * P;
+    worst = std::max(worst, std::sqrt(std::max(0.0, Eigen::SelfAdjointEigenSolver<Mat3>(S).eigenvalues().maxCoeff())));
+  }
+  return worst * kDeg;
+}
+
+std::vector<Vec3> candidates() {
+  std::vector<Vec3> c;
+  for (int x = -1; x <= 1; ++x)
+    for (int y = -1; y <= 1; ++y)
+      for (int z = -1; z <= 1; ++z)
+        if (x || y || z) c.push_back(Vec3(x, y, z).normalized());
+  return c;
+}
+
+// Information J_uᵀJ_u of one more still point along u (∂|c|/∂p), at p.
+Eigen::MatrixXd point_information(const SensorModel& m, const std::vector<double>& p, const Vec3& u, double target) {
+  const int n = m.num_params();
+  const Vec3 x = m.affine(p.data()).invert(target * u.normalized());
+  Eigen::VectorXd J(n);
+  for (int k = 0; k < n; ++k) {
+    std::vector<double> pp = p, pm = p;
+    const double h = 1e-7 * std::max(1.0, std::abs(p[k]));
+    pp[k] += h;
+    pm[k] -= h;
+    J(k) = (m.apply(pp.data(), x).norm() - m.apply(pm.data(), x).norm()) / (2 * h);
+  }
+  return J * J.transpose();
+}
+
+// Smallest eigenvalue of the Jacobi-scaled information: how well the worst combination is seen.
+double weakest(const Eigen::MatrixXd& H) {
+  Eigen::VectorXd d = H.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd S = d.asDiagonal() * H * d.asDiagonal();
+  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(S).eigenvalues().minCoeff();
+}
+
+void add(Quality* q, const std::string& name, const std::string& who, double value, const std::string& unit,
+         const std::string& threshold, bool pass, const std::string& what) {
+  Check c{name, who, value, unit, threshold, pass, ""};
+  const std::string firm = who == "px4" ? "PX4" : who == "ardupilot" ? "ArduPilot" : "imucal";
+  c.message = firm + (pass ? " passes: " : " would fail: ") + what;
+  q->checks.push_back(c);
+}
+
+}  // namespace
+
+Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityContext& ctx) {
+  Quality q;
+  const Calibration& cal = r.calibration;
+  const Affine& a = cal.affine;
+  const bool si = cal.raw_unit == "m/s^2" || cal.raw_unit == "gauss";
+  const SensorModel* model = nullptr;
+  if (ctx.registry != nullptr) {
+    if (auto m = ctx.registry->model(cal.model)) model = *m;
+  }
+  // The σ of the fit in the space it was solved in; directions do not depend on scale.
+  const double t_fit = cal.normalized ? 1.0 : r.target.value;
+  std::vector<double> p_fit = cal.params;
+  const std::vector<Vec3> sphere = [] {
+    std::vector<Vec3> d;
+    const double ga = M_PI * (3 - std::sqrt(5.0));
+    for (int i = 0; i < 200; ++i) {
+      const double z = 1 - (2 * i + 1.0) / 200, rr = std::sqrt(1 - z * z);
+      d.emplace_back(rr * std::cos(ga * i), rr * std::sin(ga * i), z);
+    }
+    return d;
+  }();
+
+  if (cal.sensor.kind == SensorKind::kAccel) {
+    const double g = r.target.value;
+    for (const PointReport& p : r.points) {
+      const Vec3 u = p.calibrated.normalized();
+      static const char* names[] = {"+x (nose up)", "-x (nose down)", "+y (left side down)", "-y (right side down)",
+                                    "+z (upside down)", "-z (level)"};
+      for (int ax = 0; ax < 3; ++ax) {
+        for (int s = 0; s < 2; ++s) {
+          const double c = (s == 0 ? 1 : -1) * u(ax);
+          const std::string nm = names[2 * ax + s];
+          if (c > std::cos(20 / kDeg) && std::find(q.faces_covered.begin(), q.faces_covered.end(), nm) == q.faces_covered.end())
+            q.faces_covered.push_back(nm);
+        }
+      }
+    }
+    add(&q, "faces", "imucal", static_cast<double>(q.faces_covered.size()), "of 6", ">= 6 for every axis both ways",
+        q.faces_covered.size() >= 6, std::to_string(q.faces_covered.size()) + " of the 6 faces held");
+    add(&q, "course_poses", "imucal", static_cast<double>(r.poses_covered.size()), "of 10", ">= 10 (the course)",
+        r.poses_covered.size() >= 10, std::to_string(r.poses_covered.size()) + " of the course's 10 poses held");
+    add(&q, "condition", "imucal", r.summary.condition, "", "< 1e6", r.summary.condition < 1e6,
+        "information condition " + fmt("%.3g", r.summary.condition));
+    if (si) {
+      // ArduPilot: mean squared residual < 0.1 (m/s²)², |offset| <= g, scale 0.8 .. 1.2.
+      const double ms = r.after.rms * r.after.rms;
+      add(&q, "residual_ms", "ardupilot", ms, "(m/s^2)^2", "< 0.1", ms < 0.1,
+          "mean squared residual " + fmt("%.3g", ms) + (ms < 0.1 ? " < 0.1" : " >= 0.1") + " (m/s^2)^2");
+      for (int i = 0; i < 3; ++i) {
+        const char ax = static_cast<char>('x' + i);
+        const double off = -a.b(i), k = a.M(i, i);
+        const std::string xs(1, ax);
+        add(&q, "offset_" + xs, "ardupilot", off, "m/s^2", "|offset| <= " + fmt("%.5g", g), std::abs(off) <= g,
+            "INS_ACCOFFS_" + std::string(1, static_cast<char>(std::toupper(ax))) + " " + fmt("%.4g", off));
+        add(&q, "scale_" + xs, "ardupilot", k, "", "0.8 .. 1.2", k >= 0.8 && k <= 1.2,
+            "INS_ACCSCAL_" + std::string(1, static_cast<char>(std::toupper(ax))) + " " + fmt("%.4g", k));
+        add(&q, "offset_" + xs, "px4", off, "m/s^2", "|offset| <= " + fmt("%.5g", g), std::abs(off) <= g,
+            "CAL_ACC0_" + std::string(1, static_cast<char>(std::toupper(ax))) + "OFF " + fmt("%.4g", off));
+        add(&q, "scale_" + xs, "px4", k, "", "> 0", k > 0,
+            "CAL_ACC0_" + std::string(1, static_cast<char>(std::toupper(ax))) + "SCALE " + fmt("%.4g", k));
+      }
+    }
+    if (model != nullptr) {
+      q.tilt_error_deg = worst_direction_error_deg(*model, p_fit, cal.covariance, sphere, t_fit);
+      // The advisor: which pose raises the weakest-seen combination most.
+      if (cal.covariance.rows() == model->num_params()) {
+        const Eigen::MatrixXd H = cal.covariance.inverse();
+        const double sig2 = std::max(1e-12, r.after.rms * r.after.rms);
+        double best = -1;
+        Vec3 best_u = Vec3::UnitZ();
+        for (const Vec3& u : candidates()) {
+          const double w = weakest(H + point_information(*model, p_fit, u, t_fit) / sig2);
+          if (w > best) best = w, best_u = u;
+        }
+        const Eigen::MatrixXd Hn = H + point_information(*model, p_fit, best_u, t_fit) / sig2;
+        const Eigen::MatrixXd Cn = Hn.inverse();
+        const double tilt_after = worst_direction_error_deg(*model, p_fit, Cn, sphere, t_fit);
+        // Only worth saying when one more pose helps noticeably.
+        if (tilt_after < 0.9 * q.tilt_error_deg) {
+          q.advice.push_back("next pose: " + describe_direction(best_u) + " (worst-case tilt error " +
+                             fmt("%.3g", q.tilt_error_deg) + " -> " + fmt("%.3g", tilt_after) + " deg)");
+        }
+      }
+      // Would the full misalignment model be seen with these poses?
+      if (ctx.registry != nullptr && cal.model != "misalign") {
+        if (auto mm = ctx.registry->model("misalign")) {
+          const SensorModel& mis = **mm;
+          const std::vector<double> pm = mis.from_affine(a);
+          Eigen::MatrixXd H = Eigen::MatrixXd::Zero(mis.num_params(), mis.num_params());
+          for (const PointReport& p : r.points) H += point_information(mis, pm, p.calibrated, g);
+          if (weakest(H) < 1e-4) {
+            double best = -1;
+            Vec3 best_u = Vec3::UnitZ();
+            for (const Vec3& u : candidates()) {
+              const double w = weakest(H + point_information(mis, pm, u, g));
+              if (w > best) best = w, best_u = u;
+            }
+            q.advice.push_back("these poses leave the axis misalignment poorly observed (the full model "
+                               "'misalign' would be rank-deficient, chiefly txy between x and y): add a pose " +
+                               describe_direction(best_u));
+          }
+        }
+      }
+    }
+  } else if (cal.sensor.kind == SensorKind::kMag) {
+    std::vector<Vec3> c;
+    const std::size_t stride = raw.size() / 200000 + 1;
+    for (std::size_t i = 0; i < raw.size(); i += stride) c.push_back(a.apply(raw[i]));
+    q.sphere = sphere_coverage(c);
+    const SphereCoverage& s = *q.sphere;
+    add(&q, "gaps", "imucal", s.gaps_pct, "%", "< 15 (MotionCal's Send Cal)", s.gaps_pct < 15,
+        "gaps " + fmt("%.1f", s.gaps_pct) + " %");
+    add(&q, "variance", "imucal", s.variance_pct, "%", "< 4.5", s.variance_pct < 4.5, "variance " + fmt("%.2f", s.variance_pct) + " %");
+    add(&q, "wobble", "imucal", s.wobble_pct, "%", "< 4", s.wobble_pct < 4, "wobble " + fmt("%.2f", s.wobble_pct) + " %");
+    add(&q, "geodesic", "ardupilot", s.geodesic_hit, "of 80", "display only", true,
+        std::to_string(s.geodesic_hit) + " of 80 sections hit");
+    // Gauss from the calibrated unit (normalized results scale by the mean norm).
+    const double to_gauss = cal.normalized ? r.target.mean_norm : 1.0;
+    // Raw-space radius: geometric mean of the semi-axes of the raw ellipsoid, gauss.
+    const double radius = (cal.normalized ? 1.0 : r.target.value) / std::cbrt(a.M.determinant());
+    if (si) {
+      const double rms_mG = r.after.rms * to_gauss * 1000;
+      add(&q, "fitness", "ardupilot", rms_mG, "mGauss", "<= 16 (COMPASS_CAL_FIT default)", rms_mG <= 16,
+          "RMS " + fmt("%.3g", rms_mG) + (rms_mG <= 16 ? " <= 16" : " > 16") + " mGauss");
+      add(&q, "radius", "px4", radius, "gauss", "0.2 .. 0.7", radius >= 0.2 && radius < 0.7,
+          "radius " + fmt("%.3f", radius) + " G");
+      add(&q, "radius", "ardupilot", radius * 1000, "mGauss", "150 .. 950", radius * 1000 > 150 && radius * 1000 < 950,
+          "radius " + fmt("%.0f", radius * 1000) + " mGauss");
+      if (ctx.field) {
+        const double ratio = ctx.field->F_gauss() / radius;
+        add(&q, "radius_vs_wmm", "ardupilot", ratio, "", "1/1.5 .. 1.5", ratio >= 1 / 1.5 && ratio <= 1.5,
+            "WMM field / fitted radius " + fmt("%.3f", ratio) + " (expected " + fmt("%.0f", ctx.field->F_nT / 100) + " mGauss)");
+        if (ratio < 0.2 || ratio > 5)
+          q.advice.push_back("the field is " + fmt("%.2f", 1 / ratio) + " x the WMM value: wrong units (mG read as gauss?) or a strong magnet nearby");
+      }
+      for (int i = 0; i < 3; ++i) {
+        const double ofs_mG = 1000 * a.b(i);
+        const std::string X(1, static_cast<char>('X' + i));
+        add(&q, "offset_" + std::string(1, static_cast<char>('x' + i)), "ardupilot", ofs_mG, "mGauss", "|OFS| < 1800 (COMPASS_OFFS_MAX)",
+            std::abs(ofs_mG) < 1800, "COMPASS_OFS_" + X + " " + fmt("%.0f", ofs_mG) + " mGauss");
+        add(&q, "offset_" + std::string(1, static_cast<char>('x' + i)), "px4", -a.b(i), "gauss", "|OFF| < 1.3 (saturation warning)",
+            std::abs(a.b(i)) < 1.3, "CAL_MAG0_" + X + "OFF " + fmt("%.3f", -a.b(i)) + " G");
+      }
+      // ArduPilot's DIA/ODI after the scalar scale is taken out.
+      const Mat3 Ms = a.M * to_gauss;
+      const double sc = std::cbrt(Ms.determinant());
+      const Mat3 D = Ms / (sc > 0 ? sc : 1);
+      bool diag_ok = true, odi_ok = true;
+      for (int i = 0; i < 3; ++i) diag_ok = diag_ok && D(i, i) > 0.2 && D(i, i) < 5.0;
+      odi_ok = std::abs(D(0, 1)) < 1 && std::abs(D(0, 2)) < 1 && std::abs(D(1, 2)) < 1;
+      add(&q, "diagonal", "ardupilot", D.diagonal().minCoeff(), "", "0.2 .. 5.0", diag_ok, "COMPASS_DIA in range");
+      add(&q, "off_diagonal", "ardupilot", std::max({std::abs(D(0, 1)), std::abs(D(0, 2)), std::abs(D(1, 2))}), "", "< 1.0",
+          odi_ok, "COMPASS_ODI in range");
+    }
+    q.inclination_deg = ctx.field ? ctx.field->I_deg : 0.0;
+    if (model != nullptr) {
+      const double perp = worst_direction_error_deg(*model, p_fit, cal.covariance, sphere, t_fit);
+      q.heading_error_deg = perp / std::max(0.05, std::cos(q.inclination_deg / kDeg));
+    }
+    if (s.gaps_pct >= 15) {
+      // The emptiest region: the empty cell farthest from any occupied one.
+      int best = -1;
+      double best_d = -1;
+      for (int k = 0; k < 100; ++k) {
+        if (s.cells[k] > 0) continue;
+        double nearest = 10;
+        for (int j = 0; j < 100; ++j)
+          if (s.cells[j] > 0) nearest = std::min(nearest, (cell_centre(k) - cell_centre(j)).norm());
+        if (nearest > best_d) best_d = nearest, best = k;
+      }
+      if (best >= 0) {
+        const Vec3 d = cell_centre(best);
+        q.advice.push_back("fill the empty part of the sphere: turn the board so that the sensor direction (" +
+                           fmt("%+.2f", d.x()) + ", " + fmt("%+.2f", d.y()) + ", " + fmt("%+.2f", d.z()) +
+                           ") points along the field (north and " + (q.inclination_deg >= 0 ? "down" : "up") + ")");
+      }
+    }
+  }
+  // Verdict.
+  std::string px4_fail, ap_fail, im_fail;
+  for (const Check& c : q.checks) {
+    if (c.pass) continue;
+    std::string& s = c.who == "px4" ? px4_fail : c.who == "ardupilot" ? ap_fail : im_fail;
+    const std::string m = c.message.substr(c.message.find(": ") + 2);
+    s += (s.empty() ? "" : "; ") + m;
+  }
+  auto part = [&](const char* who, const std::string& f) { return std::string(who) + (f.empty() ? " would accept" : " would fail: " + f); };
+  q.verdict = part("PX4", px4_fail) + ". " + part("ArduPilot", ap_fail) + "." + (im_fail.empty() ? "" : " imucal: " + im_fail + ".");
+  if (!si) q.verdict = "raw-count data: firmware checks do not apply." + (im_fail.empty() ? std::string() : " imucal: " + im_fail + ".");
+  return q;
+}
+
+}  // namespace imucal

@@ -1,0 +1,56 @@
+#include "plugins/exporters/ardupilot_params/ardupilot_params.hpp"
+
+#include <memory>
+
+#include "imucal/registry.hpp"
+#include "plugins/exporters/param_common.hpp"
+
+namespace imucal {
+namespace {
+
+class ArduPilotExporter final : public Exporter {
+ public:
+  std::string name() const override { return "ardupilot"; }
+  std::string file_extension() const override { return ".param"; }
+  Expected<std::string> render(const InputResult& r, const ExportOptions& o) const override {
+    std::string out = "# Written by imucal " + r.imucal_version + " from " + r.input +
+                      "\n# ArduPilot convention: accel offsets subtracted; compass offsets added, mGauss.\n";
+    int written = 0;
+    for (const SensorResult& s : r.calibrations) {
+      if (s.calibration.sensor.kind == SensorKind::kGyro) continue;
+      const int inst = s.calibration.sensor.instance;
+      if (inst > 2) return make_error(ErrorCode::kUnsupported, "ArduPilot parameters cover instances 0..2 only");
+      auto p = detail::firmware_form(s, o, "ArduPilot");
+      if (!p) return p.error();
+      const std::string n = inst == 0 ? "" : std::to_string(inst + 1);
+      const Affine& a = p->affine;
+      const char* ax[3] = {"X", "Y", "Z"};
+      auto line = [&](const std::string& name, double v) { out += name + "," + detail::num(v) + "\n"; };
+      if (!p->exact) out += "# projected: " + p->what + "\n";
+      if (s.calibration.sensor.kind == SensorKind::kAccel) {
+        for (int i = 0; i < 3; ++i) line("INS_ACC" + n + "OFFS_" + ax[i], -a.b(i));
+        for (int i = 0; i < 3; ++i) line("INS_ACC" + n + "SCAL_" + ax[i], a.M(i, i));
+      } else {
+        // m_mG = M·(raw_mG + 1000·b); take the scalar part out into COMPASS_SCALE when it fits.
+        double sc = std::cbrt(a.M.determinant());
+        if (!(sc >= 1 / 1.5 && sc <= 1.5)) sc = 1;
+        const Mat3 D = a.M / sc;
+        for (int i = 0; i < 3; ++i) line("COMPASS_OFS" + n + "_" + ax[i], 1000 * a.b(i));
+        for (int i = 0; i < 3; ++i) line("COMPASS_DIA" + n + "_" + ax[i], D(i, i));
+        line("COMPASS_ODI" + n + "_X", D(0, 1));
+        line("COMPASS_ODI" + n + "_Y", D(0, 2));
+        line("COMPASS_ODI" + n + "_Z", D(1, 2));
+        line(inst == 0 ? "COMPASS_SCALE" : "COMPASS_SCALE" + n, sc);
+      }
+      ++written;
+    }
+    if (written == 0) return make_error(ErrorCode::kInsufficientData, "no accelerometer or magnetometer calibration to export");
+    return out;
+  }
+};
+
+}  // namespace
+
+void register_ardupilot_params(Registry& registry) { registry.add_exporter(std::make_unique<ArduPilotExporter>()); }
+
+}  // namespace imucal

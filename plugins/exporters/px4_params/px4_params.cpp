@@ -1,0 +1,49 @@
+#include "plugins/exporters/px4_params/px4_params.hpp"
+
+#include <memory>
+
+#include "imucal/registry.hpp"
+#include "plugins/exporters/param_common.hpp"
+
+namespace imucal {
+namespace {
+
+class Px4Exporter final : public Exporter {
+ public:
+  std::string name() const override { return "px4"; }
+  std::string file_extension() const override { return ".params"; }
+  Expected<std::string> render(const InputResult& r, const ExportOptions& o) const override {
+    std::string out = "# Onboard parameters for Vehicle 1\n#\n# Written by imucal " + r.imucal_version + " from " + r.input +
+                      "\n# PX4 convention: offsets subtracted, sensor frame, gauss.\n#\n"
+                      "# Vehicle-Id Component-Id Name Value Type\n";
+    int written = 0;
+    for (const SensorResult& s : r.calibrations) {
+      if (s.calibration.sensor.kind == SensorKind::kGyro) continue;
+      auto p = detail::firmware_form(s, o, "PX4");
+      if (!p) return p.error();
+      if (s.calibration.sensor.instance > 3) return make_error(ErrorCode::kUnsupported, "PX4 has calibration slots 0..3 only");
+      const bool acc = s.calibration.sensor.kind == SensorKind::kAccel;
+      const std::string pre = std::string(acc ? "CAL_ACC" : "CAL_MAG") + std::to_string(s.calibration.sensor.instance) + "_";
+      if (!p->exact) out += "# " + pre + "*: projected: " + p->what + "\n";
+      auto line = [&](const std::string& n, double v) { out += "1\t1\t" + pre + n + "\t" + detail::num(v) + "\t9\n"; };
+      const Affine& a = p->affine;
+      const char* ax[3] = {"X", "Y", "Z"};
+      for (int i = 0; i < 3; ++i) line(std::string(ax[i]) + "OFF", -a.b(i));  // OFF is subtracted
+      for (int i = 0; i < 3; ++i) line(std::string(ax[i]) + "SCALE", a.M(i, i));
+      if (!acc) {
+        line("XODIAG", a.M(0, 1));
+        line("YODIAG", a.M(0, 2));
+        line("ZODIAG", a.M(1, 2));
+      }
+      ++written;
+    }
+    if (written == 0) return make_error(ErrorCode::kInsufficientData, "no accelerometer or magnetometer calibration to export");
+    return out;
+  }
+};
+
+}  // namespace
+
+void register_px4_params(Registry& registry) { registry.add_exporter(std::make_unique<Px4Exporter>()); }
+
+}  // namespace imucal

@@ -1,0 +1,128 @@
+// Exporters: export → each firmware's forward formula (written here independently) → the
+// calibrated vectors agree with imucal's to 1e-6 relative. Unrepresentable results are refused
+// unless projected, and the projection's error is reported.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "imucal/imucal.hpp"
+#include "simulate.hpp"
+
+namespace imucal {
+namespace {
+
+InputResult calibrated(const std::string& accel_model, bool normalized_mag) {
+  const Registry reg = Registry::with_builtins();
+  InputResult r;
+  r.imucal_version = "test";
+  r.input = "synthetic";
+  std::mt19937_64 rng(5);
+  sim::Truth t = sim::example_truth();
+  AccelTaskOptions ao;
+  ao.model = accel_model;
+  auto a = calibrate_accel_points(reg, sim::simulate_feature_points(t.accel, sim::sphere_directions(24), 9.80665, 0.02, 200, rng), ao);
+  EXPECT_TRUE(a) << a.error().message;
+  r.calibrations.push_back(*a);
+  MagTaskOptions mo;
+  if (!normalized_mag) mo.field_gauss = 0.48;
+  auto m = calibrate_mag_vectors(reg, sim::simulate_mag_sphere(t.mag, 3000, 0.48, 0.002, rng), mo);
+  EXPECT_TRUE(m) << m.error().message;
+  m->calibration.sensor.instance = 1;
+  r.calibrations.push_back(*m);
+  return r;
+}
+
+// What PX4 would apply (shared/docs/firmware.md §b.1, §b.2), with R = I.
+Vec3 px4_accel(const ParamSet& p, const Vec3& raw) {
+  const Vec3 off(p.at("CAL_ACC0_XOFF"), p.at("CAL_ACC0_YOFF"), p.at("CAL_ACC0_ZOFF"));
+  const Vec3 k(p.at("CAL_ACC0_XSCALE"), p.at("CAL_ACC0_YSCALE"), p.at("CAL_ACC0_ZSCALE"));
+  return (raw - off).cwiseProduct(k);
+}
+Vec3 px4_mag(const ParamSet& p, const Vec3& raw) {
+  Mat3 S;
+  S << p.at("CAL_MAG1_XSCALE"), p.at("CAL_MAG1_XODIAG"), p.at("CAL_MAG1_YODIAG"), p.at("CAL_MAG1_XODIAG"),
+      p.at("CAL_MAG1_YSCALE"), p.at("CAL_MAG1_ZODIAG"), p.at("CAL_MAG1_YODIAG"), p.at("CAL_MAG1_ZODIAG"), p.at("CAL_MAG1_ZSCALE");
+  return S * (raw - Vec3(p.at("CAL_MAG1_XOFF"), p.at("CAL_MAG1_YOFF"), p.at("CAL_MAG1_ZOFF")));
+}
+// What ArduPilot would apply (§b.3, §b.4), R = I, compass in mGauss.
+Vec3 ap_accel(const ParamSet& p, const Vec3& raw) {
+  return (raw - Vec3(p.at("INS_ACCOFFS_X"), p.at("INS_ACCOFFS_Y"), p.at("INS_ACCOFFS_Z")))
+      .cwiseProduct(Vec3(p.at("INS_ACCSCAL_X"), p.at("INS_ACCSCAL_Y"), p.at("INS_ACCSCAL_Z")));
+}
+Vec3 ap_mag_gauss(const ParamSet& p, const Vec3& raw_g) {
+  Mat3 M;
+  M << p.at("COMPASS_DIA2_X"), p.at("COMPASS_ODI2_X"), p.at("COMPASS_ODI2_Y"), p.at("COMPASS_ODI2_X"), p.at("COMPASS_DIA2_Y"),
+      p.at("COMPASS_ODI2_Z"), p.at("COMPASS_ODI2_Y"), p.at("COMPASS_ODI2_Z"), p.at("COMPASS_DIA2_Z");
+  double s = p.at("COMPASS_SCALE2");
+  if (!(s >= 1 / 1.5 && s <= 1.5)) s = 1;
+  const Vec3 ofs(p.at("COMPASS_OFS2_X"), p.at("COMPASS_OFS2_Y"), p.at("COMPASS_OFS2_Z"));
+  return M * (s * (raw_g * 1000 + ofs)) / 1000;
+}
+
+void expect_close(const Vec3& a, const Vec3& b) { EXPECT_LT((a - b).norm(), 1e-6 * b.norm()) << a.transpose() << " vs " << b.transpose(); }
+
+TEST(Export, Px4AndArduPilotRoundTripThroughTheirOwnFormulas) {
+  for (bool normalized : {false, true}) {
+    const InputResult r = calibrated("diag_k", normalized);
+    const Registry reg = Registry::with_builtins();
+    auto px4 = (*reg.exporter("px4"))->render(r, {});
+    auto ap = (*reg.exporter("ardupilot"))->render(r, {});
+    ASSERT_TRUE(px4) << px4.error().message;
+    ASSERT_TRUE(ap) << ap.error().message;
+    EXPECT_EQ(px4->rfind("# Onboard parameters", 0), 0u);
+    auto pp = parse_param_text(*px4, "px4"), pa = parse_param_text(*ap, "ap");
+    ASSERT_TRUE(pp && pa);
+    const Calibration& ca = r.calibrations[0].calibration;
+    Calibration cm = r.calibrations[1].calibration;
+    if (normalized) cm.affine.M *= cm.normalization;  // exported in gauss at the raw field strength
+    for (const Vec3& raw : {Vec3(0.3, -0.2, -9.6), Vec3(9.7, 0.4, 0.1), Vec3(-5, 6, 5.5)}) {
+      expect_close(px4_accel(*pp, raw), ca.apply(raw));
+      expect_close(ap_accel(*pa, raw), ca.apply(raw));
+    }
+    for (const Vec3& raw : {Vec3(0.3, -0.1, 0.2), Vec3(-0.1, 0.45, 0.05), Vec3(0.2, 0.2, -0.3)}) {
+      expect_close(px4_mag(*pp, raw), cm.apply(raw));
+      expect_close(ap_mag_gauss(*pa, raw), cm.apply(raw));
+    }
+  }
+}
+
+TEST(Export, MisalignmentIsRefusedUnlessProjected) {
+  const InputResult r = calibrated("misalign", false);
+  const Registry reg = Registry::with_builtins();
+  auto refused = (*reg.exporter("px4"))->render(r, {});
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message.find("per-axis accelerometer scales"), std::string::npos) << refused.error().message;
+  EXPECT_NE(refused.error().message.find("--project"), std::string::npos);
+  ExportOptions o;
+  o.allow_projection = true;
+  auto projected = (*reg.exporter("ardupilot"))->render(r, o);
+  ASSERT_TRUE(projected) << projected.error().message;
+  EXPECT_NE(projected->find("# projected: cross-axis terms"), std::string::npos);
+  const Projection p = project_diagonal(r.calibrations[0].calibration.affine);
+  EXPECT_FALSE(p.exact);
+  EXPECT_GT(p.angle_deg, 0.05);  // the truth has ~0.3 deg of cross-axis coupling
+  EXPECT_LT(p.angle_deg, 2.0);
+}
+
+TEST(Export, SymmetricProjectionKeepsMagnitudes) {
+  Affine a;
+  a.M << 1.05, 0.03, -0.02, 0.0, 0.95, 0.04, 0.0, 0.0, 1.02;  // upper-triangular (misalign form)
+  a.b << 0.1, 0.2, 0.3;
+  const Projection p = project_symmetric(a);
+  EXPECT_FALSE(p.exact);
+  EXPECT_TRUE(p.affine.M.isApprox(p.affine.M.transpose(), 1e-12));
+  EXPECT_TRUE((p.affine.M.transpose() * p.affine.M).isApprox(a.M.transpose() * a.M, 1e-12));
+  EXPECT_LT(p.magnitude_rel, 1e-12);
+}
+
+TEST(Export, RawCountsAndGravityOneAreNotFirmwareParameters) {
+  InputResult r = calibrated("diag_k", false);
+  r.calibrations[0].calibration.raw_unit = "counts";
+  const Registry reg = Registry::with_builtins();
+  auto e = (*reg.exporter("px4"))->render(r, {});
+  ASSERT_FALSE(e);
+  EXPECT_NE(e.error().message.find("counts"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace imucal
