@@ -342,11 +342,15 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
     const std::size_t stride = raw.size() / 200000 + 1;
     for (std::size_t i = 0; i < raw.size(); i += stride) c.push_back(a.apply(raw[i]));
     q.sphere = sphere_coverage(c);
+    // Fit error: the residual of |c| against the target, relative (MotionCal's own number is
+    // its solver's eigenvalue error, which this replaces).
+    q.sphere->fit_error_pct = 100 * r.after.rms / t_fit;
     const SphereCoverage& s = *q.sphere;
     add(&q, "gaps", "imucal", s.gaps_pct, "%", "< 15 (MotionCal's Send Cal)", s.gaps_pct < 15,
         "gaps " + fmt("%.1f", s.gaps_pct) + " %");
     add(&q, "variance", "imucal", s.variance_pct, "%", "< 4.5", s.variance_pct < 4.5, "variance " + fmt("%.2f", s.variance_pct) + " %");
     add(&q, "wobble", "imucal", s.wobble_pct, "%", "< 4", s.wobble_pct < 4, "wobble " + fmt("%.2f", s.wobble_pct) + " %");
+    add(&q, "fit_error", "imucal", s.fit_error_pct, "%", "< 5", s.fit_error_pct < 5, "fit error " + fmt("%.2f", s.fit_error_pct) + " %");
     add(&q, "geodesic", "ardupilot", s.geodesic_hit, "of 80", "display only", true,
         std::to_string(s.geodesic_hit) + " of 80 sections hit");
     // Gauss from the calibrated unit (normalized results scale by the mean norm).

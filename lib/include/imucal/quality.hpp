@@ -27,7 +27,7 @@ struct SphereCoverage {
   double gaps_pct = 100;      ///< Σ cell weights: empty 1, one point 0.2, two 0.01 (MotionCal)
   double variance_pct = 0;    ///< 100·σ(|c|)/mean|c|
   double wobble_pct = 0;      ///< 100·|mean(cell centroid − ideal centre·mean|c|)|/mean|c| (intended centres)
-  double fit_error_pct = 0;   ///< 100·RMS(|c| − mean|c|)/mean|c|
+  double fit_error_pct = 0;   ///< 100·RMS(|c| − target)/target (set by assess())
   /// ArduPilot's 80-section geodesic mask (icosahedron, each face split in 4): sections hit.
   std::array<bool, 80> geodesic{};
   int geodesic_hit = 0;
