@@ -23,6 +23,7 @@ add_library(imucal_objects OBJECT
   src/field_model.cpp
   src/quality.cpp
   src/projection.cpp
+  src/mavlink.cpp
   src/detail/algebraic_fit.cpp
   src/detail/weighted_problem.cpp
   src/detail/rotations.cpp

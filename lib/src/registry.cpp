@@ -31,6 +31,8 @@ Registry Registry::with_builtins() {
   register_course_lm(r);
   // Readers are probed in this order; the text formats come last since they are the loosest.
   register_psp(r);
+  register_ulog(r);
+  register_tlog(r);
   register_mat(r);
   register_csv(r);
   register_imutk_text(r);

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <chrono>
@@ -44,6 +46,81 @@ class StreamSink final : public SampleBuffer {
   std::vector<Sample>* last_ = nullptr;
   std::size_t hint_ = 0;
 };
+
+std::string sensor_name(SensorId id);
+
+// --list and --export-samples: what a file holds, per stream.
+void list_streams(const InputResult& r, const SampleBuffer& buf, const std::map<std::pair<int, int>, std::vector<Sample>>& by_id,
+                  const JobOptions& options, JobResult* jr) {
+  nlohmann::ordered_json j;
+  j["input"] = r.input;
+  j["format"] = r.format;
+  j["firmware"] = buf.info().count("firmware") ? buf.info().at("firmware") : "unknown";
+  nlohmann::ordered_json info = nlohmann::ordered_json::object();
+  for (const auto& [k, v] : buf.info()) info[k] = v;
+  j["info"] = info;
+  nlohmann::ordered_json streams = nlohmann::ordered_json::array();
+  std::string& t = jr->text;
+  t += fmt::format("{} [{}], firmware {}\n", r.input, r.format, j["firmware"].get<std::string>());
+  for (const auto& [key, v] : by_id) {
+    const SensorId id{static_cast<SensorKind>(key.first), key.second};
+    StreamInfo si{id, r.format, 0, 0, false};
+    for (const StreamInfo& s : buf.streams())
+      if (s.id == id) si = s;
+    Vec3 mean = Vec3::Zero(), sq = Vec3::Zero();
+    for (const Sample& s : v) mean += s.value;
+    if (!v.empty()) mean /= static_cast<double>(v.size());
+    for (const Sample& s : v) sq += (s.value - mean).cwiseProduct(s.value - mean);
+    const Vec3 sd = v.size() > 1 ? Vec3((sq / static_cast<double>(v.size() - 1)).cwiseSqrt()) : Vec3::Zero();
+    const double span_s = v.size() > 1 ? static_cast<double>(v.back().t_us - v.front().t_us) * 1e-6 : 0.0;
+    const double rate = span_s > 0 ? static_cast<double>(v.size() - 1) / span_s : 0.0;
+    streams.push_back({{"sensor", std::string(to_string(id.kind))},
+                       {"instance", id.instance},
+                       {"device_id", si.device_id},
+                       {"source", si.source},
+                       {"source_instance", si.source_instance},
+                       {"count", v.size()},
+                       {"first_us", v.empty() ? 0 : v.front().t_us},
+                       {"last_us", v.empty() ? 0 : v.back().t_us},
+                       {"rate_hz", rate},
+                       {"calibrated", si.calibrated},
+                       {"mean", {mean.x(), mean.y(), mean.z()}},
+                       {"std", {sd.x(), sd.y(), sd.z()}}});
+    t += fmt::format("  {}{:<2} {:<22} #{:<2} dev {:<8} {:>8} samples {:>8.2f} Hz  {}  mean ({:.4g}, {:.4g}, {:.4g})\n",
+                     to_string(id.kind), id.instance, si.source, si.source_instance, si.device_id, v.size(), rate,
+                     si.calibrated ? "calibrated" : "raw       ", mean.x(), mean.y(), mean.z());
+  }
+  j["streams"] = streams;
+  nlohmann::ordered_json fixes = nlohmann::ordered_json::array();
+  for (const GeoFix& f : buf.fixes())
+    if (fixes.size() < 1) fixes.push_back({{"source", f.source}, {"lat_deg", f.lat_deg}, {"lon_deg", f.lon_deg}});
+  j["gps_fixes"] = buf.fixes().size();
+  nlohmann::ordered_json params = nlohmann::ordered_json::object();
+  for (const auto& [k, v] : buf.params()) params[k] = v;
+  j["parameters"] = params;
+  j["warnings"] = r.warnings;
+  t += fmt::format("  {} parameters, {} GPS fixes, {} warnings\n", buf.params().size(), buf.fixes().size(), r.warnings.size());
+  jr->list_json = j.dump(2) + "\n";
+  if (!options.export_samples.empty()) {
+    // The engine's CSV: one row per sample of each stream, its sensor's columns filled.
+    std::string csv = "t,ax,ay,az,gx,gy,gz,mx,my,mz,stream\n";
+    char line[320];
+    for (const auto& [key, v] : by_id) {
+      const int g = key.first;
+      for (const Sample& s : v) {
+        const Vec3& x = s.value;
+        const std::string a = g == 0 ? fmt::format("{:.17g},{:.17g},{:.17g}", x.x(), x.y(), x.z()) : ",,";
+        const std::string gy = g == 1 ? fmt::format("{:.17g},{:.17g},{:.17g}", x.x(), x.y(), x.z()) : ",,";
+        const std::string m = g == 2 ? fmt::format("{:.17g},{:.17g},{:.17g}", x.x(), x.y(), x.z()) : ",,";
+        std::snprintf(line, sizeof line, "%.6f,%s,%s,%s,%s%d\n", static_cast<double>(s.t_us) * 1e-6, a.c_str(), gy.c_str(),
+                      m.c_str(), std::string(to_string(static_cast<SensorKind>(g))).c_str(), key.second);
+        csv += line;
+      }
+    }
+    if (auto w = write_file_atomic(options.export_samples, csv); !w) jr->export_errors.push_back(w.error().message);
+    else jr->exported.push_back(options.export_samples);
+  }
+}
 
 std::string sensor_name(SensorId id) { return std::string(to_string(id.kind)) + std::to_string(id.instance); }
 
@@ -145,6 +222,13 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
 
   // Which sensors are there.
   std::map<std::pair<int, int>, std::vector<Sample>>& by_id = buf.streams();
+  if (options.list_only || !options.export_samples.empty()) {
+    list_streams(r, buf, by_id, options, &jr);
+    if (options.list_only) {
+      jr.listed = true;
+      return jr;
+    }
+  }
   if (!gyro_extra.empty()) by_id[{static_cast<int>(SensorKind::kGyro), 0}] = gyro_extra;
   std::map<int, std::vector<GivenFeature>> given;
   for (const GivenFeature& g : buf.features()) given[g.id.instance].push_back(g);

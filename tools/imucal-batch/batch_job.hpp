@@ -26,6 +26,8 @@ struct JobOptions {
   std::vector<std::string> exports;     // exporter names (px4, ardupilot)
   ExportOptions export_options;
   std::string export_dir;               // where <stem>.params goes
+  bool list_only = false;               // --list: what the file holds, no calibration
+  std::string export_samples;           // --export-samples FILE.csv
 };
 
 struct JobResult {
@@ -34,7 +36,10 @@ struct JobResult {
   std::string fatal;      // the input could not be read at all
   std::vector<std::string> export_errors;
   std::vector<std::string> exported;   // files written
+  std::string list_json;               // --list as JSON
+  bool listed = false;                 // --list ran
   bool ok() const {
+    if (listed) return fatal.empty() && export_errors.empty();
     return fatal.empty() && result.failures.empty() && !result.calibrations.empty() && export_errors.empty();
   }
 };

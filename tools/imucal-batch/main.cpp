@@ -100,6 +100,10 @@ int main(int argc, char** argv) {
   app.add_option("--date", date, "date of the recording, YYYY-MM-DD (default today)");
   app.add_option("--field", field_query, "print the expected field and gravity at LAT,LON[,ALT_M[,DATE]] and exit");
   app.add_option("--export", exports, "also write firmware parameters: px4 (<stem>.params), ardupilot (<stem>.param)");
+  bool list = false;
+  std::string export_samples;
+  app.add_flag("--list", list, "print what each file holds (streams, rates, raw or calibrated) without calibrating");
+  app.add_option("--export-samples", export_samples, "write the decoded samples as imucal CSV (single input)");
   app.add_flag("--project", project, "let --export drop what the firmware cannot store (reports the error)");
   app.add_option("--out", out_dir, "write <input-stem>.json for each input into this folder");
   app.add_option("--json", json_file, "write the JSON result of a single input to this file");
@@ -217,6 +221,9 @@ int main(int argc, char** argv) {
   for (const auto& e : exports)
     if (auto r = registry.exporter(e); !r || e == "json") return usage_error("--export takes px4 or ardupilot, not '" + e + "'");
   jo.exports = exports;
+  jo.list_only = list;
+  jo.export_samples = export_samples;
+  if (!export_samples.empty() && inputs.size() != 1) return usage_error("--export-samples takes a single input");
   jo.export_options.allow_projection = project;
   jo.export_dir = !out_dir.empty() ? out_dir : !json_file.empty() ? fs::path(json_file).parent_path().string() : ".";
   jo.reader.mag_to_gauss = *unit;
@@ -302,7 +309,7 @@ int main(int argc, char** argv) {
       };
       batch::JobResult jr = batch::run_job(registry, inputs[i], jo, status);
       if (jr.fatal.empty() && !out_paths[i].empty()) {
-        auto w = write_file_atomic(out_paths[i], to_json(jr.result));
+        auto w = write_file_atomic(out_paths[i], list ? jr.list_json : to_json(jr.result));
         if (!w) jr.fatal = w.error().message;
       }
       std::lock_guard<std::mutex> lk(out_mu);

@@ -22,6 +22,24 @@ struct GivenFeature {
   std::int64_t position = 0;   ///< record or column index in the source (for messages)
 };
 
+/// A stream of one sensor in a log: where it came from and whether the firmware had already
+/// calibrated it.
+struct StreamInfo {
+  SensorId id;                    ///< the SensorId its samples carry
+  std::string source;             ///< topic or message name as in the log: sensor_accel, IMU, RAW_IMU
+  int source_instance = 0;        ///< multi_id / I column / IMU2 → 1
+  std::uint32_t device_id = 0;    ///< ULog device_id (0 if unknown)
+  bool calibrated = false;        ///< the firmware applied its calibration before logging
+};
+
+/// A position fix (GPS in a log or stream).
+struct GeoFix {
+  std::int64_t t_us = 0;
+  double lat_deg = 0, lon_deg = 0, alt_m = 0;  ///< alt above MSL or ellipsoid as the source gives
+  int fix_type = 0;                            ///< 0/1 none, 2 2D, 3 3D, ...
+  std::string source;                          ///< message or topic name
+};
+
 /// Receives what a reader decodes. Every method defaults to doing nothing, so a consumer
 /// overrides only what it needs (ulog_cpp's DataHandlerInterface shape).
 class IMUCAL_EXPORT SampleSink {
@@ -40,6 +58,12 @@ class IMUCAL_EXPORT SampleSink {
   }
   /// One averaged feature point given by the source.
   virtual void on_feature(const GivenFeature& feature) { (void)feature; }
+  /// A sensor stream, announced before its first sample.
+  virtual void on_stream(const StreamInfo& info) { (void)info; }
+  /// A position fix.
+  virtual void on_fix(const GeoFix& fix) { (void)fix; }
+  /// Metadata: "firmware" (px4, ardupilot), "version", "board", "sys_name", ...
+  virtual void on_info(std::string_view key, std::string_view value) { (void)key, (void)value; }
   /// A parameter found in the source (firmware parameter or metadata).
   virtual void on_param(std::string_view name, double value) { (void)name, (void)value; }
   /// A problem in the bytes. `recoverable`: the reader skipped the bad part and goes on;
@@ -54,7 +78,18 @@ class IMUCAL_EXPORT SampleBuffer : public SampleSink {
   void on_sample(const Sample& sample) override { samples_.push_back(sample); }
   void on_samples(std::span<const Sample> s) override { samples_.insert(samples_.end(), s.begin(), s.end()); }
   void on_feature(const GivenFeature& feature) override { features_.push_back(feature); }
-  void on_param(std::string_view name, double value) override { params_[std::string(name)] = value; }
+  void on_param(std::string_view name, double value) override {
+    // The first value (the log's start) is what calibrated the data that follow; later
+    // changes are kept as well, by count.
+    if (params_.emplace(std::string(name), value).second == false && params_[std::string(name)] != value) ++param_changes_;
+  }
+  void on_stream(const StreamInfo& info) override { streams_.push_back(info); }
+  void on_fix(const GeoFix& fix) override { fixes_.push_back(fix); }
+  void on_info(std::string_view key, std::string_view value) override { info_[std::string(key)] = std::string(value); }
+  const std::vector<StreamInfo>& streams() const { return streams_; }
+  const std::vector<GeoFix>& fixes() const { return fixes_; }
+  const std::map<std::string, std::string>& info() const { return info_; }
+  std::size_t param_changes() const { return param_changes_; }
   void on_error(std::string_view message, bool recoverable) override;
 
   const std::string& format() const { return format_; }
@@ -74,6 +109,10 @@ class IMUCAL_EXPORT SampleBuffer : public SampleSink {
   std::vector<Sample> samples_;
   std::vector<GivenFeature> features_;
   std::map<std::string, double> params_;
+  std::vector<StreamInfo> streams_;
+  std::vector<GeoFix> fixes_;
+  std::map<std::string, std::string> info_;
+  std::size_t param_changes_ = 0;
   std::vector<std::string> warnings_;
   std::size_t warning_count_ = 0;
   std::string fatal_;

@@ -1,0 +1,483 @@
+#include "plugins/readers/ulog/ulog.hpp"
+
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <optional>
+#include <string>
+
+#include "imucal/registry.hpp"
+
+namespace imucal {
+namespace {
+
+constexpr std::uint8_t kMagic[7] = {0x55, 0x4C, 0x6F, 0x67, 0x01, 0x12, 0x35};
+
+int basic_size(const std::string& t) {
+  if (t == "int8_t" || t == "uint8_t" || t == "bool" || t == "char") return 1;
+  if (t == "int16_t" || t == "uint16_t") return 2;
+  if (t == "int32_t" || t == "uint32_t" || t == "float") return 4;
+  if (t == "int64_t" || t == "uint64_t" || t == "double") return 8;
+  return 0;
+}
+
+struct Field {
+  std::string type, name;
+  int count = 1;    // array length (1 for scalars)
+  int offset = 0;   // resolved later
+};
+
+struct Format {
+  std::vector<Field> fields;
+  int size = -1;    // resolved later; -2 while resolving (cycle guard)
+};
+
+// A top-level numeric field of a topic.
+struct Slot {
+  int offset = -1;
+  std::string type;
+  bool ok() const { return offset >= 0; }
+};
+
+double read_num(const std::uint8_t* p, const std::string& t) {
+  auto rd = [&](auto v) {
+    std::memcpy(&v, p, sizeof v);
+    return static_cast<double>(v);
+  };
+  if (t == "float") return rd(float{});
+  if (t == "double") return rd(double{});
+  if (t == "int8_t") return rd(std::int8_t{});
+  if (t == "uint8_t" || t == "bool" || t == "char") return rd(std::uint8_t{});
+  if (t == "int16_t") return rd(std::int16_t{});
+  if (t == "uint16_t") return rd(std::uint16_t{});
+  if (t == "int32_t") return rd(std::int32_t{});
+  if (t == "uint32_t") return rd(std::uint32_t{});
+  if (t == "int64_t") return rd(std::int64_t{});
+  if (t == "uint64_t") return rd(std::uint64_t{});
+  return NAN;
+}
+
+// What to take from a subscribed topic.
+struct Topic {
+  std::string name;
+  int multi_id = 0;
+  int size = 0;
+  enum Kind { kIgnore, kSensor, kCombined, kVehicleMag, kGps } kind = kIgnore;
+  SensorKind sensor = SensorKind::kAccel;
+  bool calibrated = false;
+  Slot t, t_sample, device_id, x, y, z;                  // sensor_*
+  Slot acc, gyr, mag, acc_rel, mag_rel;                  // sensor_combined arrays (first element)
+  Slot lat, lon, alt, fix, lat_deg, lon_deg, alt_msl_m;  // GPS
+  std::optional<SensorId> ids[3];                        // accel, gyro, mag streams (created lazily)
+};
+
+class UlogReader final : public Reader {
+ public:
+  UlogReader(SampleSink& sink, const ReaderOptions& o) : sink_(sink), opt_(o) {}
+
+  void feed(std::span<const std::byte> bytes) override {
+    if (failed_) return;
+    const auto* p = reinterpret_cast<const std::uint8_t*>(bytes.data());
+    buf_.insert(buf_.end(), p, p + bytes.size());
+    consume();
+    // Keep memory bounded: drop what has been consumed.
+    if (off_ > (1u << 20)) {
+      buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(off_));
+      base_ += off_;
+      off_ = 0;
+    }
+  }
+
+  void finish() override {
+    if (failed_) return;
+    if (!header_done_) {
+      fail("byte 0: truncated ULog header (" + std::to_string(buf_.size()) + " bytes)");
+      return;
+    }
+    if (buf_.size() > off_) {
+      sink_.on_error("byte " + std::to_string(base_ + off_) + ": truncated last message (" +
+                         std::to_string(buf_.size() - off_) + " bytes) dropped",
+                     true);
+    }
+    if (dropouts_ > 0) {
+      sink_.on_error(std::to_string(dropouts_) + " dropouts (" + std::to_string(dropout_ms_) +
+                         " ms of data lost); rates and holds are not computed across them",
+                     true);
+    }
+  }
+
+ private:
+  void fail(const std::string& why) {
+    failed_ = true;
+    sink_.on_error(why, false);
+  }
+
+  void consume() {
+    if (!header_done_) {
+      if (buf_.size() < 16) return;
+      if (std::memcmp(buf_.data(), kMagic, 7) != 0) return fail("byte 0: not a ULog file (bad magic)");
+      version_ = buf_[7];
+      if (version_ > 1) sink_.on_error("ULog version " + std::to_string(version_) + " is newer than known (1); reading anyway", true);
+      header_done_ = true;
+      off_ = 16;
+      sink_.on_info("firmware", "px4");
+    }
+    while (!failed_) {
+      const std::uint64_t abs = base_ + off_;
+      // Appended data: a message that would run past the next appended offset was cut there.
+      if (next_append_ < appended_.size() && abs >= appended_[next_append_]) ++next_append_;
+      if (buf_.size() - off_ < 3) return;
+      std::uint16_t size = 0;
+      std::memcpy(&size, buf_.data() + off_, 2);
+      const std::uint8_t type = buf_[off_ + 2];
+      const std::uint64_t end = abs + 3 + size;
+      if (next_append_ < appended_.size() && abs < appended_[next_append_] && end > appended_[next_append_]) {
+        sink_.on_error("byte " + std::to_string(abs) + ": message cut by appended data at byte " +
+                           std::to_string(appended_[next_append_]) + "; resuming there",
+                       true);
+        const std::uint64_t target = appended_[next_append_];
+        if (target - base_ > buf_.size()) return;  // wait for more bytes
+        off_ = static_cast<std::size_t>(target - base_);
+        ++next_append_;
+        continue;
+      }
+      if (buf_.size() - off_ < 3u + size) return;
+      const std::uint8_t* p = buf_.data() + off_ + 3;
+      handle(type, p, size, abs);
+      off_ += 3u + size;
+    }
+  }
+
+  void parse_format(const std::string& text) {
+    const auto colon = text.find(':');
+    if (colon == std::string::npos || colon == 0) return;
+    Format f;
+    const std::string name = text.substr(0, colon);
+    std::size_t pos = colon + 1;
+    while (pos < text.size()) {
+      std::size_t semi = text.find(';', pos);
+      if (semi == std::string::npos) semi = text.size();
+      const std::string item = text.substr(pos, semi - pos);
+      pos = semi + 1;
+      const auto sp = item.find(' ');
+      if (sp == std::string::npos) continue;
+      Field fd;
+      fd.type = item.substr(0, sp);
+      fd.name = item.substr(sp + 1);
+      const auto br = fd.type.find('[');
+      if (br != std::string::npos) {
+        fd.count = std::max(0, std::atoi(fd.type.c_str() + br + 1));
+        fd.type = fd.type.substr(0, br);
+      }
+      if (fd.count > 65535) fd.count = 0;  // hostile sizes
+      f.fields.push_back(fd);
+    }
+    formats_[name] = f;
+  }
+
+  // Size of a format, resolving nested types; -1 when unknown or cyclic.
+  int resolve(const std::string& name, int depth = 0) {
+    auto it = formats_.find(name);
+    if (it == formats_.end() || depth > 32) return -1;
+    Format& f = it->second;
+    if (f.size >= 0) return f.size;
+    if (f.size == -2) return -1;
+    f.size = -2;
+    long off = 0;
+    for (Field& fd : f.fields) {
+      fd.offset = static_cast<int>(off);
+      int es = basic_size(fd.type);
+      if (es == 0) es = resolve(fd.type, depth + 1);
+      if (es < 0) {
+        f.size = -1;
+        return -1;
+      }
+      off += static_cast<long>(es) * fd.count;
+      if (off > 65535) {
+        f.size = -1;
+        return -1;
+      }
+    }
+    f.size = static_cast<int>(off);
+    return f.size;
+  }
+
+  Slot slot(const std::string& topic, const std::string& field) {
+    auto it = formats_.find(topic);
+    if (it == formats_.end()) return {};
+    for (const Field& fd : it->second.fields) {
+      if (fd.name == field && basic_size(fd.type) > 0) return Slot{fd.offset, fd.type};
+    }
+    return {};
+  }
+  bool has_field(const std::string& topic, const std::string& field) {
+    auto it = formats_.find(topic);
+    if (it == formats_.end()) return false;
+    for (const Field& fd : it->second.fields)
+      if (fd.name == field) return true;
+    return false;
+  }
+
+  void subscribe(int multi_id, int msg_id, const std::string& name) {
+    Topic t;
+    t.name = name;
+    t.multi_id = multi_id;
+    t.size = resolve(name);
+    if (t.size < 0) {
+      sink_.on_error("topic " + name + ": its format cannot be resolved; ignored", true);
+      topics_[msg_id] = t;
+      return;
+    }
+    t.t = slot(name, "timestamp");
+    t.t_sample = slot(name, "timestamp_sample");
+    if (name == "sensor_accel" || name == "sensor_gyro" || name == "sensor_mag") {
+      t.kind = Topic::kSensor;
+      t.sensor = name == "sensor_accel" ? SensorKind::kAccel : name == "sensor_gyro" ? SensorKind::kGyro : SensorKind::kMag;
+      // 2017-era drivers applied the calibration themselves (their formats carry x_raw).
+      t.calibrated = has_field(name, "x_raw");
+      t.device_id = slot(name, "device_id");
+      t.x = slot(name, "x");
+      t.y = slot(name, "y");
+      t.z = slot(name, "z");
+      if (!t.x.ok() || !t.y.ok() || !t.z.ok()) t.kind = Topic::kIgnore;
+    } else if (name == "sensor_combined") {
+      t.kind = Topic::kCombined;
+      t.calibrated = true;
+      t.acc = slot(name, "accelerometer_m_s2");
+      t.gyr = slot(name, "gyro_rad");
+      t.mag = slot(name, "magnetometer_ga");
+      t.acc_rel = slot(name, "accelerometer_timestamp_relative");
+      t.mag_rel = slot(name, "magnetometer_timestamp_relative");
+      // Arrays: slot() skips them, find their offsets by hand.
+      for (const Field& fd : formats_[name].fields) {
+        if (fd.name == "accelerometer_m_s2" && fd.count == 3) t.acc = Slot{fd.offset, fd.type};
+        if (fd.name == "gyro_rad" && fd.count == 3) t.gyr = Slot{fd.offset, fd.type};
+        if (fd.name == "magnetometer_ga" && fd.count == 3) t.mag = Slot{fd.offset, fd.type};
+      }
+    } else if (name == "vehicle_magnetometer") {
+      t.kind = Topic::kVehicleMag;
+      t.calibrated = true;
+      t.device_id = slot(name, "device_id");
+      for (const Field& fd : formats_[name].fields)
+        if (fd.name == "magnetometer_ga" && fd.count == 3) t.mag = Slot{fd.offset, fd.type};
+      if (!t.mag.ok()) t.kind = Topic::kIgnore;
+    } else if (name == "vehicle_gps_position" || name == "sensor_gps") {
+      t.kind = Topic::kGps;
+      t.lat = slot(name, "lat");
+      t.lon = slot(name, "lon");
+      t.alt = slot(name, "alt");
+      t.lat_deg = slot(name, "latitude_deg");
+      t.lon_deg = slot(name, "longitude_deg");
+      t.alt_msl_m = slot(name, "altitude_msl_m");
+      t.fix = slot(name, "fix_type");
+    }
+    topics_[msg_id] = t;
+  }
+
+  SensorId stream(Topic& t, int which, SensorKind kind, std::uint32_t device) {
+    if (t.ids[which]) return *t.ids[which];
+    int n = 0;
+    for (const auto& [k, v] : counts_) n += (k.first == static_cast<int>(kind)) ? 1 : 0;
+    const SensorId id{kind, n};
+    counts_[{static_cast<int>(kind), n}] = 1;
+    t.ids[which] = id;
+    StreamInfo si;
+    si.id = id;
+    si.source = t.name;
+    si.source_instance = t.multi_id;
+    si.device_id = device;
+    si.calibrated = t.calibrated;
+    sink_.on_stream(si);
+    return id;
+  }
+
+  double get(const std::uint8_t* p, std::size_t n, const Slot& s, int index = 0) const {
+    const std::size_t es = static_cast<std::size_t>(basic_size(s.type));
+    const std::size_t o = static_cast<std::size_t>(s.offset) + es * static_cast<std::size_t>(index);
+    if (!s.ok() || o + es > n) return NAN;  // trailing padding not written, or a short message
+    return read_num(p + o, s.type);
+  }
+
+  void data(const std::uint8_t* p, std::size_t n, std::uint64_t abs) {
+    if (n < 2) return;
+    std::uint16_t msg_id = 0;
+    std::memcpy(&msg_id, p, 2);
+    auto it = topics_.find(msg_id);
+    if (it == topics_.end()) {
+      if (unknown_ids_++ == 0) sink_.on_error("byte " + std::to_string(abs) + ": data for an unsubscribed msg_id; skipped", true);
+      return;
+    }
+    Topic& t = it->second;
+    if (t.kind == Topic::kIgnore) return;
+    const std::uint8_t* d = p + 2;
+    const std::size_t dn = n - 2;
+    const double ts = get(d, dn, t.t);
+    if (!std::isfinite(ts)) return;
+    const double tss = t.t_sample.ok() ? get(d, dn, t.t_sample) : ts;
+    const std::int64_t t_us = static_cast<std::int64_t>(std::isfinite(tss) && tss > 0 ? tss : ts);
+    auto emit = [&](SensorId id, std::int64_t tt, const Vec3& v) {
+      if (!v.allFinite()) return;
+      sink_.on_sample(Sample{tt, id, v});
+    };
+    switch (t.kind) {
+      case Topic::kSensor: {
+        const double dev = t.device_id.ok() ? get(d, dn, t.device_id) : 0;
+        const SensorId id = stream(t, 0, t.sensor, std::isfinite(dev) ? static_cast<std::uint32_t>(dev) : 0);
+        emit(id, t_us, Vec3(get(d, dn, t.x), get(d, dn, t.y), get(d, dn, t.z)));
+        break;
+      }
+      case Topic::kCombined: {
+        const std::int64_t tg = static_cast<std::int64_t>(ts);
+        if (t.gyr.ok())
+          emit(stream(t, 1, SensorKind::kGyro, 0), tg, Vec3(get(d, dn, t.gyr, 0), get(d, dn, t.gyr, 1), get(d, dn, t.gyr, 2)));
+        if (t.acc.ok()) {
+          const double rel = t.acc_rel.ok() ? get(d, dn, t.acc_rel) : 0;
+          emit(stream(t, 0, SensorKind::kAccel, 0), tg + static_cast<std::int64_t>(std::isfinite(rel) ? rel : 0),
+               Vec3(get(d, dn, t.acc, 0), get(d, dn, t.acc, 1), get(d, dn, t.acc, 2)));
+        }
+        if (t.mag.ok()) {
+          // Old layout: the mag is repeated between updates; keep it only when it is new.
+          const double rel = t.mag_rel.ok() ? get(d, dn, t.mag_rel) : 0;
+          const std::int64_t tm = tg + static_cast<std::int64_t>(std::isfinite(rel) ? rel : 0);
+          if (tm != last_combined_mag_t_) {
+            last_combined_mag_t_ = tm;
+            emit(stream(t, 2, SensorKind::kMag, 0), tm, Vec3(get(d, dn, t.mag, 0), get(d, dn, t.mag, 1), get(d, dn, t.mag, 2)));
+          }
+        }
+        break;
+      }
+      case Topic::kVehicleMag: {
+        const double dev = t.device_id.ok() ? get(d, dn, t.device_id) : 0;
+        emit(stream(t, 2, SensorKind::kMag, std::isfinite(dev) ? static_cast<std::uint32_t>(dev) : 0), t_us,
+             Vec3(get(d, dn, t.mag, 0), get(d, dn, t.mag, 1), get(d, dn, t.mag, 2)));
+        break;
+      }
+      case Topic::kGps: {
+        GeoFix g;
+        g.t_us = static_cast<std::int64_t>(ts);
+        g.source = t.name;
+        if (t.lat_deg.ok()) {
+          g.lat_deg = get(d, dn, t.lat_deg);
+          g.lon_deg = get(d, dn, t.lon_deg);
+          g.alt_m = get(d, dn, t.alt_msl_m);
+        } else {
+          g.lat_deg = get(d, dn, t.lat) * 1e-7;
+          g.lon_deg = get(d, dn, t.lon) * 1e-7;
+          g.alt_m = get(d, dn, t.alt) * 1e-3;
+        }
+        g.fix_type = static_cast<int>(get(d, dn, t.fix));
+        if (std::isfinite(g.lat_deg) && std::isfinite(g.lon_deg)) sink_.on_fix(g);
+        break;
+      }
+      default: break;
+    }
+  }
+
+  // "type name" key and its value bytes (I, P messages).
+  void info(const std::uint8_t* p, std::size_t n, bool param) {
+    if (n < 1) return;
+    const std::size_t kl = p[0];
+    if (1 + kl > n) return;
+    const std::string key(reinterpret_cast<const char*>(p + 1), kl);
+    const auto sp = key.find(' ');
+    if (sp == std::string::npos) return;
+    std::string type = key.substr(0, sp);
+    const std::string name = key.substr(sp + 1);
+    const std::uint8_t* v = p + 1 + kl;
+    const std::size_t vn = n - 1 - kl;
+    if (param) {
+      if ((type == "int32_t" || type == "float") && vn >= 4) sink_.on_param(name, read_num(v, type));
+      return;
+    }
+    if (type.rfind("char[", 0) == 0) {
+      std::string s(reinterpret_cast<const char*>(v), vn);
+      s = s.substr(0, s.find('\0'));
+      sink_.on_info(name, s);
+    } else if (basic_size(type) > 0 && vn >= static_cast<std::size_t>(basic_size(type))) {
+      const double x = read_num(v, type);
+      char b[40];
+      if (name == "ver_sw_release") {
+        std::snprintf(b, sizeof b, "0x%08llx", static_cast<unsigned long long>(x));
+      } else {
+        std::snprintf(b, sizeof b, "%.17g", x);
+      }
+      sink_.on_info(name, b);
+    }
+  }
+
+  void handle(std::uint8_t type, const std::uint8_t* p, std::size_t n, std::uint64_t abs) {
+    switch (type) {
+      case 'B': {
+        if (n < 40) return;
+        // Only bit 0 of incompat[0] (appended data) is defined.
+        bool unknown = (p[8] & ~1u) != 0;
+        for (int k = 9; k < 16; ++k) unknown = unknown || p[k] != 0;
+        if (unknown) return fail("byte " + std::to_string(abs) + ": the log sets incompatible flag bits this reader does not know; refusing it");
+        if (p[8] & 1) {
+          for (int k = 0; k < 3; ++k) {
+            std::uint64_t o = 0;
+            std::memcpy(&o, p + 16 + 8 * k, 8);
+            if (o != 0) appended_.push_back(o);
+          }
+        }
+        break;
+      }
+      case 'F': parse_format(std::string(reinterpret_cast<const char*>(p), n)); break;
+      case 'I': info(p, n, false); break;
+      case 'P': info(p, n, true); break;
+      case 'A': {
+        if (n < 3) return;
+        std::uint16_t id = 0;
+        std::memcpy(&id, p + 1, 2);
+        subscribe(p[0], id, std::string(reinterpret_cast<const char*>(p + 3), n - 3));
+        break;
+      }
+      case 'R': {
+        if (n < 2) return;
+        std::uint16_t id = 0;
+        std::memcpy(&id, p, 2);
+        topics_.erase(id);
+        break;
+      }
+      case 'D': data(p, n, abs); break;
+      case 'O': {
+        if (n < 2) return;
+        std::uint16_t ms = 0;
+        std::memcpy(&ms, p, 2);
+        ++dropouts_;
+        dropout_ms_ += ms;
+        break;
+      }
+      default: break;  // M, Q, L, C, S and unknown types: nothing imucal needs
+    }
+  }
+
+  SampleSink& sink_;
+  ReaderOptions opt_;
+  std::vector<std::uint8_t> buf_;
+  std::size_t off_ = 0;
+  std::uint64_t base_ = 0;
+  bool header_done_ = false, failed_ = false;
+  int version_ = 0;
+  std::vector<std::uint64_t> appended_;
+  std::size_t next_append_ = 0;
+  std::map<std::string, Format> formats_;
+  std::map<int, Topic> topics_;
+  std::map<std::pair<int, int>, int> counts_;
+  std::int64_t last_combined_mag_t_ = -1;
+  std::uint64_t dropouts_ = 0, dropout_ms_ = 0, unknown_ids_ = 0;
+};
+
+bool probe(std::span<const std::byte> head) {
+  return head.size() >= 7 && std::memcmp(head.data(), kMagic, 7) == 0;
+}
+
+std::unique_ptr<Reader> create(SampleSink& sink, const ReaderOptions& o) { return std::make_unique<UlogReader>(sink, o); }
+
+}  // namespace
+
+void register_ulog(Registry& registry) {
+  registry.add_reader(ReaderInfo{"ulog", "PX4 ULog (.ulg)", &probe, &create});
+}
+
+}  // namespace imucal
