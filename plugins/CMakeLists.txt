@@ -2,7 +2,7 @@
 # Registry::with_builtins() through its explicit register_<name>() function.
 foreach(p models/diag_k models/misalign models/ellipsoid
           solvers/ceres_lm solvers/ellipsoid_lsq solvers/course_lm
-          readers/csv readers/psp readers/mat readers/imutk_text readers/tlog readers/ulog
+          readers/csv readers/psp readers/mat readers/imutk_text readers/tlog readers/ulog readers/dataflash
           exporters/json exporters/px4_params exporters/ardupilot_params)
   add_subdirectory(${p})
 endforeach()

@@ -32,6 +32,7 @@ Registry Registry::with_builtins() {
   // Readers are probed in this order; the text formats come last since they are the loosest.
   register_psp(r);
   register_ulog(r);
+  register_dataflash(r);
   register_tlog(r);
   register_mat(r);
   register_csv(r);

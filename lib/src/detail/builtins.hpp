@@ -14,6 +14,7 @@ void register_mat(Registry& registry);
 void register_imutk_text(Registry& registry);
 void register_tlog(Registry& registry);
 void register_ulog(Registry& registry);
+void register_dataflash(Registry& registry);
 void register_json(Registry& registry);
 void register_px4_params(Registry& registry);
 void register_ardupilot_params(Registry& registry);

@@ -1,0 +1,333 @@
+#include "plugins/readers/dataflash/dataflash.hpp"
+
+#include <Eigen/LU>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <string>
+
+#include "imucal/registry.hpp"
+
+namespace imucal {
+namespace {
+
+int char_size(char c) {
+  switch (c) {
+    case 'b': case 'B': case 'M': return 1;
+    case 'h': case 'H': case 'c': case 'C': case 'g': return 2;
+    case 'i': case 'I': case 'f': case 'e': case 'E': case 'L': case 'n': return 4;
+    case 'q': case 'Q': case 'd': return 8;
+    case 'N': return 16;
+    case 'Z': case 'a': return 64;
+    default: return -1;
+  }
+}
+
+double half_to_double(std::uint16_t h) {
+  const int e = (h >> 10) & 0x1F, m = h & 0x3FF;
+  const double s = (h & 0x8000) ? -1 : 1;
+  if (e == 0) return s * std::ldexp(m, -24);
+  if (e == 31) return m ? NAN : s * INFINITY;
+  return s * std::ldexp(m + 1024, e - 25);
+}
+
+struct Column {
+  std::string name;
+  char type = 0;
+  int offset = 0;
+};
+
+struct Fmt {
+  std::string name;
+  int length = 0;  // whole message, including the 3 header bytes
+  std::vector<Column> cols;
+  int col(const std::string& n) const {
+    for (std::size_t i = 0; i < cols.size(); ++i)
+      if (cols[i].name == n) return static_cast<int>(i);
+    return -1;
+  }
+};
+
+std::string cstr(const std::uint8_t* p, std::size_t n) {
+  std::size_t k = 0;
+  while (k < n && p[k] != 0) ++k;
+  return std::string(reinterpret_cast<const char*>(p), k);
+}
+
+class DataflashReader final : public Reader {
+ public:
+  DataflashReader(SampleSink& sink, const ReaderOptions& o) : sink_(sink), opt_(o) {}
+
+  void feed(std::span<const std::byte> bytes) override {
+    const auto* p = reinterpret_cast<const std::uint8_t*>(bytes.data());
+    buf_.insert(buf_.end(), p, p + bytes.size());
+    consume();
+    if (off_ > (1u << 20)) {
+      buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(off_));
+      base_ += off_;
+      off_ = 0;
+    }
+  }
+
+  void finish() override {
+    if (buf_.size() > off_)
+      sink_.on_error("byte " + std::to_string(base_ + off_) + ": truncated last message (" + std::to_string(buf_.size() - off_) +
+                         " bytes) dropped",
+                     true);
+    if (resyncs_ > 0)
+      sink_.on_error(std::to_string(resyncs_) + " corrupt stretches skipped (" + std::to_string(skipped_) +
+                         " bytes; first at byte " + std::to_string(first_bad_) + ")",
+                     true);
+    if (mag_seen_)
+      sink_.on_error("MAG is logged corrected in whole milligauss: raw recovered with the logged offsets and COMPASS_* "
+                     "parameters, +-0.5 mGauss quantisation",
+                     true);
+    if (formats_.size() <= 1) sink_.on_error("no FMT messages: not a DataFlash log", false);
+  }
+
+ private:
+  void consume() {
+    while (true) {
+      if (buf_.size() - off_ < 3) return;
+      const std::uint8_t* p = buf_.data() + off_;
+      if (p[0] != 0xA3 || p[1] != 0x95) {
+        resync();
+        continue;
+      }
+      const std::uint8_t id = p[2];
+      int len = 0;
+      if (id == 128) {
+        len = 89;
+      } else {
+        auto it = formats_.find(id);
+        if (it == formats_.end()) {
+          resync();
+          continue;
+        }
+        len = it->second.length;
+      }
+      if (len < 3) {
+        resync();
+        continue;
+      }
+      if (buf_.size() - off_ < static_cast<std::size_t>(len)) return;
+      if (id == 128) {
+        fmt(p + 3);
+      } else {
+        message(formats_[id], p + 3);
+      }
+      off_ += static_cast<std::size_t>(len);
+    }
+  }
+
+  void resync() {
+    if (resyncs_ == 0 || !in_bad_) {
+      if (resyncs_ == 0) first_bad_ = base_ + off_;
+      ++resyncs_;
+      in_bad_ = true;
+    }
+    // Next A3 95 followed by FMT or a known id.
+    std::size_t i = off_ + 1;
+    while (i + 2 < buf_.size()) {
+      if (buf_[i] == 0xA3 && buf_[i + 1] == 0x95 && (buf_[i + 2] == 128 || formats_.count(buf_[i + 2]))) break;
+      ++i;
+    }
+    if (i + 2 >= buf_.size()) i = buf_.size() >= 2 ? buf_.size() - 2 : buf_.size();
+    skipped_ += i - off_;
+    off_ = i;
+  }
+
+  void fmt(const std::uint8_t* p) {
+    in_bad_ = false;
+    Fmt f;
+    const std::uint8_t type = p[0];
+    f.length = p[1];
+    f.name = cstr(p + 2, 4);
+    const std::string format = cstr(p + 6, 16);
+    const std::string labels = cstr(p + 22, 64);
+    if (type == 128) return;
+    int off = 0;
+    std::size_t lp = 0;
+    for (char c : format) {
+      const int sz = char_size(c);
+      if (sz < 0) return;  // unknown format character: cannot decode this type
+      std::size_t comma = labels.find(',', lp);
+      if (comma == std::string::npos) comma = labels.size();
+      f.cols.push_back(Column{labels.substr(lp, comma - lp), c, off});
+      lp = comma + 1;
+      off += sz;
+    }
+    if (off + 3 != f.length) return;  // inconsistent FMT: ignore the type
+    formats_[type] = f;
+  }
+
+  double num(const Fmt& f, const std::uint8_t* p, int col) const {
+    if (col < 0) return NAN;
+    const Column& c = f.cols[static_cast<std::size_t>(col)];
+    const std::uint8_t* q = p + c.offset;
+    auto rd = [&](auto v) {
+      std::memcpy(&v, q, sizeof v);
+      return v;
+    };
+    switch (c.type) {
+      case 'b': return rd(std::int8_t{});
+      case 'B': case 'M': return rd(std::uint8_t{});
+      case 'h': return rd(std::int16_t{});
+      case 'H': return rd(std::uint16_t{});
+      case 'i': return rd(std::int32_t{});
+      case 'I': return rd(std::uint32_t{});
+      case 'q': return static_cast<double>(rd(std::int64_t{}));
+      case 'Q': return static_cast<double>(rd(std::uint64_t{}));
+      case 'f': return rd(float{});
+      case 'd': return rd(double{});
+      case 'g': return half_to_double(rd(std::uint16_t{}));
+      case 'c': return rd(std::int16_t{}) * 0.01;   // legacy scaled types
+      case 'C': return rd(std::uint16_t{}) * 0.01;
+      case 'e': return rd(std::int32_t{}) * 0.01;
+      case 'E': return rd(std::uint32_t{}) * 0.01;
+      case 'L': return rd(std::int32_t{}) * 1e-7;
+      default: return NAN;
+    }
+  }
+
+  std::int64_t time_us(const Fmt& f, const std::uint8_t* p) const {
+    const int us = f.col("TimeUS");
+    if (us >= 0) return static_cast<std::int64_t>(num(f, p, us));
+    const int ms = f.col("TimeMS");
+    return ms >= 0 ? static_cast<std::int64_t>(num(f, p, ms) * 1000) : 0;
+  }
+
+  // Instance: the I column, else the digit in IMU2/MAG3.
+  int instance(const Fmt& f, const std::uint8_t* p, const std::string& base) const {
+    const int i = f.col("I");
+    if (i >= 0) return static_cast<int>(num(f, p, i));
+    if (f.name.size() > base.size()) return std::atoi(f.name.c_str() + base.size()) - 1;
+    return 0;
+  }
+
+  SensorId stream(const std::string& msg, int inst, SensorKind kind, bool calibrated) {
+    const auto key = std::make_tuple(msg, inst, static_cast<int>(kind));
+    auto it = streams_.find(key);
+    if (it != streams_.end()) return it->second;
+    int n = 0;
+    for (const auto& [k, v] : streams_) n += v.kind == kind;
+    const SensorId id{kind, n};
+    streams_[key] = id;
+    sink_.on_stream(StreamInfo{id, msg, inst, 0, calibrated});
+    return id;
+  }
+
+  double param(const std::string& n, double def) const {
+    auto it = params_.find(n);
+    return it == params_.end() ? def : it->second;
+  }
+
+  void message(const Fmt& f, const std::uint8_t* p) {
+    in_bad_ = false;
+    const std::string& n = f.name;
+    if (n == "PARM") {
+      const int c = f.col("Name"), v = f.col("Value");
+      if (c < 0 || v < 0) return;
+      const std::string name = cstr(p + f.cols[static_cast<std::size_t>(c)].offset, 16);
+      const double value = num(f, p, v);
+      if (!params_.count(name)) params_[name] = value;
+      sink_.on_param(name, value);
+      return;
+    }
+    if (n == "MSG") {
+      const int c = f.col("Message");
+      if (c >= 0 && !fw_said_) {
+        const std::string m = cstr(p + f.cols[static_cast<std::size_t>(c)].offset, 64);
+        if (m.rfind("Ardu", 0) == 0 || m.find(" V") != std::string::npos) {
+          sink_.on_info("version", m);
+          fw_said_ = true;
+        }
+      }
+      return;
+    }
+    if (n.rfind("IMU", 0) == 0 && (n.size() == 3 || std::isdigit(static_cast<unsigned char>(n[3])))) {
+      const int inst = instance(f, p, "IMU");
+      const std::int64_t t = time_us(f, p);
+      const Vec3 g(num(f, p, f.col("GyrX")), num(f, p, f.col("GyrY")), num(f, p, f.col("GyrZ")));
+      const Vec3 a(num(f, p, f.col("AccX")), num(f, p, f.col("AccY")), num(f, p, f.col("AccZ")));
+      if (a.allFinite()) sink_.on_sample(Sample{t, stream(n, inst, SensorKind::kAccel, true), a});
+      if (g.allFinite()) sink_.on_sample(Sample{t, stream(n, inst, SensorKind::kGyro, true), g});
+      return;
+    }
+    if (n == "ACC" || n == "GYR") {
+      const int inst = instance(f, p, n);
+      const int su = f.col("SampleUS");
+      const std::int64_t t = su >= 0 ? static_cast<std::int64_t>(num(f, p, su)) : time_us(f, p);
+      const std::string pre = n == "ACC" ? "Acc" : "Gyr";
+      const Vec3 v(num(f, p, f.col(pre + "X")), num(f, p, f.col(pre + "Y")), num(f, p, f.col(pre + "Z")));
+      if (v.allFinite()) sink_.on_sample(Sample{t, stream(n, inst, n == "ACC" ? SensorKind::kAccel : SensorKind::kGyro, true), v});
+      return;
+    }
+    if (n.rfind("MAG", 0) == 0 && (n.size() == 3 || std::isdigit(static_cast<unsigned char>(n[3])))) {
+      const int inst = instance(f, p, "MAG");
+      const std::int64_t t = time_us(f, p);
+      const Vec3 m(num(f, p, f.col("MagX")), num(f, p, f.col("MagY")), num(f, p, f.col("MagZ")));
+      const Vec3 ofs(num(f, p, f.col("OfsX")), num(f, p, f.col("OfsY")), num(f, p, f.col("OfsZ")));
+      Vec3 mo(num(f, p, f.col("MOX")), num(f, p, f.col("MOY")), num(f, p, f.col("MOZ")));
+      if (!mo.allFinite()) mo = Vec3(num(f, p, f.col("MOfsX")), num(f, p, f.col("MOfsY")), num(f, p, f.col("MOfsZ")));
+      if (!m.allFinite()) return;
+      // Undo the correction: m = M·(s·(raw + Ofs)) + MO  →  raw = M⁻¹(m − MO)/s − Ofs (mGauss).
+      const std::string sfx = inst == 0 ? "" : std::to_string(inst + 1);
+      Mat3 M = Mat3::Identity();
+      M(0, 0) = param("COMPASS_DIA" + sfx + "_X", 1);
+      M(1, 1) = param("COMPASS_DIA" + sfx + "_Y", 1);
+      M(2, 2) = param("COMPASS_DIA" + sfx + "_Z", 1);
+      if (M.diagonal().isZero()) M.diagonal().setOnes();
+      M(0, 1) = M(1, 0) = param("COMPASS_ODI" + sfx + "_X", 0);
+      M(0, 2) = M(2, 0) = param("COMPASS_ODI" + sfx + "_Y", 0);
+      M(1, 2) = M(2, 1) = param("COMPASS_ODI" + sfx + "_Z", 0);
+      double s = param(inst == 0 ? "COMPASS_SCALE" : "COMPASS_SCALE" + sfx, 0);
+      if (!(s >= 1 / 1.5 && s <= 1.5)) s = 1;
+      const Vec3 raw_mG = M.inverse() * (m - (mo.allFinite() ? mo : Vec3::Zero())) / s - (ofs.allFinite() ? ofs : Vec3::Zero());
+      mag_seen_ = true;
+      sink_.on_sample(Sample{t, stream(n.size() > 3 ? n : "MAG", inst, SensorKind::kMag, false), raw_mG / 1000.0});
+      return;
+    }
+    if (n == "GPS" || n == "GPS2") {
+      GeoFix g;
+      g.t_us = time_us(f, p);
+      g.lat_deg = num(f, p, f.col("Lat"));
+      g.lon_deg = num(f, p, f.col("Lng"));
+      g.alt_m = num(f, p, f.col("Alt"));
+      const int st = f.col("Status");
+      g.fix_type = st >= 0 ? static_cast<int>(num(f, p, st)) : 0;
+      g.source = n;
+      if (std::isfinite(g.lat_deg) && std::isfinite(g.lon_deg) && (g.lat_deg != 0 || g.lon_deg != 0)) sink_.on_fix(g);
+      return;
+    }
+  }
+
+  SampleSink& sink_;
+  ReaderOptions opt_;
+  std::vector<std::uint8_t> buf_;
+  std::size_t off_ = 0;
+  std::uint64_t base_ = 0;
+  std::map<int, Fmt> formats_{{128, Fmt{"FMT", 89, {}}}};
+  std::map<std::string, double> params_;
+  std::map<std::tuple<std::string, int, int>, SensorId> streams_;
+  std::uint64_t resyncs_ = 0, skipped_ = 0, first_bad_ = 0;
+  bool in_bad_ = false, mag_seen_ = false, fw_said_ = false;
+};
+
+bool probe(std::span<const std::byte> head) {
+  const auto* b = reinterpret_cast<const std::uint8_t*>(head.data());
+  return head.size() >= 3 && b[0] == 0xA3 && b[1] == 0x95 && b[2] == 128;
+}
+
+std::unique_ptr<Reader> create(SampleSink& sink, const ReaderOptions& o) {
+  sink.on_info("firmware", "ardupilot");
+  return std::make_unique<DataflashReader>(sink, o);
+}
+
+}  // namespace
+
+void register_dataflash(Registry& registry) {
+  registry.add_reader(ReaderInfo{"dataflash", "ArduPilot DataFlash (.bin)", &probe, &create});
+}
+
+}  // namespace imucal
