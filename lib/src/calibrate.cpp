@@ -194,6 +194,7 @@ Expected<FitOutput> fit(const Registry& registry, const FitInput& in) {
     const Affine a0 = m.affine(p0.data());
     for (const Vec3& x : in.points) dirs.push_back(a0.apply(x));
     out.distinct = count_distinct_directions(dirs, 15.0);
+    if (out.distinct == 0 || !a0.M.allFinite()) out.distinct = count_distinct_directions(in.points, 15.0);
     if (out.distinct < m.min_orientations()) {
       return make_error(ErrorCode::kInsufficientData,
                         m.name() + " needs >= " + std::to_string(m.min_orientations()) +

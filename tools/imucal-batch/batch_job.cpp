@@ -24,7 +24,7 @@ class StreamSink final : public SampleBuffer {
     for (const Sample& s : v) stream(s.id).push_back(s);
   }
   void on_size_hint(std::size_t n) override { hint_ = n; }
-  std::map<Key, std::vector<Sample>>& streams() { return streams_; }
+  std::map<Key, std::vector<Sample>>& by_sensor() { return streams_; }
   std::size_t count() const {
     std::size_t n = 0;
     for (const auto& [k, v] : streams_) n += v.size();
@@ -184,13 +184,44 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     r.warnings.push_back("stopped reading: " + buf.fatal());
   }
   JobOptions opt = options;  // targets may come from the position
-  if (options.position) {
-    auto f = expected_field(*options.position);
+  std::optional<GeoPosition> where = options.position;
+  if (!where && !buf.fixes().empty()) {
+    // The median fix of the log's GPS (3D fixes where there are any), robust to jumps.
+    std::vector<GeoFix> fx;
+    for (const GeoFix& g : buf.fixes())
+      if (g.fix_type >= 3) fx.push_back(g);
+    if (fx.empty()) fx = buf.fixes();
+    auto med = [&](auto get) {
+      std::vector<double> v;
+      for (const GeoFix& g : fx) v.push_back(get(g));
+      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+      return v[v.size() / 2];
+    };
+    GeoPosition p;
+    p.lat_deg = med([](const GeoFix& g) { return g.lat_deg; });
+    p.lon_deg = med([](const GeoFix& g) { return g.lon_deg; });
+    p.alt_m = med([](const GeoFix& g) { return g.alt_m; });
+    p.year = options.position_year;
+    p.source = "gps:" + fx.front().source;
+    std::size_t far = 0;
+    for (const GeoFix& g : fx) {
+      const double dn = (g.lat_deg - p.lat_deg) * 111320.0, de = (g.lon_deg - p.lon_deg) * 111320.0 * std::cos(p.lat_deg * M_PI / 180);
+      far += std::hypot(dn, de) > 1000 ? 1 : 0;
+    }
+    if (far > 0) r.warnings.push_back(fmt::format("GPS jumps: {} of {} fixes lie more than 1 km from the median; the median is used", far, fx.size()));
+    if (std::abs(p.lat_deg) <= 90 && std::abs(p.lon_deg) <= 360 && !(p.lat_deg == 0 && p.lon_deg == 0) && p.alt_m > -1000 && p.alt_m < 850000) {
+      where = p;
+    } else {
+      r.warnings.push_back("GPS fixes give no usable position; no WMM");
+    }
+  }
+  if (where) {
+    auto f = expected_field(*where);
     if (!f) {
       jr.fatal = f.error().message;
       return jr;
     }
-    r.position = options.position;
+    r.position = where;
     r.field = *f;
     for (const auto& w : f->warnings) r.warnings.push_back("field: " + w);
     if (!options.gravity_given) {
@@ -221,7 +252,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   }
 
   // Which sensors are there.
-  std::map<std::pair<int, int>, std::vector<Sample>>& by_id = buf.streams();
+  std::map<std::pair<int, int>, std::vector<Sample>>& by_id = buf.by_sensor();
   if (options.list_only || !options.export_samples.empty()) {
     list_streams(r, buf, by_id, options, &jr);
     if (options.list_only) {
@@ -260,9 +291,53 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     if (k.first == static_cast<int>(SensorKind::kMag) && median_norm(v) > 20) opt.mag.raw_unit = "counts";
   }
   std::vector<SensorId> accel_ids, mag_ids;
+  // Logs: streams the firmware calibrated are used only when no raw stream of that kind
+  // exists, and then decalibrated with the log's own parameters; streams too thin to
+  // calibrate get a one-line reason instead of a fit.
+  std::map<std::pair<int, int>, StreamInfo> info;
+  for (const StreamInfo& si : buf.streams()) info[{static_cast<int>(si.id.kind), si.id.instance}] = si;
+  auto has_raw = [&](SensorKind k) {
+    for (const auto& [key, si] : info)
+      if (key.first == static_cast<int>(k) && !si.calibrated && by_id.count(key) && by_id[key].size() >= 100) return true;
+    return false;
+  };
+  std::map<std::pair<int, int>, std::optional<FirmwareCalibration>> log_decal;
   for (const auto& [k, v] : by_id) {
-    (void)v;
     const SensorId id{static_cast<SensorKind>(k.first), k.second};
+    if (id.kind == SensorKind::kGyro) continue;
+    auto it = info.find(k);
+    if (it != info.end()) {
+      const StreamInfo& si = it->second;
+      const std::string name = sensor_name(id) + " (" + si.source + (si.source_instance ? " #" + std::to_string(si.source_instance) : "") + ")";
+      if (v.size() < 100) {
+        if (!wanted(options, id.kind)) continue;
+        const double span = v.size() > 1 ? static_cast<double>(v.back().t_us - v.front().t_us) * 1e-6 : 0;
+        const std::string hint = r.format == "ulog" ? "log " + si.source + " at full rate, see SDLOG_PROFILE"
+                               : r.format == "dataflash" ? "enable raw IMU logging (INS_LOG_BAT_*, LOG_BITMASK)"
+                               : r.format == "tlog" ? "stream the message faster (SET_MESSAGE_INTERVAL / SRn_RAW_SENS)"
+                                                    : "record longer";
+        r.failures.push_back({id, Error{ErrorCode::kInsufficientData,
+                                        fmt::format("{}: {} samples at {:.3g} Hz, too few to calibrate: {}", name, v.size(),
+                                                    span > 0 ? static_cast<double>(v.size() - 1) / span : 0.0, hint)}});
+        continue;
+      }
+      if (si.calibrated) {
+        if (has_raw(id.kind)) continue;  // the raw stream is calibrated instead
+        if (!options.decal_params) {
+          auto fc = firmware_calibration(buf.params(), SensorId{id.kind, si.source_instance});
+          if (!fc) {
+            if (wanted(options, id.kind))
+              r.failures.push_back({id, Error{fc.error().code, name + " was calibrated by the firmware and the log's parameters "
+                                                                      "cannot undo it: " + fc.error().message}});
+            continue;
+          }
+          r.warnings.push_back(name + ": calibrated by the firmware; decalibrated with the log's own parameters (" +
+                               std::string(to_string(fc->firmware)) + ")");
+          for (const auto& w : fc->warnings) r.warnings.push_back(name + ": " + w);
+          log_decal[k] = *fc;
+        }
+      }
+    }
     if (id.kind == SensorKind::kAccel) accel_ids.push_back(id);
     if (id.kind == SensorKind::kMag) mag_ids.push_back(id);
   }
@@ -271,12 +346,17 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     const SensorId id{SensorKind::kAccel, inst};
     if (std::find(accel_ids.begin(), accel_ids.end(), id) == accel_ids.end()) accel_ids.push_back(id);
   }
+  auto apply_log_decal = [&](SensorId id, std::optional<FirmwareCalibration>* out) {
+    auto it = log_decal.find({static_cast<int>(id.kind), id.instance});
+    if (it != log_decal.end() && !out->has_value()) *out = it->second;
+  };
 
   if (wanted(options, SensorKind::kAccel)) {
     for (const SensorId id : accel_ids) {
       say("calibrating " + sensor_name(id));
       AccelTaskOptions ao = opt.accel;
       if (!decal_for(id, &ao.decalibrate)) continue;
+      apply_log_decal(id, &ao.decalibrate);
       Expected<SensorResult> res = make_error(ErrorCode::kInsufficientData, "");
       if (given.count(id.instance)) {
         // The source averaged the poses already (PSP channels 4–6, AccRaw.mat).
@@ -301,6 +381,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
       say("calibrating " + sensor_name(id));
       MagTaskOptions mo = opt.mag;
       if (!decal_for(id, &mo.decalibrate)) continue;
+      apply_log_decal(id, &mo.decalibrate);
       auto res = calibrate_mag(registry, by_id[{static_cast<int>(SensorKind::kMag), id.instance}], mo);
       if (res) {
         res->calibration.sensor = id;
@@ -338,6 +419,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
         auto f = firmware_calibration(*options.decal_params, SensorId{s.calibration.sensor.kind, options.decal_instance});
         if (f) fc = *f;
       }
+      apply_log_decal(s.calibration.sensor, &fc);
       raw.reserve(v.size());
       for (const Sample& x : v) raw.push_back(fc ? fc->to_raw(x.value) : x.value);
       if (s.calibration.sensor.instance == 0) mag_res = &s;

@@ -214,7 +214,9 @@ int main(int argc, char** argv) {
     if (!ef) return usage_error(ef.error().message);
     jo.position = p;
   } else if (!date.empty()) {
-    return usage_error("--date needs --lat and --lon");
+    auto y = parse_year(date);  // for a position the log's GPS gives
+    if (!y) return usage_error(y.error().message);
+    jo.position_year = *y;
   }
   jo.gravity_given = app.count("--gravity") > 0;
   jo.field_given = app.count("--field-gauss") > 0;
