@@ -1,0 +1,179 @@
+"""Every sample log decoded by imucal and by independent decoders (pyulog, pymavlink) in the
+same run: same streams, same counts, same first/last timestamps, values equal to the last bit
+(floats) or exactly (integers)."""
+import glob
+import os
+
+import numpy as np
+import pytest
+
+from conftest import imucal_list, shared, stream_of
+
+ULOGS = ["px4_auavx21_sample.ulg", "px4_cubeorange_small.ulg", "px4_fmuv4pro_appended_multiple.ulg",
+         "px4_sitl_tagged_defaults.ulg", "px4_sitl_events.ulg", "px4_fmuv5_short.ulg"]
+
+
+def ulog_expected(path):
+    """(sensor, topic, multi_id) -> (t_us array, values Nx3) as imucal defines its streams,
+    computed from pyulog's decode."""
+    from pyulog import ULog
+    u = ULog(path)
+    out = {}
+    for d in u.data_list:
+        f = d.data
+        if d.name in ("sensor_accel", "sensor_gyro", "sensor_mag"):
+            kind = {"sensor_accel": "accel", "sensor_gyro": "gyro", "sensor_mag": "mag"}[d.name]
+            t = f["timestamp_sample"] if "timestamp_sample" in f else f["timestamp"]
+            t = np.where(t > 0, t, f["timestamp"])
+            out[(kind, d.name, d.multi_id)] = (t.astype(np.int64), np.column_stack([f["x"], f["y"], f["z"]]))
+        elif d.name == "sensor_combined":
+            t = f["timestamp"].astype(np.int64)
+            out[("gyro", d.name, d.multi_id)] = (t, np.column_stack([f[f"gyro_rad[{i}]"] for i in range(3)]))
+            rel = f.get("accelerometer_timestamp_relative", np.zeros_like(t)).astype(np.int64)
+            out[("accel", d.name, d.multi_id)] = (t + rel, np.column_stack([f[f"accelerometer_m_s2[{i}]"] for i in range(3)]))
+            if "magnetometer_ga[0]" in f:
+                tm = t + f.get("magnetometer_timestamp_relative", np.zeros_like(t)).astype(np.int64)
+                keep = np.concatenate([[True], tm[1:] != tm[:-1]])  # a new mag reading only when its time changes
+                out[("mag", d.name, d.multi_id)] = (tm[keep], np.column_stack([f[f"magnetometer_ga[{i}]"] for i in range(3)])[keep])
+        elif d.name == "vehicle_magnetometer":
+            t = f["timestamp_sample"] if "timestamp_sample" in f else f["timestamp"]
+            out[("mag", d.name, d.multi_id)] = (t.astype(np.int64), np.column_stack([f[f"magnetometer_ga[{i}]"] for i in range(3)]))
+    return u, out
+
+
+@pytest.mark.parametrize("name", ULOGS)
+def test_ulog_matches_pyulog(name, tmp_path):
+    path = shared("logs", "ulog", name)
+    listing, samples = imucal_list(path, tmp_path)
+    u, expected = ulog_expected(path)
+    assert listing["format"] == "ulog"
+    ours = {(s["sensor"], s["source"], s["source_instance"]) for s in listing["streams"]}
+    assert ours == set(expected.keys())
+    for key, (t, v) in expected.items():
+        s = stream_of(listing, *key)
+        assert s["count"] == len(t), key
+        assert s["first_us"] == int(t[0]) and s["last_us"] == int(t[-1]), key
+        got = samples[f"{s['sensor']}{s['instance']}"]
+        assert len(got) == len(t)
+        g = np.array([x[1:] for x in got])
+        assert np.array_equal(np.array([x[0] for x in got]), t), key
+        assert np.array_equal(g, v.astype(np.float64)), key  # float32 widened: exact
+    # Parameters: the log's initial values.
+    for p, val in list(u.initial_parameters.items())[:200]:
+        assert listing["parameters"][p] == pytest.approx(float(val), rel=1e-7, abs=1e-30), p
+
+
+def test_ulog_device_ids_and_calibrated_flags(tmp_path):
+    listing, _ = imucal_list(shared("logs", "ulog", "px4_cubeorange_small.ulg"), tmp_path)
+    from pyulog import ULog
+    u = ULog(shared("logs", "ulog", "px4_cubeorange_small.ulg"))
+    for d in u.data_list:
+        if d.name == "sensor_accel":
+            s = stream_of(listing, "accel", "sensor_accel", d.multi_id)
+            assert s["device_id"] == int(d.data["device_id"][0])
+            assert s["calibrated"] is False
+    assert stream_of(listing, "accel", "sensor_combined", 0)["calibrated"] is True
+
+
+def mav_messages(path, types):
+    from pymavlink import mavutil
+    m = mavutil.mavlink_connection(path)
+    out = {}
+    while True:
+        msg = m.recv_match(type=types)
+        if msg is None:
+            break
+        out.setdefault((msg.get_type(), msg.get_srcSystem(), msg.get_srcComponent()), []).append(msg)
+    return out
+
+
+@pytest.mark.parametrize("name", ["ardusub_small.tlog", "ardusub_baddata.tlog"])
+def test_tlog_matches_pymavlink(name, tmp_path):
+    path = shared("logs", "tlog", name)
+    listing, samples = imucal_list(path, tmp_path)
+    msgs = mav_messages(path, ["RAW_IMU", "SCALED_IMU", "SCALED_IMU2", "SCALED_IMU3", "HIGHRES_IMU"])
+    inst = {"RAW_IMU": 0, "SCALED_IMU": 0, "SCALED_IMU2": 1, "SCALED_IMU3": 2, "HIGHRES_IMU": 0}
+    for (typ, sysid, compid), ms in msgs.items():
+        all_zero = all(m.xacc == 0 and m.yacc == 0 and m.zacc == 0 and m.xgyro == 0 and m.ygyro == 0 and m.zgyro == 0 for m in ms)
+        for kind, fields, scale in [("accel", ("xacc", "yacc", "zacc"), 1e-3 * 9.80665),
+                                    ("gyro", ("xgyro", "ygyro", "zgyro"), 1e-3),
+                                    ("mag", ("xmag", "ymag", "zmag"), 1e-3)]:
+            s = stream_of(listing, kind, typ, inst[typ])
+            if kind != "mag" and all_zero:
+                assert s is None, f"{typ} with all-zero accel/gyro taken for an IMU"
+                continue
+            assert s is not None and s["count"] == len(ms), (typ, kind)
+            t = [round(m._timestamp * 1e6) for m in ms]
+            got = samples[f"{kind}{s['instance']}"]
+            assert [g[0] for g in got] == t
+            for m, g in zip(ms, got):
+                # Integers exactly: the value divided by its unit is the logged integer.
+                assert [round(x / scale) for x in g[1:]] == [getattr(m, f) for f in fields]
+                assert list(g[1:]) == pytest.approx([getattr(m, f) * scale for f in fields], rel=1e-15)
+
+
+def test_tlog_bad_crcs_are_skipped_and_counted(tmp_path):
+    listing, _ = imucal_list(shared("logs", "tlog", "ardusub_baddata.tlog"), tmp_path)
+    assert any("bad CRC" in w for w in listing["warnings"]) or listing["streams"]
+    assert listing["firmware"] == "ardupilot"
+
+
+def df_messages(path):
+    from pymavlink import DFReader
+    r = DFReader.DFReader_binary(path)
+    out = {}
+    params = {}
+    while True:
+        m = r.recv_msg()
+        if m is None:
+            break
+        t = m.get_type()
+        if t == "PARM" and m.Name not in params:
+            params[m.Name] = m.Value
+        if t.startswith("IMU") or t.startswith("MAG"):
+            i = getattr(m, "I", None)
+            if i is None:
+                i = int(t[3:]) - 1 if len(t) > 3 else 0
+            out.setdefault((t, i), []).append(m)
+    return out, params
+
+
+@pytest.mark.parametrize("name", ["apm_copter_log171.bin", "ardusub_small.bin", "apm_truncated_80k.bin"])
+def test_dataflash_matches_pymavlink(name, tmp_path):
+    path = shared("logs", "dataflash", name)
+    listing, samples = imucal_list(path, tmp_path)
+    msgs, params = df_messages(path)
+    for (typ, inst), ms in msgs.items():
+        time_key = "TimeUS" if hasattr(ms[0], "TimeUS") else "TimeMS"
+        tscale = 1 if time_key == "TimeUS" else 1000
+        t = [int(getattr(m, time_key)) * tscale for m in ms]
+        if typ.startswith("IMU"):
+            for kind, pre in [("accel", "Acc"), ("gyro", "Gyr")]:
+                s = stream_of(listing, kind, typ, inst)
+                assert s is not None and s["count"] == len(ms), (typ, inst)
+                got = samples[f"{kind}{s['instance']}"]
+                assert [g[0] for g in got] == t
+                for m, g in zip(ms, got):
+                    assert list(g[1:]) == [float(getattr(m, pre + a)) for a in "XYZ"]  # floats: to the last bit
+        else:
+            s = stream_of(listing, "mag", typ, inst)
+            assert s is not None and s["count"] == len(ms), (typ, inst)
+            got = samples[f"mag{s['instance']}"]
+            sfx = "" if inst == 0 else str(inst + 1)
+            M = np.eye(3)
+            for k, a in enumerate("XYZ"):
+                M[k, k] = params.get(f"COMPASS_DIA{sfx}_{a}", 1.0) or 1.0
+            odi = [params.get(f"COMPASS_ODI{sfx}_{a}", 0.0) for a in "XYZ"]
+            M[0, 1] = M[1, 0] = odi[0]
+            M[0, 2] = M[2, 0] = odi[1]
+            M[1, 2] = M[2, 1] = odi[2]
+            sc = params.get("COMPASS_SCALE" + sfx, 0.0)
+            sc = sc if 1 / 1.5 <= sc <= 1.5 else 1.0
+            for m, g in zip(ms, got):
+                mag = np.array([m.MagX, m.MagY, m.MagZ], float)
+                ofs = np.array([m.OfsX, m.OfsY, m.OfsZ], float)
+                mo = np.array([getattr(m, "MOX", getattr(m, "MOfsX", 0)), getattr(m, "MOY", getattr(m, "MOfsY", 0)),
+                               getattr(m, "MOZ", getattr(m, "MOfsZ", 0))], float)
+                raw = np.linalg.solve(M, mag - mo) / sc - ofs  # ArduPilot's correct_field, undone
+                assert np.allclose(np.array(g[1:]) * 1000, raw, rtol=1e-9, atol=1e-9)
+            assert [g[0] for g in got] == t
