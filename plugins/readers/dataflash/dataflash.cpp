@@ -70,6 +70,8 @@ class DataflashReader final : public Reader {
   }
 
   void finish() override {
+    at_end_ = true;
+    consume();
     if (buf_.size() > off_)
       sink_.on_error("byte " + std::to_string(base_ + off_) + ": truncated last message (" + std::to_string(buf_.size() - off_) +
                          " bytes) dropped",
@@ -111,6 +113,14 @@ class DataflashReader final : public Reader {
         continue;
       }
       if (buf_.size() - off_ < static_cast<std::size_t>(len)) return;
+      // No checksums in DataFlash: a message counts only if the next one starts where it ends
+      // (or the data end there), otherwise it was damaged and the reader resynchronises.
+      const std::size_t next = off_ + static_cast<std::size_t>(len);
+      if (buf_.size() >= next + 2 && !(buf_[next] == 0xA3 && buf_[next + 1] == 0x95)) {
+        resync();
+        continue;
+      }
+      if (buf_.size() < next + 2 && !at_end_) return;  // wait to see where the next one starts
       if (id == 128) {
         fmt(p + 3);
       } else {
@@ -311,7 +321,7 @@ class DataflashReader final : public Reader {
   std::map<std::string, double> params_;
   std::map<std::tuple<std::string, int, int>, SensorId> streams_;
   std::uint64_t resyncs_ = 0, skipped_ = 0, first_bad_ = 0;
-  bool in_bad_ = false, mag_seen_ = false, fw_said_ = false;
+  bool in_bad_ = false, mag_seen_ = false, fw_said_ = false, at_end_ = false;
 };
 
 bool probe(std::span<const std::byte> head) {

@@ -1,0 +1,310 @@
+// Log readers, write-then-read: small ULog, DataFlash and tlog files made here (appended data,
+// dropouts, nested types, bad CRCs), truncation at every byte, hostile formats; and the
+// MAVLink codec against the frames pymavlink writes (mavlink.md §1.6 test vectors).
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "imucal/imucal.hpp"
+#include "imucal/mavlink.hpp"
+
+namespace imucal {
+namespace {
+
+std::span<const std::byte> bytes(const std::string& s) { return {reinterpret_cast<const std::byte*>(s.data()), s.size()}; }
+
+SampleBuffer read_as(const std::string& reader, const std::string& data, std::size_t chunk = 1 << 20) {
+  const Registry reg = Registry::with_builtins();
+  SampleBuffer buf;
+  auto r = (*reg.reader(reader))->create(buf, {});
+  const auto all = bytes(data);
+  for (std::size_t i = 0; i < all.size(); i += chunk) r->feed(all.subspan(i, std::min(chunk, all.size() - i)));
+  r->finish();
+  return buf;
+}
+
+template <class T>
+void put(std::string* s, T v) {
+  s->append(reinterpret_cast<const char*>(&v), sizeof v);
+}
+
+// ---- ULog ------------------------------------------------------------------------------
+void ulog_msg(std::string* s, char type, const std::string& payload) {
+  put<std::uint16_t>(s, static_cast<std::uint16_t>(payload.size()));
+  s->push_back(type);
+  *s += payload;
+}
+
+std::string make_ulog(bool appended, std::uint8_t extra_incompat = 0, int n = 50) {
+  std::string s("\x55\x4c\x6f\x67\x01\x12\x35", 7);
+  s.push_back(1);
+  put<std::uint64_t>(&s, 1000);
+  std::string flags(40, '\0');
+  flags[8] = static_cast<char>((appended ? 1 : 0) | extra_incompat);
+  ulog_msg(&s, 'B', flags);
+  // A nested type and an array, and trailing padding that is not written.
+  ulog_msg(&s, 'F', "vec3:float x;float y;float z;uint8_t[4] _padding0");
+  ulog_msg(&s, 'F', "sensor_accel:uint64_t timestamp;uint64_t timestamp_sample;uint32_t device_id;float x;float y;float z;"
+                    "vec3 nested[2];float temperature;uint8_t[7] _padding0");
+  std::string p;
+  p.push_back(static_cast<char>(std::strlen("float CAL_ACC0_XOFF")));
+  p += "float CAL_ACC0_XOFF";
+  put<float>(&p, 0.25f);
+  ulog_msg(&s, 'P', p);
+  std::string info;
+  info.push_back(static_cast<char>(std::strlen("char[4] sys_name")));
+  info += "char[4] sys_name";
+  info += "TEST";
+  ulog_msg(&s, 'I', info);
+  for (int inst = 0; inst < 2; ++inst) {
+    std::string a;
+    a.push_back(static_cast<char>(inst));
+    put<std::uint16_t>(&a, static_cast<std::uint16_t>(inst));
+    a += "sensor_accel";
+    ulog_msg(&s, 'A', a);
+  }
+  auto data = [&](int inst, int k) {
+    std::string d;
+    put<std::uint16_t>(&d, static_cast<std::uint16_t>(inst));
+    put<std::uint64_t>(&d, 1000 + 10000 * static_cast<std::uint64_t>(k));
+    put<std::uint64_t>(&d, 990 + 10000 * static_cast<std::uint64_t>(k));
+    put<std::uint32_t>(&d, 1234u + static_cast<std::uint32_t>(inst));
+    put<float>(&d, 0.5f * static_cast<float>(k));
+    put<float>(&d, -1.0f);
+    put<float>(&d, -9.8f);
+    d.append(2 * 16, '\0');  // nested[2], inner padding present
+    put<float>(&d, 25.0f);   // trailing _padding0 not written
+    ulog_msg(&s, 'D', d);
+  };
+  for (int k = 0; k < n; ++k) {
+    data(0, k);
+    if (k % 2 == 0) data(1, k);
+    if (k == 20) {
+      std::string o;
+      put<std::uint16_t>(&o, 30);
+      ulog_msg(&s, 'O', o);
+    }
+  }
+  if (appended) {
+    // The writer cut a message short, then appended more data at the file length it recorded.
+    std::string cut;
+    put<std::uint16_t>(&cut, 40);
+    cut += 'D';
+    cut += std::string(10, '\x01');
+    s += cut;
+    const std::uint64_t off = s.size();
+    std::memcpy(&s[16 + 3 + 16], &off, 8);  // appended_offsets[0]
+    for (int k = n; k < n + 5; ++k) data(0, k);
+  }
+  return s;
+}
+
+TEST(UlogWriteRead, SamplesDevicesParamsInfoDropouts) {
+  const SampleBuffer b = read_as("ulog", make_ulog(false), 7);
+  EXPECT_TRUE(b.fatal().empty()) << b.fatal();
+  ASSERT_EQ(b.streams().size(), 2u);
+  EXPECT_EQ(b.streams()[0].device_id, 1234u);
+  EXPECT_EQ(b.streams()[1].device_id, 1235u);
+  EXPECT_FALSE(b.streams()[0].calibrated);
+  std::size_t n0 = 0, n1 = 0;
+  for (const Sample& s : b.samples()) (s.id.instance == 0 ? n0 : n1)++;
+  EXPECT_EQ(n0, 50u);
+  EXPECT_EQ(n1, 25u);
+  EXPECT_EQ(b.samples()[0].t_us, 990);  // timestamp_sample
+  EXPECT_EQ(b.samples()[2].value, Vec3(0.5, -1.0, static_cast<double>(-9.8f)));
+  EXPECT_DOUBLE_EQ(b.params().at("CAL_ACC0_XOFF"), 0.25);
+  EXPECT_EQ(b.info().at("sys_name"), "TEST");
+  bool dropout = false;
+  for (const auto& w : b.warnings()) dropout = dropout || w.find("1 dropouts (30 ms") != std::string::npos;
+  EXPECT_TRUE(dropout);
+}
+
+TEST(UlogWriteRead, AppendedDataRestartsAtTheOffset) {
+  const SampleBuffer b = read_as("ulog", make_ulog(true));
+  std::size_t n0 = 0;
+  for (const Sample& s : b.samples()) n0 += s.id.instance == 0;
+  EXPECT_EQ(n0, 55u);
+  bool said = false;
+  for (const auto& w : b.warnings()) said = said || w.find("appended data") != std::string::npos;
+  EXPECT_TRUE(said);
+}
+
+TEST(UlogWriteRead, UnknownIncompatibleFlagsAreRefused) {
+  const SampleBuffer b = read_as("ulog", make_ulog(false, 0x02));
+  EXPECT_NE(b.fatal().find("incompatible flag bits"), std::string::npos) << b.fatal();
+  EXPECT_TRUE(b.samples().empty());
+}
+
+TEST(UlogWriteRead, TruncationAtEveryByteNeverCrashesAndKeepsThePrefix) {
+  const std::string full = make_ulog(false, 0, 12);
+  std::size_t prev = 0;
+  for (std::size_t n = 0; n <= full.size(); ++n) {
+    const SampleBuffer b = read_as("ulog", full.substr(0, n));
+    EXPECT_GE(b.samples().size(), prev) << n;
+    prev = b.samples().size();
+  }
+  EXPECT_EQ(prev, 18u);
+}
+
+TEST(UlogWriteRead, HostileFormatsAreHarmless) {
+  std::string s("\x55\x4c\x6f\x67\x01\x12\x35\x01", 8);
+  put<std::uint64_t>(&s, 0);
+  ulog_msg(&s, 'F', "a:b x");
+  ulog_msg(&s, 'F', "b:a y");                       // recursive
+  ulog_msg(&s, 'F', "sensor_accel:uint64_t timestamp;float[99999999] x");  // huge
+  std::string a;
+  a.push_back(0);
+  put<std::uint16_t>(&a, 0);
+  a += "sensor_accel";
+  ulog_msg(&s, 'A', a);
+  std::string a2;
+  a2.push_back(0);
+  put<std::uint16_t>(&a2, 1);
+  a2 += "a";
+  ulog_msg(&s, 'A', a2);
+  ulog_msg(&s, 'D', std::string("\x00\x00", 2) + std::string(30, '\x7f'));
+  ulog_msg(&s, 'D', "");                             // zero-length
+  const SampleBuffer b = read_as("ulog", s);
+  EXPECT_TRUE(b.samples().empty());
+}
+
+// ---- DataFlash ---------------------------------------------------------------------------
+std::string df_fmt(std::uint8_t type, std::uint8_t len, const char* name, const char* format, const char* labels) {
+  std::string s("\xA3\x95\x80", 3);
+  s.push_back(static_cast<char>(type));
+  s.push_back(static_cast<char>(len));
+  std::string n(name), f(format), l(labels);
+  n.resize(4, '\0');
+  f.resize(16, '\0');
+  l.resize(64, '\0');
+  return s + n + f + l;
+}
+
+std::string make_df(int n) {
+  std::string s = df_fmt(128, 89, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns");
+  s += df_fmt(200, 3 + 8 + 1 + 24, "IMU", "QBffffff", "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ");
+  s += df_fmt(201, 3 + 8 + 1 + 18, "MAG", "QBhhhhhhhhh", "TimeUS,I,MagX,MagY,MagZ,OfsX,OfsY,OfsZ,MOX,MOY,MOZ");
+  for (int k = 0; k < n; ++k) {
+    s += std::string("\xA3\x95\xC8", 3);
+    put<std::uint64_t>(&s, 1000u * static_cast<std::uint64_t>(k));
+    s.push_back(0);
+    for (float v : {0.01f, 0.02f, 0.03f, 0.1f * static_cast<float>(k), 0.2f, -9.8f}) put<float>(&s, v);
+    s += std::string("\xA3\x95\xC9", 3);
+    put<std::uint64_t>(&s, 1000u * static_cast<std::uint64_t>(k));
+    s.push_back(0);
+    for (std::int16_t v : {200, -100, 400, 10, 20, -30, 0, 0, 0}) put<std::int16_t>(&s, v);
+  }
+  return s;
+}
+
+TEST(DataflashWriteRead, DecodesByFmtAndRecoversRawMag) {
+  const SampleBuffer b = read_as("dataflash", make_df(20), 5);
+  std::size_t acc = 0, mag = 0;
+  for (const Sample& s : b.samples()) {
+    if (s.id.kind == SensorKind::kAccel) ++acc;
+    if (s.id.kind == SensorKind::kMag) {
+      ++mag;
+      EXPECT_EQ(s.value, Vec3(0.190, -0.120, 0.430));  // raw = Mag − Ofs (identity DIA), mGauss → gauss
+    }
+  }
+  EXPECT_EQ(acc, 20u);
+  EXPECT_EQ(mag, 20u);
+}
+
+TEST(DataflashWriteRead, GarbageIsSkippedAndTruncationIsSafe) {
+  std::string s = make_df(10);
+  std::string bad = s.substr(0, 400) + std::string("\xA3\x95\xFFgarbage\x00\x01", 12) + s.substr(400);
+  const SampleBuffer b = read_as("dataflash", bad);
+  bool said = false;
+  for (const auto& w : b.warnings()) said = said || w.find("corrupt stretches skipped") != std::string::npos;
+  EXPECT_TRUE(said);
+  EXPECT_GE(b.samples().size(), 27u);  // of 30: only the damaged record is lost
+  std::size_t prev = 0;
+  for (std::size_t n = 0; n <= s.size(); n += 3) {
+    const SampleBuffer t = read_as("dataflash", s.substr(0, n));
+    EXPECT_GE(t.samples().size(), prev);
+    prev = t.samples().size();
+  }
+}
+
+// ---- MAVLink / tlog ------------------------------------------------------------------------
+std::vector<std::uint8_t> hex(const char* h) {
+  std::vector<std::uint8_t> v;
+  for (const char* p = h; *p;) {
+    while (*p == ' ') ++p;
+    if (!*p) break;
+    v.push_back(static_cast<std::uint8_t>(std::strtol(std::string(p, 2).c_str(), nullptr, 16)));
+    p += 2;
+  }
+  return v;
+}
+
+TEST(Mavlink, EncoderMatchesPymavlinkTestVectors) {
+  const std::vector<std::uint8_t> hb = {0, 0, 0, 0, 2, 12, 1, 3, 3};
+  EXPECT_EQ(mavlink::encode(2, 0, 1, 1, 0, hb), hex("fd 09 00 00 00 01 01 00 00 00 00 00 00 00 02 0c 01 03 03 08 2d"));
+  EXPECT_EQ(mavlink::encode(1, 1, 1, 1, 0, hb), hex("fe 09 01 01 01 00 00 00 00 00 02 0c 01 03 03 78 90"));
+  EXPECT_EQ(mavlink::encode(2, 2, 1, 1, 21, std::vector<std::uint8_t>{1, 1}), hex("fd 02 00 00 02 01 01 15 00 00 01 01 47 61"));
+  std::vector<std::uint8_t> cmd(33, 0);
+  const float p1 = 105, p2 = 5000;
+  std::memcpy(cmd.data(), &p1, 4);
+  std::memcpy(cmd.data() + 4, &p2, 4);
+  cmd[28] = 0xff, cmd[29] = 0x01, cmd[30] = 1, cmd[31] = 1;
+  EXPECT_EQ(mavlink::encode(2, 3, 1, 1, 76, cmd),
+            hex("fd 20 00 00 03 01 01 4c 00 00 00 00 d2 42 00 40 9c 45 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 00 ff 01 01 01 c6 f3"));
+  const std::uint8_t check[] = {'1', '2', '3', '4', '5', '6', '7', '8', '9'};
+  EXPECT_EQ(mavlink::crc(check), 0x6F91);
+}
+
+TEST(Mavlink, ParserResynchronisesAfterGarbageAndBadCrc) {
+  mavlink::Parser p;
+  std::vector<mavlink::Frame> got;
+  p.on_frame = [&](const mavlink::Frame& f) { got.push_back(f); };
+  auto good = hex("fd 09 00 00 00 01 01 00 00 00 00 00 00 00 02 0c 01 03 03 08 2d");
+  auto bad = good;
+  bad[15] ^= 0xFF;
+  std::vector<std::uint8_t> stream = {0x00, 0xFD, 0x13};
+  for (auto* f : {&good, &bad, &good}) stream.insert(stream.end(), f->begin(), f->end());
+  for (std::uint8_t b : stream) p.feed(std::span<const std::uint8_t>(&b, 1));
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[0].payload[5], 12);  // autopilot PX4
+  EXPECT_GE(p.bad_crc, 1u);
+}
+
+TEST(TlogWriteRead, RawImuScaledImuGpsAndBadFrames) {
+  std::string t;
+  auto rec = [&](std::uint64_t ts, const std::vector<std::uint8_t>& frame) {
+    for (int k = 7; k >= 0; --k) t.push_back(static_cast<char>((ts >> (8 * k)) & 0xFF));
+    t.append(reinterpret_cast<const char*>(frame.data()), frame.size());
+  };
+  std::vector<std::uint8_t> hb = {0, 0, 0, 0, 2, 3, 1, 3, 3};  // ArduPilot
+  rec(1000, mavlink::encode(2, 0, 1, 1, 0, hb));
+  for (int k = 0; k < 10; ++k) {
+    std::vector<std::uint8_t> raw(29, 0);
+    const std::uint64_t tu = 5000u * static_cast<std::uint64_t>(k);
+    std::memcpy(raw.data(), &tu, 8);
+    const std::int16_t v[9] = {10, -20, -1000, 1, 2, 3, 200, -100, 400};
+    std::memcpy(raw.data() + 8, v, sizeof v);
+    auto f = mavlink::encode(k % 2 ? 1 : 2, static_cast<std::uint8_t>(k), 1, 1, 27, raw);
+    if (k == 5) f[f.size() - 1] ^= 0x55;  // a bad CRC
+    rec(2000 + 1000u * static_cast<std::uint64_t>(k), f);
+  }
+  const SampleBuffer b = read_as("tlog", t, 3);
+  std::size_t acc = 0;
+  for (const Sample& s : b.samples()) {
+    if (s.id.kind != SensorKind::kAccel) continue;
+    ++acc;
+    EXPECT_NEAR(s.value.z(), -9.80665, 1e-12);
+  }
+  EXPECT_EQ(acc, 9u);
+  EXPECT_EQ(b.info().at("firmware"), "ardupilot");
+  EXPECT_TRUE(b.streams()[0].calibrated);
+  std::size_t prev = 0;
+  for (std::size_t n = 0; n <= t.size(); ++n) {  // truncation at every byte
+    const SampleBuffer c = read_as("tlog", t.substr(0, n));
+    EXPECT_GE(c.samples().size(), prev);
+    prev = c.samples().size();
+  }
+}
+
+}  // namespace
+}  // namespace imucal
