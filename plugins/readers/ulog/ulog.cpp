@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 
+#include "detail/numeric.hpp"
 #include "imucal/registry.hpp"
 
 namespace imucal {
@@ -314,7 +315,7 @@ class UlogReader final : public Reader {
     const double ts = get(d, dn, t.t);
     if (!std::isfinite(ts)) return;
     const double tss = t.t_sample.ok() ? get(d, dn, t.t_sample) : ts;
-    const std::int64_t t_us = static_cast<std::int64_t>(std::isfinite(tss) && tss > 0 ? tss : ts);
+    const std::int64_t t_us = detail::saturate<std::int64_t>(std::isfinite(tss) && tss > 0 ? tss : ts);
     auto emit = [&](SensorId id, std::int64_t tt, const Vec3& v) {
       if (!v.allFinite()) return;
       sink_.on_sample(Sample{tt, id, v});
@@ -322,23 +323,23 @@ class UlogReader final : public Reader {
     switch (t.kind) {
       case Topic::kSensor: {
         const double dev = t.device_id.ok() ? get(d, dn, t.device_id) : 0;
-        const SensorId id = stream(t, 0, t.sensor, std::isfinite(dev) ? static_cast<std::uint32_t>(dev) : 0);
+        const SensorId id = stream(t, 0, t.sensor, std::isfinite(dev) ? detail::saturate<std::uint32_t>(dev) : 0);
         emit(id, t_us, Vec3(get(d, dn, t.x), get(d, dn, t.y), get(d, dn, t.z)));
         break;
       }
       case Topic::kCombined: {
-        const std::int64_t tg = static_cast<std::int64_t>(ts);
+        const std::int64_t tg = detail::saturate<std::int64_t>(ts);
         if (t.gyr.ok())
           emit(stream(t, 1, SensorKind::kGyro, 0), tg, Vec3(get(d, dn, t.gyr, 0), get(d, dn, t.gyr, 1), get(d, dn, t.gyr, 2)));
         if (t.acc.ok()) {
           const double rel = t.acc_rel.ok() ? get(d, dn, t.acc_rel) : 0;
-          emit(stream(t, 0, SensorKind::kAccel, 0), tg + static_cast<std::int64_t>(std::isfinite(rel) ? rel : 0),
+          emit(stream(t, 0, SensorKind::kAccel, 0), tg + detail::saturate<std::int64_t>(std::isfinite(rel) ? rel : 0),
                Vec3(get(d, dn, t.acc, 0), get(d, dn, t.acc, 1), get(d, dn, t.acc, 2)));
         }
         if (t.mag.ok()) {
           // Old layout: the mag is repeated between updates; keep it only when it is new.
           const double rel = t.mag_rel.ok() ? get(d, dn, t.mag_rel) : 0;
-          const std::int64_t tm = tg + static_cast<std::int64_t>(std::isfinite(rel) ? rel : 0);
+          const std::int64_t tm = tg + detail::saturate<std::int64_t>(std::isfinite(rel) ? rel : 0);
           if (tm != last_combined_mag_t_) {
             last_combined_mag_t_ = tm;
             emit(stream(t, 2, SensorKind::kMag, 0), tm, Vec3(get(d, dn, t.mag, 0), get(d, dn, t.mag, 1), get(d, dn, t.mag, 2)));
@@ -348,13 +349,13 @@ class UlogReader final : public Reader {
       }
       case Topic::kVehicleMag: {
         const double dev = t.device_id.ok() ? get(d, dn, t.device_id) : 0;
-        emit(stream(t, 2, SensorKind::kMag, std::isfinite(dev) ? static_cast<std::uint32_t>(dev) : 0), t_us,
+        emit(stream(t, 2, SensorKind::kMag, std::isfinite(dev) ? detail::saturate<std::uint32_t>(dev) : 0), t_us,
              Vec3(get(d, dn, t.mag, 0), get(d, dn, t.mag, 1), get(d, dn, t.mag, 2)));
         break;
       }
       case Topic::kGps: {
         GeoFix g;
-        g.t_us = static_cast<std::int64_t>(ts);
+        g.t_us = detail::saturate<std::int64_t>(ts);
         g.source = t.name;
         if (t.lat_deg.ok()) {
           g.lat_deg = get(d, dn, t.lat_deg);
@@ -365,7 +366,7 @@ class UlogReader final : public Reader {
           g.lon_deg = get(d, dn, t.lon) * 1e-7;
           g.alt_m = get(d, dn, t.alt) * 1e-3;
         }
-        g.fix_type = static_cast<int>(get(d, dn, t.fix));
+        g.fix_type = detail::saturate<int>(get(d, dn, t.fix));
         if (std::isfinite(g.lat_deg) && std::isfinite(g.lon_deg)) sink_.on_fix(g);
         break;
       }

@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets with clang under AddressSanitizer + UndefinedBehaviorSanitizer
+# and runs each for SECONDS (default 60) from a seed corpus: the sample logs beside the clone
+# (when there) and small files the test suite writes. Exit 1 on any finding.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SECONDS_PER_TARGET=${1:-60}
+SUDO=""; [[ $(id -u) -ne 0 ]] && SUDO="sudo"
+if ! command -v clang++ >/dev/null || ! ls /usr/lib/llvm-*/lib/clang/*/lib/linux/libclang_rt.fuzzer-x86_64.a >/dev/null 2>&1; then
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq && $SUDO apt-get install -y -qq --no-install-recommends clang libclang-rt-14-dev
+fi
+cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
+  -DIMUCAL_FUZZ=ON -DIMUCAL_BUILD_TESTS=OFF -DIMUCAL_BUILD_BENCHMARKS=OFF -DIMUCAL_BUILD_TOOLS=ON -DIMUCAL_WERROR=OFF > /dev/null
+targets=(ulog dataflash tlog csv psp imutk_text)
+cmake --build build-fuzz --parallel "$(nproc)" --target $(printf 'fuzz_%s ' "${targets[@]}") imucal-sim
+corpus=build-fuzz/corpus
+mkdir -p "$corpus"
+seed() { local t=$1; shift; mkdir -p "$corpus/$t"; for f in "$@"; do [[ -f $f ]] && head -c 20000 "$f" > "$corpus/$t/$(basename "$f")"; done; true; }
+seed ulog ../shared/data/logs/ulog/*.ulg
+seed dataflash ../shared/data/logs/dataflash/*.bin
+seed tlog ../shared/data/logs/tlog/*.tlog
+seed psp ../shared/data/logs/psp/*.bin
+./build-fuzz/tools/imucal-sim/imucal-sim -o "$corpus/sim.csv" --tumble 2 >/dev/null 2>&1
+seed csv "$corpus/sim.csv" data/sample_session.csv
+awk -F, 'NR>1 && NR<400 {print $1, $2, $3, $4}' data/sample_session.csv > "$corpus/imutk.txt"
+seed imutk_text "$corpus/imutk.txt"
+status=0
+for t in "${targets[@]}"; do
+  mkdir -p "$corpus/$t" build-fuzz/findings/$t
+  echo "fuzz_$t: ${SECONDS_PER_TARGET} s"
+  if ! ./build-fuzz/tests/fuzz/fuzz_$t -max_total_time="$SECONDS_PER_TARGET" -rss_limit_mb=2048 -timeout=10 -max_len=65536 \
+       -artifact_prefix=build-fuzz/findings/$t/ -print_final_stats=1 "$corpus/$t" 2> build-fuzz/fuzz_$t.log; then
+    echo "fuzz_$t: FINDING (see build-fuzz/fuzz_$t.log and build-fuzz/findings/$t/)"; tail -30 build-fuzz/fuzz_$t.log; status=1
+  else
+    grep -E "stat::number_of_executed_units|stat::peak_rss_mb" build-fuzz/fuzz_$t.log | tr '\n' ' '; echo
+  fi
+done
+exit $status
