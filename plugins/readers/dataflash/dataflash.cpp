@@ -60,15 +60,18 @@ class DataflashReader final : public Reader {
   DataflashReader(SampleSink& sink, const ReaderOptions& o) : sink_(sink), opt_(o) {}
 
   void feed(std::span<const std::byte> bytes) override {
+    // 1 MiB slices: memory stays flat however large the file (a 2 GB log is never held).
     const auto* p = reinterpret_cast<const std::uint8_t*>(bytes.data());
-    buf_.insert(buf_.end(), p, p + bytes.size());
-    consume();
-    if (off_ > (1u << 20)) {
+    for (std::size_t i = 0; i < bytes.size(); i += kSlice) {
+      const std::size_t k = std::min(kSlice, bytes.size() - i);
+      buf_.insert(buf_.end(), p + i, p + i + k);
+      consume();
       buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(off_));
       base_ += off_;
       off_ = 0;
     }
   }
+  static constexpr std::size_t kSlice = 1 << 20;
 
   void finish() override {
     at_end_ = true;
@@ -162,10 +165,15 @@ class DataflashReader final : public Reader {
     for (char c : format) {
       const int sz = char_size(c);
       if (sz < 0) return;  // unknown format character: cannot decode this type
-      std::size_t comma = labels.find(',', lp);
-      if (comma == std::string::npos) comma = labels.size();
-      f.cols.push_back(Column{labels.substr(lp, comma - lp), c, off});
-      lp = comma + 1;
+      // More format characters than labels (a damaged FMT): the extra columns go unnamed.
+      std::string label;
+      if (lp <= labels.size()) {
+        std::size_t comma = labels.find(',', lp);
+        if (comma == std::string::npos) comma = labels.size();
+        label = labels.substr(lp, comma - lp);
+        lp = comma + 1;
+      }
+      f.cols.push_back(Column{label, c, off});
       off += sz;
     }
     if (off + 3 != f.length) return;  // inconsistent FMT: ignore the type

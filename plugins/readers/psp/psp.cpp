@@ -1,5 +1,6 @@
 #include "plugins/readers/psp/psp.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -39,8 +40,12 @@ class PspReader final : public Reader {
 
   void feed(std::span<const std::byte> bytes) override {
     if (failed_) return;
-    buf_.insert(buf_.end(), bytes.begin(), bytes.end());
-    consume();
+    constexpr std::size_t kSlice = 1 << 20;  // memory stays flat however large the file
+    for (std::size_t i = 0; i < bytes.size() && !failed_; i += kSlice) {
+      const auto part = bytes.subspan(i, std::min(kSlice, bytes.size() - i));
+      buf_.insert(buf_.end(), part.begin(), part.end());
+      consume();
+    }
   }
 
   void finish() override {

@@ -1,5 +1,6 @@
 #include "plugins/readers/tlog/tlog.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -19,9 +20,14 @@ class TlogReader final : public Reader {
   TlogReader(SampleSink& sink, const ReaderOptions& o) : sink_(sink), opt_(o) {}
 
   void feed(std::span<const std::byte> bytes) override {
+    // 1 MiB slices: memory stays flat however large the file.
     const auto* p = reinterpret_cast<const std::uint8_t*>(bytes.data());
-    buf_.insert(buf_.end(), p, p + bytes.size());
-    consume(false);
+    constexpr std::size_t kSlice = 1 << 20;
+    for (std::size_t i = 0; i < bytes.size(); i += kSlice) {
+      const std::size_t k = std::min(kSlice, bytes.size() - i);
+      buf_.insert(buf_.end(), p + i, p + i + k);
+      consume(false);
+    }
   }
   void finish() override {
     consume(true);

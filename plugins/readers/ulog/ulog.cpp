@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 
+#include "detail/chunk_feeder.hpp"
 #include "detail/numeric.hpp"
 #include "imucal/registry.hpp"
 
@@ -78,26 +79,24 @@ class UlogReader final : public Reader {
 
   void feed(std::span<const std::byte> bytes) override {
     if (failed_) return;
-    const auto* p = reinterpret_cast<const std::uint8_t*>(bytes.data());
-    buf_.insert(buf_.end(), p, p + bytes.size());
-    consume();
-    // Keep memory bounded: drop what has been consumed.
-    if (off_ > (1u << 20)) {
-      buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(off_));
-      base_ += off_;
-      off_ = 0;
-    }
+    feeder_.feed(bytes, [this](const std::uint8_t* p, std::size_t n, std::uint64_t abs, bool end) {
+      return parse(p, n, abs, end);
+    });
   }
 
   void finish() override {
     if (failed_) return;
+    feeder_.finish([this](const std::uint8_t* p, std::size_t n, std::uint64_t abs, bool end) {
+      return parse(p, n, abs, end);
+    });
+    if (failed_) return;
     if (!header_done_) {
-      fail("byte 0: truncated ULog header (" + std::to_string(buf_.size()) + " bytes)");
+      fail("byte 0: truncated ULog header (" + std::to_string(feeder_.pending()) + " bytes)");
       return;
     }
-    if (buf_.size() > off_) {
-      sink_.on_error("byte " + std::to_string(base_ + off_) + ": truncated last message (" +
-                         std::to_string(buf_.size() - off_) + " bytes) dropped",
+    if (feeder_.pending() > 0) {
+      sink_.on_error("byte " + std::to_string(feeder_.offset()) + ": truncated last message (" +
+                         std::to_string(feeder_.pending()) + " bytes) dropped",
                      true);
     }
     if (dropouts_ > 0) {
@@ -113,40 +112,52 @@ class UlogReader final : public Reader {
     sink_.on_error(why, false);
   }
 
-  void consume() {
+  // Consumes complete messages of data[0..n) (file offset abs0); returns the bytes used.
+  std::size_t parse(const std::uint8_t* data, std::size_t n, std::uint64_t abs0, bool /*at_end*/) {
+    std::size_t off = 0;
+    if (abs0 < skip_to_) {
+      // Jumping to an appended-data offset.
+      const std::uint64_t k = std::min<std::uint64_t>(n, skip_to_ - abs0);
+      off = static_cast<std::size_t>(k);
+      if (off == n) return n;
+    }
     if (!header_done_) {
-      if (buf_.size() < 16) return;
-      if (std::memcmp(buf_.data(), kMagic, 7) != 0) return fail("byte 0: not a ULog file (bad magic)");
-      version_ = buf_[7];
+      if (n < 16) return 0;
+      if (std::memcmp(data, kMagic, 7) != 0) {
+        fail("byte 0: not a ULog file (bad magic)");
+        return n;
+      }
+      version_ = data[7];
       if (version_ > 1) sink_.on_error("ULog version " + std::to_string(version_) + " is newer than known (1); reading anyway", true);
       header_done_ = true;
-      off_ = 16;
+      off = 16;
       sink_.on_info("firmware", "px4");
     }
     while (!failed_) {
-      const std::uint64_t abs = base_ + off_;
+      const std::uint64_t abs = abs0 + off;
       // Appended data: a message that would run past the next appended offset was cut there.
-      if (next_append_ < appended_.size() && abs >= appended_[next_append_]) ++next_append_;
-      if (buf_.size() - off_ < 3) return;
+      while (next_append_ < appended_.size() && abs >= appended_[next_append_]) ++next_append_;
+      if (n - off < 3) return off;
       std::uint16_t size = 0;
-      std::memcpy(&size, buf_.data() + off_, 2);
-      const std::uint8_t type = buf_[off_ + 2];
+      std::memcpy(&size, data + off, 2);
+      const std::uint8_t type = data[off + 2];
       const std::uint64_t end = abs + 3 + size;
-      if (next_append_ < appended_.size() && abs < appended_[next_append_] && end > appended_[next_append_]) {
+      if (next_append_ < appended_.size() && end > appended_[next_append_]) {
         sink_.on_error("byte " + std::to_string(abs) + ": message cut by appended data at byte " +
                            std::to_string(appended_[next_append_]) + "; resuming there",
                        true);
-        const std::uint64_t target = appended_[next_append_];
-        if (target - base_ > buf_.size()) return;  // wait for more bytes
-        off_ = static_cast<std::size_t>(target - base_);
+        skip_to_ = appended_[next_append_];
         ++next_append_;
+        const std::uint64_t k = std::min<std::uint64_t>(n - off, skip_to_ - abs);
+        off += static_cast<std::size_t>(k);
+        if (off == n) return n;
         continue;
       }
-      if (buf_.size() - off_ < 3u + size) return;
-      const std::uint8_t* p = buf_.data() + off_ + 3;
-      handle(type, p, size, abs);
-      off_ += 3u + size;
+      if (n - off < 3u + size) return off;
+      handle(type, data + off + 3, size, abs);
+      off += 3u + size;
     }
+    return n;
   }
 
   void parse_format(const std::string& text) {
@@ -455,9 +466,8 @@ class UlogReader final : public Reader {
 
   SampleSink& sink_;
   ReaderOptions opt_;
-  std::vector<std::uint8_t> buf_;
-  std::size_t off_ = 0;
-  std::uint64_t base_ = 0;
+  detail::ChunkFeeder feeder_;
+  std::uint64_t skip_to_ = 0;
   bool header_done_ = false, failed_ = false;
   int version_ = 0;
   std::vector<std::uint64_t> appended_;
