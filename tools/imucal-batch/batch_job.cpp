@@ -16,31 +16,76 @@ namespace imucal::batch {
 namespace {
 
 // Keeps each sensor's samples in its own vector as they arrive (no copy, no regrouping).
+// Running statistics of one stream (for --list, which keeps no samples).
+struct StreamStats {
+  std::size_t count = 0;
+  std::int64_t first_us = 0, last_us = 0;
+  Vec3 ref = Vec3::Zero(), sum = Vec3::Zero(), sq = Vec3::Zero();
+  void add(const Sample& s) {
+    if (count == 0) first_us = s.t_us, ref = s.value;
+    last_us = s.t_us;
+    const Vec3 d = s.value - ref;
+    sum += d;
+    sq += d.cwiseProduct(d);
+    ++count;
+  }
+  Vec3 mean() const { return count ? Vec3(ref + sum / static_cast<double>(count)) : Vec3::Zero(); }
+  Vec3 sd() const {
+    if (count < 2) return Vec3::Zero();
+    const Vec3 m = sum / static_cast<double>(count);
+    return ((sq - static_cast<double>(count) * m.cwiseProduct(m)) / static_cast<double>(count - 1)).cwiseMax(0.0).cwiseSqrt();
+  }
+};
+
 class StreamSink final : public SampleBuffer {
  public:
   using Key = std::pair<int, int>;
-  void on_sample(const Sample& s) override { stream(s.id).push_back(s); }
+  explicit StreamSink(bool keep = true) : keep_(keep) {}
+  void on_sample(const Sample& s) override { add(s); }
   void on_samples(std::span<const Sample> v) override {
-    for (const Sample& s : v) stream(s.id).push_back(s);
+    for (const Sample& s : v) add(s);
   }
+  const std::map<Key, StreamStats>& stats() const { return stats_; }
   void on_size_hint(std::size_t n) override { hint_ = n; }
   std::map<Key, std::vector<Sample>>& by_sensor() { return streams_; }
   std::size_t count() const {
     std::size_t n = 0;
     for (const auto& [k, v] : streams_) n += v.size();
+    for (const auto& [k, v] : stats_) n += v.count;
     return n;
   }
 
  private:
   std::vector<Sample>& stream(SensorId id) {
     const Key k{static_cast<int>(id.kind), id.instance};
-    if (last_ == nullptr || k != last_key_) {
-      last_key_ = k;
-      last_ = &streams_[k];
-      if (last_->empty() && hint_ > 0) last_->reserve(hint_);
-    }
-    return *last_;
+    // Interleaved topics switch stream every sample: a short list beats a map lookup.
+    for (auto& [key, vec] : recent_)
+      if (key == k) return *vec;
+    std::vector<Sample>* v = &streams_[k];
+    if (v->empty() && hint_ > 0) v->reserve(hint_);
+    if (recent_.size() < 16) recent_.emplace_back(k, v);
+    return *v;
   }
+  std::vector<std::pair<Key, std::vector<Sample>*>> recent_;
+  void add(const Sample& s) {
+    if (keep_) {
+      stream(s.id).push_back(s);
+    } else {
+      const Key k{static_cast<int>(s.id.kind), s.id.instance};
+      for (auto& [key, st] : recent_stats_) {
+        if (key == k) {
+          st->add(s);
+          return;
+        }
+      }
+      StreamStats* st = &stats_[k];
+      if (recent_stats_.size() < 16) recent_stats_.emplace_back(k, st);
+      st->add(s);
+    }
+  }
+  bool keep_ = true;
+  std::map<Key, StreamStats> stats_;
+  std::vector<std::pair<Key, StreamStats*>> recent_stats_;
   std::map<Key, std::vector<Sample>> streams_;
   Key last_key_{-1, -1};
   std::vector<Sample>* last_ = nullptr;
@@ -51,7 +96,7 @@ std::string sensor_name(SensorId id);
 
 // --list and --export-samples: what a file holds, per stream.
 void list_streams(const InputResult& r, const SampleBuffer& buf, const std::map<std::pair<int, int>, std::vector<Sample>>& by_id,
-                  const JobOptions& options, JobResult* jr) {
+                  const std::map<std::pair<int, int>, StreamStats>& given_stats, const JobOptions& options, JobResult* jr) {
   nlohmann::ordered_json j;
   j["input"] = r.input;
   j["format"] = r.format;
@@ -62,26 +107,32 @@ void list_streams(const InputResult& r, const SampleBuffer& buf, const std::map<
   nlohmann::ordered_json streams = nlohmann::ordered_json::array();
   std::string& t = jr->text;
   t += fmt::format("{} [{}], firmware {}\n", r.input, r.format, j["firmware"].get<std::string>());
+  std::map<std::pair<int, int>, StreamStats> all = given_stats;
   for (const auto& [key, v] : by_id) {
+    StreamStats st;
+    for (const Sample& x : v) st.add(x);
+    all[key] = st;
+  }
+  for (const auto& [key, st] : all) {
     const SensorId id{static_cast<SensorKind>(key.first), key.second};
     StreamInfo si{id, r.format, 0, 0, false};
     for (const StreamInfo& s : buf.streams())
       if (s.id == id) si = s;
-    Vec3 mean = Vec3::Zero(), sq = Vec3::Zero();
-    for (const Sample& s : v) mean += s.value;
-    if (!v.empty()) mean /= static_cast<double>(v.size());
-    for (const Sample& s : v) sq += (s.value - mean).cwiseProduct(s.value - mean);
-    const Vec3 sd = v.size() > 1 ? Vec3((sq / static_cast<double>(v.size() - 1)).cwiseSqrt()) : Vec3::Zero();
-    const double span_s = v.size() > 1 ? static_cast<double>(v.back().t_us - v.front().t_us) * 1e-6 : 0.0;
-    const double rate = span_s > 0 ? static_cast<double>(v.size() - 1) / span_s : 0.0;
+    const Vec3 mean = st.mean(), sd = st.sd();
+    const double span_s = st.count > 1 ? static_cast<double>(st.last_us - st.first_us) * 1e-6 : 0.0;
+    const double rate = span_s > 0 ? static_cast<double>(st.count - 1) / span_s : 0.0;
+    struct {
+      std::size_t n;
+      std::size_t size() const { return n; }
+    } v{st.count};
     streams.push_back({{"sensor", std::string(to_string(id.kind))},
                        {"instance", id.instance},
                        {"device_id", si.device_id},
                        {"source", si.source},
                        {"source_instance", si.source_instance},
-                       {"count", v.size()},
-                       {"first_us", v.empty() ? 0 : v.front().t_us},
-                       {"last_us", v.empty() ? 0 : v.back().t_us},
+                       {"count", st.count},
+                       {"first_us", st.first_us},
+                       {"last_us", st.last_us},
                        {"rate_hz", rate},
                        {"calibrated", si.calibrated},
                        {"mean", {mean.x(), mean.y(), mean.z()}},
@@ -148,7 +199,8 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   InputResult& r = jr.result;
   r.imucal_version = std::string(version());
   r.input = path;
-  StreamSink buf;
+  // --list alone keeps running statistics only: memory stays flat whatever the log's size.
+  StreamSink buf(!(options.list_only && options.export_samples.empty()));
   ReaderOptions ro = options.reader;
   if (!ro.sensor && options.sensors.size() == 1) ro.sensor = options.sensors[0];
   if (!options.sensors.empty()) {
@@ -254,7 +306,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   // Which sensors are there.
   std::map<std::pair<int, int>, std::vector<Sample>>& by_id = buf.by_sensor();
   if (options.list_only || !options.export_samples.empty()) {
-    list_streams(r, buf, by_id, options, &jr);
+    list_streams(r, buf, by_id, buf.stats(), options, &jr);
     if (options.list_only) {
       jr.listed = true;
       return jr;

@@ -3,10 +3,67 @@
 #include <fmt/format.h>
 
 #include <cstdio>
+#include <cstring>
+#include <random>
 
 #include "simulate.hpp"
 
 using namespace imucal;
+
+namespace {
+
+// A plain ULog writer for benchmarks: the formats PX4 writes for the three sensor topics.
+int write_ulog(const std::string& path, double mb, unsigned seed) {
+  std::string s("\x55\x4c\x6f\x67\x01\x12\x35\x01", 8);
+  auto put64 = [&](std::uint64_t v) { s.append(reinterpret_cast<const char*>(&v), 8); };
+  auto msg = [&](char type, const std::string& p) {
+    const std::uint16_t n = static_cast<std::uint16_t>(p.size());
+    s.append(reinterpret_cast<const char*>(&n), 2);
+    s.push_back(type);
+    s += p;
+  };
+  put64(0);
+  msg('B', std::string(40, '\0'));
+  const char* topics[3] = {"sensor_accel", "sensor_gyro", "sensor_mag"};
+  for (const char* t : topics) {
+    msg('F', std::string(t) + ":uint64_t timestamp;uint64_t timestamp_sample;uint32_t device_id;float x;float y;float z;"
+                              "float temperature;uint32_t error_count;uint8_t[7] _padding0");
+  }
+  for (int i = 0; i < 3; ++i) {
+    std::string a(1, '\0');
+    const std::uint16_t id = static_cast<std::uint16_t>(i);
+    a.append(reinterpret_cast<const char*>(&id), 2);
+    a += topics[i];
+    msg('A', a);
+  }
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> n(0, 0.02f);
+  const std::size_t target = static_cast<std::size_t>(mb * 1e6);
+  s.reserve(target + 1024);
+  std::uint64_t t = 1000000;
+  while (s.size() < target) {
+    for (std::uint16_t i = 0; i < 3; ++i) {
+      std::string d(2 + 8 + 8 + 4 + 4 * 5, '\0');
+      std::memcpy(&d[0], &i, 2);
+      std::memcpy(&d[2], &t, 8);
+      std::memcpy(&d[10], &t, 8);
+      const std::uint32_t dev = 1000u + i;
+      std::memcpy(&d[18], &dev, 4);
+      const float v[5] = {n(rng), n(rng), (i == 0 ? -9.8f : 0.4f) + n(rng), 40.0f, 0.0f};
+      std::memcpy(&d[22], v, sizeof v);
+      msg('D', d);
+    }
+    t += 1000;
+  }
+  if (auto w = write_file_atomic(path, s); !w) {
+    std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());
+    return 1;
+  }
+  std::fprintf(stderr, "imucal-sim: wrote %.0f MB of ULog to %s\n", static_cast<double>(s.size()) / 1e6, path.c_str());
+  return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"imucal-sim: synthetic IMU recording (poses + tumble) with known truth, as CSV"};
@@ -23,7 +80,10 @@ int main(int argc, char** argv) {
   app.add_option("--mag-noise", mag_noise, "magnetometer noise, gauss per axis");
   app.add_option("--seed", seed, "random seed");
   app.add_option("--truth", truth_out, "write the true calibration as JSON here");
+  double ulog_mb = 0;
+  app.add_option("--ulog-mb", ulog_mb, "instead of CSV, write a PX4 ULog of about this many MB (sensor_accel/gyro/mag at 1 kHz)");
   CLI11_PARSE(app, argc, argv);
+  if (ulog_mb > 0) return write_ulog(out, ulog_mb, seed);
   sim::RecordingOptions o;
   o.rate_hz = rate;
   o.tumble_s = tumble_s;

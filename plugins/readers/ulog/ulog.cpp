@@ -35,9 +35,57 @@ struct Format {
 };
 
 // A top-level numeric field of a topic.
+enum class T : std::uint8_t { kNone, kF32, kF64, kI8, kU8, kI16, kU16, kI32, kU32, kI64, kU64 };
+
+T type_code(const std::string& t) {
+  if (t == "float") return T::kF32;
+  if (t == "double") return T::kF64;
+  if (t == "int8_t") return T::kI8;
+  if (t == "uint8_t" || t == "bool" || t == "char") return T::kU8;
+  if (t == "int16_t") return T::kI16;
+  if (t == "uint16_t") return T::kU16;
+  if (t == "int32_t") return T::kI32;
+  if (t == "uint32_t") return T::kU32;
+  if (t == "int64_t") return T::kI64;
+  if (t == "uint64_t") return T::kU64;
+  return T::kNone;
+}
+
+int code_size(T t) {
+  switch (t) {
+    case T::kI8: case T::kU8: return 1;
+    case T::kI16: case T::kU16: return 2;
+    case T::kF32: case T::kI32: case T::kU32: return 4;
+    case T::kF64: case T::kI64: case T::kU64: return 8;
+    default: return 0;
+  }
+}
+
+// Decoding without string compares: this runs for every field of every sample.
+double read_code(const std::uint8_t* p, T t) {
+  auto rd = [&](auto v) {
+    std::memcpy(&v, p, sizeof v);
+    return static_cast<double>(v);
+  };
+  switch (t) {
+    case T::kF32: return rd(float{});
+    case T::kF64: return rd(double{});
+    case T::kI8: return rd(std::int8_t{});
+    case T::kU8: return rd(std::uint8_t{});
+    case T::kI16: return rd(std::int16_t{});
+    case T::kU16: return rd(std::uint16_t{});
+    case T::kI32: return rd(std::int32_t{});
+    case T::kU32: return rd(std::uint32_t{});
+    case T::kI64: return rd(std::int64_t{});
+    case T::kU64: return rd(std::uint64_t{});
+    default: return NAN;
+  }
+}
+
 struct Slot {
   int offset = -1;
   std::string type;
+  T code = T::kNone;
   bool ok() const { return offset >= 0; }
 };
 
@@ -218,7 +266,7 @@ class UlogReader final : public Reader {
     auto it = formats_.find(topic);
     if (it == formats_.end()) return {};
     for (const Field& fd : it->second.fields) {
-      if (fd.name == field && basic_size(fd.type) > 0) return Slot{fd.offset, fd.type};
+      if (fd.name == field && basic_size(fd.type) > 0) return Slot{fd.offset, fd.type, type_code(fd.type)};
     }
     return {};
   }
@@ -262,16 +310,16 @@ class UlogReader final : public Reader {
       t.mag_rel = slot(name, "magnetometer_timestamp_relative");
       // Arrays: slot() skips them, find their offsets by hand.
       for (const Field& fd : formats_[name].fields) {
-        if (fd.name == "accelerometer_m_s2" && fd.count == 3) t.acc = Slot{fd.offset, fd.type};
-        if (fd.name == "gyro_rad" && fd.count == 3) t.gyr = Slot{fd.offset, fd.type};
-        if (fd.name == "magnetometer_ga" && fd.count == 3) t.mag = Slot{fd.offset, fd.type};
+        if (fd.name == "accelerometer_m_s2" && fd.count == 3) t.acc = Slot{fd.offset, fd.type, type_code(fd.type)};
+        if (fd.name == "gyro_rad" && fd.count == 3) t.gyr = Slot{fd.offset, fd.type, type_code(fd.type)};
+        if (fd.name == "magnetometer_ga" && fd.count == 3) t.mag = Slot{fd.offset, fd.type, type_code(fd.type)};
       }
     } else if (name == "vehicle_magnetometer") {
       t.kind = Topic::kVehicleMag;
       t.calibrated = true;
       t.device_id = slot(name, "device_id");
       for (const Field& fd : formats_[name].fields)
-        if (fd.name == "magnetometer_ga" && fd.count == 3) t.mag = Slot{fd.offset, fd.type};
+        if (fd.name == "magnetometer_ga" && fd.count == 3) t.mag = Slot{fd.offset, fd.type, type_code(fd.type)};
       if (!t.mag.ok()) t.kind = Topic::kIgnore;
     } else if (name == "vehicle_gps_position" || name == "sensor_gps") {
       t.kind = Topic::kGps;
@@ -284,6 +332,8 @@ class UlogReader final : public Reader {
       t.fix = slot(name, "fix_type");
     }
     topics_[msg_id] = t;
+    last_topic_ = nullptr;
+    last_topic_id_ = -1;
   }
 
   SensorId stream(Topic& t, int which, SensorKind kind, std::uint32_t device) {
@@ -304,22 +354,32 @@ class UlogReader final : public Reader {
   }
 
   double get(const std::uint8_t* p, std::size_t n, const Slot& s, int index = 0) const {
-    const std::size_t es = static_cast<std::size_t>(basic_size(s.type));
+    if (!s.ok()) return NAN;
+    const std::size_t es = static_cast<std::size_t>(code_size(s.code));
     const std::size_t o = static_cast<std::size_t>(s.offset) + es * static_cast<std::size_t>(index);
-    if (!s.ok() || o + es > n) return NAN;  // trailing padding not written, or a short message
-    return read_num(p + o, s.type);
+    if (o + es > n) return NAN;  // trailing padding not written, or a short message
+    return read_code(p + o, s.code);
   }
 
   void data(const std::uint8_t* p, std::size_t n, std::uint64_t abs) {
     if (n < 2) return;
     std::uint16_t msg_id = 0;
     std::memcpy(&msg_id, p, 2);
+    if (last_topic_id_ == msg_id && last_topic_ != nullptr) {
+      data_for(*last_topic_, p, n);
+      return;
+    }
     auto it = topics_.find(msg_id);
     if (it == topics_.end()) {
       if (unknown_ids_++ == 0) sink_.on_error("byte " + std::to_string(abs) + ": data for an unsubscribed msg_id; skipped", true);
       return;
     }
-    Topic& t = it->second;
+    last_topic_id_ = msg_id;
+    last_topic_ = &it->second;
+    data_for(it->second, p, n);
+  }
+
+  void data_for(Topic& t, const std::uint8_t* p, std::size_t n) {
     if (t.kind == Topic::kIgnore) return;
     const std::uint8_t* d = p + 2;
     const std::size_t dn = n - 2;
@@ -449,6 +509,8 @@ class UlogReader final : public Reader {
         std::uint16_t id = 0;
         std::memcpy(&id, p, 2);
         topics_.erase(id);
+        last_topic_ = nullptr;
+        last_topic_id_ = -1;
         break;
       }
       case 'D': data(p, n, abs); break;
@@ -474,6 +536,8 @@ class UlogReader final : public Reader {
   std::size_t next_append_ = 0;
   std::map<std::string, Format> formats_;
   std::map<int, Topic> topics_;
+  int last_topic_id_ = -1;
+  Topic* last_topic_ = nullptr;
   std::map<std::pair<int, int>, int> counts_;
   std::int64_t last_combined_mag_t_ = -1;
   std::uint64_t dropouts_ = 0, dropout_ms_ = 0, unknown_ids_ = 0;
