@@ -33,7 +33,7 @@ find_package(GeographicLib REQUIRED)
 # Warnings for our own targets only; a host project that add_subdirectory()s us keeps its flags.
 add_library(imucal_warnings INTERFACE)
 target_compile_options(imucal_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
-                       -Wno-sign-conversion -Wno-restrict $<$<BOOL:${IMUCAL_WERROR}>:-Werror>)
+                       -Wno-sign-conversion $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict> $<$<BOOL:${IMUCAL_WERROR}>:-Werror>)
 
 add_subdirectory(lib)
 add_subdirectory(plugins)

@@ -24,6 +24,8 @@ add_library(imucal_objects OBJECT
   src/quality.cpp
   src/projection.cpp
   src/mavlink.cpp
+  src/svg_plot.cpp
+  src/report_html.cpp
   src/detail/algebraic_fit.cpp
   src/detail/weighted_problem.cpp
   src/detail/rotations.cpp

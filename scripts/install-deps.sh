@@ -10,6 +10,8 @@ PACKAGES=(
   libcli11-dev nlohmann-json3-dev libfmt-dev libmatio-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-venv
+  clang libclang-rt-14-dev
+  chromium fonts-dejavu-core
 )
 
 SUDO=""

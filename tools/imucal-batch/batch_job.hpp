@@ -29,6 +29,7 @@ struct JobOptions {
   std::string export_dir;               // where <stem>.params goes
   bool list_only = false;               // --list: what the file holds, no calibration
   std::string export_samples;           // --export-samples FILE.csv
+  bool plots = false;                   // fill SensorResult::plot (--report)
 };
 
 struct JobResult {

@@ -101,6 +101,8 @@ int main(int argc, char** argv) {
   app.add_option("--field", field_query, "print the expected field and gravity at LAT,LON[,ALT_M[,DATE]] and exit");
   app.add_option("--export", exports, "also write firmware parameters: px4 (<stem>.params), ardupilot (<stem>.param)");
   bool list = false;
+  std::string report;
+  app.add_option("--report", report, "write a self-contained HTML report (several inputs: one page each plus this summary)");
   std::string export_samples;
   app.add_flag("--list", list, "print what each file holds (streams, rates, raw or calibrated) without calibrating");
   app.add_option("--export-samples", export_samples, "write the decoded samples as imucal CSV (single input)");
@@ -224,6 +226,7 @@ int main(int argc, char** argv) {
     if (auto r = registry.exporter(e); !r || e == "json") return usage_error("--export takes px4 or ardupilot, not '" + e + "'");
   jo.exports = exports;
   jo.list_only = list;
+  jo.plots = !report.empty();
   jo.export_samples = export_samples;
   if (!export_samples.empty() && inputs.size() != 1) return usage_error("--export-samples takes a single input");
   jo.export_options.allow_projection = project;
@@ -326,6 +329,36 @@ int main(int argc, char** argv) {
   for (int k = 0; k < std::min<int>(jobs, static_cast<int>(inputs.size())); ++k) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
   if (tty && !quiet) std::cerr << "\r\033[K";
+  if (!report.empty()) {
+    std::vector<InputResult> rs;
+    std::vector<std::string> links;
+    const fs::path rp(report);
+    for (std::size_t i = 0; i < inputs.size(); ++i) {
+      if (!results[i].fatal.empty()) {
+        InputResult fr;
+        fr.input = inputs[i];
+        fr.failures.push_back({SensorId{}, Error{ErrorCode::kIo, results[i].fatal}});
+        rs.push_back(fr);
+        links.push_back("");
+        continue;
+      }
+      rs.push_back(results[i].result);
+      if (inputs.size() == 1) continue;
+      const fs::path page = rp.parent_path() / (fs::path(inputs[i]).stem().string() + ".html");
+      if (auto w = write_file_atomic(page.string(), html_report(results[i].result)); !w) {
+        std::cerr << "imucal-batch: " << w.error().message << "\n";
+        any_failed = true;
+      }
+      links.push_back(page.filename().string());
+    }
+    const std::string text = inputs.size() == 1 ? html_report(rs[0]) : html_summary(rs, links);
+    if (auto w = write_file_atomic(report, text); !w) {
+      std::cerr << "imucal-batch: " << w.error().message << "\n";
+      any_failed = true;
+    } else if (!quiet) {
+      std::cerr << "imucal-batch: report written to " << report << "\n";
+    }
+  }
   if (!quiet) {
     std::size_t ok = 0;
     for (const auto& r : results) ok += r.ok() ? 1 : 0;

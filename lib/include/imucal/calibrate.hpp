@@ -82,6 +82,16 @@ struct PointReport {
   double weight = 1;                 ///< robust weight at the solution
 };
 
+/// What the report's figures draw (subsampled; filled by the batch tool when a report is asked).
+struct PlotData {
+  std::vector<double> t_s;                          ///< time of each plotted raw sample, s
+  std::vector<Vec3> raw;                            ///< raw (decalibrated) readings
+  std::vector<std::pair<double, double>> still_s;   ///< detected holds, s
+  std::vector<double> res_t_s, res_before, res_after, res_autopilot;  ///< mag: |c| − target per sample
+  std::vector<double> pitch_g1_deg, roll_g1_deg;    ///< accel: the same points fitted with g = 1
+  std::vector<Vec3> directions;                     ///< mag: calibrated unit directions (subsampled)
+};
+
 /// One sensor's calibration and everything needed to judge it.
 struct SensorResult {
   Calibration calibration;
@@ -96,6 +106,7 @@ struct SensorResult {
   std::size_t samples_used = 0;
   std::vector<std::string> warnings;
   std::optional<Quality> quality;      ///< coverage, checks, uncertainty in degrees, advice
+  std::optional<PlotData> plot;        ///< for the HTML report
   /// One paragraph: model, parameters ± 1σ, residuals before → after.
   IMUCAL_EXPORT std::string brief() const;
 };
@@ -150,6 +161,12 @@ IMUCAL_EXPORT std::string field_to_json(const ExpectedField& f, const GeoPositio
 
 /// The JSON document of docs/json-schema.md (keys stable, numbers at full precision).
 IMUCAL_EXPORT std::string to_json(const InputResult& result, int indent = 2);
+
+/// A self-contained HTML report of one input (inline SVG, no scripts).
+IMUCAL_EXPORT std::string html_report(const InputResult& result);
+/// The summary page over several inputs: one row per input and calibrated sensor, and the
+/// spread of each parameter across inputs. `links[i]` is the report file of results[i].
+IMUCAL_EXPORT std::string html_summary(const std::vector<InputResult>& results, const std::vector<std::string>& links);
 
 /// imucal's version string.
 IMUCAL_EXPORT std::string_view version();

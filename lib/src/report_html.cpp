@@ -1,0 +1,278 @@
+// The HTML report: one self-contained page per input with the course's figures as inline SVG.
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "imucal/calibrate.hpp"
+#include "imucal/orientation.hpp"
+#include "imucal/svg_plot.hpp"
+
+namespace imucal {
+
+namespace {
+
+const char* kColors[3] = {"#1f77b4", "#d62728", "#2ca02c"};
+
+std::string f(const char* fmt, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, fmt, v);
+  return b;
+}
+
+const char* kStyle = R"(<style>
+body{font-family:sans-serif;margin:1.5em auto;max-width:900px;color:#222;line-height:1.35}
+h1{font-size:1.5em}h2{font-size:1.25em;border-bottom:1px solid #ccc;margin-top:1.6em}h3{font-size:1.05em}
+table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #bbb;padding:2px 8px;text-align:right;font-size:.9em}
+th{background:#eee}td.l,th.l{text-align:left}.fail{color:#b00;font-weight:bold}.pass{color:#070}
+svg.plot{max-width:100%;height:auto;margin:.4em 0;font-size:11px}svg .frame{fill:none;stroke:#444}
+svg .grid{stroke:#ddd;stroke-width:.6}svg .tick{fill:#333;font-size:10px}svg .axis-label{font-size:12px;fill:#111}
+svg .plot-title{font-size:13px;font-weight:bold}svg .legend{font-size:11px}
+@media print{body{max-width:none}h2{page-break-before:auto}svg.plot{page-break-inside:avoid}}
+</style>)";
+
+std::string raw_stream_figure(const SensorResult& s, const std::string& id) {
+  const PlotData& p = *s.plot;
+  SvgPlot plot(std::string(s.calibration.sensor.kind == SensorKind::kAccel ? "Accelerometer" : "Magnetometer") +
+                   " raw stream" + (p.still_s.empty() ? "" : ", still intervals shaded, feature points marked"),
+               "time (s)", "raw reading (" + s.calibration.raw_unit + ")");
+  plot.bands(p.still_s, p.still_s.empty() ? "" : "still", "#ff9900");
+  const char* ax = "xyz";
+  for (int a = 0; a < 3; ++a) {
+    std::vector<double> y;
+    for (const Vec3& v : p.raw) y.push_back(v(a));
+    plot.line(p.t_s, y, std::string(1, ax[a]), kColors[a]);
+  }
+  if (!s.points.empty()) {
+    for (int a = 0; a < 3; ++a) {
+      std::vector<double> x, y;
+      for (const PointReport& pr : s.points) {
+        x.push_back(0.5e-6 * static_cast<double>(pr.point.t_begin_us + pr.point.t_end_us));
+        y.push_back(pr.point.mean(a));
+      }
+      plot.points(x, y, a == 0 ? "feature points" : "", kColors[a]);
+    }
+  }
+  return plot.render(id);
+}
+
+std::string residual_figure(const SensorResult& s, const std::string& id) {
+  const std::string unit = s.target.unit;
+  if (!s.points.empty()) {
+    SvgPlot plot("f = |c| - target per feature point, before and after calibration", "feature point",
+                 "|c| - target (" + unit + ")");
+    std::vector<double> x, b, a, ap;
+    for (std::size_t i = 0; i < s.points.size(); ++i) {
+      x.push_back(static_cast<double>(i + 1));
+      b.push_back(s.points[i].residual_before);
+      a.push_back(s.points[i].residual_after);
+      ap.push_back(s.points[i].residual_autopilot);
+    }
+    plot.points(x, b, "uncalibrated", kColors[1]);
+    plot.points(x, a, "calibrated", kColors[2]);
+    if (s.autopilot) plot.points(x, ap, "autopilot's calibration", kColors[0]);
+    plot.hline(0, "", "#888");
+    return plot.render(id);
+  }
+  const PlotData& p = *s.plot;
+  SvgPlot plot("f = |c| - target per sample, before and after calibration", "time (s)", "|c| - target (" + unit + ")");
+  plot.line(p.res_t_s, p.res_before, "uncalibrated", kColors[1]);
+  if (!p.res_autopilot.empty()) plot.line(p.res_t_s, p.res_autopilot, "autopilot's calibration", kColors[0]);
+  plot.line(p.res_t_s, p.res_after, "calibrated", kColors[2]);
+  plot.hline(0, "", "#888");
+  return plot.render(id);
+}
+
+std::string cost_figure(const SensorResult& s, const std::string& id) {
+  SvgPlot plot("Objective against iterations (" + s.calibration.solver + ")", "iteration", "cost (sum of squares)");
+  std::vector<double> x, y;
+  for (std::size_t i = 0; i < s.summary.cost_history.size(); ++i) {
+    x.push_back(static_cast<double>(i));
+    y.push_back(std::max(1e-300, s.summary.cost_history[i]));
+  }
+  plot.set_y_log(true);
+  plot.line(x, y, "", kColors[0]);
+  plot.points(x, y, "cost", kColors[0]);
+  return plot.render(id);
+}
+
+std::string pitch_figure(const SensorResult& s, const std::string& id) {
+  const bool g1 = s.plot && s.plot->pitch_g1_deg.size() == s.points.size() && !s.points.empty();
+  SvgPlot plot(g1 ? "Pitch and roll per feature point: target g and target 1 (the analysis experiment)"
+                  : "Pitch and roll per feature point",
+               "feature point", "angle (deg)");
+  std::vector<double> x, pi, ro;
+  for (std::size_t i = 0; i < s.points.size(); ++i) {
+    x.push_back(static_cast<double>(i + 1));
+    pi.push_back(s.points[i].pitch_deg);
+    ro.push_back(s.points[i].roll_deg);
+  }
+  plot.points(x, pi, "pitch, g = " + f("%.5g", s.target.value), kColors[0]);
+  plot.points(x, ro, "roll, g = " + f("%.5g", s.target.value), kColors[1]);
+  if (g1) {
+    std::vector<double> xs;
+    for (double v : x) xs.push_back(v + 0.2);
+    plot.points(xs, s.plot->pitch_g1_deg, "pitch, g = 1", "#9467bd");
+    plot.points(xs, s.plot->roll_g1_deg, "roll, g = 1", "#ff7f0e");
+  }
+  return plot.render(id);
+}
+
+// Two hemispheres, Lambert azimuthal equal-area, every MotionCal cell a dot shaded by count.
+std::string sphere_figure(const SensorResult& s, const std::string& id) {
+  const int W = 760, H = 330, R = 140;
+  std::string o = "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"plot\" data-figure=\"" + id + "\" viewBox=\"0 0 " +
+                  std::to_string(W) + " " + std::to_string(H) + "\" width=\"100%\" role=\"img\">\n"
+                  "<title>Magnetometer sampling directions</title>\n"
+                  "<text x=\"20\" y=\"20\" class=\"plot-title\">Magnetometer directions (sensor frame), equal-area, two hemispheres</text>\n";
+  for (int hemi = 0; hemi < 2; ++hemi) {
+    const double cx = 200 + hemi * 360, cy = 175;
+    o += "<circle class=\"frame\" cx=\"" + f("%.1f", cx) + "\" cy=\"" + f("%.1f", cy) + "\" r=\"" + std::to_string(R) + "\"/>\n";
+    o += "<text class=\"axis-label\" x=\"" + f("%.1f", cx) + "\" y=\"" + f("%.1f", cy + R + 22) + "\" text-anchor=\"middle\">" +
+         (hemi == 0 ? "+z hemisphere (x right, y up)" : "-z hemisphere (x right, y up)") + "</text>\n";
+  }
+  // The sampled directions.
+  for (const Vec3& u : s.plot->directions) {
+    const int hemi = u.z() >= 0 ? 0 : 1;
+    const double k = std::sqrt(2.0 / (1.0 + std::abs(u.z())));  // equal-area radius scale
+    const double px = 200 + hemi * 360 + R / std::sqrt(2.0) * k * u.x(), py = 175 - R / std::sqrt(2.0) * k * u.y();
+    o += "<circle class=\"mark\" cx=\"" + f("%.1f", px) + "\" cy=\"" + f("%.1f", py) + "\" r=\"1.3\" fill=\"#1f77b4\" fill-opacity=\"0.5\"/>";
+  }
+  o += "\n<text class=\"axis-label\" x=\"20\" y=\"" + std::to_string(H - 6) + "\">x, y: sensor-frame direction of the calibrated field (unitless)</text>\n</svg>\n";
+  return o;
+}
+
+std::string poses_figure(const SensorResult& s, const std::string& id) {
+  std::string o = "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"plot\" data-figure=\"" + id +
+                  "\" viewBox=\"0 0 760 120\" width=\"100%\" role=\"img\">\n<title>Course poses held</title>\n"
+                  "<text x=\"10\" y=\"18\" class=\"plot-title\">The course's ten poses: held (filled) or missing</text>\n";
+  int i = 0;
+  for (const Pose& p : course_poses()) {
+    const bool done = std::find(s.poses_covered.begin(), s.poses_covered.end(), p.name) != s.poses_covered.end();
+    const int x = 10 + 75 * i;
+    o += "<rect class=\"pose\" data-held=\"" + std::string(done ? "1" : "0") + "\" x=\"" + std::to_string(x) +
+         "\" y=\"32\" width=\"66\" height=\"40\" rx=\"5\" fill=\"" + (done ? "#2ca02c" : "#fff") + "\" stroke=\"#333\"/>";
+    o += "<text x=\"" + std::to_string(x + 33) + "\" y=\"90\" text-anchor=\"middle\" class=\"tick\">" + xml_escape(p.name) + "</text>\n";
+    ++i;
+  }
+  o += "<text class=\"axis-label\" x=\"10\" y=\"112\">pose (course order)</text>\n</svg>\n";
+  return o;
+}
+
+std::string param_table(const SensorResult& s) {
+  const Calibration& c = s.calibration;
+  std::string t = "<table><tr><th class=\"l\">parameter</th><th>value</th><th>1&sigma;</th></tr>\n";
+  for (std::size_t k = 0; k < c.params.size(); ++k) {
+    t += "<tr><td class=\"l\">" + xml_escape(c.param_names[k]) + "</td><td>" + f("%.7g", c.params[k]) + "</td><td>" +
+         f("%.3g", k < c.sigma.size() ? c.sigma[k] : 0.0) + "</td></tr>\n";
+  }
+  t += "</table>\n<p>calibrated = M&middot;(raw + b), raw in " + xml_escape(c.raw_unit) + ":</p><table>";
+  for (int r = 0; r < 3; ++r) {
+    t += "<tr>";
+    for (int q = 0; q < 3; ++q) t += "<td>" + f("%.7g", c.affine.M(r, q)) + "</td>";
+    t += "<td class=\"l\">b = " + f("%.7g", c.affine.b(r)) + "</td></tr>";
+  }
+  t += "</table>\n";
+  return t;
+}
+
+std::string checks_table(const Quality& q) {
+  std::string t = "<p><b>Verdict:</b> " + xml_escape(q.verdict) + "</p>\n<table><tr><th class=\"l\">check</th><th class=\"l\">who</th>"
+                  "<th>value</th><th class=\"l\">threshold</th><th class=\"l\">result</th></tr>\n";
+  for (const Check& c : q.checks) {
+    t += "<tr><td class=\"l\">" + xml_escape(c.name) + "</td><td class=\"l\">" + xml_escape(c.who) + "</td><td>" + f("%.4g", c.value) +
+         " " + xml_escape(c.unit) + "</td><td class=\"l\">" + xml_escape(c.threshold) + "</td><td class=\"l " +
+         (c.pass ? "pass\">pass" : "fail\">fail") + "</td></tr>\n";
+  }
+  t += "</table>\n";
+  if (!q.advice.empty()) {
+    t += "<p><b>Advice</b></p><ul>";
+    for (const auto& a : q.advice) t += "<li>" + xml_escape(a) + "</li>";
+    t += "</ul>\n";
+  }
+  return t;
+}
+
+}  // namespace
+
+std::string html_report(const InputResult& r) {
+  std::string o = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>imucal report: " + xml_escape(r.input) +
+                  "</title>\n" + kStyle + "</head><body>\n<h1>imucal report</h1>\n<p>Input <code>" + xml_escape(r.input) +
+                  "</code> (" + xml_escape(r.format) + "), imucal " + xml_escape(r.imucal_version) + ".</p>\n";
+  if (r.field) {
+    o += "<p>Field (" + xml_escape(r.field->model) + ", " + xml_escape(r.field->date) + "): F " + f("%.0f", r.field->F_nT) +
+         " nT, inclination " + f("%.2f", r.field->I_deg) + "&deg;; normal gravity " + f("%.5f", r.field->g_mps2) + " m/s&sup2;.</p>\n";
+  } else {
+    o += "<p>No WMM: no position given; the magnetometer is normalised to its mean norm.</p>\n";
+  }
+  int fig = 0;
+  for (const SensorResult& s : r.calibrations) {
+    const std::string name = std::string(to_string(s.calibration.sensor.kind)) + std::to_string(s.calibration.sensor.instance);
+    o += "<h2>" + name + ": " + xml_escape(s.calibration.model) + ", " + xml_escape(s.calibration.solver) + "</h2>\n";
+    o += "<p>Residual RMS " + f("%.4g", s.before.rms) + " &rarr; " + f("%.4g", s.after.rms) + " " + xml_escape(s.target.unit) +
+         " over " + std::to_string(s.after.n) + (s.points.empty() ? " samples" : " feature points") + "; " +
+         std::to_string(s.summary.iterations) + " iterations, " + xml_escape(std::string(to_string(s.summary.termination))) + ".</p>\n";
+    if (s.plot) o += raw_stream_figure(s, name + "-stream-" + std::to_string(++fig));
+    if (s.plot || !s.points.empty()) o += residual_figure(s, name + "-residual-" + std::to_string(++fig));
+    o += cost_figure(s, name + "-cost-" + std::to_string(++fig));
+    if (s.calibration.sensor.kind == SensorKind::kAccel) {
+      o += poses_figure(s, name + "-poses-" + std::to_string(++fig));
+      o += pitch_figure(s, name + "-pitch-" + std::to_string(++fig));
+    } else if (s.plot) {
+      o += sphere_figure(s, name + "-sphere-" + std::to_string(++fig));
+    }
+    o += "<h3>Parameters</h3>\n" + param_table(s);
+    if (s.quality) o += "<h3>Checks</h3>\n" + checks_table(*s.quality);
+  }
+  for (const SensorFailure& fl : r.failures) {
+    o += "<h2>" + std::string(to_string(fl.sensor.kind)) + std::to_string(fl.sensor.instance) + ": not calibrated</h2><p class=\"fail\">" +
+         xml_escape(fl.error.message) + "</p>\n";
+  }
+  if (!r.warnings.empty()) {
+    o += "<h2>Warnings</h2><ul>";
+    for (std::size_t i = 0; i < r.warnings.size() && i < 50; ++i) o += "<li>" + xml_escape(r.warnings[i]) + "</li>";
+    o += "</ul>\n";
+  }
+  o += "</body></html>\n";
+  return o;
+}
+
+std::string html_summary(const std::vector<InputResult>& results, const std::vector<std::string>& links) {
+  std::string o = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>imucal summary</title>\n" +
+                  std::string(kStyle) + "</head><body>\n<h1>imucal summary: " + std::to_string(results.size()) + " inputs</h1>\n";
+  std::map<std::string, std::vector<std::vector<double>>> by_key;
+  std::map<std::string, std::vector<std::string>> names;
+  o += "<table><tr><th class=\"l\">input</th><th class=\"l\">sensor</th><th class=\"l\">model</th><th>RMS after</th><th class=\"l\">parameters</th></tr>\n";
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const InputResult& r = results[i];
+    for (const SensorResult& s : r.calibrations) {
+      const std::string key = std::string(to_string(s.calibration.sensor.kind)) + std::to_string(s.calibration.sensor.instance) + " " + s.calibration.model;
+      std::string ps;
+      for (std::size_t k = 0; k < s.calibration.params.size(); ++k) ps += s.calibration.param_names[k] + " " + f("%.5g", s.calibration.params[k]) + " ";
+      o += "<tr class=\"input-row\"><td class=\"l\"><a href=\"" + xml_escape(i < links.size() ? links[i] : "") + "\">" + xml_escape(r.input) +
+           "</a></td><td class=\"l\">" + key.substr(0, key.find(' ')) + "</td><td class=\"l\">" + xml_escape(s.calibration.model) + "</td><td>" +
+           f("%.4g", s.after.rms) + "</td><td class=\"l\">" + xml_escape(ps) + "</td></tr>\n";
+      by_key[key].push_back(s.calibration.params);
+      names[key] = s.calibration.param_names;
+    }
+    for (const SensorFailure& fl : r.failures) {
+      o += "<tr class=\"input-row\"><td class=\"l\">" + xml_escape(r.input) + "</td><td class=\"l\">" + std::string(to_string(fl.sensor.kind)) +
+           std::to_string(fl.sensor.instance) + "</td><td class=\"l fail\" colspan=\"3\">" + xml_escape(fl.error.message) + "</td></tr>\n";
+    }
+  }
+  o += "</table>\n<h2>Consistency across inputs</h2>\n";
+  for (const auto& [key, rows] : by_key) {
+    if (rows.size() < 2) continue;
+    o += "<h3>" + xml_escape(key) + " (" + std::to_string(rows.size()) + " inputs)</h3><table><tr><th class=\"l\">parameter</th><th>mean</th><th>spread (sd)</th></tr>\n";
+    for (std::size_t k = 0; k < names[key].size(); ++k) {
+      double m = 0, v = 0;
+      for (const auto& p : rows) m += p[k] / static_cast<double>(rows.size());
+      for (const auto& p : rows) v += (p[k] - m) * (p[k] - m) / static_cast<double>(rows.size() - 1);
+      o += "<tr><td class=\"l\">" + xml_escape(names[key][k]) + "</td><td>" + f("%.6g", m) + "</td><td>" + f("%.3g", std::sqrt(v)) + "</td></tr>\n";
+    }
+    o += "</table>\n";
+  }
+  o += "</body></html>\n";
+  return o;
+}
+
+}  // namespace imucal
