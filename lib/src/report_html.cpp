@@ -119,7 +119,7 @@ std::string pitch_figure(const SensorResult& s, const std::string& id) {
 
 // Two hemispheres, Lambert azimuthal equal-area, every MotionCal cell a dot shaded by count.
 std::string sphere_figure(const SensorResult& s, const std::string& id) {
-  const int W = 760, H = 330, R = 140;
+  const int W = 760, H = 362, R = 140;
   std::string o = "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"plot\" data-figure=\"" + id + "\" viewBox=\"0 0 " +
                   std::to_string(W) + " " + std::to_string(H) + "\" width=\"100%\" role=\"img\">\n"
                   "<title>Magnetometer sampling directions</title>\n"

@@ -87,7 +87,7 @@ std::string SvgPlot::render(const std::string& id) const {
   if (y1 <= y0) y0 -= 0.5, y1 += 0.5;
   const double pad = 0.05 * (y1 - y0);
   y0 -= pad, y1 += pad;
-  const double L = 70, R = 20, T = 34, B = 48;  // margins, px
+  const double L = 84, R = 20, T = 34, B = 48;  // margins, px
   const double pw = w_ - L - R, ph = h_ - T - B;
   auto X = [&](double v) { return L + (v - x0) / (x1 - x0) * pw; };
   auto Y = [&](double v) { return T + (1 - (ty(v) - y0) / (y1 - y0)) * ph; };
