@@ -101,6 +101,9 @@ int main(int argc, char** argv) {
   app.add_option("--field", field_query, "print the expected field and gravity at LAT,LON[,ALT_M[,DATE]] and exit");
   app.add_option("--export", exports, "also write firmware parameters: px4 (<stem>.params), ardupilot (<stem>.param)");
   bool list = false;
+  int sysid = -1, compid = -1;
+  app.add_option("--sysid", sysid, "tlog: only frames from this MAVLink system id");
+  app.add_option("--compid", compid, "tlog: only frames from this MAVLink component id");
   std::string report;
   app.add_option("--report", report, "write a self-contained HTML report (several inputs: one page each plus this summary)");
   std::string export_samples;
@@ -226,6 +229,8 @@ int main(int argc, char** argv) {
     if (auto r = registry.exporter(e); !r || e == "json") return usage_error("--export takes px4 or ardupilot, not '" + e + "'");
   jo.exports = exports;
   jo.list_only = list;
+  jo.reader.mavlink_sysid = sysid;
+  jo.reader.mavlink_compid = compid;
   jo.plots = !report.empty();
   jo.export_samples = export_samples;
   if (!export_samples.empty() && inputs.size() != 1) return usage_error("--export-samples takes a single input");

@@ -35,6 +35,9 @@ struct ReaderOptions {
   /// Sensors wanted, bit per SensorKind (1 accel, 2 gyro, 4 mag); readers may skip decoding
   /// the others. Default: all.
   unsigned sensors = 7;
+  /// MAVLink sources (tlog, live): keep only frames from this system / component (-1 = all).
+  int mavlink_sysid = -1;
+  int mavlink_compid = -1;
   /// Threads a reader may use to parse one large chunk (CSV); 0 = hardware concurrency.
   unsigned threads = 0;
   IMUCAL_EXPORT bool is_valid(std::string* why) const;

@@ -37,6 +37,8 @@ class TlogReader final : public Reader {
       sink_.on_error(std::to_string(bad_crc_) + " frames with a bad CRC skipped (first at byte " + std::to_string(first_bad_) + ")", true);
     if (!buf_.empty() && buf_.size() > 0)
       sink_.on_error("byte " + std::to_string(offset_) + ": truncated last record (" + std::to_string(buf_.size()) + " bytes) dropped", true);
+    if (filtered_ > 0)
+      sink_.on_error(std::to_string(filtered_) + " frames from other systems/components ignored (--sysid/--compid)", true);
     if (frames_ == 0) sink_.on_error("no valid MAVLink frame found", false);
   }
 
@@ -100,7 +102,10 @@ class TlogReader final : public Reader {
       std::uint64_t ts = 0;
       for (int k = 0; k < 8; ++k) ts = (ts << 8) | b[k];
       ++frames_;
-      if (!f.payload.empty()) {
+      const bool wanted = (opt_.mavlink_sysid < 0 || f.sysid == opt_.mavlink_sysid) &&
+                          (opt_.mavlink_compid < 0 || f.compid == opt_.mavlink_compid);
+      if (!wanted) ++filtered_;
+      if (!f.payload.empty() && wanted) {
         // Whether streamed IMU data is calibrated depends on the firmware: hold frames until
         // the vehicle's HEARTBEAT says which (or 2000 frames have passed).
         if (!fw_said_ && f.msgid != 0 && pending_.size() < 2000) {
@@ -220,7 +225,7 @@ class TlogReader final : public Reader {
   ReaderOptions opt_;
   std::vector<std::uint8_t> buf_;
   std::size_t offset_ = 0, first_bad_ = 0;
-  std::uint64_t frames_ = 0, bad_crc_ = 0;
+  std::uint64_t frames_ = 0, bad_crc_ = 0, filtered_ = 0;
   bool fw_said_ = false, ardupilot_ = false;
   std::map<std::tuple<std::uint8_t, std::uint8_t, std::string, int>, SensorId> streams_;
 };
