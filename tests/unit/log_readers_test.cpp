@@ -298,6 +298,17 @@ TEST(TlogWriteRead, RawImuScaledImuGpsAndBadFrames) {
   EXPECT_EQ(acc, 9u);
   EXPECT_EQ(b.info().at("firmware"), "ardupilot");
   EXPECT_TRUE(b.streams()[0].calibrated);
+  // Filtering by system id: nothing from system 1 when only system 7 is wanted.
+  {
+    const Registry reg = Registry::with_builtins();
+    SampleBuffer f;
+    ReaderOptions o;
+    o.mavlink_sysid = 7;
+    auto r = (*reg.reader("tlog"))->create(f, o);
+    r->feed(bytes(t));
+    r->finish();
+    EXPECT_TRUE(f.samples().empty());
+  }
   std::size_t prev = 0;
   for (std::size_t n = 0; n <= t.size(); ++n) {  // truncation at every byte
     const SampleBuffer c = read_as("tlog", t.substr(0, n));
