@@ -58,6 +58,11 @@ def test_ulog_matches_pyulog(name, tmp_path):
         g = np.array([x[1:] for x in got])
         assert np.array_equal(np.array([x[0] for x in got]), t), key
         assert np.array_equal(g, v.astype(np.float64)), key  # float32 widened: exact
+    # Firmware and version as the log's info says (independently decoded by pyulog).
+    assert listing["firmware"] == "px4"
+    if "ver_sw_release" in u.msg_info_dict:
+        v = int(u.msg_info_dict["ver_sw_release"])
+        assert listing["version"] == f"{(v >> 24) & 0xFF}.{(v >> 16) & 0xFF}.{(v >> 8) & 0xFF}"
     # Parameters: the log's initial values.
     for p, val in list(u.initial_parameters.items())[:200]:
         assert listing["parameters"][p] == pytest.approx(float(val), rel=1e-7, abs=1e-30), p

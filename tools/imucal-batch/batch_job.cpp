@@ -106,7 +106,8 @@ void list_streams(const InputResult& r, const SampleBuffer& buf, const std::map<
   j["info"] = info;
   nlohmann::ordered_json streams = nlohmann::ordered_json::array();
   std::string& t = jr->text;
-  t += fmt::format("{} [{}], firmware {}\n", r.input, r.format, j["firmware"].get<std::string>());
+  j["version"] = buf.info().count("version") ? buf.info().at("version") : "unknown";
+  t += fmt::format("{} [{}], firmware {} {}\n", r.input, r.format, j["firmware"].get<std::string>(), j["version"].get<std::string>());
   std::map<std::pair<int, int>, StreamStats> all = given_stats;
   for (const auto& [key, v] : by_id) {
     StreamStats st;

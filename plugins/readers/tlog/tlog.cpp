@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <map>
 #include <string>
@@ -157,6 +158,13 @@ class TlogReader final : public Reader {
           if (ap == 3) sink_.on_info("firmware", "ardupilot"), fw_said_ = true, ardupilot_ = true;
           if (ap == 12) sink_.on_info("firmware", "px4"), fw_said_ = true;
         }
+        break;
+      }
+      case 148: {  // AUTOPILOT_VERSION: flight_sw_version major.minor.patch (type in the low byte)
+        const std::uint32_t v = get<std::uint32_t>(p, 16);
+        char b[32];
+        std::snprintf(b, sizeof b, "%u.%u.%u", (v >> 24) & 0xFF, (v >> 16) & 0xFF, (v >> 8) & 0xFF);
+        sink_.on_info("version", b);
         break;
       }
       case 22: {  // PARAM_VALUE

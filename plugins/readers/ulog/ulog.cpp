@@ -469,7 +469,10 @@ class UlogReader final : public Reader {
       const double x = read_num(v, type);
       char b[40];
       if (name == "ver_sw_release") {
-        std::snprintf(b, sizeof b, "0x%08llx", static_cast<unsigned long long>(x));
+        // 0xMMmmpptt: major, minor, patch, type.
+        const auto rel = static_cast<unsigned long long>(x);
+        std::snprintf(b, sizeof b, "%llu.%llu.%llu", (rel >> 24) & 0xFF, (rel >> 16) & 0xFF, (rel >> 8) & 0xFF);
+        sink_.on_info("version", b);
       } else {
         std::snprintf(b, sizeof b, "%.17g", x);
       }
