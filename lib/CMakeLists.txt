@@ -1,4 +1,5 @@
 include(GenerateExportHeader)
+include(GNUInstallDirs)
 
 # All library code (core + built-in plugins) compiles once into this OBJECT library. The
 # shared `imucal` and the static `imucal_testing` (which lets tests reach imucal::detail
@@ -39,7 +40,7 @@ target_include_directories(imucal_objects PUBLIC
 target_compile_definitions(imucal_objects PRIVATE imucal_EXPORTS
   IMUCAL_VERSION_STRING="${PROJECT_VERSION}"
   IMUCAL_SOURCE_MAGNETIC_DIR="${PROJECT_SOURCE_DIR}/data/magnetic"
-  IMUCAL_INSTALL_MAGNETIC_DIR="${CMAKE_INSTALL_PREFIX}/share/imucal/magnetic")
+  IMUCAL_INSTALL_MAGNETIC_DIR="${CMAKE_INSTALL_FULL_DATADIR}/imucal/magnetic")
 set_target_properties(imucal_objects PROPERTIES CXX_VISIBILITY_PRESET hidden
                       VISIBILITY_INLINES_HIDDEN ON)
 target_link_libraries(imucal_objects PUBLIC Eigen3::Eigen
@@ -49,10 +50,39 @@ generate_export_header(imucal_objects BASE_NAME imucal
   EXPORT_FILE_NAME ${CMAKE_CURRENT_BINARY_DIR}/include/imucal/export.hpp)
 
 add_library(imucal SHARED)
-target_link_libraries(imucal PUBLIC imucal_objects)
+# The objects and their dependencies (Ceres, matio, GeographicLib, ...) stay private: a host
+# needs only the headers and Eigen.
+target_link_libraries(imucal PRIVATE imucal_objects PUBLIC Eigen3::Eigen)
+target_include_directories(imucal PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(imucal PUBLIC cxx_std_20)
 set_target_properties(imucal PROPERTIES VERSION ${PROJECT_VERSION}
-                      SOVERSION ${PROJECT_VERSION_MAJOR} CXX_VISIBILITY_PRESET hidden)
+                      SOVERSION ${PROJECT_VERSION_MAJOR} CXX_VISIBILITY_PRESET hidden
+                      EXPORT_NAME imucal)
 add_library(imucal::imucal ALIAS imucal)
+
+if(PROJECT_IS_TOP_LEVEL OR IMUCAL_INSTALL)
+  include(CMakePackageConfigHelpers)
+  install(TARGETS imucal EXPORT imucalTargets
+          LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(DIRECTORY include/imucal DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/imucal/export.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/imucal)
+  install(FILES ${PROJECT_SOURCE_DIR}/data/magnetic/wmm2025.wmm ${PROJECT_SOURCE_DIR}/data/magnetic/wmm2025.wmm.cof
+          DESTINATION ${CMAKE_INSTALL_DATADIR}/imucal/magnetic)
+  install(EXPORT imucalTargets NAMESPACE imucal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/imucal)
+  configure_package_config_file(cmake/imucalConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/imucalConfig.cmake
+                                INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/imucal)
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/imucalConfigVersion.cmake
+                                   VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/imucalConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/imucalConfigVersion.cmake
+          DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/imucal)
+  configure_file(cmake/imucal.pc.in ${CMAKE_CURRENT_BINARY_DIR}/imucal.pc @ONLY)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/imucal.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+endif()
 
 add_library(imucal_testing STATIC)
 target_link_libraries(imucal_testing PUBLIC imucal_objects Ceres::ceres)

@@ -35,3 +35,7 @@ add_dependencies(cli_test imucal-batch)
 add_test(NAME python_tests COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/python/run.sh)
 set_tests_properties(python_tests PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
   ENVIRONMENT "IMUCAL_BATCH=$<TARGET_FILE:imucal-batch>;IMUCAL_SHARED_DATA=${IMUCAL_SHARED_DATA}")
+
+# Out-of-tree host against an installed copy.
+add_test(NAME install_consumer COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/run.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
