@@ -25,6 +25,7 @@ add_library(imucal_objects OBJECT
   src/quality.cpp
   src/projection.cpp
   src/mavlink.cpp
+  src/c_api.cpp
   src/svg_plot.cpp
   src/report_html.cpp
   src/detail/algebraic_fit.cpp

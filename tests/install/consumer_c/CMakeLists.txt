@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.25)
+project(imucal_consumer_c C CXX)
+find_package(imucal CONFIG REQUIRED)
+add_executable(consumer_c main.c)
+target_link_libraries(consumer_c PRIVATE imucal::imucal)
