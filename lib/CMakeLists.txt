@@ -45,7 +45,7 @@ target_compile_definitions(imucal_objects PRIVATE imucal_EXPORTS
 set_target_properties(imucal_objects PROPERTIES CXX_VISIBILITY_PRESET hidden
                       VISIBILITY_INLINES_HIDDEN ON)
 target_link_libraries(imucal_objects PUBLIC Eigen3::Eigen
-  PRIVATE Ceres::ceres PkgConfig::MATIO ${GeographicLib_LIBRARIES} nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE Ceres::ceres PkgConfig::MATIO ${GeographicLib_LIBRARIES} ${CMAKE_DL_LIBS} nlohmann_json::nlohmann_json Threads::Threads
           imucal_warnings)
 generate_export_header(imucal_objects BASE_NAME imucal
   EXPORT_FILE_NAME ${CMAKE_CURRENT_BINARY_DIR}/include/imucal/export.hpp)

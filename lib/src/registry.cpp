@@ -1,6 +1,13 @@
 #include "imucal/registry.hpp"
 
+#include <dlfcn.h>
+
 #include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+#include "imucal/plugin_abi.h"
 
 #include "detail/builtins.hpp"
 
@@ -130,6 +137,56 @@ Expected<const ReaderInfo*> Registry::detect(std::span<const std::byte> head) co
   }
   return make_error(ErrorCode::kFormat, "unrecognised format (starts with \"" + seen +
                                             "\"); known formats: " + join(reader_names()));
+}
+
+}  // namespace imucal
+
+namespace imucal {
+
+Expected<void> Registry::load_plugin(const std::string& path) {
+  void* h = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (h == nullptr) {
+    const char* e = ::dlerror();
+    return make_error(ErrorCode::kIo, "plugin " + path + ": cannot load: " + (e ? e : "unknown error"));
+  }
+  auto abi = reinterpret_cast<imucal_plugin_abi_fn>(::dlsym(h, "imucal_plugin_abi"));
+  auto reg = reinterpret_cast<imucal_plugin_register_fn>(::dlsym(h, "imucal_plugin_register"));
+  if (abi == nullptr || reg == nullptr) {
+    ::dlclose(h);
+    return make_error(ErrorCode::kFormat, "plugin " + path + ": not an imucal plugin (no imucal_plugin_abi / imucal_plugin_register)");
+  }
+  const std::uint32_t theirs = abi();
+  if (theirs != IMUCAL_PLUGIN_ABI_VERSION) {
+    ::dlclose(h);
+    return make_error(ErrorCode::kUnsupported, "plugin " + path + " was built for plugin ABI " + std::to_string(theirs) +
+                                                   ", this imucal " + std::string(IMUCAL_VERSION_STRING) + " has ABI " +
+                                                   std::to_string(IMUCAL_PLUGIN_ABI_VERSION) +
+                                                   ": rebuild the plugin against this imucal");
+  }
+  if (const int rc = reg(reinterpret_cast<imucal_registry*>(this), IMUCAL_PLUGIN_ABI_VERSION); rc != 0) {
+    return make_error(ErrorCode::kInvalidArgument, "plugin " + path + ": its register function failed (" + std::to_string(rc) + ")");
+  }
+  return {};
+}
+
+Expected<void> Registry::load_plugins_from_env() {
+  const char* env = std::getenv("IMUCAL_PLUGIN_PATH");
+  if (env == nullptr || *env == 0) return {};
+  std::stringstream ss(env);
+  std::string item;
+  while (std::getline(ss, item, ':')) {
+    if (item.empty()) continue;
+    std::error_code ec;
+    if (std::filesystem::is_directory(item, ec)) {
+      for (const auto& e : std::filesystem::directory_iterator(item, ec)) {
+        if (e.path().extension() == ".so")
+          if (auto r = load_plugin(e.path().string()); !r) return r;
+      }
+    } else if (auto r = load_plugin(item); !r) {
+      return r;
+    }
+  }
+  return {};
 }
 
 }  // namespace imucal

@@ -267,3 +267,25 @@ TEST(Cli, RobustLossListsTheOutliersAndKeepsTheFit) {
 
 }  // namespace
 }  // namespace imucal
+
+namespace imucal {
+namespace {
+
+TEST(Cli, ExportWritesBothFirmwareFilesBesideTheJson) {
+  const fs::path dir = test::tmp_path("exports");
+  fs::remove_all(dir);
+  const std::string in = test::tmp_path("exp.csv");
+  test::write_text(in, good_csv());
+  std::string out;
+  // The input right after --export must stay an input (not be taken for a second exporter).
+  ASSERT_EQ(batch("--out " + dir.string() + " --export px4 --export ardupilot " + in, &out), 0) << out;
+  EXPECT_TRUE(fs::exists(dir / "exp.params"));
+  EXPECT_TRUE(fs::exists(dir / "exp.param"));
+  EXPECT_TRUE(fs::exists(dir / "exp.json"));
+  auto p = parse_param_text(test::read_text((dir / "exp.params").string()), "exp.params");
+  ASSERT_TRUE(p) << p.error().message;
+  EXPECT_TRUE(p->count("CAL_ACC0_XOFF") && p->count("CAL_MAG0_ZODIAG"));
+}
+
+}  // namespace
+}  // namespace imucal

@@ -13,5 +13,22 @@ LD_LIBRARY_PATH="$tmp/prefix/lib" "$tmp/b/consumer"
 cmake -S "$src/consumer_c" -B "$tmp/c" -G Ninja -DCMAKE_PREFIX_PATH="$tmp/prefix" -DCMAKE_BUILD_TYPE=Release > /dev/null
 cmake --build "$tmp/c" > /dev/null
 LD_LIBRARY_PATH="$tmp/prefix/lib" "$tmp/c/consumer_c"
+# The example plugin, built out of tree, loaded by the installed imucal-batch.
+root="$src/../.."
+cmake -S "$root/examples/plugin_iso_k" -B "$tmp/p" -G Ninja -DCMAKE_PREFIX_PATH="$tmp/prefix" -DCMAKE_BUILD_TYPE=Release > /dev/null
+cmake --build "$tmp/p" > /dev/null
+out=$(LD_LIBRARY_PATH="$tmp/prefix/lib" "$tmp/prefix/bin/imucal-batch" -q --plugin "$tmp/p/libimucal_iso_k.so" \
+      --sensors mag --mag-model iso_k --json "$tmp/iso.json" "$root/data/sample_session.csv" 2>&1) || { echo "$out"; exit 1; }
+grep -q '"model": "iso_k"' "$tmp/iso.json"
+out=$(IMUCAL_PLUGIN_PATH="$tmp/p" LD_LIBRARY_PATH="$tmp/prefix/lib" "$tmp/prefix/bin/imucal-batch" --help 2>&1)
+# A plugin built for another ABI is refused with a message naming both.
+cmake -S "$root/examples/plugin_iso_k" -B "$tmp/w" -G Ninja -DCMAKE_PREFIX_PATH="$tmp/prefix" -DIMUCAL_EXAMPLE_WRONG_ABI=ON > /dev/null
+cmake --build "$tmp/w" > /dev/null
+set +e
+out=$(LD_LIBRARY_PATH="$tmp/prefix/lib" "$tmp/prefix/bin/imucal-batch" --plugin "$tmp/w/libimucal_iso_k.so" x.csv 2>&1)
+rc=$?
+set -e
+[[ $rc -eq 2 ]] && grep -q "was built for plugin ABI 1001, this imucal" <<< "$out" || { echo "ABI refusal wrong: rc $rc: $out"; exit 1; }
+echo "plugin: loaded, used, and a wrong ABI refused"
 PKG_CONFIG_PATH="$tmp/prefix/lib/pkgconfig" pkg-config --exists imucal
 PKG_CONFIG_PATH="$tmp/prefix/lib/pkgconfig" pkg-config --modversion imucal

@@ -99,8 +99,12 @@ int main(int argc, char** argv) {
   app.add_option("--alt-m", alt_m, "height above the WGS84 ellipsoid, m (default 0)");
   app.add_option("--date", date, "date of the recording, YYYY-MM-DD (default today)");
   app.add_option("--field", field_query, "print the expected field and gravity at LAT,LON[,ALT_M[,DATE]] and exit");
-  app.add_option("--export", exports, "also write firmware parameters: px4 (<stem>.params), ardupilot (<stem>.param)");
+  app.add_option("--export", exports, "also write firmware parameters: px4 (<stem>.params), ardupilot (<stem>.param)")
+      ->allow_extra_args(false);
   bool list = false;
+  std::vector<std::string> plugins;
+  app.add_option("--plugin", plugins, "load a plugin module (models, solvers, readers, exporters); also $IMUCAL_PLUGIN_PATH")
+      ->allow_extra_args(false);
   int sysid = -1, compid = -1;
   app.add_option("--sysid", sysid, "tlog: only frames from this MAVLink system id");
   app.add_option("--compid", compid, "tlog: only frames from this MAVLink component id");
@@ -168,7 +172,11 @@ int main(int argc, char** argv) {
   if (!json_file.empty() && inputs.size() != 1) return usage_error("--json takes a single input; use --out DIR for several");
   if (jobs < 1) return usage_error("--jobs must be at least 1");
 
-  const Registry registry = Registry::with_builtins();
+  Registry loading = Registry::with_builtins();
+  if (auto r = loading.load_plugins_from_env(); !r) return usage_error(r.error().message);
+  for (const auto& p : plugins)
+    if (auto r = loading.load_plugin(p); !r) return usage_error(r.error().message);
+  const Registry registry = std::move(loading);
   batch::JobOptions jo;
   jo.verbose = verbose;
   if (!sensors_s.empty()) {

@@ -45,6 +45,12 @@ class IMUCAL_EXPORT Registry {
   std::vector<const SensorModel*> models() const;
   std::vector<const Solver*> solvers() const;
 
+  /// Loads a plugin module (plugin_abi.h) and lets it register; refuses an ABI mismatch with
+  /// a message naming both versions. The module stays loaded for the process's lifetime.
+  Expected<void> load_plugin(const std::string& path);
+  /// Loads every module named by $IMUCAL_PLUGIN_PATH (':'-separated files or folders of .so).
+  Expected<void> load_plugins_from_env();
+
   /// The reader whose probe accepts these first bytes; the error says what was seen.
   Expected<const ReaderInfo*> detect(std::span<const std::byte> head) const;
 

@@ -1,0 +1,28 @@
+/* The plugin entry point. A plugin is a shared module compiled against an installed imucal; it
+ * exports these two C functions. imucal calls imucal_plugin_abi() first and refuses a plugin
+ * built for another ABI (the C++ objects a plugin hands over need the same compiler and imucal
+ * version), then imucal_plugin_register(), which adds its models, solvers, readers or exporters
+ * to the registry (an imucal::Registry behind the opaque pointer). */
+#ifndef IMUCAL_PLUGIN_ABI_H
+#define IMUCAL_PLUGIN_ABI_H
+
+#include <stdint.h>
+
+#define IMUCAL_PLUGIN_ABI_VERSION 1u
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct imucal_registry imucal_registry;
+
+/* Returns the IMUCAL_PLUGIN_ABI_VERSION the plugin was compiled with. */
+typedef uint32_t (*imucal_plugin_abi_fn)(void);
+/* Registers the plugin's contents; returns 0 on success. `abi` is the host's version. */
+typedef int (*imucal_plugin_register_fn)(imucal_registry* registry, uint32_t abi);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* IMUCAL_PLUGIN_ABI_H */
