@@ -122,10 +122,6 @@ void list_streams(const InputResult& r, const SampleBuffer& buf, const std::map<
     const Vec3 mean = st.mean(), sd = st.sd();
     const double span_s = st.count > 1 ? static_cast<double>(st.last_us - st.first_us) * 1e-6 : 0.0;
     const double rate = span_s > 0 ? static_cast<double>(st.count - 1) / span_s : 0.0;
-    struct {
-      std::size_t n;
-      std::size_t size() const { return n; }
-    } v{st.count};
     streams.push_back({{"sensor", std::string(to_string(id.kind))},
                        {"instance", id.instance},
                        {"device_id", si.device_id},
@@ -139,7 +135,7 @@ void list_streams(const InputResult& r, const SampleBuffer& buf, const std::map<
                        {"mean", {mean.x(), mean.y(), mean.z()}},
                        {"std", {sd.x(), sd.y(), sd.z()}}});
     t += fmt::format("  {}{:<2} {:<22} #{:<2} dev {:<8} {:>8} samples {:>8.2f} Hz  {}  mean ({:.4g}, {:.4g}, {:.4g})\n",
-                     to_string(id.kind), id.instance, si.source, si.source_instance, si.device_id, v.size(), rate,
+                     to_string(id.kind), id.instance, si.source, si.source_instance, si.device_id, st.count, rate,
                      si.calibrated ? "calibrated" : "raw       ", mean.x(), mean.y(), mean.z());
   }
   j["streams"] = streams;
@@ -404,6 +400,25 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     if (it != log_decal.end() && !out->has_value()) *out = it->second;
   };
 
+  auto record = [&](SensorId id, Expected<SensorResult> res) {
+    if (res) {
+      res->calibration.sensor = id;
+      r.calibrations.push_back(std::move(*res));
+    } else {
+      r.failures.push_back({id, res.error()});
+    }
+    lap("calibrate " + sensor_name(id));
+  };
+  // The firmware calibration undone for a sensor's data, if any (--decal-params, else the log's).
+  auto decal_of = [&](SensorId id) {
+    std::optional<FirmwareCalibration> fc;
+    if (options.decal_params) {
+      auto f = firmware_calibration(*options.decal_params, SensorId{id.kind, options.decal_instance});
+      if (f) fc = *f;
+    }
+    apply_log_decal(id, &fc);
+    return fc;
+  };
   if (wanted(options, SensorKind::kAccel)) {
     for (const SensorId id : accel_ids) {
       say("calibrating " + sensor_name(id));
@@ -420,13 +435,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
         const std::vector<Sample> none;
         res = calibrate_accel(registry, acc, git != by_id.end() ? git->second : none, ao);
       }
-      if (res) {
-        res->calibration.sensor = id;
-        r.calibrations.push_back(std::move(*res));
-      } else {
-        r.failures.push_back({id, res.error()});
-      }
-      lap("calibrate " + sensor_name(id));
+      record(id, std::move(res));
     }
   }
   if (wanted(options, SensorKind::kMag)) {
@@ -436,13 +445,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
       if (!decal_for(id, &mo.decalibrate)) continue;
       apply_log_decal(id, &mo.decalibrate);
       auto res = calibrate_mag(registry, by_id[{static_cast<int>(SensorKind::kMag), id.instance}], mo);
-      if (res) {
-        res->calibration.sensor = id;
-        r.calibrations.push_back(std::move(*res));
-      } else {
-        r.failures.push_back({id, res.error()});
-      }
-      lap("calibrate " + sensor_name(id));
+      record(id, std::move(res));
     }
   }
   if (r.calibrations.empty() && r.failures.empty()) {
@@ -467,12 +470,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
       if (s.calibration.sensor.instance == 0) acc_res = &s;
     } else {
       const auto& v = by_id[{static_cast<int>(s.calibration.sensor.kind), s.calibration.sensor.instance}];
-      std::optional<FirmwareCalibration> fc;
-      if (options.decal_params) {
-        auto f = firmware_calibration(*options.decal_params, SensorId{s.calibration.sensor.kind, options.decal_instance});
-        if (f) fc = *f;
-      }
-      apply_log_decal(s.calibration.sensor, &fc);
+      const std::optional<FirmwareCalibration> fc = decal_of(s.calibration.sensor);
       raw.reserve(v.size());
       for (const Sample& x : v) raw.push_back(fc ? fc->to_raw(x.value) : x.value);
       if (s.calibration.sensor.instance == 0) mag_res = &s;
@@ -485,12 +483,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
       PlotData pd;
       const SensorId id = s.calibration.sensor;
       const auto it = by_id.find({static_cast<int>(id.kind), id.instance});
-      std::optional<FirmwareCalibration> fc;
-      if (options.decal_params) {
-        auto f = firmware_calibration(*options.decal_params, SensorId{id.kind, options.decal_instance});
-        if (f) fc = *f;
-      }
-      apply_log_decal(id, &fc);
+      const std::optional<FirmwareCalibration> fc = decal_of(id);
       if (it != by_id.end() && !it->second.empty()) {
         const auto& v = it->second;
         const std::int64_t t_first = v.front().t_us;
@@ -538,11 +531,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   // Dip consistency: the angle between calibrated gravity and field in each still pose.
   if (acc_res != nullptr && mag_res != nullptr) {
     const auto& mv = by_id[{static_cast<int>(SensorKind::kMag), 0}];
-    std::optional<FirmwareCalibration> fc;
-    if (options.decal_params) {
-      auto f = firmware_calibration(*options.decal_params, SensorId{SensorKind::kMag, options.decal_instance});
-      if (f) fc = *f;
-    }
+    const std::optional<FirmwareCalibration> fc = decal_of(SensorId{SensorKind::kMag, 0});
     std::vector<double> ang;
     for (const PointReport& p : acc_res->points) {
       if (p.point.t_end_us <= p.point.t_begin_us) continue;

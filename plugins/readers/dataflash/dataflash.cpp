@@ -7,6 +7,7 @@
 #include <string>
 
 #include "detail/numeric.hpp"
+#include "detail/stream_ids.hpp"
 #include "imucal/registry.hpp"
 
 namespace imucal {
@@ -225,15 +226,8 @@ class DataflashReader final : public Reader {
   }
 
   SensorId stream(const std::string& msg, int inst, SensorKind kind, bool calibrated) {
-    const auto key = std::make_tuple(msg, inst, static_cast<int>(kind));
-    auto it = streams_.find(key);
-    if (it != streams_.end()) return it->second;
-    int n = 0;
-    for (const auto& [k, v] : streams_) n += v.kind == kind;
-    const SensorId id{kind, n};
-    streams_[key] = id;
-    sink_.on_stream(StreamInfo{id, msg, inst, 0, calibrated});
-    return id;
+    return streams_.get(std::make_tuple(msg, inst, static_cast<int>(kind)), StreamInfo{SensorId{kind, 0}, msg, inst, 0, calibrated},
+                        sink_);
   }
 
   double param(const std::string& n, double def) const {
@@ -328,7 +322,7 @@ class DataflashReader final : public Reader {
   std::uint64_t base_ = 0;
   std::map<int, Fmt> formats_{{128, Fmt{"FMT", 89, {}}}};
   std::map<std::string, double> params_;
-  std::map<std::tuple<std::string, int, int>, SensorId> streams_;
+  detail::StreamIds<std::tuple<std::string, int, int>> streams_;
   std::uint64_t resyncs_ = 0, skipped_ = 0, first_bad_ = 0;
   bool in_bad_ = false, mag_seen_ = false, fw_said_ = false, at_end_ = false;
 };

@@ -7,6 +7,7 @@
 #include <map>
 #include <string>
 
+#include "detail/stream_ids.hpp"
 #include "imucal/mavlink.hpp"
 #include "imucal/registry.hpp"
 
@@ -125,20 +126,8 @@ class TlogReader final : public Reader {
   // The vehicle's streams, keyed by (sysid, compid, message, kind).
   SensorId stream(std::uint8_t sys, std::uint8_t comp, const std::string& msg, int src_inst, SensorKind kind,
                   bool calibrated) {
-    const auto key = std::make_tuple(sys, comp, msg, static_cast<int>(kind));
-    auto it = streams_.find(key);
-    if (it != streams_.end()) return it->second;
-    int n = 0;
-    for (const auto& [k, v] : streams_) n += v.kind == kind;
-    const SensorId id{kind, n};
-    streams_[key] = id;
-    StreamInfo si;
-    si.id = id;
-    si.source = msg;
-    si.source_instance = src_inst;
-    si.calibrated = calibrated;
-    sink_.on_stream(si);
-    return id;
+    return streams_.get(std::make_tuple(sys, comp, msg, static_cast<int>(kind)),
+                        StreamInfo{SensorId{kind, 0}, msg, src_inst, 0, calibrated}, sink_);
   }
 
   void emit(SensorId id, std::int64_t t, const Vec3& v) {
@@ -235,7 +224,7 @@ class TlogReader final : public Reader {
   std::size_t offset_ = 0, first_bad_ = 0;
   std::uint64_t frames_ = 0, bad_crc_ = 0, filtered_ = 0;
   bool fw_said_ = false, ardupilot_ = false;
-  std::map<std::tuple<std::uint8_t, std::uint8_t, std::string, int>, SensorId> streams_;
+  detail::StreamIds<std::tuple<std::uint8_t, std::uint8_t, std::string, int>> streams_;
 };
 
 bool probe(std::span<const std::byte> head) {

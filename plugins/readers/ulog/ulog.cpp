@@ -8,6 +8,7 @@
 
 #include "detail/chunk_feeder.hpp"
 #include "detail/numeric.hpp"
+#include "detail/stream_ids.hpp"
 #include "imucal/registry.hpp"
 
 namespace imucal {
@@ -338,19 +339,9 @@ class UlogReader final : public Reader {
 
   SensorId stream(Topic& t, int which, SensorKind kind, std::uint32_t device) {
     if (t.ids[which]) return *t.ids[which];
-    int n = 0;
-    for (const auto& [k, v] : counts_) n += (k.first == static_cast<int>(kind)) ? 1 : 0;
-    const SensorId id{kind, n};
-    counts_[{static_cast<int>(kind), n}] = 1;
-    t.ids[which] = id;
-    StreamInfo si;
-    si.id = id;
-    si.source = t.name;
-    si.source_instance = t.multi_id;
-    si.device_id = device;
-    si.calibrated = t.calibrated;
-    sink_.on_stream(si);
-    return id;
+    t.ids[which] = streams_.get(std::make_tuple(t.name, t.multi_id, which),
+                                StreamInfo{SensorId{kind, 0}, t.name, t.multi_id, device, t.calibrated}, sink_);
+    return *t.ids[which];
   }
 
   double get(const std::uint8_t* p, std::size_t n, const Slot& s, int index = 0) const {
@@ -541,7 +532,7 @@ class UlogReader final : public Reader {
   std::map<int, Topic> topics_;
   int last_topic_id_ = -1;
   Topic* last_topic_ = nullptr;
-  std::map<std::pair<int, int>, int> counts_;
+  detail::StreamIds<std::tuple<std::string, int, int>> streams_;
   std::int64_t last_combined_mag_t_ = -1;
   std::uint64_t dropouts_ = 0, dropout_ms_ = 0, unknown_ids_ = 0;
 };
