@@ -29,6 +29,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(GeographicLib REQUIRED)
+find_package(fmt REQUIRED)
 
 # Warnings for our own targets only; a host project that add_subdirectory()s us keeps its flags.
 add_library(imucal_warnings INTERFACE)
