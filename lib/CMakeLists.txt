@@ -27,6 +27,9 @@ add_library(imucal_objects OBJECT
   src/mavlink.cpp
   src/mavlink_messages.cpp
   src/session/session.cpp
+  src/link/serial_link.cpp
+  src/link/udp_link.cpp
+  src/link/usb_boards.cpp
   src/session/session_link.cpp
   src/session/session_params.cpp
   src/session/session_collect.cpp
@@ -50,7 +53,7 @@ target_compile_definitions(imucal_objects PRIVATE imucal_EXPORTS
 set_target_properties(imucal_objects PROPERTIES CXX_VISIBILITY_PRESET hidden
                       VISIBILITY_INLINES_HIDDEN ON)
 target_link_libraries(imucal_objects PUBLIC Eigen3::Eigen
-  PRIVATE Ceres::ceres PkgConfig::MATIO ${GeographicLib_LIBRARIES} ${CMAKE_DL_LIBS} nlohmann_json::nlohmann_json fmt::fmt Threads::Threads
+  PRIVATE Ceres::ceres PkgConfig::MATIO PkgConfig::LIBUSB ${GeographicLib_LIBRARIES} ${CMAKE_DL_LIBS} nlohmann_json::nlohmann_json fmt::fmt Threads::Threads
           imucal_warnings)
 generate_export_header(imucal_objects BASE_NAME imucal
   EXPORT_FILE_NAME ${CMAKE_CURRENT_BINARY_DIR}/include/imucal/export.hpp)

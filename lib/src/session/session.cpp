@@ -30,6 +30,7 @@ class Session::Impl::SampleInput final : public SampleSink {
   }
   void on_sample(const Sample& x) override {
     if (x.id.instance != 0) return;
+    s_.sample_replay = true;
     if (s_.phase == SessionPhase::kConnecting || s_.phase == SessionPhase::kParameters) {
       s_.phase = SessionPhase::kParameters;
       if (!s_.params_done) s_.params_complete(fmt::format("replay: {} parameters from the log", s_.replay_params.size()));

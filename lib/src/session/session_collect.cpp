@@ -73,8 +73,17 @@ void Session::Impl::build_decal() {
   const bool ap = firmware == "ardupilot";
   // What each firmware streams (mavlink.md §3): the accel is always calibrated; the mag on
   // ArduPilot only. Replayed streams say it themselves.
-  if (!accel.any) accel.calibrated = true;
-  if (!mag.any) mag.calibrated = ap;
+  if (sample_replay) {
+    auto cal = [&](SensorKind k) {
+      const auto it = replay_calibrated.find({static_cast<int>(k), 0});
+      return it != replay_calibrated.end() && it->second;  // files without stream info hold raw data
+    };
+    accel.calibrated = cal(SensorKind::kAccel);
+    mag.calibrated = cal(SensorKind::kMag);
+  } else {
+    if (!accel.any) accel.calibrated = true;
+    if (!mag.any) mag.calibrated = ap;
+  }
   auto get = [&](const char* n) { return ps.count(n) ? ps.at(n) : 0.0; };
   auto undo = [&](Stream& s, SensorKind kind, std::string* refusal) {
     s.decal.reset();

@@ -95,6 +95,7 @@ struct Session::Impl {
   bool decal_ready = false;
   // Replay: stream choice and calibrated flags from on_stream.
   std::map<std::pair<int, int>, bool> replay_calibrated;
+  bool sample_replay = false;  // fed through samples(), not MAVLink
   ParamSet replay_params;
   void on_sample(SensorKind kind, std::int64_t device_us, const Vec3& v, const std::string& source, bool calibrated);
   void store(const Sample& s);

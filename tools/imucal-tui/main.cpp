@@ -1,0 +1,410 @@
+// imucal-tui: live calibration from a Pixhawk over MAVLink (or a replayed log), on an ncurses
+// screen or, with --auto, without keys for scripts and tests.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <filesystem>
+#include <fmt/format.h>
+#include <iostream>
+
+#include "imucal/usb_boards.hpp"
+#include "outputs.hpp"
+#include "screen.hpp"
+#include "sources.hpp"
+
+using namespace imucal;
+using namespace imucal::tui;
+
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+
+constexpr const char* kExamples = R"(
+Examples:
+  imucal-tui                        the only Pixhawk on USB (asks when there are several)
+  imucal-tui /dev/ttyACM0           that port; follow the screen
+  imucal-tui --list                 Pixhawk-family boards on USB, with their ports
+  imucal-tui udp:14550              SITL or a radio bridged to UDP (listen)
+  imucal-tui flight.tlog --speed 4  replay any log imucal-batch reads through the same screen
+  imucal-tui /dev/ttyACM0 --auto --out result.json --timeout 600
+                                    no keys: collect until coverage is met, write result.json,
+                                    result.params/.param and result.tlog; exit 0, or 1 with the reason
+
+Exit status: 0 calibrated (and written, with --write), 1 failed (reason on stderr), 2 usage error.
+)";
+
+int list_boards() {
+  std::string note;
+  const auto boards = find_boards("/sys", "/dev", &note);
+  if (!note.empty()) std::cout << "(" << note << ")\n";
+  if (boards.empty()) {
+    std::cout << "no Pixhawk-family board found on USB (plugged in? a charge-only cable?)\n";
+    return 1;
+  }
+  for (const UsbBoard& b : boards) {
+    std::cout << fmt::format("{}  {:04x}:{:04x}  {}  serial {}{}\n    port {}{}\n", b.tty.empty() ? "(no tty)" : b.tty, b.vid, b.pid, b.board,
+                             b.serial.empty() ? "?" : b.serial, b.bootloader ? "  (bootloader: wait for the firmware)" : "",
+                             b.tty.empty() ? "none (cdc_acm not bound?)" : b.tty, b.by_id.empty() ? "" : "  " + b.by_id);
+  }
+  return 0;
+}
+
+// No port given: the only board, or ask.
+Expected<std::pair<std::string, std::string>> pick_board(bool can_ask) {
+  std::vector<UsbBoard> usable;
+  for (const UsbBoard& b : find_boards())
+    if (!b.bootloader && !b.tty.empty()) usable.push_back(b);
+  if (usable.empty())
+    return make_error(ErrorCode::kNotFound, "no Pixhawk-family board found on USB; give a port (/dev/ttyACM0, udp:14550) or a log file");
+  if (usable.size() == 1) return std::make_pair(usable[0].tty, usable[0].serial);
+  if (!can_ask) {
+    std::string l;
+    for (const auto& b : usable) l += "\n  " + b.tty + "  " + b.board + "  serial " + b.serial;
+    return make_error(ErrorCode::kInvalidArgument, "several boards found; name one:" + l);
+  }
+  for (std::size_t i = 0; i < usable.size(); ++i)
+    std::cout << fmt::format("  {}) {}  {}  serial {}\n", i + 1, usable[i].tty, usable[i].board, usable[i].serial);
+  std::cout << "which board? " << std::flush;
+  std::size_t k = 0;
+  if (!(std::cin >> k) || k < 1 || k > usable.size()) return make_error(ErrorCode::kInvalidArgument, "no board chosen");
+  return std::make_pair(usable[k - 1].tty, usable[k - 1].serial);
+}
+
+std::string serial_of(const std::string& port) {
+  std::error_code ec;
+  const auto real = std::filesystem::canonical(port, ec);
+  if (ec) return {};
+  for (const UsbBoard& b : find_boards())
+    if (!b.tty.empty() && std::filesystem::canonical(b.tty, ec) == real) return b.serial;
+  return {};
+}
+
+struct RunOptions {
+  bool automatic = false, write = false, quiet = false;
+  double timeout_s = 600;
+  std::string out = "imucal-result.json";
+  std::string restore;
+};
+
+// Runs a write (or restore) to completion; returns 0 when every value read back equal.
+int run_write(Session& session, Source& src, const ParamSet& params, const std::string& backup_path, double timeout_s) {
+  std::vector<std::string> names;
+  for (const auto& [k, v] : params) names.push_back(k);
+  if (!backup_path.empty()) {
+    auto backup = session.backup_text(names);
+    if (!backup) {
+      std::cerr << "imucal-tui: not writing: " << backup.error().message << "\n";
+      return 1;
+    }
+    if (auto w = write_file_atomic(backup_path, *backup); !w) {
+      std::cerr << "imucal-tui: not writing: the backup could not be saved: " << w.error().message << "\n";
+      return 1;
+    }
+    std::cerr << "imucal-tui: backup of the current values: " << backup_path << "\n";
+  }
+  if (auto w = session.write_parameters(params); !w) {
+    std::cerr << "imucal-tui: " << w.error().message << "\n";
+    return 1;
+  }
+  const std::int64_t t0 = wall_us();
+  while (!g_stop) {
+    src.step(session, 20);
+    const WriteProgress p = session.snapshot().write;
+    if (p.state == WriteProgress::State::kDone) {
+      std::cerr << "imucal-tui: " << p.message << "\n";
+      return 0;
+    }
+    if (p.state == WriteProgress::State::kFailed) {
+      std::cerr << "imucal-tui: write failed: " << p.message << "\n";
+      for (const auto& m : p.mismatches) std::cerr << "  " << m << "\n";
+      if (!backup_path.empty()) std::cerr << "  the previous values are in " << backup_path << " (imucal-tui PORT --restore " << backup_path << ")\n";
+      return 1;
+    }
+    if (static_cast<double>(wall_us() - t0) * 1e-6 > timeout_s) {
+      std::cerr << "imucal-tui: write timed out after " << timeout_s << " s\n";
+      return 1;
+    }
+  }
+  return 1;
+}
+
+// Waits until the vehicle's parameter list is read (restore needs the types).
+bool wait_params(Session& session, Source& src, double timeout_s) {
+  const std::int64_t t0 = wall_us();
+  while (!g_stop && static_cast<double>(wall_us() - t0) * 1e-6 < timeout_s) {
+    src.step(session, 20);
+    const auto s = session.snapshot();
+    if (s.phase != SessionPhase::kConnecting && s.phase != SessionPhase::kParameters) return true;
+  }
+  return false;
+}
+
+std::string missing_reason(const SessionSnapshot& s) {
+  switch (s.phase) {
+    case SessionPhase::kConnecting: return "no heartbeat from a vehicle (wrong port or baud, or the board is still booting)";
+    case SessionPhase::kParameters: return fmt::format("the parameter list did not complete ({} of {})", s.params_received, s.params_total);
+    case SessionPhase::kAccel: {
+      std::string miss;
+      for (const PoseCheck& p : s.poses)
+        if (!p.done) miss += (miss.empty() ? "" : ", ") + p.name;
+      return fmt::format("accelerometer phase not complete: {} points; poses missing: {}{}", s.accel_points, miss,
+                         s.accel_fit.error.empty() ? "" : "; " + s.accel_fit.error);
+    }
+    case SessionPhase::kMag:
+      return fmt::format("magnetometer coverage not met: gaps {:.1f} % (goal 15), {} of 80 sections, {} samples{}", s.mag_gaps_pct,
+                         s.mag_sections, s.mag_samples, s.mag_fit.error.empty() ? "" : "; " + s.mag_fit.error);
+    case SessionPhase::kFinished: return "finished";
+  }
+  return "?";
+}
+
+int run_auto(Session& session, Source& src, const Registry& registry, const RunOptions& ro) {
+  const std::int64_t t0 = wall_us();
+  std::string last_event;
+  bool ended = false;
+  while (!g_stop) {
+    const bool more = src.step(session, 20);
+    const SessionSnapshot s = session.snapshot();
+    if (!s.events.empty() && s.events.back() != last_event) {
+      last_event = s.events.back();
+      if (!ro.quiet) std::cerr << fmt::format("[{:6.1f} s] {}\n", static_cast<double>(wall_us() - t0) * 1e-6, last_event);
+    }
+    if (s.phase == SessionPhase::kFinished) break;
+    if (!more) {
+      ended = true;
+      break;
+    }
+    if (static_cast<double>(wall_us() - t0) * 1e-6 > ro.timeout_s) {
+      std::cerr << fmt::format("imucal-tui: timed out after {:.0f} s: {}\n", ro.timeout_s, missing_reason(s));
+      return 1;
+    }
+  }
+  if (g_stop) {
+    std::cerr << "imucal-tui: interrupted: " << missing_reason(session.snapshot()) << "\n";
+    return 1;
+  }
+  const SessionSnapshot before = session.snapshot();
+  if (ended && before.phase != SessionPhase::kFinished && !ro.quiet)
+    std::cerr << "imucal-tui: the log ended in the " << to_string(before.phase) << " phase: " << missing_reason(before) << "; fitting what there is\n";
+  const OutputPaths paths = OutputPaths::from_out(ro.out, before.firmware);
+  Saved saved = save_session(session, registry, paths);
+  std::cout << saved.summary;
+  for (const auto& w : saved.written) std::cout << "  wrote " << w << "\n";
+  for (const auto& e : saved.errors) std::cerr << "imucal-tui: " << e << "\n";
+  if (!saved.errors.empty() || !saved.result.failures.empty() || saved.result.calibrations.empty()) return 1;
+  if (ro.write) {
+    auto params = session.parameters_for(saved.result);
+    if (!params) {
+      std::cerr << "imucal-tui: cannot write: " << params.error().message << "\n";
+      return 1;
+    }
+    return run_write(session, src, *params, paths.backup, 60);
+  }
+  return 0;
+}
+
+int run_screen(Session& session, Source& src, const Registry& registry, const RunOptions& ro) {
+  Screen screen;
+  std::string prompt, pending;  // pending: the action a y/n prompt confirms
+  bool saved_once = false;
+  std::optional<InputResult> result;
+  OutputPaths paths;
+  std::int64_t last_draw = 0;
+  bool ended = false;
+  while (!g_stop) {
+    if (!ended && !src.step(session, 20)) {
+      ended = true;
+      prompt = "the log has ended: s saves, q quits";
+    }
+    if (ended) ::usleep(20000);
+    const int k = screen.key();
+    const SessionSnapshot s = session.snapshot();
+    if (k != -1) {
+      if (!pending.empty()) {
+        if (k == 'y' || k == 'Y') {
+          if (pending == "quit") return 0;
+          if (pending == "write" || pending == "restore") {
+            Expected<ParamSet> params = pending == "write" ? session.parameters_for(*result) : load_param_file(paths.backup);
+            if (!params) prompt = "cannot: " + params.error().message;
+            else {
+              std::vector<std::string> names;
+              for (const auto& [n, v] : *params) names.push_back(n);
+              auto backup = pending == "write" ? session.backup_text(names) : Expected<std::string>(std::string());
+              if (!backup) prompt = "not writing: " + backup.error().message;
+              else if (pending == "write" && !write_file_atomic(paths.backup, *backup)) prompt = "not writing: backup failed";
+              else if (auto w = session.write_parameters(*params); !w) prompt = w.error().message;
+              else prompt = pending == "write" ? "writing; backup in " + paths.backup : "restoring " + paths.backup;
+            }
+          }
+        } else {
+          prompt.clear();
+        }
+        pending.clear();
+      } else if (k == 'q') {
+        if (!saved_once && (s.accel_points > 0 || s.mag_samples > 0)) pending = "quit", prompt = "quit without saving? [y/N]";
+        else return 0;
+      } else if (k == '\t') {
+        session.set_phase(s.phase == SessionPhase::kAccel ? SessionPhase::kMag : SessionPhase::kAccel);
+      } else if (k == 'a') {
+        session.accept_phase();
+      } else if (k == 'd') {
+        session.discard_last_point();
+      } else if (k == 's') {
+        paths = OutputPaths::from_out(ro.out, s.firmware);
+        Saved sv = save_session(session, registry, paths);
+        result = sv.result;
+        saved_once = sv.errors.empty();
+        prompt = sv.errors.empty() ? fmt::format("saved {} files ({}); {} calibrated, {} failed", sv.written.size(), paths.json,
+                                                 sv.result.calibrations.size(), sv.result.failures.size())
+                                   : "save failed: " + sv.errors.front();
+      } else if (k == 'w') {
+        if (!result || result->calibrations.empty()) prompt = "nothing to write yet: s saves a result first";
+        else if (!src.live()) prompt = "replaying a log: there is no vehicle to write to";
+        else pending = "write", prompt = fmt::format("write the calibration to the vehicle? the current values go to {} first [y/N]", paths.backup);
+      } else if (k == 'r') {
+        if (paths.backup.empty() || !std::filesystem::exists(paths.backup)) prompt = "no backup file yet (it is made by the first write)";
+        else pending = "restore", prompt = "restore the values in " + paths.backup + "? [y/N]";
+      }
+    }
+    const std::int64_t now = wall_us();
+    if (now - last_draw > 100000 || k != -1) {
+      screen.draw(session.snapshot(), src.describe(), prompt);
+      last_draw = now;
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"imucal-tui: calibrate a Pixhawk's accelerometer and magnetometer live over MAVLink\n"
+               "(USB serial or UDP), or replay a recorded log through the same session"};
+  app.footer(kExamples);
+  std::string source, accel_model = "diag_k", mag_model = "ellipsoid";
+  RunOptions ro;
+  bool list = false;
+  int baud = 115200, target = -1;
+  double speed = 1, hold_s = 2, rate_hz = 100, gaps_goal = 15;
+  std::optional<double> lat, lon;
+  double alt_m = 0;
+  app.add_option("SOURCE", source, "serial port, udp:PORT, udpout:HOST:PORT, or a log file to replay (default: the only board on USB)");
+  app.add_flag("--list", list, "list Pixhawk-family boards on USB and exit");
+  app.add_option("--baud", baud, "serial baud rate (USB ignores it; radios: 57600)")->capture_default_str();
+  app.add_flag("--auto", ro.automatic, "no screen or keys: run the phases, save, exit 0 or 1");
+  app.add_option("--out", ro.out, "result JSON; the .params/.param, .tlog and backup files go next to it")->capture_default_str();
+  app.add_option("--timeout", ro.timeout_s, "--auto: give up after this many seconds")->capture_default_str();
+  app.add_option("--speed", speed, "replay speed factor (0 = as fast as possible)")->capture_default_str();
+  app.add_flag("--write", ro.write, "--auto: write the result to the vehicle (backup first, then read back)");
+  app.add_option("--restore", ro.restore, "write this backup file's values to the vehicle, read them back, exit");
+  app.add_option("--lat", lat, "latitude, degrees (WMM field and local gravity; else the vehicle's GPS)");
+  app.add_option("--lon", lon, "longitude, degrees");
+  app.add_option("--alt-m", alt_m, "height above the ellipsoid, m");
+  app.add_option("--accel-model", accel_model, "diag_k (default) or misalign");
+  app.add_option("--mag-model", mag_model, "ellipsoid (default), diag_k, misalign");
+  app.add_option("--hold-s", hold_s, "seconds of stillness that make a feature point")->capture_default_str();
+  app.add_option("--imu-rate", rate_hz, "IMU message rate to request, Hz")->capture_default_str();
+  app.add_option("--gaps-goal", gaps_goal, "magnetometer coverage goal: MotionCal gaps at most this, %")->capture_default_str();
+  app.add_option("--target-sysid", target, "talk to this MAVLink system id (default: the first autopilot heard)");
+  app.add_flag("-q,--quiet", ro.quiet, "--auto: no progress lines");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  if (list) return list_boards();
+  if (lat.has_value() != lon.has_value()) {
+    std::cerr << "imucal-tui: --lat and --lon go together\n";
+    return 2;
+  }
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  std::signal(SIGPIPE, SIG_IGN);
+  Registry registry = Registry::with_builtins();
+  if (auto p = registry.load_plugins_from_env(); !p) {
+    std::cerr << "imucal-tui: " << p.error().message << "\n";
+    return 2;
+  }
+  SessionOptions so;
+  so.accel.model = accel_model;
+  so.mag.model = mag_model;
+  so.hold_s = hold_s;
+  so.imu_rate_hz = rate_hz;
+  so.mag_gaps_goal_pct = gaps_goal;
+  so.target_sysid = target;
+  if (lat) {
+    GeoPosition p;
+    p.lat_deg = *lat, p.lon_deg = *lon, p.alt_m = alt_m, p.source = "user";
+    so.position = p;
+  }
+  std::string why;
+  if (!so.accel.is_valid(&why) || !so.mag.is_valid(&why)) {
+    std::cerr << "imucal-tui: " << why << "\n";
+    return 2;
+  }
+  for (const std::string& m : {accel_model, mag_model})
+    if (auto x = registry.model(m); !x) {
+      std::cerr << "imucal-tui: " << x.error().message << "\n";
+      return 2;
+    }
+  std::unique_ptr<Source> src;
+  std::string usb_serial;
+  const bool is_file = !source.empty() && std::filesystem::is_regular_file(source);
+  if (is_file) {
+    auto r = open_replay(registry, source, speed);
+    if (!r) {
+      std::cerr << "imucal-tui: " << r.error().message << "\n";
+      return 1;
+    }
+    src = std::move(*r);
+    so.talk = false;
+  } else {
+    if (source.empty()) {
+      auto b = pick_board(!ro.automatic && ::isatty(0));
+      if (!b) {
+        std::cerr << "imucal-tui: " << b.error().message << "\n";
+        return 1;
+      }
+      source = b->first, usb_serial = b->second;
+    }
+    auto spec = parse_link_spec(source, baud);
+    if (!spec) {
+      std::cerr << "imucal-tui: " << spec.error().message << "\n";
+      return 2;
+    }
+    if (usb_serial.empty() && spec->kind == LinkSpec::Kind::kSerial) usb_serial = serial_of(spec->path);
+    std::vector<std::string> warnings;
+    auto l = open_live(*spec, usb_serial, &warnings);
+    if (!l) {
+      std::cerr << "imucal-tui: " << l.error().message << "\n";
+      return 1;
+    }
+    for (const auto& w : warnings) std::cerr << "imucal-tui: warning: " << w << "\n";
+    src = std::move(*l);
+  }
+  Session session(registry, so);
+  if (!ro.restore.empty()) {
+    auto params = load_param_file(ro.restore);
+    if (!params) {
+      std::cerr << "imucal-tui: " << params.error().message << "\n";
+      return 1;
+    }
+    if (!src->live()) {
+      std::cerr << "imucal-tui: --restore needs a vehicle, not a log file\n";
+      return 2;
+    }
+    if (!wait_params(session, *src, ro.timeout_s)) {
+      std::cerr << "imucal-tui: " << missing_reason(session.snapshot()) << "\n";
+      return 1;
+    }
+    return run_write(session, *src, *params, "", 60);
+  }
+  if (ro.automatic) return run_auto(session, *src, registry, ro);
+  if (!::isatty(1)) {
+    std::cerr << "imucal-tui: the screen needs a terminal; use --auto for scripts\n";
+    return 2;
+  }
+  return run_screen(session, *src, registry, ro);
+}
