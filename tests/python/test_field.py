@@ -8,6 +8,8 @@ import tempfile
 import pytest
 from pygeomag import GeoMag
 
+from geo_truth import normal_gravity
+
 BATCH = os.environ["IMUCAL_BATCH"]
 
 # (decimal year, height km, lat, lon): NOAA's WMM2025 report test points and some more.
@@ -39,16 +41,6 @@ def test_field_matches_pygeomag(model, year, h_km, lat, lon):
     assert mine["D_deg"] == pytest.approx(ref.d, abs=0.01)
     assert mine["model"] == "wmm2025"
     assert mine["g_mps2"] == pytest.approx(normal_gravity(lat, h_km * 1000), abs=2e-4)
-
-
-def normal_gravity(lat_deg, h_m):
-    """WGS84 normal gravity: Somigliana's closed formula and the standard second-order height
-    correction (NIMA TR8350.2, eq. 4-1 and 4-3), written here independently of GeographicLib."""
-    import math
-    a, f, m = 6378137.0, 1 / 298.257223563, 0.00344978650684
-    s2 = math.sin(math.radians(lat_deg)) ** 2
-    g0 = 9.7803253359 * (1 + 0.00193185265241 * s2) / math.sqrt(1 - 0.00669437999013 * s2)
-    return g0 * (1 - 2 / a * (1 + f + m - 2 * f * s2) * h_m + 3 / a ** 2 * h_m ** 2)
 
 
 def test_bad_positions_are_usage_errors():

@@ -162,15 +162,16 @@ std::string missing_reason(const SessionSnapshot& s) {
 
 int run_auto(Session& session, Source& src, const Registry& registry, const RunOptions& ro) {
   const std::int64_t t0 = wall_us();
-  std::string last_event;
+  std::uint64_t seen = 0;
   bool ended = false;
   while (!g_stop) {
     const bool more = src.step(session, 20);
     const SessionSnapshot s = session.snapshot();
-    if (!s.events.empty() && s.events.back() != last_event) {
-      last_event = s.events.back();
-      if (!ro.quiet) std::cerr << fmt::format("[{:6.1f} s] {}\n", static_cast<double>(wall_us() - t0) * 1e-6, last_event);
-    }
+    // Every new event once (the snapshot keeps the last few).
+    const std::uint64_t fresh = std::min<std::uint64_t>(s.events_total - seen, s.events.size());
+    for (std::size_t i = s.events.size() - fresh; i < s.events.size() && !ro.quiet; ++i)
+      std::cerr << fmt::format("[{:6.1f} s] {}\n", static_cast<double>(wall_us() - t0) * 1e-6, s.events[i]);
+    seen = s.events_total;
     if (s.phase == SessionPhase::kFinished) break;
     if (!more) {
       ended = true;

@@ -121,6 +121,7 @@ struct SessionSnapshot {
   std::string advice;                                ///< the pose advisor's next suggestion
   WriteProgress write;
   std::vector<std::string> events;                   ///< the last few things that happened
+  std::uint64_t events_total = 0;                    ///< events so far (the newest is events.back())
   double elapsed_s = 0;
 };
 

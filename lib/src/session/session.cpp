@@ -69,6 +69,7 @@ Session::Impl::Impl(const Registry& r, SessionOptions o) : registry(r), opt(std:
 
 void Session::Impl::event(const std::string& e) {
   events.push_back(e);
+  ++events_total;
   while (events.size() > 8) events.pop_front();
   status = e;
 }
@@ -334,6 +335,7 @@ SessionSnapshot Session::snapshot() const {
   v.mag_complete = s.mag_complete();
   v.write = s.write;
   v.events.assign(s.events.begin(), s.events.end());
+  v.events_total = s.events_total;
   v.elapsed_s = s.start_us >= 0 ? static_cast<double>(s.now_us - s.start_us) * 1e-6 : 0;
   // One line of instruction.
   switch (s.phase) {

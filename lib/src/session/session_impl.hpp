@@ -140,6 +140,7 @@ struct Session::Impl {
 
   // Phases and events.
   std::deque<std::string> events;
+  std::uint64_t events_total = 0;
   void event(const std::string& e);
   void advance_phase();
   bool accel_complete() const;
