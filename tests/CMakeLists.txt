@@ -26,7 +26,7 @@ imucal_test(recovery_test recovery/recovery_test.cpp recovery/efficiency_test.cp
 imucal_test(course_test course/course_test.cpp)
 imucal_test(unit_test unit/static_detector_test.cpp unit/firmware_params_test.cpp unit/readers_test.cpp
             unit/algebraic_fit_test.cpp unit/orientation_test.cpp
-            unit/field_test.cpp unit/export_test.cpp unit/quality_test.cpp unit/log_readers_test.cpp)
+            unit/field_test.cpp unit/export_test.cpp unit/quality_test.cpp unit/log_readers_test.cpp unit/live_link_test.cpp)
 imucal_test(real_data_test real/xsens_test.cpp)
 imucal_test(cli_test cli/cli_test.cpp)
 add_dependencies(cli_test imucal-batch)
@@ -35,6 +35,14 @@ add_dependencies(cli_test imucal-batch)
 add_test(NAME python_tests COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/python/run.sh)
 set_tests_properties(python_tests PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
   ENVIRONMENT "IMUCAL_BATCH=$<TARGET_FILE:imucal-batch>;IMUCAL_SHARED_DATA=${IMUCAL_SHARED_DATA}")
+
+# Live link against a simulated board (pymavlink on a pty), the screen under tmux, and the codec
+# both ways against pymavlink.
+add_executable(codec_tool live/codec_tool.cpp)
+target_link_libraries(codec_tool PRIVATE imucal_testing nlohmann_json::nlohmann_json)
+add_test(NAME live_tests COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/live/run.sh)
+set_tests_properties(live_tests PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1500
+  ENVIRONMENT "IMUCAL_BATCH=$<TARGET_FILE:imucal-batch>;IMUCAL_TUI=$<TARGET_FILE:imucal-tui>;IMUCAL_CODEC_TOOL=$<TARGET_FILE:codec_tool>")
 
 # Out-of-tree host against an installed copy.
 add_test(NAME install_consumer COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/run.sh ${PROJECT_BINARY_DIR})

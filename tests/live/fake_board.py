@@ -91,7 +91,7 @@ def exp_rot(w):
 class Motion:
     """Attitude C(t) (world NED -> body) and body rate: boot, ten holds, then a tumble."""
 
-    def __init__(self, hold_s=3.5, move_s=1.5, tumble_s=110.0):
+    def __init__(self, hold_s=5.0, move_s=1.5, tumble_s=110.0):
         self.segments = []  # (t0, t1, kind, data)
         t = 0.0
         prev = rot_between((0, 0, -1), COURSE[0])

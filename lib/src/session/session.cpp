@@ -246,7 +246,10 @@ Expected<std::string> Session::backup_text(const std::vector<std::string>& names
     auto it = s.params_view.find(n);
     if (it == s.params_view.end())
       return make_error(ErrorCode::kNotFound, "the vehicle did not report " + n + ": nothing to back up, refusing to write it");
-    out += fmt::format("{}\t{}\t{}\t{:.9g}\t{}\n", s.vehicle_sys, s.vehicle_comp, n, it->second.value, it->second.type);
+    // REAL32 in its shortest exact form (0.04, not 0.0399999991); integers as integers.
+    const std::string v = it->second.type == 9 ? fmt::format("{}", static_cast<float>(it->second.value))
+                                               : fmt::format("{:.0f}", it->second.value);
+    out += fmt::format("{}\t{}\t{}\t{}\t{}\n", s.vehicle_sys, s.vehicle_comp, n, v, it->second.type);
   }
   return out;
 }

@@ -181,15 +181,26 @@ void Session::Impl::detect(bool force) {
   hold_progress = 0;
   holding_words.clear();
   for (const StaticInterval& iv : d.intervals) {
-    const bool current = static_cast<double>(t_end - iv.t_end_us) <= 4 * dt_us + 1;
+    // The detector's windows lag the newest sample by up to one window: a hold that ends
+    // within that lag may still be going on.
+    const double lag_us = so.window_s * 1e6 + 4 * dt_us;
+    const bool current = static_cast<double>(t_end - iv.t_end_us) <= lag_us;
     const double held_s = static_cast<double>(iv.t_end_us - iv.t_begin_us) * 1e-6;
     if (current) {
       still = true;
       hold_progress = std::min(1.0, held_s / opt.hold_s);
       holding_words = describe_direction(to_raw(accel, acc[iv.last].value).normalized());
     }
-    if (held_s + 1e-9 < opt.hold_s) continue;
     bool used = false;
+    if (held_s + 1e-9 < opt.hold_s) {
+      // A finished hold that was too short: say so once, so the user holds longer next time.
+      for (const auto& [b, e] : short_holds) used = used || (iv.t_begin_us <= e && iv.t_end_us >= b);
+      if (!current && !used && held_s >= 0.5 && static_cast<double>(t_end - iv.t_end_us) > 2 * lag_us) {
+        short_holds.emplace_back(iv.t_begin_us, iv.t_end_us);
+        event(fmt::format("hold too short: still for {:.1f} s of {:.1f} s; hold each pose longer", held_s, opt.hold_s));
+      }
+      continue;
+    }
     for (const auto& [b, e] : used_holds) used = used || (iv.t_begin_us <= e && iv.t_end_us >= b);
     if (used) continue;
     used_holds.emplace_back(iv.t_begin_us, iv.t_end_us);

@@ -109,7 +109,7 @@ struct Session::Impl {
     std::string pose;    // course pose name or "other"
   };
   std::vector<Point> points;
-  std::vector<std::pair<std::int64_t, std::int64_t>> used_holds;  // taken or refused, session µs
+  std::vector<std::pair<std::int64_t, std::int64_t>> used_holds, short_holds;  // taken or refused, session µs
   bool still = false;
   double hold_progress = 0;
   std::string holding_words;

@@ -80,6 +80,7 @@ void Session::Impl::handle_frame(const mavlink::Frame& f) {
     if (vehicle_sys < 0 && (opt.target_sysid < 0 || opt.target_sysid == f.sysid)) {
       vehicle_sys = f.sysid;
       vehicle_comp = f.compid;
+      if (f.version == 2) sender.set_version(2);  // answer in the vehicle's MAVLink version
       firmware = ap == 3 ? "ardupilot" : "px4";
       encoding = ap == 3 ? mavlink::ParamEncoding::kCCast : mavlink::ParamEncoding::kBytewise;
       event("vehicle " + std::to_string(f.sysid) + "/" + std::to_string(f.compid) + ": " +
@@ -191,6 +192,7 @@ void Session::Impl::link_timers() {
       now_us - streams_requested_us > 2500000) {
     const char* want = firmware == "ardupilot" ? "RAW_IMU" : "SCALED_IMU";
     if (rates_hz[want] < 0.5 * opt.imu_rate_hz) request_streams();
+    else stream_requests = 0;  // healthy: a later reboot gets a fresh set of retries
   }
 }
 

@@ -1,0 +1,189 @@
+"""imucal-tui --auto against the simulated board: known errors recovered within the reported
+uncertainty for PX4 and ArduPilot, MAVLink 1 and 2; parameter writes read back from the board;
+link faults; refusals; the recording replays."""
+import fcntl
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import BATCH, run_tui
+from geo_truth import normal_gravity
+
+SIGMAS = 4.0  # a correct fit lands inside 4 sigma essentially always (p < 1e-4 per parameter)
+
+
+def native_truth(truth, sensor):
+    """The fake board's errors in the model's native parameters."""
+    M, b = np.array(truth[sensor]["M"]), truth[sensor]["b"]
+    if sensor == "accel":  # diag_k: M = diag(1 + s)
+        return {"sx": M[0, 0] - 1, "sy": M[1, 1] - 1, "sz": M[2, 2] - 1, "bx": b[0], "by": b[1], "bz": b[2]}
+    E = M - np.eye(3)  # ellipsoid: M = I + E, E symmetric
+    return {"exx": E[0, 0], "eyy": E[1, 1], "ezz": E[2, 2], "exy": E[0, 1], "exz": E[0, 2], "eyz": E[1, 2],
+            "bx": b[0], "by": b[1], "bz": b[2]}
+
+
+def check_recovered(result, truth, sigmas=SIGMAS):
+    cals = {c["sensor"]: c for c in result["calibrations"]}
+    assert set(cals) == {"accel", "mag"}, result.get("failures")
+    for sensor in ("accel", "mag"):
+        c = cals[sensor]
+        for name, want in native_truth(truth, sensor).items():
+            got, sd = c["params"][name], c["sigma"][name]
+            assert sd > 0
+            assert abs(got - want) <= sigmas * sd, f"{sensor} {name}: {got} vs truth {want} (sigma {sd})"
+    lat, lon, alt = truth["position"]
+    # Targets from the vehicle's GPS: WMM field and normal gravity (independent Somigliana).
+    assert cals["accel"]["target"]["source"] == "normal_gravity"
+    assert cals["accel"]["target"]["value"] == pytest.approx(normal_gravity(lat, alt), abs=2e-4)
+    assert cals["mag"]["target"]["source"] == "wmm2025"
+    assert result["field"]["position"]["lat_deg"] == pytest.approx(lat, abs=1e-6)
+    return cals
+
+
+@pytest.mark.parametrize("firmware,mavlink1", [("px4", False), ("px4", True), ("ardupilot", False), ("ardupilot", True)])
+def test_auto_recovers_known_errors_and_writes_them(board, tmp_path, firmware, mavlink1):
+    args = ["--firmware", firmware] + (["--mavlink1"] if mavlink1 else [])
+    if firmware == "px4" and mavlink1:
+        args.append("--wait-heartbeat")  # PX4 <= 1.14: silent until it hears a heartbeat
+    b = board(*args)
+    out = tmp_path / "result.json"
+    p = run_tui(b.link, "--auto", "--out", str(out), "--timeout", "150", "--write")
+    state = b.stop()
+    assert p.returncode == 0, p.stderr[-3000:]
+    result = json.load(open(out))
+    check_recovered(result, b.truth)
+    assert result["imucal_version"] and result["format"] == "mavlink"
+    # The firmware's parameter file, written to the board and read back from it.
+    ext = ".params" if firmware == "px4" else ".param"
+    params_file = tmp_path / ("result" + ext)
+    written = {}
+    for line in open(params_file):
+        if line.startswith("#") or not line.strip():
+            continue
+        parts = line.replace(",", "\t").split("\t")
+        name, value = (parts[2], parts[3]) if firmware == "px4" else (parts[0], parts[1])
+        written[name] = float(value)
+    assert len(written) == 15 if firmware == "px4" else len(written) >= 15
+    for name, value in written.items():
+        assert state[name] == pytest.approx(value, rel=1e-6, abs=1e-7), name
+    assert "all read back equal" in p.stderr
+    # The backup holds what the board had before.
+    backup = open(tmp_path / "result.backup.params").read()
+    old = "CAL_ACC0_XOFF\t0.05" if firmware == "px4" else "INS_ACCOFFS_X\t0.04"
+    assert old in backup, backup
+    # The board was calibrated before: the data were decalibrated with its parameters.
+    accel = [c for c in result["calibrations"] if c["sensor"] == "accel"][0]
+    assert "autopilot" in accel["residual"]
+    assert os.path.getsize(tmp_path / "result.tlog") > 10000
+
+
+@pytest.mark.parametrize("faults", ["garbage,drop,badcrc", "reopen", "reboot"])
+def test_faults_pause_and_resume(board, tmp_path, faults):
+    b = board("--firmware", "px4", "--faults", faults)
+    out = tmp_path / "r.json"
+    p = run_tui(b.link, "--auto", "--out", str(out), "--timeout", "200")
+    b.stop()
+    assert p.returncode == 0, p.stderr[-3000:]
+    check_recovered(json.load(open(out)), b.truth, sigmas=5.0)
+    if faults == "reopen":
+        assert "link lost" in p.stderr and "link restored" in p.stderr, p.stderr[-2000:]
+    if faults == "reboot":
+        assert "no data for" in p.stderr and "link back" in p.stderr, p.stderr[-2000:]
+
+
+def test_thermal_calibration_is_refused_with_the_reason(board, tmp_path):
+    b = board("--firmware", "px4", "--thermal")
+    out = tmp_path / "r.json"
+    p = run_tui(b.link, "--auto", "--out", str(out), "--timeout", "120")
+    b.stop()
+    assert p.returncode == 1
+    result = json.load(open(out))
+    fails = {f["sensor"]: f["message"] for f in result["failures"]}
+    assert "TC_A_ENABLE" in fails["accel"] and "set it to 0" in fails["accel"]
+    assert [c["sensor"] for c in result["calibrations"]] == ["mag"]  # the magnetometer still works
+
+
+def test_port_held_by_another_program_is_named(board, tmp_path):
+    b = board("--firmware", "px4")
+    fd = os.open(b.link, os.O_RDWR | os.O_NOCTTY)
+    fcntl.flock(fd, fcntl.LOCK_EX)
+    try:
+        p = run_tui(b.link, "--auto", "--out", str(tmp_path / "r.json"), "--timeout", "5")
+    finally:
+        os.close(fd)
+    assert p.returncode == 1
+    assert "in use by" in p.stderr and "python" in p.stderr, p.stderr
+    assert not (tmp_path / "r.json").exists()
+
+
+def test_silent_port_times_out_with_the_reason(tmp_path):
+    # A pty nobody talks on: a board that is not running MAVLink, or a wrong baud.
+    master, slave = os.openpty()
+    try:
+        p = run_tui(os.ttyname(slave), "--auto", "--out", str(tmp_path / "r.json"), "--timeout", "4")
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert p.returncode == 1
+    assert "no heartbeat" in p.stderr
+    assert not (tmp_path / "r.json").exists()
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """One PX4 session (MAVLink 2) and its recording."""
+    from conftest import Board
+    d = tmp_path_factory.mktemp("rec")
+    b = Board(d, "--firmware", "px4")
+    p = run_tui(b.link, "--auto", "--out", str(d / "live.json"), "--timeout", "150")
+    b.stop()
+    assert p.returncode == 0, p.stderr[-3000:]
+    return d, b.truth
+
+
+def test_recording_replays_through_the_same_session(recorded, tmp_path):
+    d, truth = recorded
+    p = run_tui(str(d / "live.tlog"), "--auto", "--speed", "0", "--out", str(tmp_path / "replay.json"))
+    assert p.returncode == 0, p.stderr[-3000:]
+    live, replay = json.load(open(d / "live.json")), json.load(open(tmp_path / "replay.json"))
+    check_recovered(replay, truth)
+    for lc, rc in zip(live["calibrations"], replay["calibrations"]):
+        assert lc["sensor"] == rc["sensor"]
+        for name, v in lc["params"].items():
+            assert rc["params"][name] == pytest.approx(v, abs=2 * lc["sigma"][name]), (lc["sensor"], name)
+
+
+def test_recording_is_a_tlog_the_batch_tool_reads(recorded, tmp_path):
+    d, truth = recorded
+    out = tmp_path / "batch.json"
+    # The fake board runs 6x faster than real time and a tlog's clock is the receiving host's,
+    # so its holds are 6x shorter on that clock.
+    p = subprocess.run([BATCH, str(d / "live.tlog"), "--min-hold-s", "0.4", "--window-s", "0.2", "--json", str(out)],
+                       capture_output=True, text=True)
+    assert p.returncode == 0, p.stdout + p.stderr
+    batch = json.load(open(out))
+    cals = {c["sensor"]: c for c in batch["calibrations"]}
+    mag = cals["mag"]
+    # The batch reader does not undo the firmware's int16 truncation (half an LSB, 0.5 mG).
+    for k, want in native_truth(truth, "mag").items():
+        assert mag["params"][k] == pytest.approx(want, abs=2e-3), k
+    assert cals["accel"]["poses_covered"] and len(cals["accel"]["poses_covered"]) == 10
+
+
+def test_replay_of_a_csv_matches_the_batch_tool(tmp_path):
+    csv = os.path.join(os.path.dirname(__file__), "..", "..", "data", "sample_session.csv")
+    p = run_tui(csv, "--auto", "--speed", "0", "--out", str(tmp_path / "tui.json"))
+    assert p.returncode == 0, p.stderr
+    q = subprocess.run([BATCH, csv, "--json", str(tmp_path / "batch.json")], capture_output=True, text=True)
+    assert q.returncode == 0, q.stdout + q.stderr
+    tui, batch = json.load(open(tmp_path / "tui.json")), json.load(open(tmp_path / "batch.json"))
+    truth = json.load(open(csv.replace(".csv", ".truth.json")))
+    assert truth
+    for tc, bc in zip(tui["calibrations"], batch["calibrations"]):
+        assert tc["sensor"] == bc["sensor"]
+        for name, v in bc["params"].items():
+            # Holds are cut a little differently live (incremental) than in one pass.
+            assert tc["params"][name] == pytest.approx(v, abs=3 * bc["sigma"][name] + 1e-9), (tc["sensor"], name)
