@@ -33,7 +33,9 @@ add_library(imucal_objects OBJECT
   src/session/session_link.cpp
   src/session/session_params.cpp
   src/session/session_collect.cpp
+  src/session/snapshot_json.cpp
   src/c_api.cpp
+  src/c_api_session.cpp
   src/svg_plot.cpp
   src/report_html.cpp
   src/detail/algebraic_fit.cpp

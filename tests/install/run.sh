@@ -32,3 +32,23 @@ set -e
 echo "plugin: loaded, used, and a wrong ABI refused"
 PKG_CONFIG_PATH="$tmp/prefix/lib/pkgconfig" pkg-config --exists imucal
 PKG_CONFIG_PATH="$tmp/prefix/lib/pkgconfig" pkg-config --modversion imucal
+# The ground-station examples (C++ and C) against the installed package: a simulated PX4
+# recording fed to a session; the fitted accelerometer offsets must match the simulator's truth.
+cmake -S "$root/examples/ground_station" -B "$tmp/g" -G Ninja -DCMAKE_PREFIX_PATH="$tmp/prefix" -DCMAKE_BUILD_TYPE=Release > /dev/null
+cmake --build "$tmp/g" > /dev/null
+"$build/tools/imucal-sim/imucal-sim" --tlog -o "$tmp/sim.tlog" --truth "$tmp/truth.json" 2> /dev/null
+LD_LIBRARY_PATH="$tmp/prefix/lib" "$tmp/g/ground_station" "$tmp/sim.tlog" > "$tmp/gs.txt" || { cat "$tmp/gs.txt"; exit 1; }
+grep -q "^\[accelerometer\] poses" "$tmp/gs.txt" && grep -q "^\[magnetometer\]" "$tmp/gs.txt" && grep -q "CAL_ACC0_XOFF" "$tmp/gs.txt" \
+  || { echo "ground_station output wrong:"; cat "$tmp/gs.txt"; exit 1; }
+LD_LIBRARY_PATH="$tmp/prefix/lib" "$tmp/g/ground_station_c" "$tmp/sim.tlog" > "$tmp/gsc.txt" || { cat "$tmp/gsc.txt"; exit 1; }
+python3 - "$tmp/gsc.txt" "$tmp/truth.json" <<'PY'
+import json, sys
+text = open(sys.argv[1]).read()
+doc = json.loads(text[text.index("\n{") + 1:text.index("\n}\n") + 2])
+truth = json.load(open(sys.argv[2]))
+acc = [c for c in doc["calibrations"] if c["sensor"] == "accel"][0]
+for got, want in zip(acc["b"], truth["accel"]["b"]):
+    assert abs(got - want) < 0.05, (acc["b"], truth["accel"]["b"])  # diag_k on a misaligned truth: cm/s^2
+assert "CAL_ACC0_XOFF" in text and "phase 2 poses" in text and "phase 4" in text
+print("ground station examples: C++ and C hosts fed a tlog to a session; offsets", [round(v, 3) for v in acc["b"]])
+PY

@@ -4,9 +4,11 @@
 
 #include <cstdio>
 #include <cstring>
+#include <optional>
 #include <random>
 
 #include "simulate.hpp"
+#include "tlog_out.hpp"
 
 using namespace imucal;
 
@@ -81,6 +83,12 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "random seed");
   app.add_option("--truth", truth_out, "write the true calibration as JSON here");
   double ulog_mb = 0;
+  bool tlog = false;
+  std::optional<double> lat, lon;
+  double alt_m = 0;
+  app.add_flag("--tlog", tlog, "instead of CSV, write a PX4-style MAVLink tlog (SCALED_IMU, parameters, GPS) as imucal-tui records");
+  app.add_option("--lat", lat, "--tlog: also stream GPS_RAW_INT at this latitude, degrees (the WMM then sets the field)");
+  app.add_option("--lon", lon, "--tlog: GPS longitude, degrees");
   app.add_option("--ulog-mb", ulog_mb, "instead of CSV, write a PX4 ULog of about this many MB (sensor_accel/gyro/mag at 1 kHz)");
   CLI11_PARSE(app, argc, argv);
   if (ulog_mb > 0) return write_ulog(out, ulog_mb, seed);
@@ -97,18 +105,6 @@ int main(int argc, char** argv) {
   }
   const sim::Truth truth = sim::example_truth();
   const std::vector<Sample> s = sim::simulate_recording(truth, dirs, o);
-  const std::size_t n = s.size() / 3;
-  std::string text = "t,ax,ay,az,gx,gy,gz,mx,my,mz\n";
-  text.reserve(n * 100);
-  for (std::size_t i = 0; i < n; ++i) {
-    const Vec3 &a = s[i].value, &g = s[n + i].value, &m = s[2 * n + i].value;
-    fmt::format_to(std::back_inserter(text), "{:.6f},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g}\n",
-                   static_cast<double>(s[i].t_us) * 1e-6, a.x(), a.y(), a.z(), g.x(), g.y(), g.z(), m.x(), m.y(), m.z());
-  }
-  if (auto w = write_file_atomic(out, text); !w) {
-    std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());
-    return 1;
-  }
   if (!truth_out.empty()) {
     auto aff = [](const Affine& a) {
       return fmt::format("{{\"M\": [[{},{},{}],[{},{},{}],[{},{},{}]], \"b\": [{},{},{}]}}", a.M(0, 0), a.M(0, 1),
@@ -121,6 +117,26 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());
       return 1;
     }
+  }
+  const std::size_t n = s.size() / 3;
+  if (tlog) {
+    if (auto w = write_file_atomic(out, sim::tlog_of(s, lat && lon ? std::optional<std::array<double, 3>>(std::array<double, 3>{*lat, *lon, alt_m}) : std::nullopt)); !w) {
+      std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());
+      return 1;
+    }
+    std::fprintf(stderr, "imucal-sim: wrote %zu SCALED_IMU frames to %s\n", n, out.c_str());
+    return 0;
+  }
+  std::string text = "t,ax,ay,az,gx,gy,gz,mx,my,mz\n";
+  text.reserve(n * 100);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 &a = s[i].value, &g = s[n + i].value, &m = s[2 * n + i].value;
+    fmt::format_to(std::back_inserter(text), "{:.6f},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g}\n",
+                   static_cast<double>(s[i].t_us) * 1e-6, a.x(), a.y(), a.z(), g.x(), g.y(), g.z(), m.x(), m.y(), m.z());
+  }
+  if (auto w = write_file_atomic(out, text); !w) {
+    std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());
+    return 1;
   }
   std::fprintf(stderr, "imucal-sim: wrote %zu rows to %s\n", n, out.c_str());
   return 0;

@@ -131,6 +131,10 @@ struct VehicleParam {
   int type = 9;  ///< MAV_PARAM_TYPE
 };
 
+/// The snapshot as JSON (keys as the struct's fields; phase and write state as names), for
+/// hosts in other languages.
+IMUCAL_EXPORT std::string snapshot_to_json(const SessionSnapshot& snapshot, int indent = -1);
+
 class IMUCAL_EXPORT Session {
  public:
   Session(const Registry& registry, SessionOptions options);
