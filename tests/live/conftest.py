@@ -10,9 +10,10 @@ import pytest
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "python"))
 
-TUI = os.environ.get("IMUCAL_TUI", "")
-BATCH = os.environ.get("IMUCAL_BATCH", "")
-CODEC = os.environ.get("IMUCAL_CODEC_TOOL", "")
+BUILD = os.path.join(HERE, "..", "..", "build")  # ctest sets the variables; by hand, the default build
+TUI = os.environ.get("IMUCAL_TUI", os.path.join(BUILD, "tools", "imucal-tui", "imucal-tui"))
+BATCH = os.environ.get("IMUCAL_BATCH", os.path.join(BUILD, "tools", "imucal-batch", "imucal-batch"))
+CODEC = os.environ.get("IMUCAL_CODEC_TOOL", os.path.join(BUILD, "tests", "codec_tool"))
 SPEED = 6.0
 
 

@@ -161,7 +161,7 @@ def test_recording_is_a_tlog_the_batch_tool_reads(recorded, tmp_path):
     out = tmp_path / "batch.json"
     # The fake board runs 6x faster than real time and a tlog's clock is the receiving host's,
     # so its holds are 6x shorter on that clock.
-    p = subprocess.run([BATCH, str(d / "live.tlog"), "--min-hold-s", "0.4", "--window-s", "0.2", "--json", str(out)],
+    p = subprocess.run([BATCH, str(d / "live.tlog"), "--min-hold", "0.4", "--window", "0.2", "--json", str(out)],
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stdout + p.stderr
     batch = json.load(open(out))
@@ -170,7 +170,8 @@ def test_recording_is_a_tlog_the_batch_tool_reads(recorded, tmp_path):
     # The batch reader does not undo the firmware's int16 truncation (half an LSB, 0.5 mG).
     for k, want in native_truth(truth, "mag").items():
         assert mag["params"][k] == pytest.approx(want, abs=2e-3), k
-    assert cals["accel"]["poses_covered"] and len(cals["accel"]["poses_covered"]) == 10
+    # Holds are 6x shorter on the tlog's clock; most still make it past --min-hold.
+    assert len(cals["accel"]["poses_covered"]) >= 8
 
 
 def test_replay_of_a_csv_matches_the_batch_tool(tmp_path):
@@ -182,8 +183,10 @@ def test_replay_of_a_csv_matches_the_batch_tool(tmp_path):
     tui, batch = json.load(open(tmp_path / "tui.json")), json.load(open(tmp_path / "batch.json"))
     truth = json.load(open(csv.replace(".csv", ".truth.json")))
     assert truth
+    assert [c["sensor"] for c in tui["calibrations"]] == [c["sensor"] for c in batch["calibrations"]] == ["accel", "mag"]
     for tc, bc in zip(tui["calibrations"], batch["calibrations"]):
-        assert tc["sensor"] == bc["sensor"]
+        # The magnetometer sees the same samples; accelerometer holds are cut a little
+        # differently live (incrementally) than in one pass.
+        k = 0.1 if tc["sensor"] == "mag" else 3
         for name, v in bc["params"].items():
-            # Holds are cut a little differently live (incremental) than in one pass.
-            assert tc["params"][name] == pytest.approx(v, abs=3 * bc["sigma"][name] + 1e-9), (tc["sensor"], name)
+            assert tc["params"][name] == pytest.approx(v, abs=k * bc["sigma"][name] + 1e-12), (tc["sensor"], name)

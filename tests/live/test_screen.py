@@ -51,8 +51,9 @@ def session(board, tmp_path):
 
 def test_screen_follows_the_session(session):
     b, tmp = session
-    s = wait_for(lambda t: "LINK UP" in t and "px4" in t, 20, "the link up with PX4 in the status line")
-    assert "MAVLink2" in s and "SCALED_IMU" in s  # message rates are shown
+    s = wait_for(lambda t: "LINK UP" in t and "px4" in t and "SCALED_IMU" in t, 20,
+                 "the link up, PX4 and the SCALED_IMU rate in the status line")
+    assert "MAVLink2" in s and "WMM F" in s
     # Every line fits 80 columns and the key help is on the last line.
     lines = s.splitlines()
     assert all(len(l) <= 80 for l in lines)
@@ -69,7 +70,7 @@ def test_screen_follows_the_session(session):
     # Resize: redrawn at the new size.
     tmux("resize-window", "-t", "tui", "-x", "120", "-y", "30")
     big = wait_for(lambda t: len(t.splitlines()) >= 29, 10, "the bigger window")
-    assert "imucal" in big.splitlines()[0]
+    assert "LINK UP" in big.splitlines()[0] and "port" in big.splitlines()[1]
     # Quit asks first, since nothing was saved.
     tmux("send-keys", "-t", "tui", "q")
     wait_for(lambda t: "quit without saving? [y/N]" in t, 10, "the quit prompt")

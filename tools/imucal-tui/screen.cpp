@@ -32,8 +32,8 @@ void line(int y, const std::string& text, attr_t attr = A_NORMAL) {
 std::string rates(const SessionSnapshot& s) {
   std::string r;
   for (const auto& [name, hz] : s.rates_hz)
-    if (name == "SCALED_IMU" || name == "RAW_IMU" || name == "GPS_RAW_INT" || name == "HEARTBEAT")
-      r += fmt::format(" {} {:.0f}Hz", name, hz);
+    if (name == "SCALED_IMU" || name == "RAW_IMU" || name == "GPS_RAW_INT")
+      r += fmt::format(" {} {:.0f}Hz", name == "GPS_RAW_INT" ? "GPS" : name, hz);
   return r;
 }
 
@@ -97,9 +97,10 @@ void Screen::draw(const SessionSnapshot& s, const std::string& where, const std:
   std::string fw = s.firmware.empty() ? "firmware ?" : s.firmware + (s.firmware_version.empty() ? "" : " " + s.firmware_version);
   std::string gps = s.gps ? fmt::format("GPS fix {}", s.gps->fix_type) : "no GPS";
   std::string wmm = s.field ? fmt::format("WMM F {:.0f} nT I {:.1f} deg", s.field->F_nT, s.field->I_deg) : "no WMM";
-  line(y++, fmt::format("imucal {} | {} | {} MAVLink{} | {} |{} | {} | {}", where, s.link_up ? "LINK UP" : "LINK DOWN", fw,
-                        s.mavlink_version, fmt::format("frames {} bad {} lost {}", s.frames, s.bad_crc, s.lost_frames), rates(s), gps, wmm),
+  // What matters most comes first, so that 80 columns show it.
+  line(y++, fmt::format("{} | {} MAVLink{} |{} | {} | {}", s.link_up ? "LINK UP" : "LINK DOWN", fw, s.mavlink_version, rates(s), gps, wmm),
        A_REVERSE);
+  line(y++, fmt::format("port {} | frames {} bad CRC {} lost {}", where, s.frames, s.bad_crc, s.lost_frames));
   line(y++, "status: " + s.status, s.link_up ? A_NORMAL : bad);
   const auto tab = [&](SessionPhase p, const char* n) { return s.phase == p ? fmt::format("[{}]", n) : fmt::format(" {} ", n); };
   line(y++, fmt::format("phase: {} {} {} {} {}   params {}/{}   elapsed {:.0f} s", tab(SessionPhase::kConnecting, "connect"),
@@ -152,7 +153,7 @@ void Screen::draw(const SessionSnapshot& s, const std::string& where, const std:
   for (std::size_t i = s.events.size() > 2 ? s.events.size() - 2 : 0; i < s.events.size() && y < LINES - 1; ++i)
     line(y++, " - " + s.events[i]);
   line(LINES - 1,
-       prompt.empty() ? std::string(" Tab phase  a accept  d discard point  s save  w write to vehicle  r restore  q quit") : " " + prompt,
+       prompt.empty() ? std::string(" Tab phase  a accept  d drop point  s save  w write vehicle  r restore  q quit") : " " + prompt,
        A_REVERSE);
   refresh();
 }

@@ -111,7 +111,9 @@ std::vector<std::uint8_t> Session::poll(std::int64_t now_us) {
       s.event("accelerometer: all 10 poses held");
       s.advance_phase();
     }
-    if (s.phase == SessionPhase::kMag && s.mag_complete()) {
+    // A replay keeps every sample to the end of the log (as imucal-batch would); live, the
+    // tumble can stop once the coverage is there.
+    if (s.phase == SessionPhase::kMag && s.opt.talk && s.mag_complete()) {
       s.event("magnetometer: coverage goal met");
       s.advance_phase();
     }
