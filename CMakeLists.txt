@@ -39,6 +39,10 @@ target_compile_options(imucal_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshad
 
 add_subdirectory(lib)
 add_subdirectory(plugins)
+option(IMUCAL_BUILD_PYTHON "build the Python module (needs pybind11-dev)" ${PROJECT_IS_TOP_LEVEL})
+if(IMUCAL_BUILD_PYTHON)
+  add_subdirectory(lib/python)
+endif()
 
 if(IMUCAL_BUILD_TOOLS)
   add_subdirectory(tools)

@@ -9,7 +9,7 @@ PACKAGES=(
   libusb-1.0-0-dev libncurses-dev
   libcli11-dev nlohmann-json3-dev libfmt-dev libmatio-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  python3 python3-venv
+  python3 python3-venv python3-dev pybind11-dev
   clang libclang-rt-14-dev
   chromium fonts-dejavu-core tmux
 )

@@ -49,6 +49,19 @@ truth = json.load(open(sys.argv[2]))
 acc = [c for c in doc["calibrations"] if c["sensor"] == "accel"][0]
 for got, want in zip(acc["b"], truth["accel"]["b"]):
     assert abs(got - want) < 0.05, (acc["b"], truth["accel"]["b"])  # diag_k on a misaligned truth: cm/s^2
-assert "CAL_ACC0_XOFF" in text and "phase 2 poses" in text and "phase 4" in text
+assert "CAL_ACC0_XOFF" in text and "phase 2 poses" in text and "phase 3 poses 10/10" in text
 print("ground station examples: C++ and C hosts fed a tlog to a session; offsets", [round(v, 3) for v in acc["b"]])
 PY
+# The Python module from the installed prefix (no build tree on the path).
+py="$root/.venv/bin/python"
+[[ -x $py ]] || { echo "the test venv is missing (scripts/install-test-venv.sh)"; exit 1; }
+site=$(ls -d "$tmp/prefix"/lib/python3*/site-packages)
+(cd "$tmp" && PYTHONPATH="$site" "$py" - "$root/data/sample_session.csv" <<'PY'
+import os, sys, imucal
+assert os.environ["PYTHONPATH"] in imucal.__file__, imucal.__file__
+log = imucal.read_log(sys.argv[1])
+mag = [s for s in log["streams"] if s["sensor"] == "mag"][0]["values"]
+r = imucal.calibrate_mag(mag)
+print("python module from the prefix:", imucal.__file__, "b =", [round(x, 4) for x in r["calibrations"][0]["b"]])
+PY
+)

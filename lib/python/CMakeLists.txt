@@ -1,0 +1,19 @@
+# The Python module (pybind11, Debian's pybind11-dev). Built when pybind11 is found; installed
+# into <prefix>/lib/pythonX.Y/site-packages/imucal so that `import imucal` works with that
+# folder on PYTHONPATH.
+find_package(Python3 COMPONENTS Interpreter Development.Module)
+find_package(pybind11 CONFIG QUIET)
+if(NOT pybind11_FOUND OR NOT Python3_FOUND)
+  message(STATUS "imucal: pybind11 or Python development files not found; the Python module is not built")
+  return()
+endif()
+pybind11_add_module(_imucal imucal_module.cpp)
+target_link_libraries(_imucal PRIVATE imucal::imucal)
+set(IMUCAL_PY_DIR ${CMAKE_BINARY_DIR}/python/imucal)
+set_target_properties(_imucal PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${IMUCAL_PY_DIR}
+                      INSTALL_RPATH "$ORIGIN/../../..")
+configure_file(imucal/__init__.py ${IMUCAL_PY_DIR}/__init__.py COPYONLY)
+set(IMUCAL_PYTHON_SITE "${CMAKE_INSTALL_LIBDIR}/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/site-packages"
+    CACHE STRING "where the Python module is installed, relative to the prefix")
+install(TARGETS _imucal LIBRARY DESTINATION ${IMUCAL_PYTHON_SITE}/imucal)
+install(FILES imucal/__init__.py DESTINATION ${IMUCAL_PYTHON_SITE}/imucal)

@@ -1,0 +1,280 @@
+// The Python module `imucal` (pybind11): NumPy arrays in, plain dicts out.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <imucal/imucal.hpp>
+#include <imucal/session.hpp>
+
+namespace py = pybind11;
+using namespace imucal;
+
+namespace {
+
+PyObject* g_error = nullptr;
+
+[[noreturn]] void raise(const Error& e) {
+  PyErr_SetString(g_error, e.message.c_str());
+  throw py::error_already_set();
+}
+
+const Registry& registry() {
+  static const Registry r = Registry::with_builtins();
+  return r;
+}
+
+py::object from_json(const std::string& s) { return py::module_::import("json").attr("loads")(s); }
+
+std::vector<Vec3> vectors(const py::array_t<double, py::array::c_style | py::array::forcecast>& a, const char* what) {
+  if (a.ndim() != 2 || a.shape(1) != 3)
+    raise(make_error(ErrorCode::kInvalidArgument, std::string(what) + ": expected an (N, 3) array, got shape " +
+                                                      py::str(py::tuple(py::cast(std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim())))).cast<std::string>()));
+  auto r = a.unchecked<2>();
+  std::vector<Vec3> v(static_cast<std::size_t>(a.shape(0)));
+  for (py::ssize_t i = 0; i < a.shape(0); ++i) v[static_cast<std::size_t>(i)] = Vec3(r(i, 0), r(i, 1), r(i, 2));
+  return v;
+}
+
+py::object document(Expected<SensorResult> r, const char* input) {
+  if (!r) raise(r.error());
+  InputResult doc;
+  doc.imucal_version = std::string(version());
+  doc.input = input;
+  doc.format = "python";
+  doc.calibrations.push_back(std::move(*r));
+  return from_json(to_json(doc));
+}
+
+py::object calibrate_mag_py(const py::array_t<double, py::array::c_style | py::array::forcecast>& samples,
+                            std::optional<double> field_gauss, const std::string& model, const std::string& solver) {
+  MagTaskOptions o;
+  o.model = model;
+  o.solver = solver;
+  o.field_gauss = field_gauss;
+  if (field_gauss) o.target_source = "user";
+  std::string why;
+  if (!o.is_valid(&why)) raise(make_error(ErrorCode::kInvalidArgument, why));
+  const auto v = vectors(samples, "samples");
+  py::gil_scoped_release nogil;
+  auto r = calibrate_mag_vectors(registry(), v, o);
+  py::gil_scoped_acquire gil;
+  return document(std::move(r), "(python: magnetometer samples)");
+}
+
+py::object calibrate_accel_points_py(const py::array_t<double, py::array::c_style | py::array::forcecast>& points, double gravity,
+                                     const std::string& model, const std::string& solver) {
+  AccelTaskOptions o;
+  o.model = model;
+  o.solver = solver;
+  o.gravity_mps2 = gravity;
+  std::vector<FeaturePoint> fp;
+  for (const Vec3& v : vectors(points, "points")) {
+    FeaturePoint p;
+    p.mean = v;
+    fp.push_back(p);
+  }
+  return document(calibrate_accel_points(registry(), fp, o), "(python: feature points)");
+}
+
+std::vector<Sample> samples_of(const py::array_t<std::int64_t>& t_us, const py::array_t<double, py::array::c_style | py::array::forcecast>& v,
+                               SensorKind kind, const char* what) {
+  const auto vec = vectors(v, what);
+  if (t_us.ndim() != 1 || static_cast<std::size_t>(t_us.shape(0)) != vec.size())
+    raise(make_error(ErrorCode::kInvalidArgument, std::string(what) + ": t_us must be 1-D with one time per row"));
+  auto t = t_us.unchecked<1>();
+  std::vector<Sample> s(vec.size());
+  for (std::size_t i = 0; i < vec.size(); ++i) s[i] = Sample{t(static_cast<py::ssize_t>(i)), SensorId{kind, 0}, vec[i]};
+  return s;
+}
+
+py::object calibrate_accel_py(const py::array_t<std::int64_t>& t_us, const py::array_t<double, py::array::c_style | py::array::forcecast>& accel,
+                              std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>> gyro, double gravity,
+                              const std::string& model) {
+  AccelTaskOptions o;
+  o.model = model;
+  o.gravity_mps2 = gravity;
+  const auto a = samples_of(t_us, accel, SensorKind::kAccel, "accel");
+  std::vector<Sample> g;
+  if (gyro) g = samples_of(t_us, *gyro, SensorKind::kGyro, "gyro");
+  return document(calibrate_accel(registry(), a, g, o), "(python: accelerometer recording)");
+}
+
+py::dict read_log_py(const std::string& path, const std::string& format) {
+  SampleBuffer buf;
+  auto f = read_file(registry(), path, buf, ReaderOptions{}, format);
+  if (!f) raise(f.error());
+  if (!buf.fatal().empty() && buf.samples().empty()) raise(make_error(ErrorCode::kFormat, path + ": " + buf.fatal()));
+  // One array pair per stream.
+  std::map<std::pair<int, int>, std::vector<const Sample*>> by;
+  for (const Sample& s : buf.samples()) by[{static_cast<int>(s.id.kind), s.id.instance}].push_back(&s);
+  py::list streams;
+  for (const auto& [key, v] : by) {
+    const auto n = static_cast<py::ssize_t>(v.size());
+    py::array_t<std::int64_t> t(std::vector<py::ssize_t>{n});
+    py::array_t<double> x(std::vector<py::ssize_t>{n, 3});
+    std::int64_t* tp = t.mutable_data();
+    double* xp = x.mutable_data();
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      tp[i] = v[i]->t_us;
+      for (std::size_t k = 0; k < 3; ++k) xp[3 * i + k] = v[i]->value(static_cast<Eigen::Index>(k));
+    }
+    py::dict d;
+    const SensorId id{static_cast<SensorKind>(key.first), key.second};
+    d["sensor"] = std::string(to_string(id.kind));
+    d["instance"] = id.instance;
+    d["source"] = "";
+    d["calibrated"] = false;
+    for (const StreamInfo& si : buf.streams())
+      if (si.id == id)
+        d["source"] = si.source, d["source_instance"] = si.source_instance, d["calibrated"] = si.calibrated, d["device_id"] = si.device_id;
+    d["t_us"] = t;
+    d["values"] = x;
+    streams.append(d);
+  }
+  py::dict out;
+  out["format"] = *f;
+  out["streams"] = streams;
+  out["params"] = py::cast(buf.params());
+  out["info"] = py::cast(buf.info());
+  py::list fixes;
+  for (const GeoFix& g : buf.fixes()) {
+    py::dict d;
+    d["t_us"] = g.t_us, d["lat_deg"] = g.lat_deg, d["lon_deg"] = g.lon_deg, d["alt_m"] = g.alt_m, d["fix_type"] = g.fix_type;
+    fixes.append(d);
+  }
+  out["fixes"] = fixes;
+  out["warnings"] = py::cast(buf.warnings());
+  return out;
+}
+
+py::object expected_field_py(double lat, double lon, double alt_m, std::optional<std::string> date) {
+  GeoPosition p;
+  p.lat_deg = lat, p.lon_deg = lon, p.alt_m = alt_m, p.source = "user";
+  if (date) {
+    auto y = parse_year(*date);
+    if (!y) raise(y.error());
+    p.year = *y;
+  }
+  auto f = expected_field(p);
+  if (!f) raise(f.error());
+  return from_json(field_to_json(*f, p));
+}
+
+// The session, holding its registry and the last result.
+class PySession {
+ public:
+  PySession(bool talk, int target_sysid, double hold_s, std::optional<double> lat, std::optional<double> lon, double alt_m,
+            const std::string& accel_model, const std::string& mag_model) {
+    SessionOptions o;
+    o.talk = talk;
+    o.target_sysid = target_sysid;
+    o.hold_s = hold_s;
+    o.accel.model = accel_model;
+    o.mag.model = mag_model;
+    if (lat.has_value() != lon.has_value()) raise(make_error(ErrorCode::kInvalidArgument, "lat and lon go together"));
+    if (lat) {
+      GeoPosition p;
+      p.lat_deg = *lat, p.lon_deg = *lon, p.alt_m = alt_m, p.source = "user";
+      o.position = p;
+    }
+    for (const std::string& m : {accel_model, mag_model})
+      if (auto x = registry().model(m); !x) raise(x.error());
+    s_ = std::make_unique<Session>(registry(), o);
+  }
+  void feed(const py::bytes& b, std::int64_t now_us) {
+    const std::string_view v = b;
+    s_->feed(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(v.data()), v.size()), now_us);
+  }
+  py::bytes poll(std::int64_t now_us) {
+    const auto out = s_->poll(now_us);
+    return py::bytes(reinterpret_cast<const char*>(out.data()), out.size());
+  }
+  py::object snapshot() const { return from_json(snapshot_to_json(s_->snapshot())); }
+  void set_phase(const std::string& p) {
+    if (p == "accelerometer") s_->set_phase(SessionPhase::kAccel);
+    else if (p == "magnetometer") s_->set_phase(SessionPhase::kMag);
+    else if (p == "finished") s_->set_phase(SessionPhase::kFinished);
+    else raise(make_error(ErrorCode::kInvalidArgument, "phase must be accelerometer, magnetometer or finished, not '" + p + "'"));
+  }
+  py::object finish() {
+    result_ = s_->finish();
+    return from_json(to_json(*result_));
+  }
+  std::string export_(const std::string& exporter) const {
+    auto ex = registry().exporter(exporter);
+    if (!ex) raise(ex.error());
+    auto t = (*ex)->render(need(), ExportOptions{true});
+    if (!t) raise(t.error());
+    return *t;
+  }
+  ParamSet parameters() const {
+    auto p = s_->parameters_for(need());
+    if (!p) raise(p.error());
+    return *p;
+  }
+  std::string backup() const {
+    std::vector<std::string> names;
+    for (const auto& [k, v] : parameters()) names.push_back(k);
+    auto b = s_->backup_text(names);
+    if (!b) raise(b.error());
+    return *b;
+  }
+  void write(std::optional<ParamSet> params) {
+    auto w = s_->write_parameters(params ? *params : parameters());
+    if (!w) raise(w.error());
+  }
+  py::bytes recording() const {
+    const auto& r = s_->recording();
+    return py::bytes(reinterpret_cast<const char*>(r.data()), r.size());
+  }
+  Session& session() { return *s_; }
+
+ private:
+  const InputResult& need() const {
+    if (!result_) raise(make_error(ErrorCode::kInvalidArgument, "no result yet: call finish() first"));
+    return *result_;
+  }
+  std::unique_ptr<Session> s_;
+  std::optional<InputResult> result_;
+};
+
+}  // namespace
+
+PYBIND11_MODULE(_imucal, m) {
+  m.doc() = "imucal: accelerometer and magnetometer calibration (libimucal)";
+  static py::exception<std::runtime_error> err(m, "Error", PyExc_ValueError);
+  g_error = err.ptr();
+  m.def("version", [] { return std::string(version()); });
+  m.def("calibrate_mag", &calibrate_mag_py, py::arg("samples"), py::arg("field_gauss") = py::none(), py::arg("model") = "ellipsoid",
+        py::arg("solver") = "ceres_lm",
+        "Magnetometer from raw vectors ((N, 3), gauss). field_gauss None: normalised to the mean norm (the course). "
+        "Returns the result document (dict) with one calibration: M, b (calibrated = M (raw + b)), params, sigma, residual, ...");
+  m.def("calibrate_accel_points", &calibrate_accel_points_py, py::arg("points"), py::arg("gravity") = kStandardGravity_mps2,
+        py::arg("model") = "diag_k", py::arg("solver") = "ceres_lm",
+        "Accelerometer from still feature points ((N, 3), m/s^2, one mean per pose).");
+  m.def("calibrate_accel", &calibrate_accel_py, py::arg("t_us"), py::arg("accel"), py::arg("gyro") = py::none(),
+        py::arg("gravity") = kStandardGravity_mps2, py::arg("model") = "diag_k",
+        "Accelerometer from a recording: still holds are detected (helped by the gyro, rad/s, same times), then fitted.");
+  m.def("read_log", &read_log_py, py::arg("path"), py::arg("format") = "",
+        "Reads any log imucal-batch reads: {format, streams: [{sensor, instance, source, calibrated, t_us, values}], params, info, fixes, warnings}.");
+  m.def("expected_field", &expected_field_py, py::arg("lat_deg"), py::arg("lon_deg"), py::arg("alt_m") = 0.0, py::arg("date") = py::none(),
+        "WMM2025 field and normal gravity: F_nT, H_nT, X_nT, Y_nT, Z_nT, I_deg, D_deg, g_mps2, ...");
+  py::class_<PySession>(m, "Session", "A live calibration session (see imucal/session.hpp): feed it the vehicle's bytes, poll it, send what poll returns.")
+      .def(py::init<bool, int, double, std::optional<double>, std::optional<double>, double, const std::string&, const std::string&>(),
+           py::arg("talk") = true, py::arg("target_sysid") = -1, py::arg("hold_s") = 2.0, py::arg("lat") = py::none(),
+           py::arg("lon") = py::none(), py::arg("alt_m") = 0.0, py::arg("accel_model") = "diag_k", py::arg("mag_model") = "ellipsoid")
+      .def("feed", &PySession::feed, py::arg("data"), py::arg("now_us"), "Bytes received from the vehicle at now_us (microseconds).")
+      .def("poll", &PySession::poll, py::arg("now_us"), "Advances timers and fits; returns the bytes to send.")
+      .def("snapshot", &PySession::snapshot, "Everything a screen draws, as a dict.")
+      .def("set_phase", &PySession::set_phase, py::arg("phase"))
+      .def("accept", [](PySession& s) { s.session().accept_phase(); })
+      .def("discard_last", [](PySession& s) { s.session().discard_last_point(); })
+      .def("link_lost", [](PySession& s, const std::string& why, std::int64_t now) { s.session().link_lost(why, now); })
+      .def("link_restored", [](PySession& s, const std::string& what, std::int64_t now) { s.session().link_restored(what, now); })
+      .def("finish", &PySession::finish, "Fits everything collected; the result document (dict).")
+      .def("export", &PySession::export_, py::arg("exporter"), "The finished result as 'px4', 'ardupilot' or 'json' text.")
+      .def("parameters", &PySession::parameters, "The finished result as the detected firmware's parameters (name -> value).")
+      .def("backup", &PySession::backup, "The vehicle's current values of those parameters, as a .params text.")
+      .def("write", &PySession::write, py::arg("params") = py::none(), "Writes (default: parameters()) to the vehicle; progress in snapshot()['write'].")
+      .def("recording", &PySession::recording, "Every frame so far as tlog bytes.");
+}
