@@ -37,6 +37,7 @@ add_library(imucal_warnings INTERFACE)
 target_compile_options(imucal_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
                        -Wno-sign-conversion $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict> $<$<BOOL:${IMUCAL_WERROR}>:-Werror>)
 
+include(GNUInstallDirs)
 add_subdirectory(lib)
 add_subdirectory(plugins)
 option(IMUCAL_BUILD_PYTHON "build the Python module (needs pybind11-dev)" ${PROJECT_IS_TOP_LEVEL})
@@ -46,6 +47,9 @@ endif()
 
 if(IMUCAL_BUILD_TOOLS)
   add_subdirectory(tools)
+  if(PROJECT_IS_TOP_LEVEL OR IMUCAL_INSTALL)
+    install(FILES docs/man/imucal-batch.1 docs/man/imucal-tui.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+  endif()
 endif()
 if(IMUCAL_BUILD_TESTS)
   enable_testing()

@@ -34,7 +34,7 @@ add_dependencies(cli_test imucal-batch)
 # Python tests (independent implementations from PyPI, installed by scripts/test.sh into .venv).
 add_test(NAME python_tests COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/python/run.sh)
 set_tests_properties(python_tests PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600
-  ENVIRONMENT "IMUCAL_BATCH=$<TARGET_FILE:imucal-batch>;IMUCAL_SHARED_DATA=${IMUCAL_SHARED_DATA};IMUCAL_SIM=$<TARGET_FILE:imucal-sim>;PYTHONPATH=${PROJECT_BINARY_DIR}/python")
+  ENVIRONMENT "IMUCAL_BATCH=$<TARGET_FILE:imucal-batch>;IMUCAL_SHARED_DATA=${IMUCAL_SHARED_DATA};IMUCAL_SIM=$<TARGET_FILE:imucal-sim>;IMUCAL_TUI=$<TARGET_FILE:imucal-tui>;PYTHONPATH=${PROJECT_BINARY_DIR}/python")
 
 # Live link against a simulated board (pymavlink on a pty), the screen under tmux, and the codec
 # both ways against pymavlink.

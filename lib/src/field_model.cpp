@@ -8,6 +8,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <dlfcn.h>
+
 #include <filesystem>
 #include <sstream>
 
@@ -56,6 +58,17 @@ Expected<double> parse_year(const std::string& text) {
 
 std::string default_magnetic_dir() {
   if (const char* e = std::getenv("IMUCAL_MAGNETIC_PATH"); e != nullptr && *e) return e;
+  // Installed: relative to this library (<prefix>/lib/libimucal.so -> <prefix>/share/imucal/magnetic),
+  // so a prefix that was moved or unpacked elsewhere still finds its data.
+  Dl_info info{};
+  if (::dladdr(reinterpret_cast<void*>(&default_magnetic_dir), &info) != 0 && info.dli_fname != nullptr) {
+    std::error_code ec;
+    const auto lib = std::filesystem::canonical(info.dli_fname, ec);
+    if (!ec) {
+      const auto share = lib.parent_path().parent_path() / "share" / "imucal" / "magnetic";
+      if (std::filesystem::exists(share / "wmm2025.wmm", ec)) return share.string();
+    }
+  }
 #ifdef IMUCAL_SOURCE_MAGNETIC_DIR
   if (std::filesystem::exists(IMUCAL_SOURCE_MAGNETIC_DIR "/wmm2025.wmm")) return IMUCAL_SOURCE_MAGNETIC_DIR;
 #endif

@@ -7,6 +7,10 @@ src="$(cd "$(dirname "$0")" && pwd)"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 cmake --install "$build" --prefix "$tmp/prefix" > /dev/null
+for f in bin/imucal-batch bin/imucal-tui share/man/man1/imucal-batch.1 share/man/man1/imucal-tui.1 \
+         share/imucal/magnetic/wmm2025.wmm include/imucal/imucal.hpp include/imucal/imucal.h include/imucal/session.hpp; do
+  [[ -e $tmp/prefix/$f ]] || { echo "not installed: $f"; exit 1; }
+done
 cmake -S "$src/consumer" -B "$tmp/b" -G Ninja -DCMAKE_PREFIX_PATH="$tmp/prefix" -DCMAKE_BUILD_TYPE=Release > /dev/null
 cmake --build "$tmp/b" > /dev/null
 LD_LIBRARY_PATH="$tmp/prefix/lib" "$tmp/b/consumer"
@@ -65,3 +69,9 @@ r = imucal.calibrate_mag(mag)
 print("python module from the prefix:", imucal.__file__, "b =", [round(x, 4) for x in r["calibrations"][0]["b"]])
 PY
 )
+# A moved prefix still finds its WMM data (looked up relative to libimucal.so).
+mv "$tmp/prefix" "$tmp/moved"
+v=$(LD_LIBRARY_PATH="$tmp/moved/lib" "$tmp/moved/bin/imucal-batch" --version)
+grep -q "magnetic models: $tmp/moved/share/imucal/magnetic" <<< "$v" || { echo "moved prefix: $v"; exit 1; }
+LD_LIBRARY_PATH="$tmp/moved/lib" "$tmp/moved/bin/imucal-batch" --field 47.4,8.5,400,2026-07-01 > /dev/null
+echo "relocated prefix: WMM data found at $tmp/moved/share/imucal/magnetic"

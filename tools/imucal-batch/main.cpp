@@ -129,7 +129,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (show_version) {
-    std::cout << "imucal-batch " << version() << "\n";
+    std::cout << "imucal-batch " << version() << "\nmagnetic models: " << default_magnetic_dir() << "\n";
     return 0;
   }
   if (!field_query.empty()) {
