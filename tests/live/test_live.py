@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import BATCH, run_tui
+from conftest import BATCH, TUI as TUI_PATH, run_tui
 from geo_truth import normal_gravity
 
 SIGMAS = 4.0  # a correct fit lands inside 4 sigma essentially always (p < 1e-4 per parameter)
@@ -190,3 +190,21 @@ def test_replay_of_a_csv_matches_the_batch_tool(tmp_path):
         k = 0.1 if tc["sensor"] == "mag" else 3
         for name, v in bc["params"].items():
             assert tc["params"][name] == pytest.approx(v, abs=k * bc["sigma"][name] + 1e-12), (tc["sensor"], name)
+
+
+def test_port_without_permission_says_how_to_fix_it(tmp_path):
+    master, slave = os.openpty()
+    path = os.ttyname(slave)
+    try:
+        if os.geteuid() == 0:
+            # root may open anything: try as an unprivileged user (the pty is root's, mode 0620).
+            cmd = ["runuser", "-u", "nobody", "--", TUI_PATH, path, "--auto", "--out", "/tmp/never.json", "--timeout", "3"]
+        else:
+            os.chmod(path, 0)
+            cmd = [TUI_PATH, path, "--auto", "--out", str(tmp_path / "r.json"), "--timeout", "3"]
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert p.returncode == 1, p.stderr
+    assert "permission denied" in p.stderr and "usermod -aG" in p.stderr and "udev" in p.stderr, p.stderr

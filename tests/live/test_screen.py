@@ -80,6 +80,12 @@ def test_screen_follows_the_session(session):
     tmux("send-keys", "-t", "tui", "s")
     wait_for(lambda t: "saved" in t, 20, "the save message")
     assert (tmp / "screen.json").exists() and (tmp / "screen.params").exists() and (tmp / "screen.tlog").exists()
+    # Write to the vehicle: asks, backs up, writes, reads back.
+    tmux("send-keys", "-t", "tui", "w")
+    wait_for(lambda t: "write the calibration to the vehicle?" in t, 10, "the write prompt")
+    tmux("send-keys", "-t", "tui", "y")
+    wait_for(lambda t: "all read back equal" in t, 30, "the write read back")
+    assert (tmp / "screen.backup.params").exists()
     tmux("send-keys", "-t", "tui", "q")
     t0 = time.time()
     while time.time() - t0 < 10 and "sleep" not in tmux("list-panes", "-t", "tui", "-F", "#{pane_current_command}").stdout:
