@@ -75,3 +75,12 @@ v=$(LD_LIBRARY_PATH="$tmp/moved/lib" "$tmp/moved/bin/imucal-batch" --version)
 grep -q "magnetic models: $tmp/moved/share/imucal/magnetic" <<< "$v" || { echo "moved prefix: $v"; exit 1; }
 LD_LIBRARY_PATH="$tmp/moved/lib" "$tmp/moved/bin/imucal-batch" --field 47.4,8.5,400,2026-07-01 > /dev/null
 echo "relocated prefix: WMM data found at $tmp/moved/share/imucal/magnetic"
+# add_subdirectory: the host's targets get none of imucal's warning flags, and imucal's tests,
+# tools, benchmarks and Python module stay out of the host's build.
+cmake -S "$src/subdir" -B "$tmp/s" -G Ninja -DIMUCAL_SOURCE="$root" -DCMAKE_BUILD_TYPE=Release > /dev/null
+cmds=$(ninja -C "$tmp/s" -t commands host | grep -- "consumer/main.cpp")
+if grep -q -- "-Werror\|-Wconversion\|-Wshadow" <<< "$cmds"; then echo "imucal's warnings leak into the host: $cmds"; exit 1; fi
+targets=$(ninja -C "$tmp/s" -t targets all)
+if grep -qE "(^|/)(imucal-batch|unit_test|imucal_bench): |_imucal\.cpython" <<< "$targets"; then echo "add_subdirectory builds more than the library"; exit 1; fi
+grep -q "libimucal.so" <<< "$targets" || { echo "add_subdirectory: no libimucal target"; exit 1; }
+echo "add_subdirectory: library only, no flags imposed on the host"

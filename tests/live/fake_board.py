@@ -262,6 +262,19 @@ class Board:
         return self.mav.highres_imu_encode(int(t_boot * 1e6), *acc, *gyro, *mb, 1013.0, 0.0, 480.0, 25.0, 0x1FF)
 
     # ---- I/O --------------------------------------------------------------------------
+    def open_link(self):
+        if self.a.udp:
+            # Like SITL: the vehicle sends to a ground station listening on 127.0.0.1:PORT.
+            import socket
+            self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self.sock.setblocking(False)
+            self.peer = ("127.0.0.1", self.a.udp)
+            self.master = self.sock.fileno()
+            with open(self.a.link, "w") as f:
+                f.write(f"udp:{self.a.udp}\n")
+            return
+        self.open_pty()
+
     def open_pty(self):
         master, slave = os.openpty()
         os.set_blocking(master, False)
@@ -280,7 +293,10 @@ class Board:
             buf[len(buf) // 2] ^= 0x55
             buf = bytes(buf)
         try:
-            os.write(self.master, buf)
+            if self.a.udp:
+                self.sock.sendto(buf, self.peer)
+            else:
+                os.write(self.master, buf)
         except (BlockingIOError, OSError):
             pass  # nobody reading: USB drops too
 
@@ -352,7 +368,7 @@ class Board:
             self.send(self.param_msg(pid, None if self.px4 else 65535))
 
     def run(self):
-        self.open_pty()
+        self.open_link()
         self.t_sim0 = time.monotonic()
         self.list_queue, self.list_index = [], 0
         last_hb = -1.0
@@ -376,7 +392,7 @@ class Board:
             r, _, _ = select.select([self.master], [], [], 0.002)
             if r:
                 try:
-                    data = os.read(self.master, 4096)
+                    data = self.sock.recv(4096) if self.a.udp else os.read(self.master, 4096)
                 except OSError:
                     data = b""
                 if now >= self.silent_until:
@@ -437,6 +453,7 @@ def main():
     ap.add_argument("--link", required=True)
     ap.add_argument("--firmware", choices=["px4", "ardupilot"], default="px4")
     ap.add_argument("--mavlink1", action="store_true")
+    ap.add_argument("--udp", type=int, default=0, help="talk UDP to 127.0.0.1:PORT instead of a pty (as SITL does)")
     ap.add_argument("--speed", type=float, default=5.0)
     ap.add_argument("--faults", default="")
     ap.add_argument("--seed", type=int, default=1)

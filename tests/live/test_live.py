@@ -51,6 +51,10 @@ def test_auto_recovers_known_errors_and_writes_them(board, tmp_path, firmware, m
     b = board(*args)
     out = tmp_path / "result.json"
     p = run_tui(b.link, "--auto", "--out", str(out), "--timeout", "150", "--write")
+    # Restore the backup afterwards (on PX4/MAVLink 2): the board's old values come back.
+    restored = None
+    if firmware == "px4" and not mavlink1 and p.returncode == 0:
+        restored = run_tui(b.link, "--restore", str(tmp_path / "result.backup.params"), "--timeout", "60")
     state = b.stop()
     assert p.returncode == 0, p.stderr[-3000:]
     result = json.load(open(out))
@@ -67,9 +71,13 @@ def test_auto_recovers_known_errors_and_writes_them(board, tmp_path, firmware, m
         name, value = (parts[2], parts[3]) if firmware == "px4" else (parts[0], parts[1])
         written[name] = float(value)
     assert len(written) == 15 if firmware == "px4" else len(written) >= 15
-    for name, value in written.items():
-        assert state[name] == pytest.approx(value, rel=1e-6, abs=1e-7), name
     assert "all read back equal" in p.stderr
+    if restored is not None:
+        assert restored.returncode == 0 and "all read back equal" in restored.stderr, restored.stderr
+        assert state["CAL_ACC0_XOFF"] == pytest.approx(0.05) and state["CAL_ACC0_ZSCALE"] == pytest.approx(1.002)
+    else:
+        for name, value in written.items():
+            assert state[name] == pytest.approx(value, rel=1e-6, abs=1e-7), name
     # The backup holds what the board had before.
     backup = open(tmp_path / "result.backup.params").read()
     old = "CAL_ACC0_XOFF\t0.05" if firmware == "px4" else "INS_ACCOFFS_X\t0.04"
@@ -208,3 +216,13 @@ def test_port_without_permission_says_how_to_fix_it(tmp_path):
         os.close(slave)
     assert p.returncode == 1, p.stderr
     assert "permission denied" in p.stderr and "usermod -aG" in p.stderr and "udev" in p.stderr, p.stderr
+
+
+def test_udp_link_like_sitl(board, tmp_path):
+    port = 14550 + os.getpid() % 1000
+    b = board("--firmware", "ardupilot", "--udp", str(port))
+    out = tmp_path / "r.json"
+    p = run_tui(f"udp:{port}", "--auto", "--out", str(out), "--timeout", "150")
+    b.stop()
+    assert p.returncode == 0, p.stderr[-3000:]
+    check_recovered(json.load(open(out)), b.truth)
