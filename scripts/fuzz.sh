@@ -12,7 +12,7 @@ if ! command -v clang++ >/dev/null || ! ls /usr/lib/llvm-*/lib/clang/*/lib/linux
 fi
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
   -DIMUCAL_FUZZ=ON -DIMUCAL_BUILD_TESTS=OFF -DIMUCAL_BUILD_BENCHMARKS=OFF -DIMUCAL_BUILD_TOOLS=ON -DIMUCAL_WERROR=OFF > /dev/null
-targets=(ulog dataflash tlog csv psp imutk_text)
+targets=(ulog dataflash tlog csv psp imutk_text session)
 cmake --build build-fuzz --parallel "$(nproc)" --target $(printf 'fuzz_%s ' "${targets[@]}") imucal-sim
 corpus=build-fuzz/corpus
 mkdir -p "$corpus"
@@ -25,6 +25,18 @@ seed psp ../shared/data/logs/psp/*.bin
 seed csv "$corpus/sim.csv" data/sample_session.csv
 awk -F, 'NR>1 && NR<400 {print $1, $2, $3, $4}' data/sample_session.csv > "$corpus/imutk.txt"
 seed imutk_text "$corpus/imutk.txt"
+# The session hears bare frames: a simulated PX4 recording without the tlog timestamps.
+./build-fuzz/tools/imucal-sim/imucal-sim --tlog -o "$corpus/sim.tlog" --tumble 2 >/dev/null 2>&1
+mkdir -p "$corpus/session"
+python3 - "$corpus/sim.tlog" "$corpus/session" <<'PY'
+import sys
+d, out, pos, frames = open(sys.argv[1], "rb").read(), sys.argv[2], 0, []
+while pos + 10 <= len(d):
+    n = 12 + d[pos + 9] if d[pos + 8] == 0xFD else 8 + d[pos + 9]
+    frames.append(d[pos + 8:pos + 8 + n]); pos += 8 + n
+for k in range(4):  # a few seeds: the start (heartbeat, parameters) and later IMU frames
+    open(f"{out}/s{k}", "wb").write(bytes([k]) + b"".join(frames[k * 300:k * 300 + 400]))
+PY
 status=0
 for t in "${targets[@]}"; do
   mkdir -p "$corpus/$t" build-fuzz/findings/$t

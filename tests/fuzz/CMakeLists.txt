@@ -7,3 +7,9 @@ foreach(reader ulog dataflash tlog csv psp imutk_text)
   target_compile_options(fuzz_${reader} PRIVATE -fsanitize=fuzzer)
   target_link_options(fuzz_${reader} PRIVATE -fsanitize=fuzzer)
 endforeach()
+
+# The live session over arbitrary vehicle bytes.
+add_executable(fuzz_session fuzz_session.cpp)
+target_link_libraries(fuzz_session PRIVATE imucal_testing)
+target_compile_options(fuzz_session PRIVATE -fsanitize=fuzzer)
+target_link_options(fuzz_session PRIVATE -fsanitize=fuzzer)

@@ -176,9 +176,6 @@ InputResult Session::finish() {
   r.position = s.position;
   r.field = s.field;
   if (s.field) for (const auto& w : s.field->warnings) r.warnings.push_back("field: " + w);
-  QualityContext qc;
-  qc.field = s.field;
-  qc.registry = &s.registry;
   const SensorId acc_id{SensorKind::kAccel, 0}, mag_id{SensorKind::kMag, 0};
   auto decal_warnings = [&](const Impl::Stream& st, const char* name) {
     if (!st.decal) return;
@@ -200,7 +197,7 @@ InputResult Session::finish() {
     auto res = calibrate_accel_points(s.registry, fps, s.accel_options());
     if (res) {
       res->calibration.sensor = acc_id;
-      res->quality = assess(*res, raw, qc);
+      s.judge(*res, raw, nullptr);
       r.calibrations.push_back(std::move(*res));
     } else {
       r.failures.push_back({acc_id, res.error()});
@@ -219,7 +216,7 @@ InputResult Session::finish() {
       std::vector<Vec3> raw;
       raw.reserve(s.mag.logged.size());
       for (const Sample& x : s.mag.logged) raw.push_back(s.to_raw(s.mag, x.value));
-      res->quality = assess(*res, raw, qc);
+      s.judge(*res, raw, nullptr);
       r.calibrations.push_back(std::move(*res));
     } else {
       r.failures.push_back({mag_id, res.error()});

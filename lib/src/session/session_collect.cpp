@@ -231,6 +231,27 @@ void Session::Impl::detect(bool force) {
   }
 }
 
+void Session::Impl::judge(SensorResult& r, std::span<const Vec3> raw, LiveFit* fit) const {
+  r.quality = assess(r, raw, quality_context());
+  if (fit == nullptr) return;
+  fit->valid = true;
+  fit->before = r.before;
+  fit->after = r.after;
+  fit->names = r.calibration.param_names;
+  fit->values = r.calibration.params;
+  fit->sigma = r.calibration.sigma;
+  fit->tilt_error_deg = r.quality->tilt_error_deg;
+  fit->heading_error_deg = r.quality->heading_error_deg;
+  fit->verdict = r.quality->verdict;
+}
+
+QualityContext Session::Impl::quality_context() const {
+  QualityContext qc;
+  qc.field = field;
+  qc.registry = &registry;
+  return qc;
+}
+
 void Session::Impl::fit_accel() {
   accel_fit = LiveFit{};
   accel_result.reset();
@@ -249,18 +270,7 @@ void Session::Impl::fit_accel() {
     accel_fit.error = r.error().message;
     return;
   }
-  QualityContext qc;
-  qc.field = field;
-  qc.registry = &registry;
-  r->quality = assess(*r, raw, qc);
-  accel_fit.valid = true;
-  accel_fit.before = r->before;
-  accel_fit.after = r->after;
-  accel_fit.names = r->calibration.param_names;
-  accel_fit.values = r->calibration.params;
-  accel_fit.sigma = r->calibration.sigma;
-  accel_fit.tilt_error_deg = r->quality->tilt_error_deg;
-  accel_fit.verdict = r->quality->verdict;
+  judge(*r, raw, &accel_fit);
   accel_result = std::move(*r);
   for (Point& p : points) p.pose = label_pose(accel_result->calibration.apply(p.raw));
 }
@@ -290,18 +300,7 @@ void Session::Impl::fit_mag() {
   std::vector<Vec3> raw;
   raw.reserve(sub.size());
   for (const Sample& s : sub) raw.push_back(to_raw(mag, s.value));
-  QualityContext qc;
-  qc.field = field;
-  qc.registry = &registry;
-  r->quality = assess(*r, raw, qc);
-  mag_fit.valid = true;
-  mag_fit.before = r->before;
-  mag_fit.after = r->after;
-  mag_fit.names = r->calibration.param_names;
-  mag_fit.values = r->calibration.params;
-  mag_fit.sigma = r->calibration.sigma;
-  mag_fit.heading_error_deg = r->quality->heading_error_deg;
-  mag_fit.verdict = r->quality->verdict;
+  judge(*r, raw, &mag_fit);
   mag_advice = r->quality->advice.empty() ? std::string() : r->quality->advice.front();
   mag_result = std::move(*r);
   update_coverage();

@@ -126,6 +126,9 @@ struct Session::Impl {
   LiveFit mag_fit;
   SphereCoverage coverage;
   void fit_mag();
+  // Quality (checks, coverage, σ in degrees) of a fit, copied into the live view if given.
+  void judge(SensorResult& r, std::span<const Vec3> raw, LiveFit* fit) const;
+  QualityContext quality_context() const;
   void update_coverage();
   std::string mag_advice;
 
