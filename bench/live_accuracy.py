@@ -11,8 +11,8 @@ import tempfile
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "tests", "live"))
 sys.path.insert(0, os.path.join(HERE, "..", "tests", "python"))
+sys.path.insert(0, os.path.join(HERE, "..", "tests", "live"))  # first: its conftest
 from conftest import Board, run_tui  # noqa: E402
 from test_live import native_truth  # noqa: E402
 

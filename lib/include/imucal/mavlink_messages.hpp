@@ -44,18 +44,23 @@ struct ParamValue {
 };
 IMUCAL_EXPORT ParamValue decode_param_value(const std::vector<std::uint8_t>& payload);
 
+/// HEARTBEAT (0): MAV_TYPE, MAV_AUTOPILOT, MAV_MODE_FLAG, custom mode, MAV_STATE; mavlink_version 3.
 IMUCAL_EXPORT std::vector<std::uint8_t> heartbeat_payload(std::uint8_t type, std::uint8_t autopilot,
                                                           std::uint8_t base_mode, std::uint32_t custom_mode,
                                                           std::uint8_t system_status);
+/// COMMAND_LONG (76): MAV_CMD `command` with param1..7 (units per command; 511: message id, interval µs).
 IMUCAL_EXPORT std::vector<std::uint8_t> command_long_payload(std::uint8_t target_sys, std::uint8_t target_comp,
                                                              std::uint16_t command, const float (&params)[7],
                                                              std::uint8_t confirmation = 0);
+/// PARAM_REQUEST_LIST (21): the vehicle answers with every PARAM_VALUE.
 IMUCAL_EXPORT std::vector<std::uint8_t> param_request_list_payload(std::uint8_t target_sys, std::uint8_t target_comp);
 /// By name (index −1) when `name` is not empty, else by index.
 IMUCAL_EXPORT std::vector<std::uint8_t> param_request_read_payload(std::uint8_t target_sys, std::uint8_t target_comp,
                                                                    std::string_view name, std::int16_t index);
+/// PARAM_SET (23): `value` already in the vehicle's encoding and type (encode_param).
 IMUCAL_EXPORT std::vector<std::uint8_t> param_set_payload(std::uint8_t target_sys, std::uint8_t target_comp,
                                                           std::string_view name, const ParamWire& value);
+/// REQUEST_DATA_STREAM (66, ArduPilot): MAV_DATA_STREAM group at `rate_hz`, start or stop.
 IMUCAL_EXPORT std::vector<std::uint8_t> request_data_stream_payload(std::uint8_t target_sys, std::uint8_t target_comp,
                                                                     std::uint8_t stream_id, std::uint16_t rate_hz,
                                                                     bool start);
@@ -67,6 +72,7 @@ class IMUCAL_EXPORT Sender {
   /// MAVLink version to send (2 once the vehicle has sent v2, mavlink.md §1.6).
   void set_version(std::uint8_t v) { version_ = v; }
   std::uint8_t version() const { return version_; }
+  /// The framed message (v1 or v2 per set_version; v2 payloads trimmed), sequence incremented.
   std::vector<std::uint8_t> frame(std::uint32_t msgid, const std::vector<std::uint8_t>& payload);
 
  private:
