@@ -370,6 +370,10 @@ int main(int argc, char** argv) {
       }
       source = b->first, usb_serial = b->second;
     }
+    if (source.rfind("/dev/", 0) != 0 && source.rfind("udp", 0) != 0 && !std::filesystem::exists(source)) {
+      std::cerr << "imucal-tui: " << source << ": no such log file or serial port (ports are /dev/ttyACM0, udp:14550, ...)\n";
+      return 1;
+    }
     auto spec = parse_link_spec(source, baud);
     if (!spec) {
       std::cerr << "imucal-tui: " << spec.error().message << "\n";
