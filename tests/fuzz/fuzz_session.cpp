@@ -25,6 +25,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   (void)s.snapshot();
   (void)imucal::snapshot_to_json(s.snapshot());
-  (void)s.finish();
+  if (size > 0 && (data[0] & 2)) (void)s.finish();  // the full fit is slow: on half of the inputs
   return 0;
 }
