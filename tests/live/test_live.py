@@ -175,9 +175,9 @@ def test_recording_is_a_tlog_the_batch_tool_reads(recorded, tmp_path):
     batch = json.load(open(out))
     cals = {c["sensor"]: c for c in batch["calibrations"]}
     mag = cals["mag"]
-    # The batch reader does not undo the firmware's int16 truncation (half an LSB, 0.5 mG).
+    # The batch reader undoes the firmwares' int16 truncation as the session does.
     for k, want in native_truth(truth, "mag").items():
-        assert mag["params"][k] == pytest.approx(want, abs=2e-3), k
+        assert abs(mag["params"][k] - want) <= SIGMAS * mag["sigma"][k], k
     # Holds are 6x shorter on the tlog's clock; most still make it past --min-hold.
     assert len(cals["accel"]["poses_covered"]) >= 8
 

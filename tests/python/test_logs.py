@@ -112,9 +112,10 @@ def test_tlog_matches_pymavlink(name, tmp_path):
             got = samples[f"{kind}{s['instance']}"]
             assert [g[0] for g in got] == t
             for m, g in zip(ms, got):
-                # Integers exactly: the value divided by its unit is the logged integer.
-                assert [round(x / scale) for x in g[1:]] == [getattr(m, f) for f in fields]
-                assert list(g[1:]) == pytest.approx([getattr(m, f) * scale for f in fields], rel=1e-15)
+                # The firmware truncated toward zero: each integer n stands for the midpoint of
+                # its interval, n + 0.5 sign(n) (mavlink.md 3.1), in imucal's units.
+                mid = [(v + 0.5 if v > 0 else v - 0.5 if v < 0 else 0.0) for v in (getattr(m, f) for f in fields)]
+                assert list(g[1:]) == pytest.approx([x * scale for x in mid], rel=1e-15, abs=1e-300)
 
 
 def test_tlog_bad_crcs_are_skipped_and_counted(tmp_path):

@@ -293,7 +293,8 @@ TEST(TlogWriteRead, RawImuScaledImuGpsAndBadFrames) {
   for (const Sample& s : b.samples()) {
     if (s.id.kind != SensorKind::kAccel) continue;
     ++acc;
-    EXPECT_NEAR(s.value.z(), -9.80665, 1e-12);
+    // -1000 mG, truncated toward zero by the firmware, stands for the middle of (-1001, -1000).
+    EXPECT_NEAR(s.value.z(), -1000.5e-3 * 9.80665, 1e-12);
   }
   EXPECT_EQ(acc, 9u);
   EXPECT_EQ(b.info().at("firmware"), "ardupilot");

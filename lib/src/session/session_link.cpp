@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include "detail/mavlink_int16.hpp"
 #include "session/session_impl.hpp"
 
 namespace imucal {
@@ -13,10 +14,7 @@ namespace {
 using mavlink::get;
 constexpr double kG = 9.80665;
 
-// PX4 and ArduPilot truncate toward zero when they fill the int16 fields, so a reading of n
-// stands for the interval (n, n+1) (n > 0) or (n−1, n) (n < 0): its midpoint removes the
-// half-LSB bias that would otherwise shift every averaged offset (mavlink.md §3.1).
-double untruncate(std::int16_t v) { return v > 0 ? v + 0.5 : v < 0 ? v - 0.5 : 0.0; }
+using detail::untruncate;
 
 const char* imu_name(std::uint32_t id) {
   switch (id) {

@@ -7,6 +7,7 @@
 #include <map>
 #include <string>
 
+#include "detail/mavlink_int16.hpp"
 #include "detail/stream_ids.hpp"
 #include "imucal/mavlink.hpp"
 #include "imucal/registry.hpp"
@@ -181,9 +182,10 @@ class TlogReader final : public Reader {
         const int inst = f.msgid == 116 ? 1 : f.msgid == 129 ? 2 : 0;
         Vec3 a, g, m;
         for (int k = 0; k < 3; ++k) {
-          a(k) = get<std::int16_t>(p, o + 2 * k) * 1e-3 * kG;   // mG
-          g(k) = get<std::int16_t>(p, o + 6 + 2 * k) * 1e-3;    // mrad/s
-          m(k) = get<std::int16_t>(p, o + 12 + 2 * k) * 1e-3;   // mgauss
+          // mG, mrad/s, mgauss, each the midpoint of the firmware's truncation interval
+          a(k) = detail::untruncate(get<std::int16_t>(p, o + 2 * k)) * 1e-3 * kG;
+          g(k) = detail::untruncate(get<std::int16_t>(p, o + 6 + 2 * k)) * 1e-3;
+          m(k) = detail::untruncate(get<std::int16_t>(p, o + 12 + 2 * k)) * 1e-3;
         }
         // ArduPilot corrects everything it streams; PX4's SCALED_IMU* mag is the driver's raw.
         const bool ag_cal = true, mag_cal = ardupilot_ || raw;
