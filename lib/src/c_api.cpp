@@ -5,6 +5,7 @@
 #include <cstring>
 #include <string>
 
+#include "detail/c_api_support.hpp"
 #include "imucal/calibrate.hpp"
 
 struct imucal_result {
@@ -13,24 +14,12 @@ struct imucal_result {
 
 namespace {
 
-char* dup(const std::string& s) {
-  char* p = static_cast<char*>(std::malloc(s.size() + 1));
-  if (p != nullptr) std::memcpy(p, s.c_str(), s.size() + 1);
-  return p;
-}
-
-int fail(const imucal::Error& e, char** error) {
-  if (error != nullptr) *error = dup(e.message);
-  return static_cast<int>(e.code) + 1;
-}
-
-const imucal::Registry& registry() {
-  static const imucal::Registry r = imucal::Registry::with_builtins();
-  return r;
-}
+using imucal::detail::c_fail;
+using imucal::detail::c_registry;
+using imucal::detail::c_string;
 
 int deliver(imucal::Expected<imucal::SensorResult> r, imucal_result** out, char** error) {
-  if (!r) return fail(r.error(), error);
+  if (!r) return c_fail(r.error(), error);
   auto* res = new imucal_result;
   res->doc.imucal_version = std::string(imucal::version());
   res->doc.input = "(C API)";
@@ -45,24 +34,24 @@ extern "C" {
 
 int imucal_calibrate_mag(const double* xyz, size_t n, double field_gauss, const char* model, imucal_result** out,
                          char** error) {
-  if (xyz == nullptr || out == nullptr) return fail({imucal::ErrorCode::kInvalidArgument, "null pointer"}, error);
+  if (xyz == nullptr || out == nullptr) return c_fail({imucal::ErrorCode::kInvalidArgument, "null pointer"}, error);
   std::vector<imucal::Vec3> v(n);
   for (size_t i = 0; i < n; ++i) v[i] = imucal::Vec3(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
   imucal::MagTaskOptions o;
   if (model != nullptr) o.model = model;
   if (field_gauss > 0) o.field_gauss = field_gauss;
-  return deliver(imucal::calibrate_mag_vectors(registry(), v, o), out, error);
+  return deliver(imucal::calibrate_mag_vectors(c_registry(), v, o), out, error);
 }
 
 int imucal_calibrate_accel_points(const double* xyz, size_t n, double gravity, const char* model, imucal_result** out,
                                   char** error) {
-  if (xyz == nullptr || out == nullptr) return fail({imucal::ErrorCode::kInvalidArgument, "null pointer"}, error);
+  if (xyz == nullptr || out == nullptr) return c_fail({imucal::ErrorCode::kInvalidArgument, "null pointer"}, error);
   std::vector<imucal::FeaturePoint> pts(n);
   for (size_t i = 0; i < n; ++i) pts[i].mean = imucal::Vec3(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
   imucal::AccelTaskOptions o;
   if (model != nullptr) o.model = model;
   if (gravity > 0) o.gravity_mps2 = gravity;
-  return deliver(imucal::calibrate_accel_points(registry(), pts, o), out, error);
+  return deliver(imucal::calibrate_accel_points(c_registry(), pts, o), out, error);
 }
 
 void imucal_result_affine(const imucal_result* r, double M[9], double b[3]) {
@@ -78,14 +67,14 @@ void imucal_result_residuals(const imucal_result* r, double* rms_before, double*
   if (rms_after != nullptr) *rms_after = r->doc.calibrations[0].after.rms;
 }
 
-char* imucal_result_json(const imucal_result* r) { return dup(imucal::to_json(r->doc)); }
+char* imucal_result_json(const imucal_result* r) { return c_string(imucal::to_json(r->doc)); }
 
 void imucal_result_free(imucal_result* r) { delete r; }
 
 int imucal_expected_field(double lat_deg, double lon_deg, double alt_m, double year, imucal_field* out, char** error) {
-  if (out == nullptr) return fail({imucal::ErrorCode::kInvalidArgument, "null pointer"}, error);
+  if (out == nullptr) return c_fail({imucal::ErrorCode::kInvalidArgument, "null pointer"}, error);
   auto f = imucal::expected_field(imucal::GeoPosition{lat_deg, lon_deg, alt_m, year, "c-api"});
-  if (!f) return fail(f.error(), error);
+  if (!f) return c_fail(f.error(), error);
   *out = imucal_field{f->F_nT, f->H_nT, f->X_nT, f->Y_nT, f->Z_nT, f->I_deg, f->D_deg, f->g_mps2};
   return 0;
 }

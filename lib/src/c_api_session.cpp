@@ -1,15 +1,13 @@
 // The session part of the C API (include/imucal/imucal.h).
-#include <cstdlib>
-#include <cstring>
 #include <optional>
 #include <string>
 
+#include "detail/c_api_support.hpp"
 #include "imucal/imucal.h"
 #include "imucal/orientation.hpp"
 #include "imucal/session.hpp"
 
 struct imucal_session {
-  imucal::Registry registry = imucal::Registry::with_builtins();
   std::unique_ptr<imucal::Session> session;
   std::vector<std::uint8_t> out;  // poll's borrowed buffer
   std::optional<imucal::InputResult> result;
@@ -17,16 +15,9 @@ struct imucal_session {
 
 namespace {
 
-char* dup(const std::string& s) {
-  char* p = static_cast<char*>(std::malloc(s.size() + 1));
-  if (p != nullptr) std::memcpy(p, s.c_str(), s.size() + 1);
-  return p;
-}
+using imucal::detail::c_string;
 
-int fail(imucal::ErrorCode code, const std::string& m, char** error) {
-  if (error != nullptr) *error = dup(m);
-  return static_cast<int>(code) + 1;
-}
+int fail(imucal::ErrorCode code, const std::string& m, char** error) { return imucal::detail::c_fail({code, m}, error); }
 
 void copy3(const imucal::Vec3& v, double out[3]) {
   for (int i = 0; i < 3; ++i) out[i] = v(i);
@@ -61,12 +52,12 @@ int imucal_session_new(const imucal_session_options* o, imucal_session** out, ch
   }
   auto* s = new imucal_session;
   for (const std::string& m : {so.accel.model, so.mag.model}) {
-    if (auto x = s->registry.model(m); !x) {
+    if (auto x = imucal::detail::c_registry().model(m); !x) {
       delete s;
       return fail(x.error().code, x.error().message, error);
     }
   }
-  s->session = std::make_unique<imucal::Session>(s->registry, so);
+  s->session = std::make_unique<imucal::Session>(imucal::detail::c_registry(), so);
   *out = s;
   return 0;
 }
@@ -126,7 +117,7 @@ void imucal_session_snapshot(const imucal_session* s, imucal_snapshot* o) {
   o->write_verified = v.write.verified;
 }
 
-char* imucal_session_snapshot_json(const imucal_session* s) { return dup(imucal::snapshot_to_json(s->session->snapshot(), 2)); }
+char* imucal_session_snapshot_json(const imucal_session* s) { return c_string(imucal::snapshot_to_json(s->session->snapshot(), 2)); }
 
 void imucal_session_set_phase(imucal_session* s, int phase) {
   if (phase >= 2 && phase <= 4) s->session->set_phase(static_cast<imucal::SessionPhase>(phase));
@@ -136,17 +127,17 @@ void imucal_session_discard_last(imucal_session* s) { s->session->discard_last_p
 
 char* imucal_session_finish_json(imucal_session* s) {
   s->result = s->session->finish();
-  return dup(imucal::to_json(*s->result));
+  return c_string(imucal::to_json(*s->result));
 }
 
 int imucal_session_export(imucal_session* s, const char* exporter, char** text, char** error) {
   if (exporter == nullptr || text == nullptr) return fail(imucal::ErrorCode::kInvalidArgument, "null pointer", error);
   if (!s->result) return fail(imucal::ErrorCode::kInvalidArgument, "no result yet: call imucal_session_finish_json first", error);
-  auto ex = s->registry.exporter(exporter);
+  auto ex = imucal::detail::c_registry().exporter(exporter);
   if (!ex) return fail(ex.error().code, ex.error().message, error);
   auto t = (*ex)->render(*s->result, imucal::ExportOptions{true});
   if (!t) return fail(t.error().code, t.error().message, error);
-  *text = dup(*t);
+  *text = c_string(*t);
   return 0;
 }
 
@@ -158,7 +149,7 @@ int imucal_session_backup(imucal_session* s, char** text, char** error) {
   for (const auto& [k, v] : *params) names.push_back(k);
   auto b = s->session->backup_text(names);
   if (!b) return fail(b.error().code, b.error().message, error);
-  *text = dup(*b);
+  *text = c_string(*b);
   return 0;
 }
 

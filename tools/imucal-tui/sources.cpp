@@ -19,6 +19,28 @@ std::int64_t wall_us() {
 
 namespace {
 
+// Replays at `speed` × the log's own pace (0: as fast as possible, a batch per step).
+class Pacer {
+ public:
+  explicit Pacer(double speed) : speed_(speed) {}
+  /// Whether the item at log time `t_us` is due now; `fed` items went out in this step.
+  bool due(std::int64_t t_us, std::size_t fed) {
+    const std::int64_t wall = wall_us();
+    if (wall0_ < 0) wall0_ = wall;
+    if (t0_ < 0) t0_ = t_us;
+    if (speed_ <= 0) return fed <= 400;
+    return static_cast<double>(t_us - t0_) <= static_cast<double>(wall - wall0_) * speed_;
+  }
+  /// Sleeps a little when nothing was due, so a paced replay does not spin.
+  void idle(std::size_t fed, int wait_ms) const {
+    if (speed_ > 0 && fed == 0) ::usleep(static_cast<useconds_t>(std::min(wait_ms, 20) * 1000));
+  }
+
+ private:
+  double speed_;
+  std::int64_t t0_ = -1, wall0_ = -1;
+};
+
 class LiveSource final : public Source {
  public:
   LiveSource(LinkSpec spec, std::unique_ptr<Link> link, std::string serial)
@@ -92,18 +114,14 @@ class LiveSource final : public Source {
 class TlogReplay final : public Source {
  public:
   TlogReplay(std::string path, std::vector<std::uint8_t> bytes, double speed)
-      : path_(std::move(path)), b_(std::move(bytes)), speed_(speed) {}
+      : path_(std::move(path)), b_(std::move(bytes)), pace_(speed) {}
   bool step(Session& s, int wait_ms) override {
-    const std::int64_t wall = wall_us();
-    if (wall0_ < 0) wall0_ = wall;
     std::size_t fed = 0;
     while (pos_ + 9 <= b_.size()) {
       std::uint64_t ts = 0;
       for (int k = 0; k < 8; ++k) ts = (ts << 8) | b_[pos_ + static_cast<std::size_t>(k)];
       const std::int64_t t = static_cast<std::int64_t>(ts);
-      if (t0_ < 0) t0_ = t;
-      if (speed_ > 0 && static_cast<double>(t - t0_) > static_cast<double>(wall - wall0_) * speed_) break;
-      if (speed_ <= 0 && fed > 400) break;
+      if (!pace_.due(t, fed)) break;
       const std::uint8_t stx = b_[pos_ + 8];
       std::size_t total = 1;
       if ((stx == 0xFD || stx == 0xFE) && pos_ + 10 <= b_.size()) {
@@ -117,7 +135,7 @@ class TlogReplay final : public Source {
       pos_ += 8 + n;
       ++fed;
     }
-    if (speed_ > 0 && fed == 0) ::usleep(static_cast<useconds_t>(std::min(wait_ms, 20) * 1000));
+    pace_.idle(fed, wait_ms);
     (void)s.poll(now_);
     return pos_ + 9 <= b_.size();
   }
@@ -128,15 +146,15 @@ class TlogReplay final : public Source {
  private:
   std::string path_;
   std::vector<std::uint8_t> b_;
-  double speed_;
+  Pacer pace_;
   std::size_t pos_ = 0;
-  std::int64_t t0_ = -1, wall0_ = -1, now_ = 0;
+  std::int64_t now_ = 0;
 };
 
 // Other formats: decoded once, then one stream per sensor kind handed over in time order.
 class SampleReplay final : public Source {
  public:
-  SampleReplay(std::string path, SampleBuffer buf, double speed) : path_(std::move(path)), speed_(speed) {
+  SampleReplay(std::string path, SampleBuffer buf, double speed) : path_(std::move(path)), pace_(speed) {
     // Per kind: a raw stream if there is one, else instance 0.
     std::map<int, StreamInfo> pick;
     for (const StreamInfo& si : buf.streams()) {
@@ -160,9 +178,8 @@ class SampleReplay final : public Source {
     fixes_ = buf.fixes();
   }
   bool step(Session& s, int wait_ms) override {
-    const std::int64_t wall = wall_us();
-    if (wall0_ < 0) {
-      wall0_ = wall;
+    if (!started_) {
+      started_ = true;
       SampleSink& in = s.samples();
       for (const auto& [k, v] : info_) in.on_info(k, v);
       for (const auto& [k, v] : params_) in.on_param(k, v);
@@ -175,15 +192,13 @@ class SampleReplay final : public Source {
     std::size_t fed = 0;
     while (pos_ < samples_.size()) {
       const Sample& x = samples_[pos_];
-      if (t0_ < 0) t0_ = x.t_us;
-      if (speed_ > 0 && static_cast<double>(x.t_us - t0_) > static_cast<double>(wall - wall0_) * speed_) break;
-      if (speed_ <= 0 && fed > 400) break;
+      if (!pace_.due(x.t_us, fed)) break;
       now_ = x.t_us;
       s.samples().on_sample(x);
       (void)s.poll(now_);
       ++pos_, ++fed;
     }
-    if (speed_ > 0 && fed == 0) ::usleep(static_cast<useconds_t>(std::min(wait_ms, 20) * 1000));
+    pace_.idle(fed, wait_ms);
     return pos_ < samples_.size();
   }
   std::int64_t now_us() const override { return now_; }
@@ -192,14 +207,15 @@ class SampleReplay final : public Source {
 
  private:
   std::string path_;
-  double speed_;
+  Pacer pace_;
+  bool started_ = false;
   std::vector<StreamInfo> streams_;
   std::vector<Sample> samples_;
   std::map<std::string, double> params_;
   std::map<std::string, std::string> info_;
   std::vector<GeoFix> fixes_;
   std::size_t pos_ = 0;
-  std::int64_t t0_ = -1, wall0_ = -1, now_ = 0;
+  std::int64_t now_ = 0;
 };
 
 }  // namespace

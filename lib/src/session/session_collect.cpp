@@ -20,10 +20,6 @@ double angle_deg(const Vec3& a, const Vec3& b) {
 
 }  // namespace
 
-std::string fmt_vec(const Vec3& v, int precision) {
-  return fmt::format("({:.{}f}, {:.{}f}, {:.{}f})", v.x(), precision, v.y(), precision, v.z(), precision);
-}
-
 void Session::Impl::on_sample(SensorKind kind, std::int64_t device_us, const Vec3& v, const std::string& source,
                               bool calibrated) {
   Stream& s = kind == SensorKind::kAccel ? accel : kind == SensorKind::kGyro ? gyro : mag;

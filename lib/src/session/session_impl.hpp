@@ -33,7 +33,7 @@ struct Session::Impl {
   int mavlink_version = 0;
   bool link_up = false, host_link_down = false;
   std::string status;
-  std::int64_t last_frame_us = -1, last_heartbeat_sent_us = -1e12, last_vehicle_hb_us = -1;
+  std::int64_t last_frame_us = -1, last_heartbeat_sent_us = -1'000'000'000'000;
   int last_seq = -1;
   std::uint64_t lost_frames = 0;
   // Stream requests: re-sent until the stream is seen, and after every reconnect/reboot.
@@ -134,7 +134,6 @@ struct Session::Impl {
 
   // Field and gravity.
   std::optional<GeoFix> gps;
-  std::vector<GeoFix> fixes;
   std::optional<GeoPosition> position;
   std::optional<ExpectedField> field;
   void on_fix(const GeoFix& f);
@@ -152,7 +151,5 @@ struct Session::Impl {
   class SampleInput;
   std::unique_ptr<SampleSink> sample_input;
 };
-
-std::string fmt_vec(const Vec3& v, int precision);
 
 }  // namespace imucal

@@ -16,17 +16,6 @@ constexpr double kG = 9.80665;
 
 using detail::untruncate;
 
-const char* imu_name(std::uint32_t id) {
-  switch (id) {
-    case 26: return "SCALED_IMU";
-    case 27: return "RAW_IMU";
-    case 116: return "SCALED_IMU2";
-    case 129: return "SCALED_IMU3";
-    case 105: return "HIGHRES_IMU";
-    default: return nullptr;
-  }
-}
-
 }  // namespace
 
 void Session::Impl::record(const std::vector<std::uint8_t>& frame_bytes) {
@@ -91,7 +80,6 @@ void Session::Impl::handle_frame(const mavlink::Frame& f) {
       }
       if (phase == SessionPhase::kConnecting) phase = SessionPhase::kParameters;
     }
-    if (f.sysid == vehicle_sys && f.compid == vehicle_comp) last_vehicle_hb_us = now_us;
   }
   if (f.sysid != vehicle_sys || f.compid != vehicle_comp) return;
   // Link health: sequence gaps are frames lost on the way.
@@ -148,7 +136,7 @@ void Session::Impl::handle_frame(const mavlink::Frame& f) {
         g(k) = untruncate(get<std::int16_t>(p, o + 6 + 2 * static_cast<std::size_t>(k))) * 1e-3;
         m(k) = untruncate(get<std::int16_t>(p, o + 12 + 2 * static_cast<std::size_t>(k))) * 1e-3;
       }
-      const std::string src = imu_name(f.msgid);
+      const std::string src = raw_imu ? "RAW_IMU" : "SCALED_IMU";
       on_sample(SensorKind::kAccel, t, a, src, true);
       on_sample(SensorKind::kGyro, t, g, src, true);
       on_sample(SensorKind::kMag, t, m, src, ap);  // PX4's SCALED_IMU mag is the driver's raw
