@@ -64,7 +64,9 @@ def test_screen_follows_the_session(session):
     assert "[x] up" in later or "[x] down" in later
     assert "hold still" in later or "turn to" in later
     # The magnetometer phase: coverage numbers go down as it tumbles.
-    mag = wait_for(lambda t: "[MAG]" in t and gaps(t) < 100, 60, "the magnetometer phase with coverage")
+    # When an earlier tumble already covered the sphere (a pose missed on the board's first
+    # pass), the phase can end within one poll: [done] counts too.
+    mag = wait_for(lambda t: ("[MAG]" in t or "[done]" in t) and gaps(t) < 100, 60, "the magnetometer phase with coverage")
     g1 = gaps(mag)
     wait_for(lambda t: gaps(t) < g1 - 5 or "[done]" in t, 40, "coverage improving")
     # Resize: redrawn at the new size.
