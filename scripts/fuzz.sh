@@ -2,6 +2,9 @@
 # Builds the libFuzzer targets with clang under AddressSanitizer + UndefinedBehaviorSanitizer
 # and runs each for SECONDS (default 60) from a seed corpus: the sample logs beside the clone
 # (when there) and small files the test suite writes. Exit 1 on any finding.
+# Inputs that once were findings (tests/fuzz/regressions/<target>/) run first, every time.
+# FUZZ_SEED (default 1) fixes libFuzzer's seed so that a CI run explores the same way each time;
+# FUZZ_SEED=0 draws a new seed (for long runs by hand: scripts/fuzz.sh 1200).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-60}
@@ -40,8 +43,15 @@ PY
 status=0
 for t in "${targets[@]}"; do
   mkdir -p "$corpus/$t" build-fuzz/findings/$t
+  regress=(tests/fuzz/regressions/$t/*)
+  if [[ -e ${regress[0]} ]]; then
+    if ! ./build-fuzz/tests/fuzz/fuzz_$t "${regress[@]}" > build-fuzz/regress_$t.log 2>&1; then
+      echo "fuzz_$t: a regression input fails again"; tail -30 build-fuzz/regress_$t.log; status=1; continue
+    fi
+    echo "fuzz_$t: ${#regress[@]} regression inputs pass"
+  fi
   echo "fuzz_$t: ${SECONDS_PER_TARGET} s"
-  if ! ./build-fuzz/tests/fuzz/fuzz_$t -max_total_time="$SECONDS_PER_TARGET" -rss_limit_mb=2048 -timeout=10 -max_len=65536 \
+  if ! ./build-fuzz/tests/fuzz/fuzz_$t -max_total_time="$SECONDS_PER_TARGET" -seed="${FUZZ_SEED:-1}" -rss_limit_mb=2048 -timeout=10 -max_len=65536 \
        -artifact_prefix=build-fuzz/findings/$t/ -print_final_stats=1 "$corpus/$t" 2> build-fuzz/fuzz_$t.log; then
     echo "fuzz_$t: FINDING (see build-fuzz/fuzz_$t.log and build-fuzz/findings/$t/)"; tail -30 build-fuzz/fuzz_$t.log; status=1
   else

@@ -461,7 +461,7 @@ class UlogReader final : public Reader {
       char b[40];
       if (name == "ver_sw_release") {
         // 0xMMmmpptt: major, minor, patch, type.
-        const auto rel = static_cast<unsigned long long>(x);
+        const auto rel = static_cast<unsigned long long>(detail::saturate<std::uint32_t>(x));  // a damaged file may hold any number
         std::snprintf(b, sizeof b, "%llu.%llu.%llu", (rel >> 24) & 0xFF, (rel >> 16) & 0xFF, (rel >> 8) & 0xFF);
         sink_.on_info("version", b);
       } else {
