@@ -41,7 +41,7 @@ ParamWire encode_param(double value, ParamType type, ParamEncoding enc) {
     std::memcpy(w.bytes, &f, 4);
     return w;
   }
-  const double r = std::round(value);
+  const double r = std::isfinite(value) ? std::round(value) : 0.0;  // clamp passes NaN through
   switch (type) {
     case ParamType::kUint8: w.bytes[0] = static_cast<std::uint8_t>(std::clamp(r, 0.0, 255.0)); break;
     case ParamType::kInt8: w.bytes[0] = static_cast<std::uint8_t>(static_cast<std::int8_t>(std::clamp(r, -128.0, 127.0))); break;
