@@ -13,7 +13,8 @@ option(IMUCAL_BUILD_BENCHMARKS "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(IMUCAL_WERROR "Treat warnings as errors" ${PROJECT_IS_TOP_LEVEL})
 option(IMUCAL_FUZZ "Build libFuzzer targets (clang; sanitizers on everything)" OFF)
 if(IMUCAL_FUZZ)
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  # fuzzer-no-link: coverage feedback from the library itself, not only from the fuzz targets.
+  add_compile_options(-fsanitize=address,undefined,fuzzer-no-link -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
