@@ -15,7 +15,7 @@ if ! command -v clang++ >/dev/null || ! ls /usr/lib/llvm-*/lib/clang/*/lib/linux
 fi
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
   -DIMUCAL_FUZZ=ON -DIMUCAL_BUILD_TESTS=OFF -DIMUCAL_BUILD_BENCHMARKS=OFF -DIMUCAL_BUILD_TOOLS=ON -DIMUCAL_WERROR=OFF > /dev/null
-targets=(ulog dataflash tlog csv psp imutk_text session)
+targets=(ulog dataflash tlog csv psp imutk_text session calibrate)
 cmake --build build-fuzz --parallel "$(nproc)" --target $(printf 'fuzz_%s ' "${targets[@]}") imucal-sim
 corpus=build-fuzz/corpus
 mkdir -p "$corpus"
@@ -40,6 +40,21 @@ while pos + 10 <= len(d):
 for k in range(4):  # a few seeds: the start (heartbeat, parameters) and later IMU frames
     open(f"{out}/s{k}", "wb").write(bytes([k]) + b"".join(frames[k * 300:k * 300 + 400]))
 PY
+# The pipeline hears int16 records (fuzz_calibrate.cpp): simulated sessions at 30 Hz, which fit.
+mkdir -p "$corpus/calibrate"
+for s in 1 2; do
+  ./build-fuzz/tools/imucal-sim/imucal-sim -o "$corpus/cal$s.csv" --rate 30 --tumble 20 --seed $s >/dev/null 2>&1
+  python3 - "$corpus/cal$s.csv" "$corpus/calibrate/sim$s" $((s - 1)) <<'PY'
+import csv, struct, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+clip = lambda v: max(-32767, min(32767, round(v)))
+out = bytes([int(sys.argv[3]), 5])  # byte 1: 20 + 2 * 5 = 30 Hz
+for r in rows:
+    out += struct.pack("<9h", *[clip(float(r[k]) * 1e3) for k in ("ax", "ay", "az", "gx", "gy", "gz")],
+                       *[clip(float(r[k]) * 1e4) for k in ("mx", "my", "mz")])
+open(sys.argv[2], "wb").write(out[:65536])
+PY
+done
 status=0
 for t in "${targets[@]}"; do
   mkdir -p "$corpus/$t" build-fuzz/findings/$t
