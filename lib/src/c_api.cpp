@@ -55,6 +55,7 @@ int imucal_calibrate_accel_points(const double* xyz, size_t n, double gravity, c
 }
 
 void imucal_result_affine(const imucal_result* r, double M[9], double b[3]) {
+  if (r == nullptr || M == nullptr || b == nullptr) return;
   const imucal::Affine& a = r->doc.calibrations[0].calibration.affine;
   for (int i = 0; i < 3; ++i) {
     b[i] = a.b(i);
@@ -63,11 +64,14 @@ void imucal_result_affine(const imucal_result* r, double M[9], double b[3]) {
 }
 
 void imucal_result_residuals(const imucal_result* r, double* rms_before, double* rms_after) {
+  if (r == nullptr) return;
   if (rms_before != nullptr) *rms_before = r->doc.calibrations[0].before.rms;
   if (rms_after != nullptr) *rms_after = r->doc.calibrations[0].after.rms;
 }
 
-char* imucal_result_json(const imucal_result* r) { return c_string(imucal::to_json(r->doc)); }
+char* imucal_result_json(const imucal_result* r) {
+  if (r == nullptr) return nullptr;
+  return c_string(imucal::to_json(r->doc)); }
 
 void imucal_result_free(imucal_result* r) { delete r; }
 

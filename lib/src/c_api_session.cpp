@@ -70,12 +70,15 @@ void imucal_session_feed(imucal_session* s, const unsigned char* bytes, size_t n
 }
 
 const unsigned char* imucal_session_poll(imucal_session* s, long long now_us, size_t* n) {
+  if (n != nullptr) *n = 0;
+  if (s == nullptr) return nullptr;
   s->out = s->session->poll(now_us);
   if (n != nullptr) *n = s->out.size();
   return s->out.data();
 }
 
 void imucal_session_link(imucal_session* s, int lost, const char* why, long long now_us) {
+  if (s == nullptr) return;
   const std::string w = why != nullptr ? why : "";
   if (lost) s->session->link_lost(w, now_us);
   else s->session->link_restored(w, now_us);
@@ -117,21 +120,28 @@ void imucal_session_snapshot(const imucal_session* s, imucal_snapshot* o) {
   o->write_verified = v.write.verified;
 }
 
-char* imucal_session_snapshot_json(const imucal_session* s) { return c_string(imucal::snapshot_to_json(s->session->snapshot(), 2)); }
+char* imucal_session_snapshot_json(const imucal_session* s) {
+  if (s == nullptr) return nullptr;
+  return c_string(imucal::snapshot_to_json(s->session->snapshot(), 2)); }
 
 void imucal_session_set_phase(imucal_session* s, int phase) {
-  if (phase >= 2 && phase <= 4) s->session->set_phase(static_cast<imucal::SessionPhase>(phase));
+  if (s != nullptr && phase >= 2 && phase <= 4) s->session->set_phase(static_cast<imucal::SessionPhase>(phase));
 }
-void imucal_session_accept(imucal_session* s) { s->session->accept_phase(); }
-void imucal_session_discard_last(imucal_session* s) { s->session->discard_last_point(); }
+void imucal_session_accept(imucal_session* s) {
+  if (s != nullptr) s->session->accept_phase();
+}
+void imucal_session_discard_last(imucal_session* s) {
+  if (s != nullptr) s->session->discard_last_point();
+}
 
 char* imucal_session_finish_json(imucal_session* s) {
+  if (s == nullptr) return nullptr;
   s->result = s->session->finish();
   return c_string(imucal::to_json(*s->result));
 }
 
 int imucal_session_export(imucal_session* s, const char* exporter, char** text, char** error) {
-  if (exporter == nullptr || text == nullptr) return fail(imucal::ErrorCode::kInvalidArgument, "null pointer", error);
+  if (s == nullptr || exporter == nullptr || text == nullptr) return fail(imucal::ErrorCode::kInvalidArgument, "null pointer", error);
   if (!s->result) return fail(imucal::ErrorCode::kInvalidArgument, "no result yet: call imucal_session_finish_json first", error);
   auto ex = imucal::detail::c_registry().exporter(exporter);
   if (!ex) return fail(ex.error().code, ex.error().message, error);
@@ -142,6 +152,7 @@ int imucal_session_export(imucal_session* s, const char* exporter, char** text, 
 }
 
 int imucal_session_backup(imucal_session* s, char** text, char** error) {
+  if (s == nullptr || text == nullptr) return fail(imucal::ErrorCode::kInvalidArgument, "null pointer", error);
   if (!s->result) return fail(imucal::ErrorCode::kInvalidArgument, "no result yet: call imucal_session_finish_json first", error);
   auto params = s->session->parameters_for(*s->result);
   if (!params) return fail(params.error().code, params.error().message, error);
@@ -154,6 +165,7 @@ int imucal_session_backup(imucal_session* s, char** text, char** error) {
 }
 
 int imucal_session_write(imucal_session* s, char** error) {
+  if (s == nullptr) return fail(imucal::ErrorCode::kInvalidArgument, "null pointer", error);
   if (!s->result) return fail(imucal::ErrorCode::kInvalidArgument, "no result yet: call imucal_session_finish_json first", error);
   auto params = s->session->parameters_for(*s->result);
   if (!params) return fail(params.error().code, params.error().message, error);
@@ -163,6 +175,8 @@ int imucal_session_write(imucal_session* s, char** error) {
 }
 
 const unsigned char* imucal_session_recording(const imucal_session* s, size_t* n) {
+  if (n != nullptr) *n = 0;
+  if (s == nullptr) return nullptr;
   const auto& r = s->session->recording();
   if (n != nullptr) *n = r.size();
   return r.data();

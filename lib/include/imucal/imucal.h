@@ -4,7 +4,9 @@
  * and is released with its `imucal_*_free`; strings returned as `char*` are released with
  * imucal_string_free(). Borrowed pointers (`const char*` from an accessor) live as long as the
  * object they came from. Functions return 0 on success and a non-zero imucal_status otherwise,
- * with a message in *error (caller frees) when error is not NULL. Units: m/s², gauss, degrees,
+ * with a message in *error (caller frees) when error is not NULL. A NULL handle or output pointer
+ * is refused, never dereferenced: IMUCAL_INVALID_ARGUMENT from int functions, NULL (and *n = 0)
+ * from pointer functions, nothing from void ones. Units: m/s², gauss, degrees,
  * metres; frames: the sensor frame of the input. */
 #ifndef IMUCAL_IMUCAL_H
 #define IMUCAL_IMUCAL_H
