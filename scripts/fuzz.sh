@@ -15,8 +15,8 @@ if ! command -v clang++ >/dev/null || ! ls /usr/lib/llvm-*/lib/clang/*/lib/linux
 fi
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
   -DIMUCAL_FUZZ=ON -DIMUCAL_BUILD_TESTS=OFF -DIMUCAL_BUILD_BENCHMARKS=OFF -DIMUCAL_BUILD_TOOLS=ON -DIMUCAL_WERROR=OFF > /dev/null
-targets=(ulog dataflash tlog csv psp imutk_text session calibrate)
-cmake --build build-fuzz --parallel "$(nproc)" --target $(printf 'fuzz_%s ' "${targets[@]}") imucal-sim
+targets=(ulog dataflash tlog csv psp imutk_text session calibrate params)
+cmake --build build-fuzz --parallel "$(nproc)" --target $(printf 'fuzz_%s ' "${targets[@]}") imucal-sim imucal-batch
 corpus=build-fuzz/corpus
 mkdir -p "$corpus"
 seed() { local t=$1; shift; mkdir -p "$corpus/$t"; for f in "$@"; do [[ -f $f ]] && head -c 20000 "$f" > "$corpus/$t/$(basename "$f")"; done; true; }
@@ -55,6 +55,12 @@ for r in rows:
 open(sys.argv[2], "wb").write(out[:65536])
 PY
 done
+# Parameter files: what imucal exports for both firmwares, and a name=value text.
+mkdir -p "$corpus/params"
+./build-fuzz/tools/imucal-batch/imucal-batch --sensors accel,mag --export px4 --export ardupilot --out "$corpus/params" \
+  data/sample_session.csv >/dev/null 2>&1 || true
+rm -f "$corpus/params"/*.json
+printf 'CAL_ACC0_ID=1\nCAL_ACC0_XOFF=0.1\nCAL_ACC0_XSCALE=1.01\nSENS_BOARD_ROT=4\nCAL_MAG0_ROT=-1\n' > "$corpus/params/plain.txt"
 status=0
 for t in "${targets[@]}"; do
   mkdir -p "$corpus/$t" build-fuzz/findings/$t

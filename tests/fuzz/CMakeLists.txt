@@ -18,3 +18,6 @@ imucal_fuzz_target(fuzz_session fuzz_session.cpp)
 
 # The calibration pipeline after the readers, over arbitrary sample values.
 imucal_fuzz_target(fuzz_calibrate fuzz_calibrate.cpp)
+
+# Parameter files (--decal-params) and the firmware calibrations built from them.
+imucal_fuzz_target(fuzz_params fuzz_params.cpp)

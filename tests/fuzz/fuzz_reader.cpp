@@ -1,5 +1,6 @@
 // libFuzzer target: one reader (IMUCAL_FUZZ_READER) over arbitrary bytes, fed in two chunks
-// split at a byte the input chooses, so chunk boundaries are fuzzed too. Any crash, hang,
+// split at a byte the input chooses, so chunk boundaries are fuzzed too; the parameters the file
+// carries then build the firmware calibrations the batch tool would undo. Any crash, hang,
 // sanitizer report or unbounded allocation is a finding.
 #include <cstddef>
 #include <cstdint>
@@ -13,7 +14,11 @@ namespace {
 class CountingSink final : public imucal::SampleSink {
  public:
   void on_sample(const imucal::Sample& s) override { n += s.value.allFinite() ? 1 : 2; }
+  void on_param(std::string_view name, double value) override {
+    if (params.size() < 4096) params[std::string(name)] = value;
+  }
   std::size_t n = 0;
+  imucal::ParamSet params;
 };
 
 }  // namespace
@@ -30,5 +35,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   r->feed(std::span<const std::byte>(b, cut));
   r->feed(std::span<const std::byte>(b + cut, size - cut));
   r->finish();
+  for (const auto kind : {imucal::SensorKind::kAccel, imucal::SensorKind::kMag})
+    for (int instance = 0; instance < 4; ++instance)
+      if (auto cal = imucal::firmware_calibration(sink.params, imucal::SensorId{kind, instance}))
+        sink.n += cal->to_raw(imucal::Vec3(0.1, -9.8, 0.3)).allFinite() ? 1 : 2;
   return 0;
 }
