@@ -4,7 +4,7 @@
 # (when there) and small files the test suite writes. Exit 1 on any finding.
 # Inputs that once were findings (tests/fuzz/regressions/<target>/) run first, every time.
 # FUZZ_SEED (default 1) fixes libFuzzer's seed so that a CI run explores the same way each time;
-# FUZZ_SEED=0 draws a new seed (for long runs by hand: scripts/fuzz.sh 1200).
+# FUZZ_SEED=0 draws a new seed (for long runs by hand: FUZZ_SEED=0 scripts/fuzz.sh 1200).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECONDS_PER_TARGET=${1:-60}

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Installs what is needed, builds everything and runs every test: the libFuzzer smoke run of
-# the readers, the live session and the calibration pipeline (60 s each under ASan+UBSan), then
-# the whole ctest suite (C++ and Python). Under CI a venv that cannot be installed is an error,
-# not a reason for the Python tests to skip.
+# the readers, parameter files, the live session and the calibration pipeline (60 s each under
+# ASan+UBSan), then the whole ctest suite (C++ and Python). Under CI a venv that cannot be
+# installed is an error, not a reason for the Python tests to skip.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh -DIMUCAL_BUILD_TESTS=ON -DIMUCAL_BUILD_BENCHMARKS=ON

@@ -71,7 +71,8 @@ void imucal_result_residuals(const imucal_result* r, double* rms_before, double*
 
 char* imucal_result_json(const imucal_result* r) {
   if (r == nullptr) return nullptr;
-  return c_string(imucal::to_json(r->doc)); }
+  return c_string(imucal::to_json(r->doc));
+}
 
 void imucal_result_free(imucal_result* r) { delete r; }
 

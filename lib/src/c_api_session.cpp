@@ -122,7 +122,8 @@ void imucal_session_snapshot(const imucal_session* s, imucal_snapshot* o) {
 
 char* imucal_session_snapshot_json(const imucal_session* s) {
   if (s == nullptr) return nullptr;
-  return c_string(imucal::snapshot_to_json(s->session->snapshot(), 2)); }
+  return c_string(imucal::snapshot_to_json(s->session->snapshot(), 2));
+}
 
 void imucal_session_set_phase(imucal_session* s, int phase) {
   if (s != nullptr && phase >= 2 && phase <= 4) s->session->set_phase(static_cast<imucal::SessionPhase>(phase));

@@ -1,9 +1,8 @@
 // libFuzzer target: the calibration pipeline after the readers (hold detection, feature points,
 // models, solvers, quality, JSON and HTML) over arbitrary sample values. Input: byte 0 chooses
 // models, solver and whether int16 -32768 means NaN; byte 1 the rate (20–274 Hz, low 7 bits)
-// and a robust loss (high bit); then records
-// of 9 int16 (accel mm/s², gyro mrad/s, mag 0.1 mgauss). Any crash, hang or sanitizer report
-// is a finding; a failed fit is an answer.
+// and a robust loss (high bit); then records of 9 int16 (accel mm/s², gyro mrad/s, mag
+// 0.1 mgauss). Any crash, hang or sanitizer report is a finding; a failed fit is an answer.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -13,6 +12,7 @@
 #include <limits>
 #include <vector>
 
+#include "fuzz_support.hpp"
 #include "imucal/imucal.hpp"
 
 namespace {
@@ -33,10 +33,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (size < 2) return 0;
   const std::uint8_t flags = data[0];
   const double rate_hz = 20.0 + 2.0 * (data[1] & 0x7F);
+  const bool nan = flags & 0x80;
   std::vector<imucal::Sample> accel, gyro, mag;
   for (std::size_t off = 2, k = 0; off + kRecordBytes <= size; off += kRecordBytes, ++k) {
     const auto t_us = static_cast<std::int64_t>(std::llround(static_cast<double>(k) * 1e6 / rate_hz));
-    const bool nan = flags & 0x80;
     auto vec = [&](int i, double scale) {
       return imucal::Vec3(component(data + off + 6 * i, scale, nan), component(data + off + 6 * i + 2, scale, nan),
                           component(data + off + 6 * i + 4, scale, nan));
@@ -52,7 +52,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   result.input = "fuzz";
   result.format = "fuzz";
   imucal::SolverOptions so;
-  so.max_iterations = 25;  // degenerate inputs run to the limit; the loop is the same with fewer
+  so.max_iterations = imucal::fuzz::kMaxIterations;
   so.robust = (data[1] & 0x80) ? imucal::RobustLoss::kHuber : imucal::RobustLoss::kNone;
   imucal::AccelTaskOptions ao;
   ao.solver_options = so;
@@ -62,7 +62,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   imucal::MagTaskOptions mo;
   mo.solver_options = so;
   mo.model = mag_models[(flags >> 2) & 3];
-  mo.solver = mag_models[(flags >> 2) & 3] == std::string("ellipsoid") && (flags & 0x10) ? "ellipsoid_lsq" : "ceres_lm";
+  mo.solver = mo.model == "ellipsoid" && (flags & 0x10) ? "ellipsoid_lsq" : "ceres_lm";
   if (flags & 0x20) mo.field_gauss = 0.5;
   auto m = imucal::calibrate_mag(reg, mag, mo);
   if (std::getenv("IMUCAL_FUZZ_VERBOSE"))  // to see that the seeds reach the fits

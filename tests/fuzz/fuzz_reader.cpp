@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <span>
 
+#include "fuzz_support.hpp"
 #include "imucal/imucal.hpp"
 
 namespace {
@@ -35,9 +36,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   r->feed(std::span<const std::byte>(b, cut));
   r->feed(std::span<const std::byte>(b + cut, size - cut));
   r->finish();
-  for (const auto kind : {imucal::SensorKind::kAccel, imucal::SensorKind::kMag})
-    for (int instance = 0; instance < 4; ++instance)
-      if (auto cal = imucal::firmware_calibration(sink.params, imucal::SensorId{kind, instance}))
-        sink.n += cal->to_raw(imucal::Vec3(0.1, -9.8, 0.3)).allFinite() ? 1 : 2;
+  sink.n += imucal::fuzz::undo_firmware_calibrations(sink.params);
   return 0;
 }

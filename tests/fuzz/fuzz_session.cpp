@@ -5,14 +5,15 @@
 #include <cstdint>
 #include <span>
 
+#include "fuzz_support.hpp"
 #include "imucal/imucal.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const imucal::Registry reg = imucal::Registry::with_builtins();
   imucal::SessionOptions o;
   o.talk = size > 0 && (data[0] & 1);
-  o.accel.solver_options.max_iterations = 25;  // as in fuzz_calibrate: fewer, the same loop
-  o.mag.solver_options.max_iterations = 25;
+  o.accel.solver_options.max_iterations = imucal::fuzz::kMaxIterations;
+  o.mag.solver_options.max_iterations = imucal::fuzz::kMaxIterations;
   imucal::Session s(reg, o);
   std::int64_t now = 1'000'000;
   std::size_t i = size > 0 ? 1 : 0;
