@@ -22,11 +22,13 @@ TEST(StaticDetector, FindsEveryHoldOfASimulatedSession) {
     const StaticDetection d = detect_static(acc, with_gyro ? gyr : std::vector<Sample>{}, {});
     ASSERT_EQ(d.intervals.size(), 10u) << "gyro " << with_gyro;
     for (std::size_t i = 0; i < 10; ++i) {
-      // Each hold is 4 s starting after i moves of 2 s; the detection lies inside it.
-      const double start = i * 6.0, end = start + 4.0;
-      EXPECT_GE(d.intervals[i].t_begin_us * 1e-6, start - 0.01);
-      EXPECT_LE(d.intervals[i].t_end_us * 1e-6, end + 0.01);
-      EXPECT_GT((d.intervals[i].t_end_us - d.intervals[i].t_begin_us) * 1e-6, 2.5);
+      // Each hold is 4 s starting after i moves of 2 s; the detection lies inside it. Without
+      // a gyro, the first 0.2 deg of a move (2-3 samples here) is below the accelerometer's
+      // noise, so the edges may reach that far; the gyro sees the move at once.
+      const double start = i * 6.0, end = start + 4.0, slack = with_gyro ? 0.001 : 0.035;
+      EXPECT_GE(d.intervals[i].t_begin_us * 1e-6, start - slack);
+      EXPECT_LE(d.intervals[i].t_end_us * 1e-6, end + slack);
+      EXPECT_GT((d.intervals[i].t_end_us - d.intervals[i].t_begin_us) * 1e-6, 3.5);
     }
   }
 }

@@ -7,6 +7,7 @@
 #include <optional>
 #include <random>
 
+#include "hand_motion.hpp"
 #include "simulate.hpp"
 #include "tlog_out.hpp"
 
@@ -90,7 +91,37 @@ int main(int argc, char** argv) {
   app.add_option("--lat", lat, "--tlog: also stream GPS_RAW_INT at this latitude, degrees (the WMM then sets the field)");
   app.add_option("--lon", lon, "--tlog: GPS longitude, degrees");
   app.add_option("--ulog-mb", ulog_mb, "instead of CSV, write a PX4 ULog of about this many MB (sensor_accel/gyro/mag at 1 kHz)");
+  std::string motion = "hand", imu = "icm42688p", mag = "ist8310", support = "hand";
+  std::vector<double> hold_range{1.5, 5.0}, move_range{0.8, 2.5};
+  bool vibration = false;
+  double gyro_bias_max = 0.05, drop_prob = 0.002;
+  app.add_option("--motion", motion, "hand: a person's minimum-jerk moves and holds of 1.5-5 s; legacy: constant-rate turns, 4 s holds")
+      ->check(CLI::IsMember({"hand", "legacy"}))->capture_default_str();
+  app.add_option("--imu", imu, "hand: accel/gyro noise from this datasheet")
+      ->check(CLI::IsMember({"icm42688p", "bmi088", "icm20602"}))->capture_default_str();
+  app.add_option("--mag", mag, "hand: magnetometer noise from this datasheet")
+      ->check(CLI::IsMember({"ist8310", "rm3100", "lis3mdl"}))->capture_default_str();
+  app.add_option("--support", support, "hand: held by hand (tremor, sway) or resting on a table")
+      ->check(CLI::IsMember({"hand", "table"}))->capture_default_str();
+  app.add_option("--hold-range", hold_range, "hand: each hold lasts between LO and HI s")->expected(2)->capture_default_str();
+  app.add_option("--move-range", move_range, "hand: each move lasts between LO and HI s")->expected(2)->capture_default_str();
+  app.add_option("--gyro-bias", gyro_bias_max, "hand: gyro bias up to this, rad/s per axis (drifts slowly)")->capture_default_str();
+  app.add_option("--drop", drop_prob, "hand: probability that a sample is lost")->capture_default_str();
+  app.add_flag("--vibration", vibration, "hand: add motor-like vibration (80-200 Hz)");
   CLI11_PARSE(app, argc, argv);
+  auto bad = [](const std::string& m) {
+    std::fprintf(stderr, "imucal-sim: %s\n", m.c_str());
+    return 2;
+  };
+  if (!(rate > 0 && rate <= 100000)) return bad("--rate must be in (0, 100000] Hz");
+  if (!(rows >= 0)) return bad("--rows must not be negative");
+  if (!(ulog_mb >= 0 && ulog_mb <= 100000)) return bad("--ulog-mb must be in [0, 100000]");
+  if (!(tumble_s >= 0 && tumble_s <= 1e6)) return bad("--tumble must be in [0, 1e6] s");
+  if (poses < 0 || poses > 10000) return bad("--poses must be in [0, 10000]");
+  if (!(accel_noise >= 0) || !(mag_noise >= 0)) return bad("noise must not be negative");
+  if (!(hold_range[0] > 0 && hold_range[1] >= hold_range[0])) return bad("--hold-range needs 0 < LO <= HI");
+  if (!(move_range[0] > 0 && move_range[1] >= move_range[0])) return bad("--move-range needs 0 < LO <= HI");
+  if (!(gyro_bias_max >= 0) || !(drop_prob >= 0 && drop_prob < 1)) return bad("--gyro-bias >= 0 and --drop in [0, 1)");
   if (ulog_mb > 0) return write_ulog(out, ulog_mb, seed);
   sim::RecordingOptions o;
   o.rate_hz = rate;
@@ -104,15 +135,37 @@ int main(int argc, char** argv) {
     o.tumble_s = std::max(0.0, rows / rate - pose_s);
   }
   const sim::Truth truth = sim::example_truth();
-  const std::vector<Sample> s = sim::simulate_recording(truth, dirs, o);
+  std::vector<Sample> s;
+  std::string holds_json = "[]";
+  if (motion == "legacy") {
+    s = sim::simulate_recording(truth, dirs, o);
+  } else {
+    sim::HandOptions h;
+    h.rate_hz = rate, h.tumble_s = o.tumble_s, h.seed = seed, h.imu = imu, h.mag = mag;
+    h.on_table = support == "table";
+    h.hold_min_s = hold_range[0], h.hold_max_s = hold_range[1];
+    h.move_min_s = move_range[0], h.move_max_s = move_range[1];
+    h.gyro_bias_max_rps = gyro_bias_max, h.drop_prob = drop_prob, h.vibration = vibration;
+    if (rows > 0) {
+      const double pose_s = poses * (h.hold_min_s + h.hold_max_s) / 2 + (poses - 1) * (h.move_min_s + h.move_max_s) / 2;
+      h.tumble_s = std::max(0.0, rows / rate - pose_s);
+    }
+    sim::HandRecording r = sim::simulate_hand_recording(truth, dirs, h);
+    s = std::move(r.samples);
+    holds_json = "[";
+    for (std::size_t i = 0; i < r.holds.size(); ++i)
+      holds_json += fmt::format("{}{{\"t_begin_s\": {:.6f}, \"t_end_s\": {:.6f}}}", i ? ", " : "", r.holds[i].t_begin_s,
+                                r.holds[i].t_end_s);
+    holds_json += "]";
+  }
   if (!truth_out.empty()) {
     auto aff = [](const Affine& a) {
       return fmt::format("{{\"M\": [[{},{},{}],[{},{},{}],[{},{},{}]], \"b\": [{},{},{}]}}", a.M(0, 0), a.M(0, 1),
                          a.M(0, 2), a.M(1, 0), a.M(1, 1), a.M(1, 2), a.M(2, 0), a.M(2, 1), a.M(2, 2), a.b(0), a.b(1),
                          a.b(2));
     };
-    const std::string j = fmt::format("{{\"accel\": {}, \"mag\": {}, \"field_gauss\": {}}}\n", aff(truth.accel),
-                                      aff(truth.mag), o.field_world_gauss.norm());
+    const std::string j = fmt::format("{{\"accel\": {}, \"mag\": {}, \"field_gauss\": {}, \"holds\": {}}}\n",
+                                      aff(truth.accel), aff(truth.mag), o.field_world_gauss.norm(), holds_json);
     if (auto w = write_file_atomic(truth_out, j); !w) {
       std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());
       return 1;
