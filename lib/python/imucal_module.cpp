@@ -261,7 +261,7 @@ PYBIND11_MODULE(_imucal, m) {
         "WMM2025 field and normal gravity: F_nT, H_nT, X_nT, Y_nT, Z_nT, I_deg, D_deg, g_mps2, ...");
   py::class_<PySession>(m, "Session", "A live calibration session (see imucal/session.hpp): feed it the vehicle's bytes, poll it, send what poll returns.")
       .def(py::init<bool, int, double, std::optional<double>, std::optional<double>, double, const std::string&, const std::string&>(),
-           py::arg("talk") = true, py::arg("target_sysid") = -1, py::arg("hold_s") = 2.0, py::arg("lat") = py::none(),
+           py::arg("talk") = true, py::arg("target_sysid") = -1, py::arg("hold_s") = imucal::SessionOptions{}.hold_s, py::arg("lat") = py::none(),
            py::arg("lon") = py::none(), py::arg("alt_m") = 0.0, py::arg("accel_model") = "diag_k", py::arg("mag_model") = "ellipsoid")
       .def("feed", &PySession::feed, py::arg("data"), py::arg("now_us"), "Bytes received from the vehicle at now_us (microseconds).")
       .def("poll", &PySession::poll, py::arg("now_us"), "Advances timers and fits; returns the bytes to send.")

@@ -32,7 +32,7 @@ void imucal_session_options_init(imucal_session_options* o) {
   *o = imucal_session_options{};
   o->target_sysid = -1;
   o->talk = 1;
-  o->hold_s = 2;
+  o->hold_s = imucal::SessionOptions{}.hold_s;
   o->imu_rate_hz = 100;
 }
 

@@ -82,7 +82,7 @@ void trim_by_accel(const HoldTracker::State& st, std::span<const Sample> accel, 
   v.reserve(core->b - core->a + 1);
   for (std::size_t q = core->a; q <= core->b; ++q) v.push_back(accel[q].value);
   const Vec3 med = median_per_axis(v);
-  const double half_range = st.lo.allFinite() ? ((st.hi - st.lo) / 2).maxCoeff() : 0.0;
+  const double half_range = st.reading_scale(med);
   const double allowed = std::max(6.0 * std::sqrt(st.det.noise_floor / static_cast<double>(m)),
                                   half_range * std::sin(st.o.max_drift_deg * M_PI / 180.0));
   const std::size_t step = std::max<std::size_t>(1, m / 2);
@@ -108,6 +108,14 @@ void trim_by_accel(const HoldTracker::State& st, std::span<const Sample> accel, 
 }
 
 }  // namespace detail
+
+double HoldTracker::State::reading_scale(const Vec3& reading) const {
+  // About g in the data's own units: half the per-axis range of still readings. Live, the
+  // first holds have not spanned that range yet; there the data are in m/s², so |reading|.
+  const double half_range = lo.allFinite() ? ((hi - lo) / 2).maxCoeff() : 0.0;
+  if (fixed_floors) return half_range;
+  return half_range < 0.5 * reading.norm() ? reading.norm() : half_range;
+}
 
 std::vector<StaticInterval> HoldTracker::State::judge(std::span<const Sample> accel, std::span<const Sample> gyro,
                                                       std::size_t a, std::size_t b, bool open_end, bool record) {
@@ -135,7 +143,7 @@ std::vector<StaticInterval> HoldTracker::State::judge(std::span<const Sample> ac
   // Split where the block means leave the segment's first block by more than the allowance:
   // a low-variance run may hold a pose, then turn slowly, then hold another.
   const std::size_t block = std::max<std::size_t>(8, w / 4);
-  const double half_range = lo.allFinite() ? ((hi - lo) / 2).maxCoeff() : 0.0;
+  const double half_range = reading_scale(accel[(core.a + core.b) / 2].value);
   const double sin_drift = std::sin(o.max_drift_deg * M_PI / 180.0);
   const double allowed = std::max(6.0 * std::sqrt(2.0 * det.noise_floor / static_cast<double>(block)), half_range * sin_drift);
   auto emit = [&](std::size_t x0, std::size_t y0, HoldEdge begin_cut0, HoldEdge end_cut0) {

@@ -149,12 +149,12 @@ std::string missing_reason(const SessionSnapshot& s) {
       std::string miss;
       for (const PoseCheck& p : s.poses)
         if (!p.done) miss += (miss.empty() ? "" : ", ") + p.name;
-      return fmt::format("accelerometer phase not complete: {} points; poses missing: {}{}", s.accel_points, miss,
-                         s.accel_fit.error.empty() ? "" : "; " + s.accel_fit.error);
+      return fmt::format("accelerometer phase not complete: {} points; {}{}", s.accel_points, s.accel_progress,
+                         miss.empty() ? "" : " (course poses not held: " + miss + ")");
     }
     case SessionPhase::kMag:
-      return fmt::format("magnetometer coverage not met: gaps {:.1f} % (goal 15), {} of 80 sections, {} samples{}", s.mag_gaps_pct,
-                         s.mag_sections, s.mag_samples, s.mag_fit.error.empty() ? "" : "; " + s.mag_fit.error);
+      return s.mag_progress.empty() ? fmt::format("magnetometer goals met with {} samples", s.mag_samples)
+                                    : fmt::format("magnetometer phase not complete: {} samples; {}", s.mag_samples, s.mag_progress);
     case SessionPhase::kFinished: return "finished";
   }
   return "?";
@@ -288,7 +288,8 @@ int main(int argc, char** argv) {
   RunOptions ro;
   bool list = false;
   int baud = 115200, target = -1;
-  double speed = 1, hold_s = 2, rate_hz = 100, gaps_goal = 15;
+  double speed = 1, hold_s = 1.5, rate_hz = 100, gaps_goal = 15, tilt_goal = 0.05, heading_goal = 0.5;
+  std::string poses = "guide";
   std::optional<double> lat, lon;
   double alt_m = 0;
   app.add_option("SOURCE", source, "serial port, udp:PORT, udpout:HOST:PORT, or a log file to replay (default: the only board on USB)");
@@ -305,8 +306,15 @@ int main(int argc, char** argv) {
   app.add_option("--alt-m", alt_m, "height above the ellipsoid, m");
   app.add_option("--accel-model", accel_model, "diag_k (default) or misalign");
   app.add_option("--mag-model", mag_model, "ellipsoid (default), diag_k, misalign");
-  app.add_option("--hold-s", hold_s, "seconds of stillness that make a feature point")->capture_default_str();
+  app.add_option("--hold-s", hold_s, "seconds of stillness (from when it began) that make a feature point")
+      ->check(CLI::Range(0.2, 60.0))->capture_default_str();
   app.add_option("--imu-rate", rate_hz, "IMU message rate to request, Hz")->capture_default_str();
+  app.add_option("--tilt-goal", tilt_goal, "the accelerometer phase ends at this worst-case 1-sigma tilt error, deg")
+      ->check(CLI::Range(1e-4, 10.0))->capture_default_str();
+  app.add_option("--heading-goal", heading_goal, "the magnetometer phase also needs this worst-case 1-sigma heading error, deg")
+      ->check(CLI::Range(1e-4, 30.0))->capture_default_str();
+  app.add_option("--poses", poses, "guide: the course's poses are shown as guidance; course: all ten are required")
+      ->check(CLI::IsMember({"guide", "course"}))->capture_default_str();
   app.add_option("--gaps-goal", gaps_goal, "magnetometer coverage goal: MotionCal gaps at most this, %")->capture_default_str();
   app.add_option("--target-sysid", target, "talk to this MAVLink system id (default: the first autopilot heard)");
   app.add_flag("-q,--quiet", ro.quiet, "--auto: no progress lines");
@@ -332,6 +340,9 @@ int main(int argc, char** argv) {
   so.accel.model = accel_model;
   so.mag.model = mag_model;
   so.hold_s = hold_s;
+  so.tilt_goal_deg = tilt_goal;
+  so.heading_goal_deg = heading_goal;
+  so.require_course_poses = poses == "course";
   so.imu_rate_hz = rate_hz;
   so.mag_gaps_goal_pct = gaps_goal;
   so.target_sysid = target;

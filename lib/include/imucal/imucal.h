@@ -67,7 +67,7 @@ typedef struct imucal_session imucal_session;
 typedef struct imucal_session_options {
   int target_sysid;         /**< vehicle to talk to; -1: the first autopilot heard */
   int talk;                 /**< 1: a live vehicle (heartbeats, stream and parameter requests); 0: replaying a log */
-  double hold_s;            /**< seconds of stillness that make an accelerometer point (default 2) */
+  double hold_s;            /**< seconds of stillness that make an accelerometer point (default 1.5) */
   double imu_rate_hz;       /**< IMU message rate to request (default 100) */
   int have_position;        /**< 1: use lat/lon/alt below for the WMM field and gravity; 0: the vehicle's GPS */
   double lat_deg, lon_deg, alt_m;

@@ -44,7 +44,19 @@ struct SessionOptions {
   bool talk = true;
   double imu_rate_hz = 100;    ///< requested IMU message rate
   double gps_rate_hz = 2;
-  double hold_s = 2.0;         ///< a still period becomes a feature point after this long
+  /// A still period becomes a feature point after this long (its still core, from the moment
+  /// stillness began), so a pose held for 2 s gives a point.
+  double hold_s = 1.5;
+  /// The accelerometer phase ends when every parameter of the model is determined and the
+  /// worst-case 1σ tilt error the covariance predicts is at most this, degrees.
+  double tilt_goal_deg = 0.05;
+  /// ... or, once every parameter is determined, when no hold has come for this long (the
+  /// person has gone on to the tumble): the goal is then reported as not met.
+  double accel_patience_s = 20;
+  /// The magnetometer phase also needs the predicted worst-case 1σ heading error at most this.
+  double heading_goal_deg = 0.5;
+  /// The course's ten poses are a requirement, not guidance (`--poses course`).
+  bool require_course_poses = false;
   double duplicate_deg = 12;   ///< a new point closer than this to an existing one is refused
   double link_timeout_s = 3;   ///< no frame for this long: the link is reported lost
   AccelTaskOptions accel;      ///< model, solver, gravity (local gravity once a position is known)
@@ -117,7 +129,8 @@ struct SessionSnapshot {
   double mag_gaps_pct = 100;
   int mag_sections = 0;                              ///< of 80 geodesic sections
   std::size_t mag_samples = 0;
-  bool accel_complete = false, mag_complete = false; ///< coverage criteria met
+  bool accel_complete = false, mag_complete = false; ///< the phase's goals are met
+  std::string accel_progress, mag_progress;          ///< what the phase still needs, in words
   std::string advice;                                ///< the pose advisor's next suggestion
   WriteProgress write;
   std::vector<std::string> events;                   ///< the last few things that happened

@@ -87,6 +87,7 @@ struct HoldTracker::State {
   // Judges the run of samples [a, b]; open = the run may go on (live). Returns the holds.
   std::vector<StaticInterval> judge(std::span<const Sample> accel, std::span<const Sample> gyro, std::size_t a,
                                     std::size_t b, bool open_end, bool record);
+  double reading_scale(const Vec3& reading) const;
   std::optional<Vec3> run_bias(std::span<const Sample> accel, std::span<const Sample> gyro, std::size_t a,
                                std::size_t b) const;
 };

@@ -108,13 +108,17 @@ std::vector<std::uint8_t> Session::poll(std::int64_t now_us) {
     s.detect(false);
     s.fit_mag();
     if (s.phase == SessionPhase::kAccel && s.accel_complete()) {
-      s.event("accelerometer: all 10 poses held");
+      const bool met = s.accel_fit.tilt_error_deg <= s.opt.tilt_goal_deg;
+      s.event(fmt::format("accelerometer: every parameter determined from {} points, worst-case tilt error {:.3f} deg "
+                          "({} {:.3f}){}", s.points.size(), s.accel_fit.tilt_error_deg, met ? "goal" : "NOT the goal",
+                          s.opt.tilt_goal_deg, met ? "" : fmt::format(": no new hold for {:.0f} s, going on", s.opt.accel_patience_s)));
       s.advance_phase();
     }
     // A replay keeps every sample to the end of the log (as imucal-batch would); live, the
     // tumble can stop once the coverage is there.
     if (s.phase == SessionPhase::kMag && s.opt.talk && s.mag_complete()) {
-      s.event("magnetometer: coverage goal met");
+      s.event(fmt::format("magnetometer: coverage met (gaps {:.0f} %, {} of 80 sections), worst-case heading error {:.3f} deg",
+                          s.coverage.gaps_pct, s.coverage.geodesic_hit, s.mag_fit.heading_error_deg));
       s.advance_phase();
     }
   }
@@ -333,8 +337,10 @@ SessionSnapshot Session::snapshot() const {
   v.mag_gaps_pct = s.coverage.gaps_pct;
   v.mag_sections = s.coverage.geodesic_hit;
   v.mag_samples = s.mag.logged.size();
-  v.accel_complete = s.accel_complete();
-  v.mag_complete = s.mag_complete();
+  v.accel_progress = s.accel_missing();
+  v.mag_progress = s.mag_missing();
+  v.accel_complete = v.accel_progress.empty();
+  v.mag_complete = v.mag_progress.empty();
   v.write = s.write;
   v.events.assign(s.events.begin(), s.events.end());
   v.events_total = s.events_total;
@@ -353,8 +359,10 @@ SessionSnapshot Session::snapshot() const {
         if (!c.done && next.empty()) next = c.words;
       if (s.still && s.hold_progress < 1)
         v.instruction = fmt::format("hold still: {} ({:.0f} %)", s.holding_words, 100 * s.hold_progress);
+      else if (v.accel_complete)
+        v.instruction = "accelerometer determined: press a to go on to the magnetometer";
       else if (next.empty())
-        v.instruction = "all poses held: press a to go on to the magnetometer";
+        v.instruction = "all course poses held; add any new pose: " + v.accel_progress;
       else
         v.instruction = "turn to: " + next + ", then hold still";
       if (!v.accel_fit.valid && !v.accel_fit.error.empty() && s.points.size() >= 4) v.advice = v.accel_fit.error;

@@ -159,72 +159,86 @@ void Session::Impl::detect(bool force) {
   if (phase != SessionPhase::kAccel || accel.logged.size() < 20) return;
   if (!force && last_detect_us >= 0 && now_us - last_detect_us < kDetectEvery_us) return;
   last_detect_us = now_us;
-  // The last two minutes: enough for the noise floor, bounded work per call.
-  const std::int64_t t_end = accel.logged.back().t_us;
-  auto from = std::lower_bound(accel.logged.begin(), accel.logged.end(), t_end - 120000000,
-                               [](const Sample& s, std::int64_t t) { return s.t_us < t; });
-  const std::span<const Sample> acc(&*from, static_cast<std::size_t>(accel.logged.end() - from));
-  auto gfrom = std::lower_bound(gyro.logged.begin(), gyro.logged.end(), acc.front().t_us,
-                                [](const Sample& s, std::int64_t t) { return s.t_us < t; });
-  const std::span<const Sample> gy = gyro.logged.empty() ? std::span<const Sample>()
-                                                         : std::span<const Sample>(gyro.logged.data() + (gfrom - gyro.logged.begin()),
-                                                                                   static_cast<std::size_t>(gyro.logged.end() - gfrom));
-  StaticOptions so = opt.accel.static_options;
-  so.min_hold_s = std::min(so.min_hold_s, opt.hold_s);
-  const StaticDetection d = detect_static(acc, gy, so);
-  const double dt_us = acc.size() > 1 ? static_cast<double>(acc.back().t_us - acc.front().t_us) / static_cast<double>(acc.size() - 1) : 1e4;
+  if (!holds_ready) {
+    StaticOptions so = opt.accel.static_options;
+    so.min_hold_s = std::min(so.min_hold_s, opt.hold_s);
+    holds = HoldTracker(so);
+    holds_ready = true;
+  }
+  // Incremental: only the new samples and the run going on are looked at.
+  holds.update(accel.logged, gyro.logged);
+  const StaticDetection& d = holds.detection();
+  for (; rejected_seen < d.rejected.size(); ++rejected_seen) {
+    const RejectedHold& r = d.rejected[rejected_seen];
+    const double held_s = static_cast<double>(r.t_end_us - r.t_begin_us) * 1e-6;
+    if (r.reason == HoldRejection::kShort && held_s >= 0.5)
+      event(fmt::format("hold too short: still for {:.1f} s of {:.1f} s; hold each pose longer", held_s, opt.hold_s));
+    else if (r.reason != HoldRejection::kShort)
+      event("hold refused: " + r.why);
+  }
+  for (; holds_seen < d.intervals.size(); ++holds_seen) consider_hold(d.intervals[holds_seen], true);
   still = false;
   hold_progress = 0;
   holding_words.clear();
-  for (const StaticInterval& iv : d.intervals) {
-    // The detector's windows lag the newest sample by up to one window: a hold that ends
-    // within that lag may still be going on.
-    const double lag_us = so.window_s * 1e6 + 4 * dt_us;
-    const bool current = static_cast<double>(t_end - iv.t_end_us) <= lag_us;
-    const double held_s = static_cast<double>(iv.t_end_us - iv.t_begin_us) * 1e-6;
-    if (current) {
-      still = true;
-      hold_progress = std::min(1.0, held_s / opt.hold_s);
-      holding_words = describe_direction(to_raw(accel, acc[iv.last].value).normalized());
-    }
-    bool used = false;
-    if (held_s + 1e-9 < opt.hold_s) {
-      // A finished hold that was too short: say so once, so the user holds longer next time.
-      for (const auto& [b, e] : short_holds) used = used || (iv.t_begin_us <= e && iv.t_end_us >= b);
-      if (!current && !used && held_s >= 0.5 && static_cast<double>(t_end - iv.t_end_us) > 2 * lag_us) {
-        short_holds.emplace_back(iv.t_begin_us, iv.t_end_us);
-        event(fmt::format("hold too short: still for {:.1f} s of {:.1f} s; hold each pose longer", held_s, opt.hold_s));
-      }
-      continue;
-    }
-    for (const auto& [b, e] : used_holds) used = used || (iv.t_begin_us <= e && iv.t_end_us >= b);
-    if (used) continue;
-    used_holds.emplace_back(iv.t_begin_us, iv.t_end_us);
-    const std::vector<StaticInterval> one{iv};
-    std::vector<FeaturePoint> fp = make_feature_points(acc, one);
-    if (fp.empty()) continue;
-    Point pt;
-    pt.fp = fp.front();
-    pt.raw = to_raw(accel, pt.fp.mean);
-    const double sd = std::sqrt(pt.fp.cov.diagonal().maxCoeff() * static_cast<double>(pt.fp.count));
-    if (sd > 0.3) {
-      event(fmt::format("hold refused: too much vibration (sd {:.2f} m/s^2); rest the board on something still", sd));
-      continue;
-    }
-    std::string dup;
-    for (std::size_t i = 0; i < points.size(); ++i)
-      if (angle_deg(points[i].raw, pt.raw) < opt.duplicate_deg)
-        dup = fmt::format("point {} ({})", i + 1, points[i].pose == "other" ? describe_direction(points[i].raw.normalized()) : points[i].pose);
-    if (!dup.empty()) {
-      event("hold refused: same orientation as " + dup + "; turn to a new pose");
-      continue;
-    }
-    pt.pose = label_pose(accel_result ? accel_result->calibration.apply(pt.raw) : pt.raw);
-    points.push_back(pt);
-    event(fmt::format("point {}: {}{}", points.size(), describe_direction(pt.raw.normalized()),
-                      pt.pose == "other" ? std::string() : " (course pose " + pt.pose + ")"));
-    fit_accel();
+  if (const auto& open_hold = holds.open_hold()) {
+    // The bar counts from the moment stillness began.
+    const double held_s = static_cast<double>(open_hold->t_end_us - open_hold->t_begin_us) * 1e-6;
+    still = true;
+    hold_progress = std::min(1.0, held_s / opt.hold_s);
+    holding_words = describe_direction(to_raw(accel, accel.logged[open_hold->last].value).normalized());
+    consider_hold(*open_hold, false);
   }
+}
+
+void Session::Impl::consider_hold(const StaticInterval& iv, bool closed) {
+  const double held_s = static_cast<double>(iv.t_end_us - iv.t_begin_us) * 1e-6;
+  const std::span<const Sample> acc(accel.logged);
+  UsedHold* used = nullptr;
+  for (UsedHold& u : used_holds)
+    if (iv.t_begin_us <= u.t_end_us && iv.t_end_us >= u.t_begin_us) used = &u;
+  if (held_s + 1e-9 < opt.hold_s) {
+    if (closed && used == nullptr && held_s >= 0.5)
+      event(fmt::format("hold too short: still for {:.1f} s of {:.1f} s; hold each pose longer", held_s, opt.hold_s));
+    return;
+  }
+  const std::vector<StaticInterval> one{iv};
+  std::vector<FeaturePoint> fp = make_feature_points(acc, one);
+  if (fp.empty()) return;
+  if (used != nullptr) {
+    // The point was taken while the hold went on: it gets the whole hold once it is longer.
+    if (fp.front().count <= used->count || used->point >= points.size()) return;
+    if (angle_deg(to_raw(accel, fp.front().mean), points[used->point].raw) > opt.duplicate_deg) return;
+    points[used->point].fp = fp.front();
+    points[used->point].raw = to_raw(accel, fp.front().mean);
+    used->t_end_us = std::max(used->t_end_us, iv.t_end_us);
+    used->count = fp.front().count;
+    fit_accel();
+    return;
+  }
+  used_holds.push_back({iv.t_begin_us, iv.t_end_us, points.size(), fp.front().count});
+  Point pt;
+  pt.fp = fp.front();
+  pt.raw = to_raw(accel, pt.fp.mean);
+  const double sd = std::sqrt(pt.fp.cov.diagonal().maxCoeff() * static_cast<double>(pt.fp.count));
+  if (sd > 0.3) {
+    used_holds.back().point = SIZE_MAX;
+    event(fmt::format("hold refused: too much vibration (sd {:.2f} m/s^2); rest the board on something still", sd));
+    return;
+  }
+  std::string dup;
+  for (std::size_t i = 0; i < points.size(); ++i)
+    if (angle_deg(points[i].raw, pt.raw) < opt.duplicate_deg)
+      dup = fmt::format("point {} ({})", i + 1, points[i].pose == "other" ? describe_direction(points[i].raw.normalized()) : points[i].pose);
+  if (!dup.empty()) {
+    used_holds.back().point = SIZE_MAX;
+    event("hold refused: same orientation as " + dup + "; turn to a new pose");
+    return;
+  }
+  pt.pose = label_pose(accel_result ? accel_result->calibration.apply(pt.raw) : pt.raw);
+  points.push_back(pt);
+  event(fmt::format("point {}: {}{}", points.size(), describe_direction(pt.raw.normalized()),
+                    pt.pose == "other" ? std::string() : " (course pose " + pt.pose + ")"));
+  fit_accel();
 }
 
 void Session::Impl::judge(SensorResult& r, std::span<const Vec3> raw, LiveFit* fit) const {
@@ -318,19 +332,49 @@ void Session::Impl::update_coverage() {
   coverage = sphere_coverage(dirs);
 }
 
-bool Session::Impl::accel_complete() const {
-  if (!accel_fit.valid) return false;
-  for (const Pose& p : course_poses()) {
-    bool done = false;
-    for (const Point& q : points) done = done || q.pose == p.name;
-    if (!done) return false;
+std::string Session::Impl::accel_missing() const {
+  if (!accel_fit.valid) return accel_fit.error.empty() ? "no fit yet" : accel_fit.error;
+  for (const double sd : accel_fit.sigma)
+    if (!(std::isfinite(sd) && sd > 0)) return "some parameters are not determined yet";
+  std::string need;
+  if (!(accel_fit.tilt_error_deg <= opt.tilt_goal_deg) && !moving_past_patience())
+    need = fmt::format("worst-case tilt error {:.3f} deg, goal {:.3f} deg", accel_fit.tilt_error_deg, opt.tilt_goal_deg);
+  if (opt.require_course_poses) {
+    std::string miss;
+    for (const Pose& p : course_poses()) {
+      bool done = false;
+      for (const Point& q : points) done = done || q.pose == p.name;
+      if (!done) miss += (miss.empty() ? "" : ", ") + p.name;
+    }
+    if (!miss.empty()) need += (need.empty() ? "" : "; ") + std::string("course poses missing: ") + miss;
   }
-  return true;
+  return need;
 }
 
-bool Session::Impl::mag_complete() const {
-  return mag_fit.valid && mag.logged.size() >= opt.mag_min_samples && coverage.gaps_pct <= opt.mag_gaps_goal_pct &&
-         coverage.geodesic_hit >= opt.mag_sections_goal;
+std::string Session::Impl::mag_missing() const {
+  if (!mag_fit.valid) return mag_fit.error.empty() ? "no fit yet" : mag_fit.error;
+  std::string need;
+  auto add = [&](const std::string& m) { need += (need.empty() ? "" : "; ") + m; };
+  if (mag.logged.size() < opt.mag_min_samples) add(fmt::format("{} of {} samples", mag.logged.size(), opt.mag_min_samples));
+  if (coverage.gaps_pct > opt.mag_gaps_goal_pct)
+    add(fmt::format("gaps {:.0f} % (goal at most {:.0f} %)", coverage.gaps_pct, opt.mag_gaps_goal_pct));
+  if (coverage.geodesic_hit < opt.mag_sections_goal)
+    add(fmt::format("{} of 80 sections (goal {})", coverage.geodesic_hit, opt.mag_sections_goal));
+  if (!(mag_fit.heading_error_deg <= opt.heading_goal_deg))
+    add(fmt::format("worst-case heading error {:.3f} deg (goal {:.3f})", mag_fit.heading_error_deg, opt.heading_goal_deg));
+  return need;
 }
+
+bool Session::Impl::moving_past_patience() const {
+  if (accel.logged.empty()) return false;
+  std::int64_t last_hold_us = accel.logged.front().t_us;
+  for (const UsedHold& u : used_holds) last_hold_us = std::max(last_hold_us, u.t_end_us);
+  if (still) return false;
+  return static_cast<double>(accel.logged.back().t_us - last_hold_us) * 1e-6 >= opt.accel_patience_s;
+}
+
+bool Session::Impl::accel_complete() const { return accel_missing().empty(); }
+
+bool Session::Impl::mag_complete() const { return mag_missing().empty(); }
 
 }  // namespace imucal

@@ -11,6 +11,7 @@
 #include "imucal/mavlink.hpp"
 #include "imucal/mavlink_messages.hpp"
 #include "imucal/session.hpp"
+#include "imucal/static_detector.hpp"
 
 namespace imucal {
 
@@ -109,7 +110,19 @@ struct Session::Impl {
     std::string pose;    // course pose name or "other"
   };
   std::vector<Point> points;
-  std::vector<std::pair<std::int64_t, std::int64_t>> used_holds, short_holds;  // taken or refused, session µs
+  struct UsedHold {
+    std::int64_t t_begin_us, t_end_us;
+    std::size_t point;  // index into points (may be stale after a discard)
+    std::size_t count;  // samples the point holds
+  };
+  std::vector<UsedHold> used_holds;  // holds taken as points, session µs
+  HoldTracker holds{StaticOptions{}};
+  bool holds_ready = false;
+  std::size_t holds_seen = 0, rejected_seen = 0;
+  void consider_hold(const StaticInterval& iv, bool closed);
+  std::string accel_missing() const;
+  bool moving_past_patience() const;  // determined, and no hold for accel_patience_s  // empty when the accelerometer phase's goals are met
+  std::string mag_missing() const;
   bool still = false;
   double hold_progress = 0;
   std::string holding_words;

@@ -84,6 +84,8 @@ std::string snapshot_to_json(const SessionSnapshot& s, int indent) {
   j["mag_samples"] = s.mag_samples;
   j["accel_complete"] = s.accel_complete;
   j["mag_complete"] = s.mag_complete;
+  j["accel_progress"] = s.accel_progress;
+  j["mag_progress"] = s.mag_progress;
   j["advice"] = s.advice;
   j["write"] = {{"state", write_state(s.write.state)}, {"total", s.write.total}, {"written", s.write.written},
                 {"verified", s.write.verified}, {"mismatches", s.write.mismatches}, {"message", s.write.message}};
