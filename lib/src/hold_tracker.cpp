@@ -55,16 +55,9 @@ void HoldTracker::State::refresh_floors() {
   det.noise_floor = accel_floor.floor(3 * w);
   det.threshold = o.variance_factor * det.noise_floor;
   if (wg == 0 || gyro_floor.count() == 0) return;
-  const double n_smooth = std::max(1.0, o.gyro_smooth_s / (o.window_s / static_cast<double>(wg)));
+  // Three cascaded boxes average about 1.6 times the longest one's samples.
+  const double n_smooth = std::max(1.0, 1.6 * o.gyro_smooth_s / (o.window_s / static_cast<double>(wg)));
   det.gyro_noise_threshold = o.gyro_sigma_factor * std::sqrt(gyro_floor.floor(3 * wg) / n_smooth);
-}
-
-std::optional<Vec3> HoldTracker::State::run_bias(std::span<const Sample> accel, std::span<const Sample> gyro,
-                                                 std::size_t a, std::size_t b) const {
-  if (gyro_means.empty() || det.gyro_noise_threshold <= 0) return std::nullopt;
-  const auto half_us = static_cast<std::int64_t>(o.gyro_smooth_s * 5e5);
-  const Vec3 m = detail::median_per_axis(gyro_means.means_at(gyro, accel.subspan(a, b - a + 1), half_us));
-  return m.allFinite() ? std::optional<Vec3>(m) : std::nullopt;
 }
 
 }  // namespace imucal

@@ -80,20 +80,44 @@ std::optional<Vec3> GyroMeans::mean(std::span<const Sample> gyro, std::int64_t t
   return Vec3((prefix_[b] - prefix_[a]) / static_cast<double>(b - a) + ref_);
 }
 
-std::vector<Vec3> GyroMeans::means_at(std::span<const Sample> gyro, std::span<const Sample> at,
-                                      std::int64_t half_us) const {
+namespace {
+
+// Centred box means of length len (samples) over v.
+std::vector<Vec3> box(const std::vector<Vec3>& v, std::size_t len) {
+  std::vector<Vec3> prefix(v.size() + 1, Vec3::Zero()), out(v.size());
+  for (std::size_t i = 0; i < v.size(); ++i) prefix[i + 1] = prefix[i] + v[i];
+  const std::size_t lo_half = len / 2, hi_half = len - 1 - lo_half;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const std::size_t a = i >= lo_half ? i - lo_half : 0, b = std::min(v.size() - 1, i + hi_half);
+    out[i] = (prefix[b + 1] - prefix[a]) / static_cast<double>(b - a + 1);
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<Vec3> GyroMeans::means_at(std::span<const Sample> gyro, std::span<const Sample> at, double box_s) const {
   std::vector<Vec3> out(at.size(), Vec3::Constant(NAN));
   const std::size_t n = std::min(gyro.size(), prefix_.size() - 1);
-  if (at.empty() || n == 0) return out;
+  if (at.empty() || n < 2) return out;
+  // Three cascaded boxes of box_s, 0.8 box_s and 2/3 box_s: nulls at 1/box_s and 1.25 and 1.5
+  // times that (8, 10 and 12 Hz for 0.125 s), so hand tremor is gone, and the slow sway stays.
+  const double gdt = static_cast<double>(gyro[n - 1].t_us - gyro[0].t_us) * 1e-6 / static_cast<double>(n - 1);
+  const std::size_t l1 = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(box_s / std::max(gdt, 1e-6))));
+  const std::size_t l2 = std::max<std::size_t>(1, l1 * 4 / 5), l3 = std::max<std::size_t>(1, l1 * 2 / 3);
+  const auto reach = static_cast<std::int64_t>(1.5 * box_s * 1e6);
+  auto by_time = [](const Sample& s, std::int64_t t) { return s.t_us < t; };
   const auto first = gyro.begin(), last = gyro.begin() + static_cast<std::ptrdiff_t>(n);
-  std::size_t lo = static_cast<std::size_t>(
-      std::lower_bound(first, last, at[0].t_us - half_us, [](const Sample& s, std::int64_t t) { return s.t_us < t; }) - first);
-  std::size_t hi = lo;
+  const std::size_t g0 = static_cast<std::size_t>(std::lower_bound(first, last, at.front().t_us - reach, by_time) - first);
+  const std::size_t g1 = static_cast<std::size_t>(std::lower_bound(first, last, at.back().t_us + reach + 1, by_time) - first);
+  if (g1 <= g0) return out;
+  std::vector<Vec3> v(g1 - g0);
+  for (std::size_t k = g0; k < g1; ++k) v[k - g0] = gyro[k].value - ref_;  // shifted: raw counts keep precision
+  const std::vector<Vec3> sm = box(box(box(v, l1), l2), l3);
+  std::size_t k = g0;
   for (std::size_t i = 0; i < at.size(); ++i) {
-    while (lo < n && gyro[lo].t_us < at[i].t_us - half_us) ++lo;
-    if (hi < lo) hi = lo;
-    while (hi < n && gyro[hi].t_us <= at[i].t_us + half_us) ++hi;
-    if (hi > lo) out[i] = (prefix_[hi] - prefix_[lo]) / static_cast<double>(hi - lo) + ref_;
+    while (k + 1 < g1 && std::llabs(gyro[k + 1].t_us - at[i].t_us) <= std::llabs(gyro[k].t_us - at[i].t_us)) ++k;
+    if (std::llabs(gyro[k].t_us - at[i].t_us) <= reach) out[i] = sm[k - g0] + ref_;
   }
   return out;
 }

@@ -21,6 +21,7 @@ bool StaticOptions::is_valid(std::string* why) const {
   if (!(max_drift_deg > 0 && max_drift_deg < 90)) return fail("max_drift_deg must be in (0, 90)");
   if (!(gyro_sigma_factor > 0 && gyro_sigma_factor < 1e6)) return fail("gyro_sigma_factor must be positive");
   if (!(gyro_smooth_s > 0 && gyro_smooth_s < 1e3)) return fail("gyro_smooth_s must be positive");
+  if (!(gyro_still_dps > 0 && gyro_still_dps < 1e4)) return fail("gyro_still_dps must be positive");
   if (!(gyro_turn_factor > 0 && gyro_turn_factor < 1e6)) return fail("gyro_turn_factor must be positive");
   return true;
 }
@@ -68,10 +69,16 @@ void HoldTracker::State::scan_centres(std::span<const Sample> accel, std::span<c
     run_first.reset();
   }
   if (fixed_floors && !bias_ref) {
-    std::vector<Vec3> biases;
-    for (const auto& [a, b] : closed)
-      if (auto g = run_bias(accel, gyro, a, b)) biases.push_back(*g);
-    if (!biases.empty()) bias_ref = detail::median_per_axis(biases);
+    // The gyro bias of the whole recording, as live: the median of the holds' own biases, from
+    // a first judgement without it (runs may hold motion, so their plain medians would not do).
+    for (const auto& [a, b] : closed) judge(accel, gyro, a, b, false, true);
+    if (!hold_biases.empty()) bias_ref = detail::median_per_axis(hold_biases);
+    const double noise_floor = det.noise_floor, threshold = det.threshold, gyro_threshold = det.gyro_noise_threshold;
+    const std::size_t window = det.window_samples;
+    det = StaticDetection{};
+    det.noise_floor = noise_floor, det.threshold = threshold, det.gyro_noise_threshold = gyro_threshold;
+    det.window_samples = window;
+    hold_biases.clear();
   }
   for (const auto& [a, b] : closed) judge(accel, gyro, a, b, false, true);
   open.reset();

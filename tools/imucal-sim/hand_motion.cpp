@@ -115,18 +115,25 @@ std::vector<Segment> timeline(const std::vector<Vec3>& dirs, const HandOptions& 
   return segs;
 }
 
+// Motor vibration: a rotor frequency and its harmonic. A logged sample is the mean over its
+// interval (the sensor's own filter and the driver's averaging), so it arrives attenuated and
+// aliased as it would.
 struct Vibration {
   double freq_hz = 0;
   Vec3 phase = Vec3::Zero();
-  Vec3 accel(double t) const {
+  static double mean_sin(double w, double phi, double t, double T) {
+    return (std::cos(w * (t - T) + phi) - std::cos(w * t + phi)) / (w * T);
+  }
+  Vec3 accel(double t, double T) const {
+    const double w = 2 * M_PI * freq_hz;
     Vec3 v;
-    for (int a = 0; a < 3; ++a)
-      v(a) = 1.5 * std::sin(2 * M_PI * freq_hz * t + phase(a)) + 0.5 * std::sin(4 * M_PI * freq_hz * t + 2 * phase(a));
+    for (int a = 0; a < 3; ++a) v(a) = 1.5 * mean_sin(w, phase(a), t, T) + 0.5 * mean_sin(2 * w, 2 * phase(a), t, T);
     return v;
   }
-  Vec3 gyro(double t) const {
+  Vec3 gyro(double t, double T) const {
+    const double w = 2 * M_PI * freq_hz;
     Vec3 v;
-    for (int a = 0; a < 3; ++a) v(a) = 0.02 * std::sin(2 * M_PI * freq_hz * t + phase(a) + 1.0);
+    for (int a = 0; a < 3; ++a) v(a) = 0.02 * mean_sin(w, phase(a) + 1.0, t, T);
     return v;
   }
 };
@@ -172,10 +179,11 @@ HandRecording simulate_hand_recording(const Truth& truth, const std::vector<Vec3
     const Mat3 Rt = q.toRotationMatrix().transpose();
     Vec3 f = Rt * (c.accel_lin - g_world);
     Vec3 w = omega;
-    if (o.vibration) f += vib.accel(t), w += vib.gyro(t);
+    if (o.vibration) f += vib.accel(t, dt), w += vib.gyro(t, dt);
     const Vec3 m = Rt * o.field_world_gauss;
     const std::int64_t t_us = std::llround((t + o.jitter_frac * dt * (2 * u(rng) - 1)) * 1e6);
     const Vec3 na(n01(rng), n01(rng), n01(rng)), ng(n01(rng), n01(rng), n01(rng)), nm(n01(rng), n01(rng), n01(rng));
+    rec.move_rate_dps.push_back(static_cast<float>(c.omega.norm() * 180 / M_PI));
     acc.push_back({t_us, {SensorKind::kAccel, 0}, Vec3(Ma_inv * f - truth.accel.b + rec.accel_sigma.cwiseProduct(na))});
     gyr.push_back({t_us, {SensorKind::kGyro, 0}, Vec3(w + bias + rec.gyro_sigma.cwiseProduct(ng))});
     mag.push_back({t_us, {SensorKind::kMag, 0}, Vec3(Mm_inv * m - truth.mag.b + rec.mag_sigma.cwiseProduct(nm))});

@@ -41,6 +41,7 @@ struct HoldSpan {
 struct HandRecording {
   std::vector<Sample> samples;  ///< accel, gyro and mag (instance 0), time-ordered per sensor
   std::vector<HoldSpan> holds;
+  std::vector<float> move_rate_dps;  ///< commanded turn rate at each accel sample (no tremor), °/s
   double tumble_begin_s = 0;
   Vec3 gyro_bias_start_rps = Vec3::Zero();
   Vec3 accel_sigma = Vec3::Zero(), gyro_sigma = Vec3::Zero(), mag_sigma = Vec3::Zero();  ///< per-sample noise

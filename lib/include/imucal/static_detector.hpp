@@ -30,9 +30,14 @@ struct StaticOptions {
   /// With a gyro: the hold's edges are trimmed where the smoothed, bias-removed rate leaves
   /// the hold's own level by more than this many noise sigmas.
   double gyro_sigma_factor = 6.0;
-  double gyro_smooth_s = 0.2;   ///< the gyro is averaged over this long (hand tremor is 8–12 Hz)
-  /// A hold whose mean rate differs from the other holds' by more than this many times the
-  /// smoothed gyro's noise threshold is a slow turn, not a hold.
+  /// The gyro is low-passed by cascaded boxes of this and 0.8 and 2/3 of it: nulls at 8, 10
+  /// and 12 Hz for 0.125 s, where hand tremor is.
+  double gyro_smooth_s = 0.125;
+  /// A gyro in rad/s (its bias is below 5 rad/s): a sample is still while its low-passed,
+  /// bias-removed rate is below this (a hand's slow sway stays under it), degrees/s.
+  double gyro_still_dps = 0.6;
+  /// A hold whose mean rate differs from the other holds' by more than the still rate (or this
+  /// many times the smoothed gyro's noise threshold, if more) is a slow turn, not a hold.
   double gyro_turn_factor = 20.0;
   IMUCAL_EXPORT bool is_valid(std::string* why) const;
 };

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <optional>
+#include <string>
 #include <span>
 #include <vector>
 
@@ -49,9 +50,9 @@ class GyroMeans {
   bool empty() const { return prefix_.size() < 2; }
   /// Mean of the gyro samples with t in [t0, t1], or nothing when there is none.
   std::optional<Vec3> mean(std::span<const Sample> gyro, std::int64_t t0, std::int64_t t1) const;
-  /// Box means over [t − half_us, t + half_us] at the times of `at` (ascending); NaN where
-  /// no gyro sample falls in the box.
-  std::vector<Vec3> means_at(std::span<const Sample> gyro, std::span<const Sample> at, std::int64_t half_us) const;
+  /// The gyro low-passed by three cascaded box means (the longest box_s), at the times of `at`
+  /// (ascending); NaN where there is no gyro sample near.
+  std::vector<Vec3> means_at(std::span<const Sample> gyro, std::span<const Sample> at, double box_s) const;
 
  private:
   std::vector<Vec3> prefix_;  // prefix_[k] = Σ_{j<k} (g_j − g_0)
@@ -85,11 +86,10 @@ struct HoldTracker::State {
   void refresh_floors();
   void scan_centres(std::span<const Sample> accel, std::span<const Sample> gyro, bool final_call);
   // Judges the run of samples [a, b]; open = the run may go on (live). Returns the holds.
+  void reject(std::span<const Sample> accel, std::size_t x, std::size_t y, HoldRejection why, std::string text);
   std::vector<StaticInterval> judge(std::span<const Sample> accel, std::span<const Sample> gyro, std::size_t a,
                                     std::size_t b, bool open_end, bool record);
   double reading_scale(const Vec3& reading) const;
-  std::optional<Vec3> run_bias(std::span<const Sample> accel, std::span<const Sample> gyro, std::size_t a,
-                               std::size_t b) const;
 };
 
 }  // namespace imucal
