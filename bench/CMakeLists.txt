@@ -1,3 +1,5 @@
 find_package(benchmark REQUIRED)
 add_executable(imucal_bench bench_solvers.cpp)
 target_link_libraries(imucal_bench PRIVATE imucal_testing imucal_sim benchmark::benchmark)
+add_executable(imucal_bench_detect bench_detect.cpp)
+target_link_libraries(imucal_bench_detect PRIVATE imucal_testing imucal_sim benchmark::benchmark)

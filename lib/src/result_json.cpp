@@ -85,6 +85,16 @@ json sensor_json(const SensorResult& s) {
                             {"rejected_short", s.detection->rejected_short},
                             {"rejected_rotating", s.detection->rejected_drift},
                             {"rejected_gyro", s.detection->rejected_gyro}};
+    json holds = json::array(), rejected = json::array();
+    for (const StaticInterval& h : s.detection->intervals)
+      holds.push_back({{"t_begin_us", h.t_begin_us}, {"t_end_us", h.t_end_us}, {"run_begin_us", h.run_begin_us},
+                       {"run_end_us", h.run_end_us}, {"begin_cut", std::string(to_string(h.begin_cut))},
+                       {"end_cut", std::string(to_string(h.end_cut))}});
+    for (const RejectedHold& h : s.detection->rejected)
+      rejected.push_back({{"t_begin_us", h.t_begin_us}, {"t_end_us", h.t_end_us},
+                          {"reason", std::string(to_string(h.reason))}, {"why", h.why}});
+    j["still_detection"]["holds"] = holds;
+    j["still_detection"]["not_holds"] = rejected;
   }
   j["warnings"] = s.warnings;
   if (s.quality) {

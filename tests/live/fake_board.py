@@ -7,9 +7,23 @@ still poses and then a tumble, with known accelerometer and magnetometer errors.
 
   fake_board.py --link DIR/board --firmware px4|ardupilot [--mavlink1] [--speed 5]
                 [--faults garbage,drop,badcrc,reopen,reboot] --truth truth.json --state state.json
+                [--motion hand|legacy] [--support hand|table] [--hold-s S | --hold-range LO,HI]
+                [--imu icm42688p|bmi088|icm20602] [--mag ist8310|rm3100|lis3mdl] [--vibration [M/S2]]
+                [--blind | --follow-file PATH]
+  fake_board.py --csv session.csv [--seed N] [--duration S] [--rate HZ] [motion options]
 
 `--link` becomes a symlink to the pty's slave side (re-pointed when the fault `reopen` makes a
 new pty). On SIGTERM the final parameter values go to `--state` (JSON).
+
+Motion (`--motion`, default `hand`, or the environment's FAKE_BOARD_MOTION): `hand` is a person
+(tests/live/hand_motion.py: minimum-jerk moves of 0.8-2.5 s with a few cm of translation, holds
+drawn in 1.5-5 s, tremor and sway when held by hand or still on a table, datasheet noise, a drifting
+gyro bias of up to 0.05 rad/s, timestamp jitter and lost samples, then a tumble); `legacy` is the
+old profile (5 s holds, 1.5 s constant-rate turns with abrupt starts, fixed noise, no gyro bias).
+`--follow-file PATH`: hold each pose until the number of non-empty lines of PATH (the points the
+session has taken, written by the harness) grows, instead of the blind fixed holds.
+`--csv` writes an offline session instead (imucal CSV: t s, accel m/s² and mag gauss raw with the
+board's errors, gyro rad/s raw with its bias) and its truth JSON with the exact hold spans.
 """
 import argparse
 import json
@@ -26,8 +40,11 @@ import numpy as np
 from pymavlink.dialects.v10 import common as mav1
 from pymavlink.dialects.v20 import common as mav2
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "python"))
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "python"))
+sys.path.insert(0, HERE)
 from geo_truth import field_ned_nT, normal_gravity  # noqa: E402
+import hand_motion  # noqa: E402
 
 G0 = 9.80665  # both firmwares convert m/s^2 to mG with standard gravity
 
@@ -125,6 +142,49 @@ class Motion:
         return self.segments[0][3], np.zeros(3)
 
 
+class FollowFile:
+    """Follow mode's view of the session: the number of non-empty lines of a file (0 while absent),
+    re-read only when its size or mtime changes."""
+
+    def __init__(self, path):
+        self.path = path
+        self.key = None
+        self.count = 0
+
+    def __call__(self, _t=None):
+        try:
+            st = os.stat(self.path)
+        except OSError:
+            self.key, self.count = None, 0
+            return 0
+        key = (st.st_size, st.st_mtime_ns)
+        if key != self.key:
+            try:
+                with open(self.path, errors="replace") as f:
+                    self.count = sum(1 for line in f if line.strip())
+                self.key = key
+            except OSError:
+                pass
+        return self.count
+
+
+def field_and_gravity():
+    year = time.gmtime().tm_year + (time.gmtime().tm_yday - 0.5) / 365.25
+    return np.array(field_ned_nT(LAT, LON, ALT_M, year)) * 1e-5, normal_gravity(LAT, ALT_M)
+
+
+def hand_from_args(a):
+    """The person and the sensors of `--motion hand` (None, None for legacy)."""
+    if a.motion != "hand":
+        return None, None
+    cfg = hand_motion.hand_config_from_args(a)
+    follow = FollowFile(a.follow_file) if a.follow_file else None
+    motion = hand_motion.HandMotion(a.seed, cfg, follow=follow)
+    sensors = hand_motion.SensorModel(a.imu or "icm42688p", a.mag or "ist8310", a.seed, a.gyro_bias,
+                                      a.gyro_drift, a.noise_bw)
+    return motion, sensors
+
+
 class Board:
     def __init__(self, a):
         self.a = a
@@ -135,10 +195,18 @@ class Board:
         self.mav = self.dialect.MAVLink(None, srcSystem=1, srcComponent=1)
         self.mav.robust_parsing = True
         self.faults = set(f for f in a.faults.split(",") if f)
-        self.motion = Motion()
-        self.g = normal_gravity(LAT, ALT_M)
-        year = time.gmtime().tm_year + (time.gmtime().tm_yday - 0.5) / 365.25
-        self.field_world_G = np.array(field_ned_nT(LAT, LON, ALT_M, year)) * 1e-5
+        self.hand, self.sensors = hand_from_args(a)
+        self.motion = self.hand or Motion(hold_s=a.hold_s or 5.0)
+        # legacy noise unless a datasheet is named
+        imu = hand_motion.IMU_SPECS[a.imu or "icm42688p"] if (self.hand or a.imu) else None
+        mag = hand_motion.MAG_SPECS[a.mag or "ist8310"] if (self.hand or a.mag) else None
+        self.imu_spec, self.mag_spec = imu, mag
+        self.vibration = (hand_motion.Vibration(a.vibration, np.random.default_rng([a.seed, 7]))
+                          if a.vibration and not self.hand else None)  # the hand model has its own
+        self.jitter_s = a.jitter_us * 1e-6 if self.hand else 0.0
+        self.drop_rate = a.drop_rate if self.hand else 0.0
+        self.drop_left = 0
+        self.field_world_G, self.g = field_and_gravity()
         self.params = self.initial_params()
         self.intervals = {}  # msgid -> interval s (sim time); defaults per firmware
         self.reset_streams()
@@ -237,17 +305,47 @@ class Board:
         # ArduPilot Copter: nothing but HEARTBEAT until asked.
         self.intervals = {105: 0.02, 24: 0.2} if self.px4 else {}
 
-    def truth_sample(self, t):
-        C, w = self.motion.at(t)
-        f = C @ np.array([0.0, 0.0, -self.g])
+    def noise_sigmas(self, rate_hz):
+        """Per-axis white noise of accel (m/s²), gyro (rad/s), mag (gauss) at this stream's rate."""
+        bw = self.a.noise_bw or rate_hz / 2
+        sa = self.imu_spec.accel_sigma(bw) if self.imu_spec else np.full(3, ACC_NOISE)
+        sg = self.imu_spec.gyro_sigma(bw) if self.imu_spec else np.full(3, GYRO_NOISE)
+        sm = self.mag_spec.sigma_gauss() if self.mag_spec else np.full(3, MAG_NOISE)
+        return sa, sg, sm
+
+    def truth_sample(self, t, rate_hz=50.0):
+        sa, sg, sm = self.noise_sigmas(rate_hz)
+        if self.hand:
+            C, w, a_lin = self.hand.state(t)
+            f = C @ (a_lin - np.array([0.0, 0.0, self.g]))  # the hand's acceleration is in it
+            w = w + self.sensors.gyro_bias(t)
+        else:
+            C, w = self.motion.at(t)
+            f = C @ np.array([0.0, 0.0, -self.g])
+            if self.vibration:
+                av, _, dvd = self.vibration.eval(np.array([t]))
+                f, w = f + av[0], w + dvd[0]
         m_true = C @ self.field_world_G
-        acc_raw = f / (1 + ACCEL_S) - ACCEL_B + self.rng.normal(0, ACC_NOISE, 3)
-        mag_raw = np.linalg.solve(np.eye(3) + MAG_E, m_true) - MAG_B + self.rng.normal(0, MAG_NOISE, 3)
-        gyro = w + self.rng.normal(0, GYRO_NOISE, 3)
+        acc_raw = f / (1 + ACCEL_S) - ACCEL_B + self.rng.normal(0, 1, 3) * sa
+        mag_raw = np.linalg.solve(np.eye(3) + MAG_E, m_true) - MAG_B + self.rng.normal(0, 1, 3) * sm
+        gyro = w + self.rng.normal(0, 1, 3) * sg
         return acc_raw, gyro, mag_raw
 
+    def sample_lost(self):
+        """The driver misses a sample now and then (bursts of 1-5): no frame, no sequence gap."""
+        if self.drop_left > 0:
+            self.drop_left -= 1
+            return True
+        if self.drop_rate and self.pyrng.random() < self.drop_rate / 3.0:
+            self.drop_left = self.pyrng.randrange(0, 5)
+            return True
+        return False
+
     def imu_message(self, msgid, t_boot):
-        acc_raw, gyro, mag_raw = self.truth_sample(self.sim_time())
+        rate = 1.0 / self.intervals.get(msgid, 0.02)
+        acc_raw, gyro, mag_raw = self.truth_sample(self.sim_time(), rate)
+        if self.jitter_s:
+            t_boot = max(0.0, t_boot + max(-0.4 / rate, min(0.4 / rate, self.pyrng.gauss(0, self.jitter_s))))
         acc = self.firmware_accel(acc_raw)
         trunc = lambda x: max(-32768, min(32767, int(x)))  # C cast: toward zero, like both firmwares
         a = [trunc(v * 1000.0 / G0) for v in acc]
@@ -422,6 +520,8 @@ class Board:
                 if msgid in (26, 27, 105):
                     if (msgid == 27) == self.px4 and msgid != 105:
                         continue  # PX4 has no RAW_IMU stream; ArduPilot's SCALED_IMU is not used here
+                    if self.sample_lost():
+                        continue
                     self.send(self.imu_message(msgid, t_boot))
                 elif msgid == 24:
                     self.send(self.mav.gps_raw_int_encode(int(t_boot * 1e6), 3, int(LAT * 1e7), int(LON * 1e7),
@@ -448,9 +548,23 @@ def truth():
             "position": [LAT, LON, ALT_M]}
 
 
+def write_csv_session(a):
+    """--csv: an offline session of the hand motion with the board's errors, and its truth."""
+    field, g = field_and_gravity()
+    rec = hand_motion.session_from_args(a, accel_M=np.diag(1 + ACCEL_S), accel_b=ACCEL_B,
+                                        mag_M=np.eye(3) + MAG_E, mag_b=MAG_B, field_ned=field, gravity=g)
+    hand_motion.write_csv(a.csv, rec)
+    extra = truth()
+    extra["accel"].update(rec.truth["accel"])
+    extra["mag"].update(rec.truth["mag"])
+    hand_motion.write_truth(a.csv_truth or a.truth or hand_motion.truth_path_for(a.csv), rec, extra)
+    n = sum(1 for h in rec.truth["holds"] if h["kind"] == "pose")
+    print(f"{a.csv}: {len(rec.t)} samples, {n} poses held", file=sys.stderr)
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--link", required=True)
+    ap.add_argument("--link", help="symlink to the pty (or, with --udp, a file naming the port)")
     ap.add_argument("--firmware", choices=["px4", "ardupilot"], default="px4")
     ap.add_argument("--mavlink1", action="store_true")
     ap.add_argument("--udp", type=int, default=0, help="talk UDP to 127.0.0.1:PORT instead of a pty (as SITL does)")
@@ -461,7 +575,29 @@ def main():
     ap.add_argument("--wait-heartbeat", action="store_true", help="PX4 <= 1.14: silent until a heartbeat")
     ap.add_argument("--truth")
     ap.add_argument("--state")
+    ap.add_argument("--motion", choices=["hand", "legacy"], default=os.environ.get("FAKE_BOARD_MOTION", "hand"),
+                    help="a person's motion (default) or the old constant-rate profile")
+    mode = ap.add_mutually_exclusive_group()
+    mode.add_argument("--blind", action="store_true", help="fixed holds whatever the session does (default)")
+    mode.add_argument("--follow-file", help="hold each pose until this file's line count (points taken) grows")
+    hand_motion.add_hand_options(ap)
+    hand_motion.add_session_options(ap)
     a = ap.parse_args()
+    if a.motion not in ("hand", "legacy"):
+        ap.error(f"FAKE_BOARD_MOTION must be hand or legacy, not {a.motion!r}")
+    try:
+        hand_motion.parse_range(a.hold_range)
+    except (ValueError, argparse.ArgumentTypeError):
+        ap.error(f"--hold-range wants LO,HI seconds, not {a.hold_range!r}")
+    if a.csv:
+        if a.motion != "hand" or a.follow_file:
+            ap.error("--csv writes the hand motion, blind")
+        write_csv_session(a)
+        return
+    if not a.link:
+        ap.error("--link is required (or --csv)")
+    if a.follow_file and a.motion != "hand":
+        ap.error("--follow-file needs --motion hand")
     if a.truth:
         with open(a.truth, "w") as f:
             json.dump(truth(), f)

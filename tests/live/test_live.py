@@ -145,7 +145,9 @@ def recorded(tmp_path_factory):
     """One PX4 session (MAVLink 2) and its recording."""
     from conftest import Board
     d = tmp_path_factory.mktemp("rec")
-    b = Board(d, "--firmware", "px4")
+    # Holds of 3-5 s: on the tlog's clock (the host's) they are 6x shorter, and the batch tool
+    # below reads them there.
+    b = Board(d, "--firmware", "px4", "--hold-range", "3,5")
     p = run_tui(b.link, "--auto", "--out", str(d / "live.json"), "--timeout", "150")
     b.stop()
     assert p.returncode == 0, p.stderr[-3000:]
@@ -226,3 +228,26 @@ def test_udp_link_like_sitl(board, tmp_path):
     b.stop()
     assert p.returncode == 0, p.stderr[-3000:]
     check_recovered(json.load(open(out)), b.truth)
+
+
+@pytest.mark.parametrize("firmware", ["px4", "ardupilot"])
+def test_auto_with_a_person_holding_each_pose_for_2_s(board, tmp_path, firmware):
+    """A blind board held by hand (tremor, sway, minimum-jerk moves, drifting gyro bias): each
+    pose held for exactly 2.0 s, whatever the session does. With the default settings --auto
+    finishes within 4 minutes of board time and recovers the truth within 4 sigma."""
+    import time
+    from conftest import SPEED
+    b = board("--firmware", firmware, "--motion", "hand", "--blind", "--hold-s", "2.0", "--support", "hand")
+    out = tmp_path / "result.json"
+    t0 = time.monotonic()
+    p = run_tui(b.link, "--auto", "--out", str(out), "--timeout", str(4 * 60 / SPEED))
+    board_s = (time.monotonic() - t0) * SPEED
+    b.stop()
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert board_s <= 240, board_s
+    result = json.load(open(out))
+    check_recovered(result, b.truth)
+    acc = [c for c in result["calibrations"] if c["sensor"] == "accel"][0]
+    assert len(acc["points"]) >= 6
+    assert "phase: magnetometer" in p.stderr
+    print(f"{firmware}: finished after {board_s:.0f} s of board time with {len(acc['points'])} accelerometer points")

@@ -628,6 +628,15 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
         t += fmt::format("    point {:>11} n={:<5} pitch {:7.2f} roll {:8.2f}  |a|-g {:+.5f} -> {:+.5f}\n", p.point.label,
                          p.point.count, p.pitch_deg, p.roll_deg, p.residual_before, p.residual_after);
       }
+      if (s.detection) {
+        auto sec = [](std::int64_t us) { return static_cast<double>(us) * 1e-6; };
+        for (const StaticInterval& h : s.detection->intervals)
+          t += fmt::format("    hold {:9.3f} - {:9.3f} s ({:.2f} s of a still run {:.3f} - {:.3f} s): start {}, end {}\n",
+                           sec(h.t_begin_us), sec(h.t_end_us), sec(h.t_end_us - h.t_begin_us), sec(h.run_begin_us),
+                           sec(h.run_end_us), to_string(h.begin_cut), to_string(h.end_cut));
+        for (const RejectedHold& h : s.detection->rejected)
+          t += fmt::format("    not a hold {:9.3f} - {:9.3f} s: {}\n", sec(h.t_begin_us), sec(h.t_end_us), h.why);
+      }
     }
   }
   return jr;

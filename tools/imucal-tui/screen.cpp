@@ -114,8 +114,12 @@ void Screen::draw(const SessionSnapshot& s, const std::string& where, const std:
   // Pose checklist (the course's LED): two rows of five.
   std::size_t done = 0;
   for (const PoseCheck& p : s.poses) done += p.done ? 1 : 0;
-  line(y++, fmt::format(" poses {}/10  points {}  hold {} {}", done, s.accel_points, bar(s.hold_progress, 20),
+  line(y++, fmt::format(" course poses {}/10 (guide)  points {}  hold {} {}", done, s.accel_points, bar(s.hold_progress, 20),
                         s.still ? "still: " + s.current_pose : "moving"));
+  if (s.phase == SessionPhase::kAccel || s.phase == SessionPhase::kMag) {
+    const std::string& need = s.phase == SessionPhase::kAccel ? s.accel_progress : s.mag_progress;
+    line(y++, need.empty() ? std::string(" goal met: press a to go on") : " still needed: " + need);
+  }
   for (int row = 0; row < 2; ++row) {
     move(y, 0);
     clrtoeol();
