@@ -11,10 +11,12 @@
 namespace imucal {
 namespace {
 
+// The median sample period, from at most 20 000 evenly spread intervals.
 double median_dt_s(std::span<const Sample> s) {
   std::vector<double> dt;
-  dt.reserve(s.size());
-  for (std::size_t i = 1; i < s.size(); ++i) dt.push_back(static_cast<double>(s[i].t_us - s[i - 1].t_us));
+  const std::size_t step = std::max<std::size_t>(1, s.size() / 20000);
+  dt.reserve(s.size() / step + 1);
+  for (std::size_t i = 1; i < s.size(); i += step) dt.push_back(static_cast<double>(s[i].t_us - s[i - 1].t_us));
   const double m = detail::median_inplace(dt);
   return std::isfinite(m) && m > 0 ? m * 1e-6 : 0;
 }

@@ -1,6 +1,7 @@
 // The hold detector's building blocks: sliding window variance, the histogram noise floor and
 // the gyro's box means.
 #include <algorithm>
+#include <cstring>
 
 #include "detail/hold_state.hpp"
 
@@ -36,6 +37,26 @@ std::optional<double> SlidingVariance::next(std::span<const Sample> s) {
   return v.sum() * static_cast<double>(w_) / static_cast<double>(w_ - 1);
 }
 
+namespace {
+
+// The bin of a positive finite double: its binary exponent and the top 6 bits of its mantissa
+// (64 bins per octave, linear within it), straight from the bits (no log per value).
+constexpr int kSubBits = 6;
+int bin_of(double v) {
+  std::uint64_t bits;
+  std::memcpy(&bits, &v, sizeof bits);
+  const int exponent = static_cast<int>((bits >> 52) & 0x7FF) - 1023;
+  const int sub = static_cast<int>((bits >> (52 - kSubBits)) & ((1u << kSubBits) - 1));
+  return (exponent + 100) * (1 << kSubBits) + sub;
+}
+
+double value_of(int bin) {
+  const int exponent = bin / (1 << kSubBits) - 100, sub = bin % (1 << kSubBits);
+  return std::ldexp(1.0 + (sub + 0.5) / (1 << kSubBits), exponent);
+}
+
+}  // namespace
+
 void FloorHistogram::add(double v) {
   if (!std::isfinite(v)) return;
   ++n_;
@@ -43,8 +64,7 @@ void FloorHistogram::add(double v) {
     ++zeros_;
     return;
   }
-  const int b = static_cast<int>(std::floor((std::log2(v) + 100.0) * 64.0));
-  ++bins_[static_cast<std::size_t>(std::clamp(b, 0, kBins - 1))];
+  ++bins_[static_cast<std::size_t>(std::clamp(bin_of(v), 0, kBins - 1))];
 }
 
 double FloorHistogram::floor(std::size_t cap) const {
@@ -56,28 +76,15 @@ double FloorHistogram::floor(std::size_t cap) const {
   std::size_t seen = zeros_;
   for (int b = 0; b < kBins; ++b) {
     seen += bins_[static_cast<std::size_t>(b)];
-    if (seen >= k) return std::exp2((b + 0.5) / 64.0 - 100.0);
+    if (seen >= k) return value_of(b);
   }
   return INFINITY;
 }
 
 void GyroMeans::extend(std::span<const Sample> gyro) {
   if (gyro.empty()) return;
-  if (prefix_.empty()) {
-    ref_ = gyro[0].value;
-    prefix_.push_back(Vec3::Zero());
-  }
-  for (std::size_t k = prefix_.size() - 1; k < gyro.size(); ++k) prefix_.push_back(prefix_.back() + (gyro[k].value - ref_));
-}
-
-std::optional<Vec3> GyroMeans::mean(std::span<const Sample> gyro, std::int64_t t0, std::int64_t t1) const {
-  const std::size_t n = std::min(gyro.size(), prefix_.size() - 1);
-  const auto first = gyro.begin(), last = gyro.begin() + static_cast<std::ptrdiff_t>(n);
-  const auto lo = std::lower_bound(first, last, t0, [](const Sample& s, std::int64_t t) { return s.t_us < t; });
-  const auto hi = std::upper_bound(lo, last, t1, [](std::int64_t t, const Sample& s) { return t < s.t_us; });
-  if (hi == lo) return std::nullopt;
-  const std::size_t a = static_cast<std::size_t>(lo - first), b = static_cast<std::size_t>(hi - first);
-  return Vec3((prefix_[b] - prefix_[a]) / static_cast<double>(b - a) + ref_);
+  if (count_ == 0) ref_ = gyro[0].value;
+  count_ = gyro.size();
 }
 
 namespace {
@@ -98,7 +105,7 @@ std::vector<Vec3> box(const std::vector<Vec3>& v, std::size_t len) {
 
 std::vector<Vec3> GyroMeans::means_at(std::span<const Sample> gyro, std::span<const Sample> at, double box_s) const {
   std::vector<Vec3> out(at.size(), Vec3::Constant(NAN));
-  const std::size_t n = std::min(gyro.size(), prefix_.size() - 1);
+  const std::size_t n = std::min(gyro.size(), count_);
   if (at.empty() || n < 2) return out;
   // Three cascaded boxes of box_s, 0.8 box_s and 2/3 box_s: nulls at 1/box_s and 1.25 and 1.5
   // times that (8, 10 and 12 Hz for 0.125 s), so hand tremor is gone, and the slow sway stays.

@@ -30,7 +30,7 @@ class SlidingVariance {
 };
 
 // The noise floor as the k-th smallest of the values seen (k = min(5 %, cap)), from a
-// histogram of log2(value) in 1/64-octave bins: constant memory, the same live and in batch.
+// histogram of 64 bins per octave: constant memory, the same live and in batch.
 class FloorHistogram {
  public:
   void add(double v);
@@ -38,25 +38,23 @@ class FloorHistogram {
   std::size_t count() const { return n_; }
 
  private:
-  static constexpr int kBins = 64 * 200;  // 2^-100 .. 2^100
+  static constexpr int kBins = 64 * 200;  // 2^-100 .. 2^100, 64 per octave
   std::vector<std::uint32_t> bins_ = std::vector<std::uint32_t>(kBins, 0);
   std::size_t n_ = 0, zeros_ = 0;
 };
 
-// Prefix sums of the gyro (relative to its first sample) for box means over any time span.
+// The gyro's low-passed values where the hold detector needs them.
 class GyroMeans {
  public:
   void extend(std::span<const Sample> gyro);
-  bool empty() const { return prefix_.size() < 2; }
-  /// Mean of the gyro samples with t in [t0, t1], or nothing when there is none.
-  std::optional<Vec3> mean(std::span<const Sample> gyro, std::int64_t t0, std::int64_t t1) const;
+  bool empty() const { return count_ < 2; }
   /// The gyro low-passed by three cascaded box means (the longest box_s), at the times of `at`
   /// (ascending); NaN where there is no gyro sample near.
   std::vector<Vec3> means_at(std::span<const Sample> gyro, std::span<const Sample> at, double box_s) const;
 
  private:
-  std::vector<Vec3> prefix_;  // prefix_[k] = Σ_{j<k} (g_j − g_0)
-  Vec3 ref_ = Vec3::Zero();
+  std::size_t count_ = 0;
+  Vec3 ref_ = Vec3::Zero();  // the first sample: raw counts keep their precision
 };
 
 }  // namespace imucal::detail
