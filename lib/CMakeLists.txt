@@ -21,6 +21,7 @@ add_library(imucal_objects OBJECT
   src/result_text.cpp
   src/result_json.cpp
   src/atomic_write.cpp
+  src/output_paths.cpp
   src/field_model.cpp
   src/quality.cpp
   src/projection.cpp

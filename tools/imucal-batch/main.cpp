@@ -56,6 +56,42 @@ int usage_error(const std::string& msg) {
   return 2;
 }
 
+struct FilePlan {
+  std::vector<NamedPath> inputs, outputs;
+};
+
+// Every file the run reads and every one it writes, the derived ones too (exports, report pages).
+FilePlan plan_files(const Registry& registry, const std::vector<std::string>& inputs, const std::vector<std::string>& out_paths,
+                    const std::string& out_role, const std::string& decal_file, const std::string& report,
+                    const batch::JobOptions& jo) {
+  FilePlan f;
+  for (const auto& in : inputs) f.inputs.push_back({"input", in});
+  if (!jo.gyro_file.empty()) f.inputs.push_back({"--gyro-file", jo.gyro_file});
+  if (!decal_file.empty()) f.inputs.push_back({"--decal-params", decal_file});
+  for (const auto& o : out_paths)
+    if (!o.empty()) f.outputs.push_back({out_role, o});
+  if (!report.empty()) f.outputs.push_back({"--report", report});
+  if (!jo.export_samples.empty()) f.outputs.push_back({"--export-samples", jo.export_samples});
+  for (const auto& in : inputs) {
+    const std::string stem = fs::path(in).stem().string();
+    if (!report.empty() && inputs.size() > 1)
+      f.outputs.push_back({"--report page", (fs::path(report).parent_path() / (stem + ".html")).string()});
+    if (jo.list_only) continue;
+    for (const auto& e : jo.exports)
+      if (auto ex = registry.exporter(e))
+        f.outputs.push_back({"--export " + e, (fs::path(jo.export_dir.empty() ? "." : jo.export_dir) / (stem + (*ex)->file_extension())).string()});
+  }
+  return f;
+}
+
+// Before any work: no output overwrites an input or another output, and each can be written.
+int check_files(const FilePlan& plan) {
+  if (auto d = check_distinct_outputs(plan.inputs, plan.outputs); !d) return usage_error(d.error().message);
+  for (const NamedPath& o : plan.outputs)
+    if (auto w = check_writable(o.path); !w) return usage_error(o.role + ": " + w.error().message);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -157,12 +193,13 @@ int main(int argc, char** argv) {
     if (!ef) return usage_error(ef.error().message);
     for (const auto& w : ef->warnings) std::cerr << "imucal-batch: warning: " << w << "\n";
     if (!json_file.empty()) {
+      if (auto c = check_writable(json_file); !c) return usage_error("--json: " + c.error().message);
       if (auto w = write_file_atomic(json_file, field_to_json(*ef, p)); !w) {
         std::cerr << "imucal-batch: " << w.error().message << "\n";
         return 1;
       }
     }
-    std::cout << fmt::format("{} at {:.6f}, {:.6f}, {:.1f} m on {}:\n  F {:.1f} nT  H {:.1f} nT  X {:.1f} nT  Y {:.1f} nT  Z {:.1f} nT\n"
+    (json_file == "-" ? std::cerr : std::cout) << fmt::format("{} at {:.6f}, {:.6f}, {:.1f} m on {}:\n  F {:.1f} nT  H {:.1f} nT  X {:.1f} nT  Y {:.1f} nT  Z {:.1f} nT\n"
                              "  I {:.3f} deg  D {:.3f} deg\n  normal gravity {:.6f} m/s^2\n",
                              ef->model, p.lat_deg, p.lon_deg, p.alt_m, ef->date, ef->F_nT, ef->H_nT, ef->X_nT, ef->Y_nT,
                              ef->Z_nT, ef->I_deg, ef->D_deg, ef->g_mps2);
@@ -271,6 +308,7 @@ int main(int argc, char** argv) {
   if (!jo.accel.is_valid(&why) || !jo.mag.is_valid(&why) || !jo.reader.is_valid(&why)) return usage_error(why);
 
   // Output names must not collide.
+  if (out_dir == "-") return usage_error("--out takes a folder; --json - writes the JSON of one input to standard output");
   std::vector<std::string> out_paths(inputs.size());
   if (!out_dir.empty()) {
     std::error_code ec;
@@ -285,6 +323,13 @@ int main(int argc, char** argv) {
   } else if (!json_file.empty()) {
     out_paths[0] = json_file;
   }
+  if (report == "-" && inputs.size() != 1) return usage_error("--report - takes a single input (several write one page each)");
+  const FilePlan plan = plan_files(registry, inputs, out_paths, out_dir.empty() ? "--json" : "--out", decal_file, report, jo);
+  if (int rc = check_files(plan); rc != 0) return rc;
+  // With an output on stdout the tables go to stderr, so that stdout holds the file alone.
+  bool any_stdout = false;
+  for (const NamedPath& o : plan.outputs) any_stdout = any_stdout || o.path == "-";
+  std::ostream& text_out = any_stdout ? std::cerr : std::cout;
 
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   std::vector<batch::JobResult> results(inputs.size());
@@ -299,11 +344,11 @@ int main(int argc, char** argv) {
       const batch::JobResult& jr = results[printed];
       if (tty && !quiet) std::cerr << "\r\033[K";
       if (!jr.fatal.empty()) {
-        std::cout << inputs[printed] << ": FAILED: " << jr.fatal << "\n";
+        text_out << inputs[printed] << ": FAILED: " << jr.fatal << "\n";
       } else if (!quiet || !jr.ok()) {
-        std::cout << jr.text;
+        text_out << jr.text;
       }
-      std::cout.flush();
+      text_out.flush();
       ++printed;
     }
   };

@@ -86,6 +86,7 @@ struct RunOptions {
   double timeout_s = 600;
   std::string out = "imucal-result.json";
   std::string restore;
+  std::string restore_backup;  // the vehicle's values before a --restore
 };
 
 // Runs a write (or restore) to completion; returns 0 when every value read back equal.
@@ -278,6 +279,27 @@ int run_screen(Session& session, Source& src, const Registry& registry, const Ru
   return 0;
 }
 
+// Before the session: outputs that are inputs or each other, or cannot be written, are refused.
+int check_files(const RunOptions& ro, const std::string& log_file) {
+  if (ro.out == "-") {
+    std::cerr << "imucal-tui: --out names the result JSON and the files beside it (.tlog, .params): it cannot be standard output\n";
+    return 2;
+  }
+  std::vector<NamedPath> inputs, outputs;
+  if (!log_file.empty()) inputs.push_back({"the replayed log", log_file});
+  if (!ro.restore.empty()) {
+    inputs.push_back({"--restore", ro.restore});
+    outputs.push_back({"the backup before the restore", ro.restore_backup});
+  } else {
+    outputs = planned_outputs(ro.out);
+  }
+  if (auto c = check_outputs(inputs, outputs); !c) {
+    std::cerr << "imucal-tui: " << c.error().message << "\n";
+    return 2;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -316,6 +338,7 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   if (list) return list_boards();
+  if (!ro.restore.empty()) ro.restore_backup = restore_backup_path(ro.restore);
   if (lat.has_value() != lon.has_value()) {
     std::cerr << "imucal-tui: --lat and --lon go together\n";
     return 2;
@@ -353,6 +376,7 @@ int main(int argc, char** argv) {
   std::unique_ptr<Source> src;
   std::string usb_serial;
   const bool is_file = !source.empty() && std::filesystem::is_regular_file(source);
+  if (int rc = check_files(ro, is_file ? source : ""); rc != 0) return rc;
   if (is_file) {
     auto r = open_replay(registry, source, speed);
     if (!r) {

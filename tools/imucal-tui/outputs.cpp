@@ -17,6 +17,37 @@ OutputPaths OutputPaths::from_out(const std::string& out, const std::string& fir
   return o;
 }
 
+std::vector<NamedPath> planned_outputs(const std::string& out) {
+  const OutputPaths px4 = OutputPaths::from_out(out, "px4"), ap = OutputPaths::from_out(out, "ardupilot");
+  return {{"--out", px4.json},
+          {"the recording (--out's stem + .tlog)", px4.tlog},
+          {"the PX4 parameter file (--out's stem + .params)", px4.params},
+          {"the ArduPilot parameter file (--out's stem + .param)", ap.params},
+          {"the backup (--out's stem + .backup.params)", px4.backup}};
+}
+
+std::string restore_backup_path(const std::string& restore) {
+  namespace fs = std::filesystem;
+  const fs::path p(restore);
+  const std::string stem = (p.parent_path() / p.stem()).string() + ".before-restore";
+  std::string path = stem + ".params";
+  std::error_code ec;
+  for (int n = 2; fs::exists(fs::symlink_status(path, ec)) && n < 10000; ++n) path = stem + "-" + std::to_string(n) + ".params";
+  return path;
+}
+
+Expected<void> check_outputs(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs) {
+  if (auto d = check_distinct_outputs(inputs, outputs); !d) return d;
+  for (const NamedPath& o : outputs) {
+    std::error_code ec;
+    const auto dir = std::filesystem::path(resolve_symlinks(o.path)).parent_path();
+    if (!dir.empty() && !std::filesystem::exists(dir, ec)) std::filesystem::create_directories(dir, ec);
+    if (ec) return make_error(ErrorCode::kIo, o.role + ": " + o.path + ": cannot create the folder " + dir.string() + ": " + ec.message());
+    if (auto w = check_writable(o.path); !w) return make_error(ErrorCode::kIo, o.role + ": " + w.error().message);
+  }
+  return {};
+}
+
 Saved save_session(Session& session, const Registry& registry, const OutputPaths& paths) {
   Saved s;
   s.result = session.finish();

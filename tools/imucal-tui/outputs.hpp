@@ -1,6 +1,6 @@
 #pragma once
-// What a finished session leaves on disk (all written atomically): the result JSON (the same
-// document as imucal-batch), the firmware's parameter file, and the tlog recording.
+// What a finished session leaves on disk (regular files replaced atomically): the result JSON
+// (the same document as imucal-batch), the firmware's parameter file, and the tlog recording.
 
 #include <string>
 #include <vector>
@@ -17,6 +17,18 @@ struct OutputPaths {
   std::string backup;   ///< <out stem>.backup.params (before a write)
   static OutputPaths from_out(const std::string& out, const std::string& firmware);
 };
+
+/// Every file a session with `--out out` may write (both parameter-file names: the firmware
+/// is not known before the vehicle answers), named by what they are.
+std::vector<NamedPath> planned_outputs(const std::string& out);
+
+/// Where `--restore FILE` keeps the vehicle's values before restoring: FILE's stem +
+/// ".before-restore.params" beside it, numbered (-2, -3, ...) rather than replacing an older one.
+std::string restore_backup_path(const std::string& restore);
+
+/// Before the session: refuses an output that is an input or another output, creates the
+/// outputs' folders and checks that each can be written.
+Expected<void> check_outputs(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs);
 
 /// Finishes the session and writes the files; `written` lists them, errors say which failed.
 struct Saved {

@@ -12,6 +12,7 @@
 #include "imucal/mavlink.hpp"
 #include "imucal/mavlink_messages.hpp"
 #include "imucal/orientation.hpp"
+#include "imucal/output_file.hpp"
 #include "imucal/projection.hpp"
 #include "imucal/quality.hpp"
 #include "imucal/field_model.hpp"

@@ -6,6 +6,7 @@
 
 #include "imucal/expected.hpp"
 #include "imucal/export.hpp"
+#include "imucal/output_file.hpp"  // write_file_atomic
 #include "imucal/reader.hpp"
 #include "imucal/registry.hpp"
 #include "imucal/sample_sink.hpp"
@@ -18,8 +19,5 @@ namespace imucal {
 IMUCAL_EXPORT Expected<std::string> read_file(const Registry& registry, const std::string& path,
                                              SampleSink& sink, const ReaderOptions& options = {},
                                              const std::string& format_hint = {});
-
-/// Writes `content` to `path` atomically: a temporary file in the same folder, then rename.
-IMUCAL_EXPORT Expected<void> write_file_atomic(const std::string& path, std::string_view content);
 
 }  // namespace imucal

@@ -1,0 +1,125 @@
+// imucal-batch never destroys what an output path points at, nor an input.
+#include <sys/stat.h>
+#include <sys/sysmacros.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cstring>
+#include <filesystem>
+#include <thread>
+
+#include "imucal/imucal.hpp"
+#include "simulate.hpp"
+#include "support/test_util.hpp"
+
+namespace imucal {
+namespace {
+
+namespace fs = std::filesystem;
+const std::string kExe = IMUCAL_BATCH_EXE;
+
+int batch(const std::string& args, std::string* out) { return test::run(kExe + " " + args, out); }
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = test::tmp_path(name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+// The bundled sample session: accel and mag, calibrates.
+std::string sample_csv(const fs::path& dir, const std::string& name = "in.csv") {
+  const fs::path p = dir / name;
+  fs::copy_file(fs::path(IMUCAL_SOURCE_DIR) / "data" / "sample_session.csv", p);
+  return p.string();
+}
+
+bool is_char_device(const std::string& p) {
+  struct stat st {};
+  return ::lstat(p.c_str(), &st) == 0 && S_ISCHR(st.st_mode);
+}
+
+TEST(CliSafety, JsonThroughASymlinkWritesTheTarget) {
+  const fs::path d = fresh_dir("safe_symlink");
+  const std::string in = sample_csv(d);
+  fs::create_directories(d / "results");
+  fs::create_symlink("results/r.json", d / "r.json");
+  std::string out;
+  ASSERT_EQ(batch("--json " + (d / "r.json").string() + " " + in, &out), 0) << out;
+  EXPECT_TRUE(fs::is_symlink(d / "r.json"));
+  EXPECT_EQ(nlohmann::json::parse(test::read_text((d / "results" / "r.json").string()))["calibrations"].size(), 2u);
+}
+
+TEST(CliSafety, JsonToAFifoIsStreamedAndTheFifoStays) {
+  const fs::path d = fresh_dir("safe_fifo");
+  const std::string in = sample_csv(d), f = (d / "pipe").string();
+  ASSERT_EQ(::mkfifo(f.c_str(), 0600), 0);
+  std::string got;
+  std::thread reader([&] { got = test::read_text(f); });
+  std::string out;
+  EXPECT_EQ(batch("--json " + f + " --report " + f + ".html " + in, &out), 0) << out;
+  reader.join();
+  EXPECT_EQ(nlohmann::json::parse(got)["calibrations"].size(), 2u);
+  struct stat st {};
+  ASSERT_EQ(::lstat(f.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISFIFO(st.st_mode));
+}
+
+TEST(CliSafety, JsonToACharacterDeviceLeavesTheDevice) {
+  if (::geteuid() != 0) GTEST_SKIP() << "mknod needs root";
+  const fs::path d = fresh_dir("safe_chardev");
+  const std::string in = sample_csv(d), dev = (d / "null").string();
+  ASSERT_EQ(::mknod(dev.c_str(), S_IFCHR | 0666, makedev(1, 3)), 0) << std::strerror(errno);
+  fs::create_symlink(dev, d / "null-link");
+  std::string out;
+  EXPECT_EQ(batch("--json " + dev + " --report " + (d / "null-link").string() + " " + in, &out), 0) << out;
+  EXPECT_TRUE(is_char_device(dev));
+  EXPECT_TRUE(fs::is_symlink(d / "null-link"));
+  EXPECT_TRUE(is_char_device("/dev/null"));
+}
+
+TEST(CliSafety, DashIsStandardOutputAndHoldsOnlyTheJson) {
+  const fs::path d = fresh_dir("safe_stdout");
+  const std::string in = sample_csv(d), err = (d / "err.txt").string();
+  std::string out;
+  ASSERT_EQ(test::run("(" + kExe + " --json - " + in + " 2>" + err + ")", &out), 0) << test::read_text(err);
+  EXPECT_EQ(nlohmann::json::parse(out)["calibrations"].size(), 2u);
+  EXPECT_NE(test::read_text(err).find("accel0: model diag_k"), std::string::npos);  // the table went to stderr
+  EXPECT_EQ(batch("--out - " + in, &out), 2);
+  EXPECT_NE(out.find("--out takes a folder"), std::string::npos) << out;
+}
+
+TEST(CliSafety, OutputsThatAreInputsAreRefusedAndTheInputKept) {
+  const fs::path d = fresh_dir("safe_inputs");
+  const std::string in = sample_csv(d), before = test::read_text(in);
+  std::string out;
+  EXPECT_EQ(batch("--json " + in + " " + in, &out), 2);
+  EXPECT_NE(out.find("--json " + in + " is the same file as input " + in), std::string::npos) << out;
+  EXPECT_EQ(batch("--report " + in + " " + in, &out), 2);
+  EXPECT_NE(out.find("--report " + in + " is the same file as input " + in), std::string::npos) << out;
+  fs::create_symlink(in, d / "alias.json");
+  EXPECT_EQ(batch("--json " + (d / "alias.json").string() + " " + in, &out), 2) << out;
+  // A derived output: --export px4 writes <stem>.params beside the JSON.
+  const std::string params_named = sample_csv(d, "p.params");
+  EXPECT_EQ(batch("--export px4 --json " + (d / "p.json").string() + " " + params_named, &out), 2);
+  EXPECT_NE(out.find("--export px4 " + params_named + " is the same file as input"), std::string::npos) << out;
+  EXPECT_EQ(batch("--decal-params " + params_named + " --json " + params_named + " " + in, &out), 2) << out;
+  EXPECT_EQ(batch("--json " + (d / "r.out").string() + " --report " + (d / "r.out").string() + " " + in, &out), 2);
+  EXPECT_NE(out.find("are the same file"), std::string::npos) << out;
+  EXPECT_EQ(test::read_text(in), before);
+  EXPECT_FALSE(fs::exists(d / "r.out"));
+}
+
+TEST(CliSafety, UnwritableOutputFailsBeforeAnyWork) {
+  const fs::path d = fresh_dir("safe_unwritable");
+  const std::string in = sample_csv(d);
+  std::string out;
+  EXPECT_EQ(batch("--json /proc/nope/r.json " + in, &out), 2);
+  EXPECT_NE(out.find("/proc/nope/r.json: cannot write in the folder /proc/nope"), std::string::npos) << out;
+  EXPECT_EQ(out.find("accel0"), std::string::npos) << out;  // nothing was calibrated
+}
+
+}  // namespace
+}  // namespace imucal
