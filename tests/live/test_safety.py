@@ -56,3 +56,34 @@ def test_unwritable_out_fails_at_once(tmp_path):
     assert "/proc/nope/r.json" in p.stderr and "No such file or directory" in p.stderr, p.stderr
     p = run_tui(SAMPLE, "--auto", "--out", "-")
     assert p.returncode == 2 and "cannot be standard output" in p.stderr, p.stderr
+
+
+def check_partial(tmp_path, p, reason):
+    assert p.returncode == 1, p.stderr[-3000:]
+    assert "PARTIAL" in p.stderr, p.stderr[-3000:]
+    result = json.load(open(tmp_path / "r.json"))
+    assert result["partial"] is True and reason in result["partial_reason"], result.get("partial_reason")
+    assert os.path.getsize(tmp_path / "r.tlog") > 10000
+    assert not (tmp_path / "r.params").exists()  # a partial result is not for a vehicle
+    return result
+
+
+def test_timeout_in_the_magnetometer_phase_keeps_the_recording_and_a_partial_result(board, tmp_path):
+    b = board("--firmware", "px4")
+    p = run_tui(b.link, "--auto", "--out", str(tmp_path / "r.json"), "--timeout", "16", "--write")
+    state = b.stop()
+    # Usually in the magnetometer phase (the accelerometer's poses take about 11 s at this speed).
+    result = check_partial(tmp_path, p, "timed out after 16 s: ")
+    assert "phase not complete" in result["partial_reason"] or "coverage not met" in result["partial_reason"]
+    assert state["CAL_ACC0_XOFF"] == 0.05  # nothing written
+
+
+def test_interrupt_keeps_the_recording_and_a_partial_result(board, tmp_path):
+    b = board("--firmware", "px4")
+    proc = subprocess.Popen([TUI, b.link, "--auto", "--out", str(tmp_path / "r.json"), "--timeout", "150"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(8)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    b.stop()
+    check_partial(tmp_path, subprocess.CompletedProcess(proc.args, proc.returncode, out, err), "interrupted")

@@ -161,10 +161,15 @@ std::string missing_reason(const SessionSnapshot& s) {
   return "?";
 }
 
-int run_auto(Session& session, Source& src, const Registry& registry, const RunOptions& ro) {
+// How collection ended: finished (or the log ended), or the reason it stopped short.
+struct Collected {
+  bool ended = false;          // the replayed log ran out
+  std::string partial_reason;  // timeout or interrupt: the result is partial
+};
+
+Collected collect(Session& session, Source& src, const RunOptions& ro) {
   const std::int64_t t0 = wall_us();
   std::uint64_t seen = 0;
-  bool ended = false;
   while (!g_stop) {
     const bool more = src.step(session, 20);
     const SessionSnapshot s = session.snapshot();
@@ -173,22 +178,36 @@ int run_auto(Session& session, Source& src, const Registry& registry, const RunO
     for (std::size_t i = s.events.size() - fresh; i < s.events.size() && !ro.quiet; ++i)
       std::cerr << fmt::format("[{:6.1f} s] {}\n", static_cast<double>(wall_us() - t0) * 1e-6, s.events[i]);
     seen = s.events_total;
-    if (s.phase == SessionPhase::kFinished) break;
-    if (!more) {
-      ended = true;
-      break;
-    }
-    if (static_cast<double>(wall_us() - t0) * 1e-6 > ro.timeout_s) {
-      std::cerr << fmt::format("imucal-tui: timed out after {:.0f} s: {}\n", ro.timeout_s, missing_reason(s));
-      return 1;
-    }
+    if (s.phase == SessionPhase::kFinished) return {};
+    if (!more) return {true, ""};
+    if (static_cast<double>(wall_us() - t0) * 1e-6 > ro.timeout_s)
+      return {false, fmt::format("timed out after {:.0f} s: {}", ro.timeout_s, missing_reason(s))};
   }
-  if (g_stop) {
-    std::cerr << "imucal-tui: interrupted: " << missing_reason(session.snapshot()) << "\n";
+  return {false, "interrupted: " + missing_reason(session.snapshot())};
+}
+
+// A session cut short: the recording and the partial result (marked so) are kept; exit 1.
+int save_partial(Session& session, const Registry& registry, const RunOptions& ro, const std::string& reason) {
+  std::cerr << "imucal-tui: " << reason << "\n";
+  const SessionSnapshot s = session.snapshot();
+  if (s.frames == 0 && !s.have_accel && !s.have_mag) {
+    std::cerr << "imucal-tui: nothing was received from a vehicle: no files written\n";
     return 1;
   }
+  const Saved saved = save_session(session, registry, OutputPaths::from_out(ro.out, s.firmware), reason);
+  std::cout << saved.summary;
+  for (const auto& w : saved.written) std::cout << "  wrote " << w << "\n";
+  for (const auto& e : saved.errors) std::cerr << "imucal-tui: " << e << "\n";
+  std::cerr << "imucal-tui: the result is PARTIAL (\"partial\": true in " << ro.out
+            << "): no parameter file, nothing written to the vehicle; the recording replays with imucal-tui FILE.tlog\n";
+  return 1;
+}
+
+int run_auto(Session& session, Source& src, const Registry& registry, const RunOptions& ro) {
+  const Collected c = collect(session, src, ro);
+  if (!c.partial_reason.empty()) return save_partial(session, registry, ro, c.partial_reason);
   const SessionSnapshot before = session.snapshot();
-  if (ended && before.phase != SessionPhase::kFinished && !ro.quiet)
+  if (c.ended && before.phase != SessionPhase::kFinished && !ro.quiet)
     std::cerr << "imucal-tui: the log ended in the " << to_string(before.phase) << " phase: " << missing_reason(before) << "; fitting what there is\n";
   const OutputPaths paths = OutputPaths::from_out(ro.out, before.firmware);
   Saved saved = save_session(session, registry, paths);

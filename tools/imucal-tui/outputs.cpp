@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 namespace imucal::tui {
 
@@ -48,7 +49,19 @@ Expected<void> check_outputs(const std::vector<NamedPath>& inputs, const std::ve
   return {};
 }
 
-Saved save_session(Session& session, const Registry& registry, const OutputPaths& paths) {
+namespace {
+
+std::string result_json(const InputResult& result, const std::string& partial_reason) {
+  if (partial_reason.empty()) return to_json(result);
+  nlohmann::ordered_json j = nlohmann::ordered_json::parse(to_json(result));
+  j["partial"] = true;
+  j["partial_reason"] = partial_reason;
+  return j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+}
+
+}  // namespace
+
+Saved save_session(Session& session, const Registry& registry, const OutputPaths& paths, const std::string& partial_reason) {
   Saved s;
   s.result = session.finish();
   const SessionSnapshot snap = session.snapshot();
@@ -59,8 +72,11 @@ Saved save_session(Session& session, const Registry& registry, const OutputPaths
     if (auto w = write_file_atomic(path, content); !w) s.errors.push_back(w.error().message);
     else s.written.push_back(path);
   };
-  put(paths.json, to_json(s.result));
-  if (!snap.firmware.empty() && !s.result.calibrations.empty()) {
+  // The recording first: it is what a failed or interrupted session can be redone from.
+  const auto& rec = session.recording();
+  if (!rec.empty()) put(paths.tlog, std::string_view(reinterpret_cast<const char*>(rec.data()), rec.size()));
+  put(paths.json, result_json(s.result, partial_reason));
+  if (partial_reason.empty() && !snap.firmware.empty() && !s.result.calibrations.empty()) {
     auto ex = registry.exporter(snap.firmware == "ardupilot" ? "ardupilot" : "px4");
     if (ex) {
       auto text = (*ex)->render(s.result, ExportOptions{true});
@@ -68,8 +84,6 @@ Saved save_session(Session& session, const Registry& registry, const OutputPaths
       else s.errors.push_back("parameter file: " + text.error().message);
     }
   }
-  const auto& rec = session.recording();
-  if (!rec.empty()) put(paths.tlog, std::string_view(reinterpret_cast<const char*>(rec.data()), rec.size()));
   for (const SensorResult& r : s.result.calibrations) {
     s.summary += r.brief();
     if (r.quality) s.summary += "    verdict: " + r.quality->verdict + "\n";

@@ -37,6 +37,9 @@ struct Saved {
   std::vector<std::string> errors;
   std::string summary;  ///< one line per sensor: parameters, residuals, verdict
 };
-Saved save_session(Session& session, const Registry& registry, const OutputPaths& paths);
+/// A non-empty `partial_reason` (timeout, interrupt) marks the JSON `"partial": true` with the
+/// reason, and no parameter file is written (a partial result is not for a vehicle).
+Saved save_session(Session& session, const Registry& registry, const OutputPaths& paths,
+                   const std::string& partial_reason = {});
 
 }  // namespace imucal::tui
