@@ -83,6 +83,7 @@ struct LiveFit {
 struct WriteProgress {
   enum class State { kIdle, kWriting, kVerifying, kDone, kFailed } state = State::kIdle;
   std::size_t total = 0, written = 0, verified = 0;
+  std::vector<std::string> confirmed;   ///< names the vehicle echoed (took), in order
   std::vector<std::string> mismatches;  ///< "CAL_ACC0_XOFF: wrote 0.1, vehicle has 0"
   std::string message;
 };
@@ -169,10 +170,14 @@ class IMUCAL_EXPORT Session {
   /// "ardupilot"), as name → value.
   Expected<ParamSet> parameters_for(const InputResult& result) const;
   /// The current vehicle values of `names` as a QGroundControl .params text (the backup).
+  /// Refused when one is missing or not finite (a backup must be restorable).
   Expected<std::string> backup_text(const std::vector<std::string>& names) const;
   /// Starts writing `params` to the vehicle (PARAM_SET each with its type, wait for the echo,
   /// then read every value back). Progress in snapshot().write. Save a backup first.
+  /// Refused when a parameter is unknown or its current value is not finite (named).
   Expected<void> write_parameters(const ParamSet& params);
+  /// Stops a running write (state kFailed with `why`); what was echoed stays in write.confirmed.
+  void cancel_write(const std::string& why);
 
   /// Parameters the vehicle reported (name → value and type).
   const std::map<std::string, VehicleParam>& vehicle_params() const;

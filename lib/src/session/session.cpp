@@ -3,6 +3,7 @@
 #include "imucal/session.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <fmt/format.h>
 
 #include "imucal/orientation.hpp"
@@ -238,6 +239,17 @@ Expected<ParamSet> Session::parameters_for(const InputResult& result) const {
   return parse_param_text(*text, s.firmware + " export");
 }
 
+namespace {
+
+// A backup must be restorable: a non-finite old value could never be written back.
+Error non_finite_error(const std::string& name, double value) {
+  return Error{ErrorCode::kInvalidArgument,
+               fmt::format("{}: the vehicle reports {} as its current value: refusing to change it (a backup could not "
+                           "restore it; set it on the vehicle first)", name, value)};
+}
+
+}  // namespace
+
 Expected<std::string> Session::backup_text(const std::vector<std::string>& names) const {
   const Impl& s = *impl_;
   std::string out = "# imucal backup of the vehicle's values before writing\n# Vehicle-Id Component-Id Name Value Type\n";
@@ -245,6 +257,7 @@ Expected<std::string> Session::backup_text(const std::vector<std::string>& names
     auto it = s.params_view.find(n);
     if (it == s.params_view.end())
       return make_error(ErrorCode::kNotFound, "the vehicle did not report " + n + ": nothing to back up, refusing to write it");
+    if (!std::isfinite(it->second.value)) return non_finite_error(n, it->second.value);
     // REAL32 in its shortest exact form (0.04, not 0.0399999991); integers as integers.
     const std::string v = it->second.type == 9 ? fmt::format("{}", static_cast<float>(it->second.value))
                                                : fmt::format("{:.0f}", it->second.value);
@@ -266,6 +279,8 @@ Expected<void> Session::write_parameters(const ParamSet& params) {
     auto it = s.params.find(name);
     if (it == s.params.end())
       return make_error(ErrorCode::kNotFound, name + ": the vehicle has no such parameter (wrong firmware or sensor slot?)");
+    if (auto v = s.params_view.find(name); v != s.params_view.end() && !std::isfinite(v->second.value))
+      return non_finite_error(name, v->second.value);
     Impl::PendingWrite w;
     w.name = name;
     w.value = value;
@@ -277,6 +292,15 @@ Expected<void> Session::write_parameters(const ParamSet& params) {
   s.write.total = s.writes.size();
   s.event(fmt::format("writing {} parameters", s.writes.size()));
   return {};
+}
+
+void Session::cancel_write(const std::string& why) {
+  Impl& s = *impl_;
+  using St = WriteProgress::State;
+  if (s.write.state != St::kWriting && s.write.state != St::kVerifying) return;
+  s.write.state = St::kFailed;
+  s.write.message = why;
+  s.event("write stopped: " + why);
 }
 
 const std::map<std::string, VehicleParam>& Session::vehicle_params() const { return impl_->params_view; }

@@ -51,6 +51,7 @@ void Session::Impl::handle_param_value(const mavlink::Frame& f) {
       // Any answer counts as the echo; the read-back below compares the values.
       w.echoed = true;
       ++write.written;
+      write.confirmed.push_back(w.name);
     } else if (write.state == WriteProgress::State::kVerifying && w.sent_us >= 0 && !w.verified) {
       w.verified = true;
       w.readback = value;

@@ -86,7 +86,7 @@ std::string snapshot_to_json(const SessionSnapshot& s, int indent) {
   j["mag_complete"] = s.mag_complete;
   j["advice"] = s.advice;
   j["write"] = {{"state", write_state(s.write.state)}, {"total", s.write.total}, {"written", s.write.written},
-                {"verified", s.write.verified}, {"mismatches", s.write.mismatches}, {"message", s.write.message}};
+                {"verified", s.write.verified}, {"confirmed", s.write.confirmed}, {"mismatches", s.write.mismatches}, {"message", s.write.message}};
   j["events"] = s.events;
   j["events_total"] = s.events_total;
   j["elapsed_s"] = s.elapsed_s;
