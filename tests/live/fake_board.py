@@ -151,6 +151,7 @@ class Board:
         self.next_send = {}
         self.sent = 0
         self.started = False
+        self.sets_taken, self.sets_ignored_from = 0, None
 
     # ---- parameters -------------------------------------------------------------------
     def initial_params(self):
@@ -352,7 +353,7 @@ class Board:
                 self.send(self.param_msg(pid, None))
         elif t == "PARAM_SET":
             pid = m.param_id if isinstance(m.param_id, str) else m.param_id.decode()
-            if pid not in self.params:
+            if pid not in self.params or self.ignoring_sets():
                 return  # both firmwares stay silent for an unknown name
             old_v, ptype = self.params[pid]
             if self.px4 and m.param_type != ptype:
@@ -364,8 +365,18 @@ class Board:
             else:
                 v = int(round(m.param_value))
             self.params[pid] = (v, ptype)
+            self.sets_taken += 1
             # PX4 echoes with the real index, ArduPilot with -1 (65535)
             self.send(self.param_msg(pid, None if self.px4 else 65535))
+
+    def ignoring_sets(self):
+        """Fault --ignore-sets-after N: after N sets the link drops PARAM_SET for --ignore-sets-s."""
+        n = self.a.ignore_sets_after
+        if not n or self.sets_taken < n:
+            return False
+        if self.sets_ignored_from is None:
+            self.sets_ignored_from = time.monotonic()
+        return time.monotonic() - self.sets_ignored_from < self.a.ignore_sets_s
 
     def run(self):
         self.open_link()
@@ -412,6 +423,10 @@ class Board:
                     name = self.list_queue[self.list_index]
                     self.send(self.param_msg(name, self.list_index))
                     self.list_index += 1
+                    if self.list_index == len(self.list_queue) and self.a.nan_param:
+                        # Fault: an unasked PARAM_VALUE = NaN after the list.
+                        self.send(self.mav.param_value_encode(self.a.nan_param.encode(), float("nan"), 9,
+                                                              len(self.list_queue), 65535))
                     if self.list_index == len(self.list_queue) and self.px4:
                         self.send(self.mav.param_value_encode(b"_HASH_CHECK", 0.0, 6, len(self.list_queue), 65535))
             for msgid, iv in list(self.intervals.items()):
@@ -459,6 +474,9 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--thermal", action="store_true", help="thermal calibration on (imucal must refuse the accel)")
     ap.add_argument("--wait-heartbeat", action="store_true", help="PX4 <= 1.14: silent until a heartbeat")
+    ap.add_argument("--nan-param", default="", help="fault: send this parameter = NaN, unasked, after the list")
+    ap.add_argument("--ignore-sets-after", type=int, default=0, help="fault: after N PARAM_SETs drop the next ones")
+    ap.add_argument("--ignore-sets-s", type=float, default=7.0, help="... for this many seconds (wall clock)")
     ap.add_argument("--truth")
     ap.add_argument("--state")
     a = ap.parse_args()

@@ -8,6 +8,8 @@ import stat
 import subprocess
 import time
 
+import pytest
+
 from conftest import TUI, run_tui
 
 SAMPLE = os.path.join(os.path.dirname(__file__), "..", "..", "data", "sample_session.csv")
@@ -87,3 +89,100 @@ def test_interrupt_keeps_the_recording_and_a_partial_result(board, tmp_path):
     out, err = proc.communicate(timeout=60)
     b.stop()
     check_partial(tmp_path, subprocess.CompletedProcess(proc.args, proc.returncode, out, err), "interrupted")
+
+
+PX4_OLD = {"CAL_ACC0_XOFF": 0.05, "CAL_ACC0_YOFF": -0.02, "CAL_ACC0_ZOFF": 0.08,
+           "CAL_ACC0_XSCALE": 1.005, "CAL_ACC0_YSCALE": 0.997, "CAL_ACC0_ZSCALE": 1.002}
+
+
+def params_file(path, rows, vehicle=1):
+    """A QGroundControl .params file: (name, value, type) rows of one vehicle, or (vehicle, name, value, type)."""
+    with open(path, "w") as f:
+        f.write("# Vehicle-Id Component-Id Name Value Type\n")
+        for r in rows:
+            v, (n, x, t) = (r[0], r[1:]) if len(r) == 4 else (vehicle, r)
+            f.write(f"{v}\t1\t{n}\t{x}\t{t}\n")
+    return str(path)
+
+
+def assert_old_values(state):
+    for k, v in PX4_OLD.items():
+        assert state[k] == pytest.approx(v, rel=1e-6), k
+
+
+def test_restore_of_another_vehicles_file_is_refused(board, tmp_path):
+    b = board("--firmware", "px4")
+    rows = [("SYS_AUTOSTART", 1, 6), ("ZZ_FILL_01", 99, 9), ("CAL_ACC0_XOFF", 0.5, 9)]
+    p = run_tui(b.link, "--restore", params_file(tmp_path / "v7.params", rows, vehicle=7), "--timeout", "60")
+    q = run_tui(b.link, "--restore", params_file(tmp_path / "v12.params", [(1, "CAL_ACC0_XOFF", 0.5, 9),
+                                                                        (2, "CAL_ACC0_YOFF", 0.5, 9)]))
+    state = b.stop()
+    assert p.returncode == 1, p.stderr
+    assert "v7.params is a backup of vehicle 7, the connected vehicle is 1" in p.stderr, p.stderr
+    assert q.returncode == 1 and "holds parameters of vehicles 1 and 2" in q.stderr, q.stderr
+    assert_old_values(state)
+    assert state["SYS_AUTOSTART"] == 4001 and state["ZZ_FILL_01"] == 1.0
+    assert not (tmp_path / "v7.before-restore.params").exists()
+
+
+def test_restore_keeps_to_calibration_parameters_and_backs_up_first(board, tmp_path):
+    b = board("--firmware", "px4")
+    f = params_file(tmp_path / "v1.params", [("SYS_AUTOSTART", 1, 6), ("ZZ_FILL_01", 99, 9), ("CAL_ACC0_XOFF", 0.5, 9)])
+    p = run_tui(b.link, "--restore", f)
+    q = run_tui(b.link, "--restore", f, "--all-parameters")
+    state = b.stop()
+    assert p.returncode == 0, p.stderr
+    assert ("skipping 2 parameters that are not calibration (--all-parameters writes them): SYS_AUTOSTART, ZZ_FILL_01"
+            in p.stderr), p.stderr
+    first = (tmp_path / "v1.before-restore.params").read_text()
+    assert "CAL_ACC0_XOFF\t0.05\t9" in first and "SYS_AUTOSTART" not in first, first
+    # --all-parameters writes every one; its backup does not replace the first one.
+    assert q.returncode == 0, q.stderr
+    second = (tmp_path / "v1.before-restore-2.params").read_text()
+    assert "CAL_ACC0_XOFF\t0.5\t9" in second and "SYS_AUTOSTART\t4001\t6" in second, second
+    assert state["CAL_ACC0_XOFF"] == pytest.approx(0.5) and state["SYS_AUTOSTART"] == 1 and state["ZZ_FILL_01"] == 99
+
+
+def test_nan_on_the_vehicle_refuses_the_restore(board, tmp_path):
+    b = board("--firmware", "px4", "--nan-param", "CAL_ACC0_XOFF")
+    f = params_file(tmp_path / "v1.params", [("CAL_ACC0_XOFF", 0.5, 9), ("CAL_ACC0_YOFF", 0.1, 9)])
+    p = run_tui(b.link, "--restore", f)
+    state = b.stop()
+    assert p.returncode == 1, p.stderr
+    assert "CAL_ACC0_XOFF: the vehicle reports nan as its current value: refusing to change it" in p.stderr, p.stderr
+    assert not (tmp_path / "v1.before-restore.params").exists()
+    assert_old_values(state)
+
+
+def test_nan_on_the_vehicle_refuses_the_write_and_stays_out_of_the_backup(board, tmp_path):
+    b = board("--firmware", "px4", "--nan-param", "CAL_ACC0_XOFF")
+    p = run_tui(b.link, "--auto", "--out", str(tmp_path / "r.json"), "--timeout", "150", "--write")
+    state = b.stop()
+    assert p.returncode == 1, p.stderr[-3000:]
+    assert "not writing: CAL_ACC0_XOFF: the vehicle reports nan" in p.stderr, p.stderr[-3000:]
+    backup = tmp_path / "r.backup.params"
+    assert not backup.exists() or "nan" not in backup.read_text().lower()
+    assert_old_values(state)
+
+
+def test_restore_that_stops_part_way_is_rolled_back(board, tmp_path):
+    b = board("--firmware", "px4", "--ignore-sets-after", "3", "--ignore-sets-s", "7")
+    new = [(k, round(v * 1.5 + 0.01, 4), 9) for k, v in PX4_OLD.items()]
+    p = run_tui(b.link, "--restore", params_file(tmp_path / "v1.params", new))
+    state = b.stop()
+    assert p.returncode == 1, p.stderr
+    assert "write failed:" in p.stderr and "no echo after 5 tries" in p.stderr, p.stderr
+    assert "the vehicle took 3 of 6 values before it stopped: " in p.stderr, p.stderr
+    assert "rollback: wrote 6 parameters, all read back equal" in p.stderr, p.stderr
+    assert_old_values(state)
+
+
+def test_write_that_stops_part_way_is_rolled_back(board, tmp_path):
+    b = board("--firmware", "px4", "--ignore-sets-after", "3", "--ignore-sets-s", "7")
+    p = run_tui(b.link, "--auto", "--out", str(tmp_path / "r.json"), "--timeout", "150", "--write")
+    state = b.stop()
+    assert p.returncode == 1, p.stderr[-3000:]
+    assert "the vehicle took 3 of 15 values before it stopped: " in p.stderr, p.stderr[-3000:]
+    assert "rollback: wrote 15 parameters, all read back equal" in p.stderr, p.stderr[-3000:]
+    assert_old_values(state)
+    assert state["CAL_MAG0_XOFF"] == 0.0 and state["CAL_MAG0_XSCALE"] == 1.0

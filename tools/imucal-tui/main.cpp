@@ -12,6 +12,7 @@
 #include "outputs.hpp"
 #include "screen.hpp"
 #include "sources.hpp"
+#include "vehicle_write.hpp"
 
 using namespace imucal;
 using namespace imucal::tui;
@@ -87,49 +88,8 @@ struct RunOptions {
   std::string out = "imucal-result.json";
   std::string restore;
   std::string restore_backup;  // the vehicle's values before a --restore
+  bool all_parameters = false;  // --restore: not only calibration parameters
 };
-
-// Runs a write (or restore) to completion; returns 0 when every value read back equal.
-int run_write(Session& session, Source& src, const ParamSet& params, const std::string& backup_path, double timeout_s) {
-  std::vector<std::string> names;
-  for (const auto& [k, v] : params) names.push_back(k);
-  if (!backup_path.empty()) {
-    auto backup = session.backup_text(names);
-    if (!backup) {
-      std::cerr << "imucal-tui: not writing: " << backup.error().message << "\n";
-      return 1;
-    }
-    if (auto w = write_file_atomic(backup_path, *backup); !w) {
-      std::cerr << "imucal-tui: not writing: the backup could not be saved: " << w.error().message << "\n";
-      return 1;
-    }
-    std::cerr << "imucal-tui: backup of the current values: " << backup_path << "\n";
-  }
-  if (auto w = session.write_parameters(params); !w) {
-    std::cerr << "imucal-tui: " << w.error().message << "\n";
-    return 1;
-  }
-  const std::int64_t t0 = wall_us();
-  while (!g_stop) {
-    src.step(session, 20);
-    const WriteProgress p = session.snapshot().write;
-    if (p.state == WriteProgress::State::kDone) {
-      std::cerr << "imucal-tui: " << p.message << "\n";
-      return 0;
-    }
-    if (p.state == WriteProgress::State::kFailed) {
-      std::cerr << "imucal-tui: write failed: " << p.message << "\n";
-      for (const auto& m : p.mismatches) std::cerr << "  " << m << "\n";
-      if (!backup_path.empty()) std::cerr << "  the previous values are in " << backup_path << " (imucal-tui PORT --restore " << backup_path << ")\n";
-      return 1;
-    }
-    if (static_cast<double>(wall_us() - t0) * 1e-6 > timeout_s) {
-      std::cerr << "imucal-tui: write timed out after " << timeout_s << " s\n";
-      return 1;
-    }
-  }
-  return 1;
-}
 
 // Waits until the vehicle's parameter list is read (restore needs the types).
 bool wait_params(Session& session, Source& src, double timeout_s) {
@@ -221,7 +181,7 @@ int run_auto(Session& session, Source& src, const Registry& registry, const RunO
       std::cerr << "imucal-tui: cannot write: " << params.error().message << "\n";
       return 1;
     }
-    return run_write(session, src, *params, paths.backup, 60);
+    return write_with_rollback(session, src, *params, paths.backup, 60, g_stop);
   }
   return 0;
 }
@@ -229,6 +189,7 @@ int run_auto(Session& session, Source& src, const Registry& registry, const RunO
 int run_screen(Session& session, Source& src, const Registry& registry, const RunOptions& ro) {
   Screen screen;
   std::string prompt, pending;  // pending: the action a y/n prompt confirms
+  Rollback rollback;            // a write that fails part-way is undone
   bool saved_once = false;
   std::optional<InputResult> result;
   OutputPaths paths;
@@ -240,6 +201,7 @@ int run_screen(Session& session, Source& src, const Registry& registry, const Ru
       prompt = "the log has ended: s saves, q quits";
     }
     if (ended) ::usleep(20000);
+    if (auto m = rollback.poll(session); !m.empty()) prompt = m;
     const int k = screen.key();
     const SessionSnapshot s = session.snapshot();
     if (k != -1) {
@@ -256,7 +218,10 @@ int run_screen(Session& session, Source& src, const Registry& registry, const Ru
               if (!backup) prompt = "not writing: " + backup.error().message;
               else if (pending == "write" && !write_file_atomic(paths.backup, *backup)) prompt = "not writing: backup failed";
               else if (auto w = session.write_parameters(*params); !w) prompt = w.error().message;
-              else prompt = pending == "write" ? "writing; backup in " + paths.backup : "restoring " + paths.backup;
+              else {
+                prompt = pending == "write" ? "writing; backup in " + paths.backup : "restoring " + paths.backup;
+                if (pending == "write") rollback.arm(*backup, paths.backup);
+              }
             }
           }
         } else {
@@ -340,7 +305,8 @@ int main(int argc, char** argv) {
   app.add_option("--timeout", ro.timeout_s, "--auto: give up after this many seconds")->capture_default_str();
   app.add_option("--speed", speed, "replay speed factor (0 = as fast as possible)")->capture_default_str();
   app.add_flag("--write", ro.write, "--auto: write the result to the vehicle (backup first, then read back)");
-  app.add_option("--restore", ro.restore, "write this backup file's values to the vehicle, read them back, exit");
+  app.add_option("--restore", ro.restore, "write this backup file's calibration values to its vehicle (backup first), read them back, exit");
+  app.add_flag("--all-parameters", ro.all_parameters, "--restore: every parameter in the file, not only calibration ones");
   app.add_option("--lat", lat, "latitude, degrees (WMM field and local gravity; else the vehicle's GPS)");
   app.add_option("--lon", lon, "longitude, degrees");
   app.add_option("--alt-m", alt_m, "height above the ellipsoid, m");
@@ -434,11 +400,6 @@ int main(int argc, char** argv) {
   }
   Session session(registry, so);
   if (!ro.restore.empty()) {
-    auto params = load_param_file(ro.restore);
-    if (!params) {
-      std::cerr << "imucal-tui: " << params.error().message << "\n";
-      return 1;
-    }
     if (!src->live()) {
       std::cerr << "imucal-tui: --restore needs a vehicle, not a log file\n";
       return 2;
@@ -447,7 +408,7 @@ int main(int argc, char** argv) {
       std::cerr << "imucal-tui: " << missing_reason(session.snapshot()) << "\n";
       return 1;
     }
-    return run_write(session, *src, *params, "", 60);
+    return run_restore(session, *src, RestoreOptions{ro.restore, ro.restore_backup, ro.all_parameters, 60}, g_stop);
   }
   if (ro.automatic) return run_auto(session, *src, registry, ro);
   if (!::isatty(1)) {
