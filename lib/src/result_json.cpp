@@ -125,10 +125,12 @@ json field_json(const ExpectedField& f) {
 std::string field_to_json(const ExpectedField& f, const GeoPosition& p, int indent) {
   json j = field_json(f);
   j["position"] = {{"lat_deg", p.lat_deg}, {"lon_deg", p.lon_deg}, {"alt_m", p.alt_m}};
-  return j.dump(indent) + "\n";
+  return j.dump(indent, ' ', false, json::error_handler_t::replace) + "\n";
 }
 
-std::string to_json(const InputResult& r, int indent) {
+std::string to_json(const InputResult& r, int indent) { return to_json(r, indent, nullptr); }
+
+std::string to_json(const InputResult& r, int indent, bool* utf8_replaced) {
   json j;
   j["imucal_version"] = r.imucal_version;
   j["input"] = r.input;
@@ -159,8 +161,16 @@ std::string to_json(const InputResult& r, int indent) {
     j["dip"] = {{"mean_deg", r.dip->mean_deg}, {"spread_deg", r.dip->spread_deg}, {"poses", r.dip->poses}};
     if (r.dip->expected_deg) j["dip"]["expected_deg"] = *r.dip->expected_deg;
   }
-  // Non-finite numbers (a rank-deficient condition) become null rather than invalid JSON.
-  return j.dump(indent, ' ', false, json::error_handler_t::replace) + "\n";
+  // Non-finite numbers (a rank-deficient condition) become null rather than invalid JSON;
+  // invalid UTF-8 (type_error 316 would abort) is replaced, and said so.
+  if (utf8_replaced != nullptr) *utf8_replaced = false;
+  try {
+    return j.dump(indent) + "\n";
+  } catch (const json::type_error&) {
+    if (utf8_replaced != nullptr) *utf8_replaced = true;
+    j["warnings"].push_back(kUtf8ReplacedWarning);
+    return j.dump(indent, ' ', false, json::error_handler_t::replace) + "\n";
+  }
 }
 
 }  // namespace imucal

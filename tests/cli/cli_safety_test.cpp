@@ -123,3 +123,44 @@ TEST(CliSafety, UnwritableOutputFailsBeforeAnyWork) {
 
 }  // namespace
 }  // namespace imucal
+
+namespace imucal {
+namespace {
+
+// A CSV whose row 201 has invalid UTF-8 in ax: its warning quotes those bytes.
+std::string bad_utf8_csv(const fs::path& dir, const std::string& name) {
+  const std::string p = sample_csv(dir, name);
+  std::string s = test::read_text(p);
+  std::size_t pos = 0;
+  for (int i = 0; i < 200; ++i) pos = s.find('\n', pos + 1);
+  const std::size_t e = s.find(',', pos + 1);
+  s.replace(e + 1, s.find(',', e + 1) - e - 1, "\xff\xfe\xc3");
+  test::write_text(p, s);
+  return p;
+}
+
+bool has_utf8_warning(const nlohmann::json& j) {
+  for (const auto& w : j["warnings"])
+    if (w.get<std::string>() == kUtf8ReplacedWarning) return true;
+  return false;
+}
+
+TEST(CliSafety, InvalidUtf8IsReplacedAndWarnedNotAnAbort) {
+  const fs::path d = fresh_dir("safe_utf8");
+  const std::string bad = bad_utf8_csv(d, "bad.csv"), good = sample_csv(d, "good.csv");
+  std::string out;
+  EXPECT_EQ(batch("--json " + (d / "r.json").string() + " " + bad, &out), 0) << out;
+  EXPECT_NE(out.find(std::string("warning: ") + kUtf8ReplacedWarning), std::string::npos) << out;
+  const auto j = nlohmann::json::parse(test::read_text((d / "r.json").string()));
+  EXPECT_TRUE(has_utf8_warning(j));
+  EXPECT_NE(j.dump().find("\xef\xbf\xbd"), std::string::npos);  // U+FFFD
+  EXPECT_EQ(batch("--list --json " + (d / "l.json").string() + " " + bad, &out), 0) << out;
+  EXPECT_TRUE(has_utf8_warning(nlohmann::json::parse(test::read_text((d / "l.json").string()))));
+  // With --jobs 2 the other input is still done.
+  EXPECT_EQ(batch("--jobs 2 --list --out " + (d / "many").string() + " " + bad + " " + good, &out), 0) << out;
+  EXPECT_TRUE(fs::exists(d / "many" / "good.json"));
+  EXPECT_TRUE(fs::exists(d / "many" / "bad.json"));
+}
+
+}  // namespace
+}  // namespace imucal

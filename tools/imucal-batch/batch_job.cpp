@@ -148,7 +148,13 @@ void list_streams(const InputResult& r, const SampleBuffer& buf, const std::map<
   j["parameters"] = params;
   j["warnings"] = r.warnings;
   t += fmt::format("  {} parameters, {} GPS fixes, {} warnings\n", buf.params().size(), buf.fixes().size(), r.warnings.size());
-  jr->list_json = j.dump(2) + "\n";
+  try {
+    jr->list_json = j.dump(2) + "\n";
+  } catch (const nlohmann::json::type_error&) {  // invalid UTF-8 in the log's text (316) must not abort
+    j["warnings"].push_back(kUtf8ReplacedWarning);
+    jr->list_json = j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+    t += std::string("  warning: ") + kUtf8ReplacedWarning + "\n";
+  }
   if (!options.export_samples.empty()) {
     // The engine's CSV: one row per sample of each stream, its sensor's columns filled.
     std::string csv = "t,ax,ay,az,gx,gy,gz,mx,my,mz,stream\n";

@@ -372,8 +372,10 @@ int main(int argc, char** argv) {
       };
       batch::JobResult jr = batch::run_job(registry, inputs[i], jo, status);
       if (jr.fatal.empty() && !out_paths[i].empty()) {
-        auto w = write_file_atomic(out_paths[i], list ? jr.list_json : to_json(jr.result));
+        bool replaced = false;
+        auto w = write_file_atomic(out_paths[i], list ? jr.list_json : to_json(jr.result, 2, &replaced));
         if (!w) jr.fatal = w.error().message;
+        if (replaced) jr.text += std::string("  warning: ") + kUtf8ReplacedWarning + " (" + out_paths[i] + ")\n";
       }
       std::lock_guard<std::mutex> lk(out_mu);
       any_failed = any_failed || !jr.ok();

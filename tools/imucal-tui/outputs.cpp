@@ -51,9 +51,10 @@ Expected<void> check_outputs(const std::vector<NamedPath>& inputs, const std::ve
 
 namespace {
 
-std::string result_json(const InputResult& result, const std::string& partial_reason) {
-  if (partial_reason.empty()) return to_json(result);
-  nlohmann::ordered_json j = nlohmann::ordered_json::parse(to_json(result));
+std::string result_json(const InputResult& result, const std::string& partial_reason, bool* utf8_replaced) {
+  const std::string text = to_json(result, 2, utf8_replaced);
+  if (partial_reason.empty()) return text;
+  nlohmann::ordered_json j = nlohmann::ordered_json::parse(text);
   j["partial"] = true;
   j["partial_reason"] = partial_reason;
   return j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
@@ -75,7 +76,9 @@ Saved save_session(Session& session, const Registry& registry, const OutputPaths
   // The recording first: it is what a failed or interrupted session can be redone from.
   const auto& rec = session.recording();
   if (!rec.empty()) put(paths.tlog, std::string_view(reinterpret_cast<const char*>(rec.data()), rec.size()));
-  put(paths.json, result_json(s.result, partial_reason));
+  bool replaced = false;
+  put(paths.json, result_json(s.result, partial_reason, &replaced));
+  if (replaced) s.summary += std::string("  warning: ") + kUtf8ReplacedWarning + " (" + paths.json + ")\n";
   if (partial_reason.empty() && !snap.firmware.empty() && !s.result.calibrations.empty()) {
     auto ex = registry.exporter(snap.firmware == "ardupilot" ? "ardupilot" : "px4");
     if (ex) {

@@ -161,6 +161,13 @@ IMUCAL_EXPORT std::string field_to_json(const ExpectedField& f, const GeoPositio
 
 /// The JSON document of docs/json-schema.md (keys stable, numbers at full precision).
 IMUCAL_EXPORT std::string to_json(const InputResult& result, int indent = 2);
+/// Text from an input that is not valid UTF-8 (a warning quoting a damaged file, a log's
+/// stream name) is replaced by U+FFFD, and the document's warnings say so. `utf8_replaced`
+/// (may be null) is set when that happened, so that the caller can warn too.
+IMUCAL_EXPORT std::string to_json(const InputResult& result, int indent, bool* utf8_replaced);
+/// The warning added then.
+inline constexpr const char* kUtf8ReplacedWarning =
+    "some text of the input is not valid UTF-8: it was replaced by U+FFFD in this JSON";
 
 /// A self-contained HTML report of one input (inline SVG, no scripts).
 IMUCAL_EXPORT std::string html_report(const InputResult& result);

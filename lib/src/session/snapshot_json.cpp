@@ -90,7 +90,7 @@ std::string snapshot_to_json(const SessionSnapshot& s, int indent) {
   j["events"] = s.events;
   j["events_total"] = s.events_total;
   j["elapsed_s"] = s.elapsed_s;
-  return j.dump(indent);
+  return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);  // invalid UTF-8 must not abort
 }
 
 }  // namespace imucal
