@@ -1,5 +1,7 @@
 #include "imucal/firmware_params.hpp"
 
+#include "imucal/input.hpp"
+
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -93,11 +95,9 @@ Expected<ParamSet> parse_param_text(std::string_view text, std::string_view orig
 }
 
 Expected<ParamSet> load_param_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return make_error(ErrorCode::kIo, path + ": cannot open parameter file");
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return parse_param_text(ss.str(), path);
+  auto text = read_text_file(path);
+  if (!text) return make_error(ErrorCode::kIo, text.error().message + " (parameter file)");
+  return parse_param_text(*text, path);
 }
 
 }  // namespace imucal

@@ -66,16 +66,50 @@ struct Mapped {
 
 }  // namespace
 
+Expected<int> open_regular(const std::string& path) {
+  // O_NONBLOCK: a FIFO with no writer would block open() forever; it is refused below anyway.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
+  if (fd < 0) return make_error(ErrorCode::kIo, path + ": cannot open: " + std::strerror(errno));
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    const std::string what = S_ISDIR(st.st_mode) ? "is a directory" : S_ISFIFO(st.st_mode) ? "is a FIFO" : "is a device or special file";
+    ::close(fd);
+    return make_error(ErrorCode::kIo, path + ": " + what + ", not a regular file (save the data to a file first)");
+  }
+  ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+  return fd;
+}
+
+Expected<std::string> read_text_file(const std::string& path) {
+  auto fd = open_regular(path);
+  if (!fd) return fd.error();
+  std::string out;
+  char buf[65536];
+  for (;;) {
+    const ssize_t n = ::read(*fd, buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const std::string why = std::strerror(errno);
+      ::close(*fd);
+      return make_error(ErrorCode::kIo, path + ": read failed: " + why);
+    }
+    if (n == 0) break;
+    out.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(*fd);
+  return out;
+}
+
 Expected<std::string> read_file(const Registry& registry, const std::string& path, SampleSink& sink,
                                 const ReaderOptions& options, const std::string& format_hint) {
   std::string why;
   if (!options.is_valid(&why)) return make_error(ErrorCode::kInvalidArgument, why);
   Mapped m;
-  m.fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (m.fd < 0) return make_error(ErrorCode::kIo, path + ": cannot open: " + std::strerror(errno));
+  auto fd = open_regular(path);
+  if (!fd) return fd.error();
+  m.fd = *fd;
   struct stat st {};
   if (::fstat(m.fd, &st) != 0) return make_error(ErrorCode::kIo, path + ": cannot stat: " + std::strerror(errno));
-  if (S_ISDIR(st.st_mode)) return make_error(ErrorCode::kIo, path + ": is a directory");
   m.size = static_cast<std::size_t>(st.st_size);
   if (m.size == 0) return make_error(ErrorCode::kFormat, path + ": the file is empty");
   void* p = ::mmap(nullptr, m.size, PROT_READ, MAP_PRIVATE, m.fd, 0);

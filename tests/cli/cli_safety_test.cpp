@@ -164,3 +164,23 @@ TEST(CliSafety, InvalidUtf8IsReplacedAndWarnedNotAnAbort) {
 
 }  // namespace
 }  // namespace imucal
+
+namespace imucal {
+namespace {
+
+TEST(CliSafety, FifoInputsAreRefusedAtOnceNotWaitedFor) {
+  const fs::path d = fresh_dir("safe_fifo_in");
+  const std::string f = (d / "f").string(), in = sample_csv(d);
+  ASSERT_EQ(::mkfifo(f.c_str(), 0600), 0);
+  std::string out;
+  // `timeout` turns a hang into 124.
+  EXPECT_EQ(test::run("timeout 20 " + kExe + " " + f, &out), 1) << out;
+  EXPECT_NE(out.find(f + ": is a FIFO, not a regular file"), std::string::npos) << out;
+  EXPECT_EQ(test::run("timeout 20 " + kExe + " --decal-params " + f + " " + in, &out), 2) << out;
+  EXPECT_NE(out.find(f + ": is a FIFO, not a regular file"), std::string::npos) << out;
+  EXPECT_EQ(test::run("timeout 20 " + kExe + " --gyro-file " + f + " " + in, &out), 1) << out;
+  EXPECT_NE(out.find("is a FIFO"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace imucal

@@ -186,3 +186,20 @@ def test_write_that_stops_part_way_is_rolled_back(board, tmp_path):
     assert "rollback: wrote 15 parameters, all read back equal" in p.stderr, p.stderr[-3000:]
     assert_old_values(state)
     assert state["CAL_MAG0_XOFF"] == 0.0 and state["CAL_MAG0_XSCALE"] == 1.0
+
+
+@pytest.mark.parametrize("speed", ["nan", "-1", "inf"])
+def test_bad_speed_is_refused(tmp_path, speed):
+    p = run_tui(SAMPLE, "--auto", "--speed", speed, "--out", str(tmp_path / "r.json"), timeout=20)
+    assert p.returncode == 2, p.stderr
+    assert "--speed" in p.stderr and "finite number >= 0" in p.stderr, p.stderr
+    assert not (tmp_path / "r.json").exists()
+
+
+def test_fifo_source_is_refused_at_once(tmp_path):
+    fifo = tmp_path / "f"
+    os.mkfifo(fifo)
+    p = run_tui(str(fifo), "--auto", "--out", str(tmp_path / "r.json"), timeout=20)
+    assert p.returncode == 2, p.stderr
+    assert "not a log file or a serial port" in p.stderr, p.stderr
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode)

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fmt/format.h>
@@ -328,6 +329,10 @@ int main(int argc, char** argv) {
     std::cerr << "imucal-tui: --lat and --lon go together\n";
     return 2;
   }
+  if (!(speed >= 0) || !std::isfinite(speed)) {  // nan spun at 100 % CPU until the timeout
+    std::cerr << "imucal-tui: --speed " << speed << ": must be a finite number >= 0 (0 = as fast as possible)\n";
+    return 2;
+  }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::signal(SIGPIPE, SIG_IGN);
@@ -361,6 +366,10 @@ int main(int argc, char** argv) {
   std::unique_ptr<Source> src;
   std::string usb_serial;
   const bool is_file = !source.empty() && std::filesystem::is_regular_file(source);
+  if (!is_file && !source.empty() && std::filesystem::exists(source) && !std::filesystem::is_character_file(source)) {
+    std::cerr << "imucal-tui: " << source << ": not a log file or a serial port (a FIFO, directory or socket)\n";
+    return 2;
+  }
   if (int rc = check_files(ro, is_file ? source : ""); rc != 0) return rc;
   if (is_file) {
     auto r = open_replay(registry, source, speed);

@@ -228,6 +228,8 @@ Expected<std::unique_ptr<Source>> open_live(const LinkSpec& spec, std::string us
 }
 
 Expected<std::unique_ptr<Source>> open_replay(const Registry& registry, const std::string& path, double speed) {
+  if (auto fd = open_regular(path); !fd) return fd.error();
+  else ::close(*fd);
   std::ifstream f(path, std::ios::binary);
   if (!f) return make_error(ErrorCode::kIo, path + ": cannot open");
   std::vector<std::uint8_t> head(64);

@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <fstream>
 #include <iostream>
 #include <regex>
 #include <sstream>
@@ -166,11 +165,15 @@ bool same_vehicle(const std::string& file, std::string_view text, int vehicle) {
 }  // namespace
 
 int run_restore(Session& session, Source& src, const RestoreOptions& ro, const volatile std::sig_atomic_t& stop) {
-  std::ifstream f(ro.file, std::ios::binary);
-  const std::string text((std::istreambuf_iterator<char>(f)), {});
+  auto file = read_text_file(ro.file);
+  if (!file) {
+    std::cerr << "imucal-tui: --restore: " << file.error().message << "\n";
+    return 1;
+  }
+  const std::string& text = *file;
   auto params = parse_param_text(text, ro.file);
-  if (!f || !params) {
-    std::cerr << "imucal-tui: " << (f ? params.error().message : ro.file + ": cannot open the backup file") << "\n";
+  if (!params) {
+    std::cerr << "imucal-tui: " << params.error().message << "\n";
     return 1;
   }
   if (!same_vehicle(ro.file, text, session.snapshot().vehicle_sysid)) return 1;

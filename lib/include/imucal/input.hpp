@@ -20,4 +20,10 @@ IMUCAL_EXPORT Expected<std::string> read_file(const Registry& registry, const st
                                              SampleSink& sink, const ReaderOptions& options = {},
                                              const std::string& format_hint = {});
 
+/// Opens `path` for reading if it is a regular file; a FIFO, device or directory is refused
+/// at once (never blocks on a FIFO with no writer). Returns the descriptor.
+IMUCAL_EXPORT Expected<int> open_regular(const std::string& path);
+/// The whole content of a regular file (as open_regular refuses the rest).
+IMUCAL_EXPORT Expected<std::string> read_text_file(const std::string& path);
+
 }  // namespace imucal

@@ -47,6 +47,9 @@ struct SessionOptions {
   double hold_s = 2.0;         ///< a still period becomes a feature point after this long
   double duplicate_deg = 12;   ///< a new point closer than this to an existing one is refused
   double link_timeout_s = 3;   ///< no frame for this long: the link is reported lost
+  /// The parameter download gives up after this long (a vehicle announcing 65000 parameters
+  /// would take hours of retries) and goes on with what arrived, saying why.
+  double params_timeout_s = 120;
   AccelTaskOptions accel;      ///< model, solver, gravity (local gravity once a position is known)
   MagTaskOptions mag;          ///< model, solver (the WMM field once a position is known)
   std::optional<GeoPosition> position;  ///< else from the vehicle's GPS

@@ -59,7 +59,7 @@ struct Session::Impl {
   std::vector<bool> have_index;
   std::size_t params_total = 0, params_received = 0;
   bool params_done = false;
-  std::int64_t params_last_us = -1, params_request_us = -1;
+  std::int64_t params_last_us = -1, params_request_us = -1, params_started_us = -1;
   int list_requests = 0;
   std::map<int, int> index_tries;
   void handle_param_value(const mavlink::Frame& f);

@@ -75,7 +75,7 @@ void Session::Impl::handle_frame(const mavlink::Frame& f) {
       if (opt.talk) {
         request_streams();
         send(21, mavlink::param_request_list_payload(static_cast<std::uint8_t>(vehicle_sys), static_cast<std::uint8_t>(vehicle_comp)));
-        params_request_us = now_us;
+        params_request_us = params_started_us = now_us;
         list_requests = 1;
       }
       if (phase == SessionPhase::kConnecting) phase = SessionPhase::kParameters;

@@ -13,6 +13,7 @@ constexpr std::int64_t kListTimeout_us = 5000000;   // QGC's initial PARAM_REQUE
 constexpr std::int64_t kQuiet_us = 2000000;         // then re-request missing indices
 constexpr std::int64_t kEcho_us = 1000000;          // wait for a PARAM_SET echo
 constexpr int kMaxListRequests = 4, kMaxIndexTries = 5, kMaxWriteTries = 5;
+constexpr std::size_t kPlausibleParams = 20000;     // PX4 and ArduPilot have a few thousand
 
 bool same_value(double a, double b) {
   return a == b || std::abs(a - b) <= 1e-6 * std::max(1.0, std::max(std::abs(a), std::abs(b)));
@@ -70,6 +71,13 @@ void Session::Impl::params_complete(const std::string& why) {
 void Session::Impl::param_timers() {
   if (!opt.talk || vehicle_sys < 0 || params_done || !link_up) return;
   const auto ts = static_cast<std::uint8_t>(vehicle_sys), tc = static_cast<std::uint8_t>(vehicle_comp);
+  if (params_started_us >= 0 && static_cast<double>(now_us - params_started_us) * 1e-6 > opt.params_timeout_s) {
+    params_complete(fmt::format("parameter download stopped after {:.0f} s: {} of {} parameters arrived{}; going on with those",
+                                opt.params_timeout_s, params_received, params_total,
+                                params_total > kPlausibleParams ? fmt::format(" (the vehicle announces {}, more than any autopilot has)", params_total)
+                                                                : std::string()));
+    return;
+  }
   if (params_received == 0) {
     if (now_us - params_request_us < kListTimeout_us) return;
     if (list_requests >= kMaxListRequests) {
