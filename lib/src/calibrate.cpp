@@ -17,21 +17,22 @@ std::string_view version() { return IMUCAL_VERSION_STRING; }
 
 namespace {
 
-bool positive_finite(double v) { return v > 0 && std::isfinite(v); }
+// A target the solver can square without overflow (1e308 leaked Ceres' "invalid value").
+bool plausible_target(double v) { return v > 0 && v <= 1e6; }
 
 }  // namespace
 
 bool AccelTaskOptions::is_valid(std::string* why) const {
-  if (!positive_finite(gravity_mps2)) {
-    if (why) *why = "gravity must be a positive number of m/s^2";
+  if (!plausible_target(gravity_mps2)) {
+    if (why) *why = "gravity must be a positive number of m/s^2, at most 1e6";
     return false;
   }
   return solver_options.is_valid(why) && static_options.is_valid(why);
 }
 
 bool MagTaskOptions::is_valid(std::string* why) const {
-  if (field_gauss && !positive_finite(*field_gauss)) {
-    if (why) *why = "field magnitude must be a positive number of gauss";
+  if (field_gauss && !plausible_target(*field_gauss)) {
+    if (why) *why = "field magnitude must be a positive number of gauss, at most 1e6";
     return false;
   }
   return solver_options.is_valid(why);

@@ -184,3 +184,47 @@ TEST(CliSafety, FifoInputsAreRefusedAtOnceNotWaitedFor) {
 
 }  // namespace
 }  // namespace imucal
+
+namespace imucal {
+namespace {
+
+TEST(CliSafety, EveryOptionIsCheckedNotIgnored) {
+  const fs::path d = fresh_dir("safe_options");
+  const std::string in = sample_csv(d);
+  struct Case {
+    std::string args, says;
+  };
+  const std::vector<Case> cases = {
+      {"--field-gauss 0", "--field-gauss 0 is out of range"},
+      {"--field-gauss nan", "--field-gauss nan is out of range"},
+      {"--gravity 1e308", "--gravity 1e+308 is out of range"},
+      {"--gravity -9.8", "--gravity -9.8 is out of range"},
+      {"--decal-instance -1 --decal-params " + in, "--decal-instance -1 is out of range"},
+      {"--decal-instance 1", "--decal-instance goes with --decal-params"},
+      {"--alt-m 500", "--alt-m goes with --lat and --lon"},
+      {"--window inf", "--window inf is out of range"},
+      {"--min-hold -1", "--min-hold -1 is out of range"},
+      {"--robust-scale nan", "--robust-scale nan is out of range"},
+      {"--period -0.01", "--period -0.01 is out of range"},
+      {"--max-iterations 0", "--max-iterations 0 is out of range"},
+      {"--sysid 300", "--sysid 300 is out of range"},
+      {"--lat 95 --lon 8", "latitude 95.000000 is outside -90..90"},
+  };
+  std::string out;
+  for (const Case& c : cases) {
+    EXPECT_EQ(batch(c.args + " " + in, &out), 2) << c.args << "\n" << out;
+    EXPECT_NE(out.find(c.says), std::string::npos) << c.args << "\n" << out;
+    EXPECT_EQ(out.find("accel0"), std::string::npos) << c.args;  // refused before any work
+  }
+  // Reader options for another format fail that input, naming the option.
+  EXPECT_EQ(batch("--var AccRaw " + in, &out), 1);
+  EXPECT_NE(out.find(in + ": FAILED: " + in + ": --var AccRaw applies to MATLAB .mat files; this input is csv"), std::string::npos) << out;
+  EXPECT_EQ(batch("--sysid 1 " + in, &out), 1);
+  EXPECT_NE(out.find("--sysid/--compid applies to MAVLink tlogs"), std::string::npos) << out;
+  // --date without a position says it did nothing.
+  EXPECT_EQ(batch("--date 2026-06-01 --json " + (d / "r.json").string() + " " + in, &out), 0) << out;
+  EXPECT_NE(test::read_text((d / "r.json").string()).find("--date is unused"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace imucal

@@ -192,7 +192,7 @@ def test_write_that_stops_part_way_is_rolled_back(board, tmp_path):
 def test_bad_speed_is_refused(tmp_path, speed):
     p = run_tui(SAMPLE, "--auto", "--speed", speed, "--out", str(tmp_path / "r.json"), timeout=20)
     assert p.returncode == 2, p.stderr
-    assert "--speed" in p.stderr and "finite number >= 0" in p.stderr, p.stderr
+    assert f"--speed {speed} is out of range: must be >= 0" in p.stderr, p.stderr
     assert not (tmp_path / "r.json").exists()
 
 
@@ -203,3 +203,25 @@ def test_fifo_source_is_refused_at_once(tmp_path):
     assert p.returncode == 2, p.stderr
     assert "not a log file or a serial port" in p.stderr, p.stderr
     assert stat.S_ISFIFO(os.lstat(fifo).st_mode)
+
+
+@pytest.mark.parametrize("args,says", [
+    (["--lat", "95", "--lon", "8"], "latitude 95.000000 is outside -90..90"),
+    (["--lat", "nan", "--lon", "8"], "latitude nan is outside -90..90"),
+    (["--alt-m", "400"], "--alt-m goes with --lat and --lon"),
+    (["--hold-s", "-1"], "--hold-s -1 is out of range"),
+    (["--hold-s", "nan"], "--hold-s nan is out of range"),
+    (["--timeout", "0"], "--timeout 0 is out of range"),
+    (["--imu-rate", "-5"], "--imu-rate -5 is out of range"),
+    (["--gaps-goal", "150"], "--gaps-goal 150 is out of range"),
+    (["--target-sysid", "0"], "--target-sysid 0 is out of range"),
+    (["--baud", "-9600"], "--baud -9600 is out of range"),
+    (["--all-parameters"], "--all-parameters goes with --restore"),
+    (["--write"], "--write goes with --auto"),
+])
+def test_every_option_is_checked(tmp_path, args, says):
+    auto = [] if "--write" in args else ["--auto"]
+    p = run_tui(SAMPLE, *auto, "--speed", "0", "--out", str(tmp_path / "r.json"), *args, timeout=20)
+    assert p.returncode == 2, p.stderr
+    assert says in p.stderr, p.stderr
+    assert not (tmp_path / "r.json").exists()

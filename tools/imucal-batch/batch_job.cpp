@@ -176,6 +176,17 @@ void list_streams(const InputResult& r, const SampleBuffer& buf, const std::map<
   }
 }
 
+// A reader option given for an input of another format would be ignored silently.
+std::string option_for_other_format(const ReaderOptions& o, const std::string& format) {
+  auto not_for = [&](const std::string& opt, const char* want, const char* what) {
+    return format == want ? std::string() : fmt::format("{} applies to {}; this input is {} (drop the option)", opt, what, format);
+  };
+  if (!o.mat_variable.empty()) return not_for("--var " + o.mat_variable, "mat", "MATLAB .mat files");
+  if (!o.channels.empty()) return not_for("--channels", "psp", "PSP binary-logger files");
+  if (o.mavlink_sysid >= 0 || o.mavlink_compid >= 0) return not_for("--sysid/--compid", "tlog", "MAVLink tlogs");
+  return {};
+}
+
 std::string sensor_name(SensorId id) { return std::string(to_string(id.kind)) + std::to_string(id.instance); }
 
 bool wanted(const JobOptions& o, SensorKind k) {
@@ -225,6 +236,10 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     return jr;
   }
   r.format = *fmt_name;
+  if (std::string why = option_for_other_format(options.reader, r.format); !why.empty()) {
+    jr.fatal = path + ": " + why;
+    return jr;
+  }
   lap("read " + std::to_string(buf.count()) + " samples");
   for (const auto& w : buf.warnings()) r.warnings.push_back(w);
   if (buf.warning_count() > buf.warnings().size()) {
@@ -288,6 +303,8 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
       opt.mag.target_source = f->model;
     }
   }
+  if (!where && options.position_year != 0)
+    r.warnings.push_back("--date is unused: no --lat/--lon and no GPS fix in this input, so no WMM");
   std::vector<Sample> gyro_extra;
   if (!options.gyro_file.empty()) {
     SampleBuffer gb;

@@ -13,6 +13,7 @@
 #include <set>
 #include <thread>
 
+#include "../common/option_range.hpp"
 #include "batch_job.hpp"
 
 namespace fs = std::filesystem;
@@ -206,6 +207,22 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (inputs.empty()) return usage_error("no input files given");
+  const std::string range = cli::first_out_of_range({
+      {"--gravity", gravity, 0, 1e6, true},  // 1e308 leaked Ceres' "invalid value"
+      {"--field-gauss", field_gauss, 0, 1e6, true, app.count("--field-gauss") > 0},
+      {"--robust-scale", robust_scale, 0, 1e6},
+      {"--period", period_s, 0, 3600},
+      {"--min-hold", min_hold_s, 0, 3600},
+      {"--window", window_s, 0, 3600, true},
+      {"--max-iterations", static_cast<double>(max_iter), 1, 1e6},
+      {"--jobs", static_cast<double>(jobs), 1, 1024},
+      {"--decal-instance", static_cast<double>(decal_instance), 0, 9, false, true, " (the sensor slot, e.g. CAL_ACC0_*)"},
+      {"--sysid", static_cast<double>(sysid), -1, 255, false, app.count("--sysid") > 0},
+      {"--compid", static_cast<double>(compid), -1, 255, false, app.count("--compid") > 0},
+  });
+  if (!range.empty()) return usage_error(range);
+  if (app.count("--decal-instance") > 0 && decal_file.empty()) return usage_error("--decal-instance goes with --decal-params");
+  if (app.count("--alt-m") > 0 && !lat) return usage_error("--alt-m goes with --lat and --lon (a log's GPS gives its own height)");
   if (!json_file.empty() && inputs.size() != 1) return usage_error("--json takes a single input; use --out DIR for several");
   if (jobs < 1) return usage_error("--jobs must be at least 1");
 
@@ -303,7 +320,7 @@ int main(int argc, char** argv) {
   jo.mag.solver = solver;
   jo.mag.initial = *init;
   jo.mag.solver_options = so;
-  if (field_gauss != 0) jo.mag.field_gauss = field_gauss;
+  if (app.count("--field-gauss") > 0) jo.mag.field_gauss = field_gauss;
   std::string why;
   if (!jo.accel.is_valid(&why) || !jo.mag.is_valid(&why) || !jo.reader.is_valid(&why)) return usage_error(why);
 

@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 #include <iostream>
 
+#include "../common/option_range.hpp"
 #include "imucal/usb_boards.hpp"
 #include "outputs.hpp"
 #include "screen.hpp"
@@ -264,6 +265,26 @@ int run_screen(Session& session, Source& src, const Registry& registry, const Ru
   return 0;
 }
 
+// Every option in range and in a combination that does something (NaN is out of every range).
+std::string check_options(const CLI::App& app, const RunOptions& ro, double speed, double hold_s, double rate_hz,
+                          double gaps_goal, int baud, int target) {
+  const std::string r = cli::first_out_of_range({
+      {"--speed", speed, 0, 1e6, false, true, " (0 = as fast as possible)"},
+      {"--timeout", ro.timeout_s, 0, 1e7, true},
+      {"--hold-s", hold_s, 0, 3600, true},
+      {"--imu-rate", rate_hz, 0, 10000, true},
+      {"--gaps-goal", gaps_goal, 0, 100, true},
+      {"--baud", static_cast<double>(baud), 0, 2e7, true},
+  });
+  if (!r.empty()) return r;
+  if (target != -1 && (target < 1 || target > 255)) return fmt::format("--target-sysid {} is out of range: a MAVLink system id is 1..255", target);
+  if (ro.all_parameters && ro.restore.empty()) return "--all-parameters goes with --restore";
+  if (ro.write && !ro.restore.empty()) return "--write and --restore do not go together (--restore writes the file)";
+  if (ro.write && !ro.automatic) return "--write goes with --auto (on the screen, w writes)";
+  if (app.count("--out") > 0 && !ro.restore.empty()) return "--out does nothing with --restore (its backup goes beside the file)";
+  return {};
+}
+
 // Before the session: outputs that are inputs or each other, or cannot be written, are refused.
 int check_files(const RunOptions& ro, const std::string& log_file) {
   if (ro.out == "-") {
@@ -329,8 +350,8 @@ int main(int argc, char** argv) {
     std::cerr << "imucal-tui: --lat and --lon go together\n";
     return 2;
   }
-  if (!(speed >= 0) || !std::isfinite(speed)) {  // nan spun at 100 % CPU until the timeout
-    std::cerr << "imucal-tui: --speed " << speed << ": must be a finite number >= 0 (0 = as fast as possible)\n";
+  if (std::string why = check_options(app, ro, speed, hold_s, rate_hz, gaps_goal, baud, target); !why.empty()) {
+    std::cerr << "imucal-tui: " << why << "\n(see imucal-tui --help)\n";
     return 2;
   }
   std::signal(SIGINT, on_signal);
@@ -351,7 +372,14 @@ int main(int argc, char** argv) {
   if (lat) {
     GeoPosition p;
     p.lat_deg = *lat, p.lon_deg = *lon, p.alt_m = alt_m, p.source = "user";
+    if (auto ef = expected_field(p); !ef) {  // --lat 95 was ignored silently
+      std::cerr << "imucal-tui: --lat/--lon/--alt-m: " << ef.error().message << "\n";
+      return 2;
+    }
     so.position = p;
+  } else if (app.count("--alt-m") > 0) {
+    std::cerr << "imucal-tui: --alt-m goes with --lat and --lon (else the vehicle's GPS gives the height)\n";
+    return 2;
   }
   std::string why;
   if (!so.accel.is_valid(&why) || !so.mag.is_valid(&why)) {
