@@ -148,7 +148,13 @@ void list_streams(const InputResult& r, const SampleBuffer& buf, const std::map<
   j["parameters"] = params;
   j["warnings"] = r.warnings;
   t += fmt::format("  {} parameters, {} GPS fixes, {} warnings\n", buf.params().size(), buf.fixes().size(), r.warnings.size());
-  jr->list_json = j.dump(2) + "\n";
+  try {
+    jr->list_json = j.dump(2) + "\n";
+  } catch (const nlohmann::json::type_error&) {  // invalid UTF-8 in the log's text (316) must not abort
+    j["warnings"].push_back(kUtf8ReplacedWarning);
+    jr->list_json = j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+    t += std::string("  warning: ") + kUtf8ReplacedWarning + "\n";
+  }
   if (!options.export_samples.empty()) {
     // The engine's CSV: one row per sample of each stream, its sensor's columns filled.
     std::string csv = "t,ax,ay,az,gx,gy,gz,mx,my,mz,stream\n";
@@ -168,6 +174,17 @@ void list_streams(const InputResult& r, const SampleBuffer& buf, const std::map<
     if (auto w = write_file_atomic(options.export_samples, csv); !w) jr->export_errors.push_back(w.error().message);
     else jr->exported.push_back(options.export_samples);
   }
+}
+
+// A reader option given for an input of another format would be ignored silently.
+std::string option_for_other_format(const ReaderOptions& o, const std::string& format) {
+  auto not_for = [&](const std::string& opt, const char* want, const char* what) {
+    return format == want ? std::string() : fmt::format("{} applies to {}; this input is {} (drop the option)", opt, what, format);
+  };
+  if (!o.mat_variable.empty()) return not_for("--var " + o.mat_variable, "mat", "MATLAB .mat files");
+  if (!o.channels.empty()) return not_for("--channels", "psp", "PSP binary-logger files");
+  if (o.mavlink_sysid >= 0 || o.mavlink_compid >= 0) return not_for("--sysid/--compid", "tlog", "MAVLink tlogs");
+  return {};
 }
 
 std::string sensor_name(SensorId id) { return std::string(to_string(id.kind)) + std::to_string(id.instance); }
@@ -219,6 +236,10 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     return jr;
   }
   r.format = *fmt_name;
+  if (std::string why = option_for_other_format(options.reader, r.format); !why.empty()) {
+    jr.fatal = path + ": " + why;
+    return jr;
+  }
   lap("read " + std::to_string(buf.count()) + " samples");
   for (const auto& w : buf.warnings()) r.warnings.push_back(w);
   if (buf.warning_count() > buf.warnings().size()) {
@@ -282,6 +303,8 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
       opt.mag.target_source = f->model;
     }
   }
+  if (!where && options.position_year != 0)
+    r.warnings.push_back("--date is unused: no --lat/--lon and no GPS fix in this input, so no WMM");
   std::vector<Sample> gyro_extra;
   if (!options.gyro_file.empty()) {
     SampleBuffer gb;

@@ -13,6 +13,7 @@
 #include <set>
 #include <thread>
 
+#include "../common/option_range.hpp"
 #include "batch_job.hpp"
 
 namespace fs = std::filesystem;
@@ -54,6 +55,42 @@ Expected<InitialGuess> initial_from(const std::string& s) {
 int usage_error(const std::string& msg) {
   std::cerr << "imucal-batch: " << msg << "\n(see imucal-batch --help)\n";
   return 2;
+}
+
+struct FilePlan {
+  std::vector<NamedPath> inputs, outputs;
+};
+
+// Every file the run reads and every one it writes, the derived ones too (exports, report pages).
+FilePlan plan_files(const Registry& registry, const std::vector<std::string>& inputs, const std::vector<std::string>& out_paths,
+                    const std::string& out_role, const std::string& decal_file, const std::string& report,
+                    const batch::JobOptions& jo) {
+  FilePlan f;
+  for (const auto& in : inputs) f.inputs.push_back({"input", in});
+  if (!jo.gyro_file.empty()) f.inputs.push_back({"--gyro-file", jo.gyro_file});
+  if (!decal_file.empty()) f.inputs.push_back({"--decal-params", decal_file});
+  for (const auto& o : out_paths)
+    if (!o.empty()) f.outputs.push_back({out_role, o});
+  if (!report.empty()) f.outputs.push_back({"--report", report});
+  if (!jo.export_samples.empty()) f.outputs.push_back({"--export-samples", jo.export_samples});
+  for (const auto& in : inputs) {
+    const std::string stem = fs::path(in).stem().string();
+    if (!report.empty() && inputs.size() > 1)
+      f.outputs.push_back({"--report page", (fs::path(report).parent_path() / (stem + ".html")).string()});
+    if (jo.list_only) continue;
+    for (const auto& e : jo.exports)
+      if (auto ex = registry.exporter(e))
+        f.outputs.push_back({"--export " + e, (fs::path(jo.export_dir.empty() ? "." : jo.export_dir) / (stem + (*ex)->file_extension())).string()});
+  }
+  return f;
+}
+
+// Before any work: no output overwrites an input or another output, and each can be written.
+int check_files(const FilePlan& plan) {
+  if (auto d = check_distinct_outputs(plan.inputs, plan.outputs); !d) return usage_error(d.error().message);
+  for (const NamedPath& o : plan.outputs)
+    if (auto w = check_writable(o.path); !w) return usage_error(o.role + ": " + w.error().message);
+  return 0;
 }
 
 }  // namespace
@@ -157,18 +194,35 @@ int main(int argc, char** argv) {
     if (!ef) return usage_error(ef.error().message);
     for (const auto& w : ef->warnings) std::cerr << "imucal-batch: warning: " << w << "\n";
     if (!json_file.empty()) {
+      if (auto c = check_writable(json_file); !c) return usage_error("--json: " + c.error().message);
       if (auto w = write_file_atomic(json_file, field_to_json(*ef, p)); !w) {
         std::cerr << "imucal-batch: " << w.error().message << "\n";
         return 1;
       }
     }
-    std::cout << fmt::format("{} at {:.6f}, {:.6f}, {:.1f} m on {}:\n  F {:.1f} nT  H {:.1f} nT  X {:.1f} nT  Y {:.1f} nT  Z {:.1f} nT\n"
+    (json_file == "-" ? std::cerr : std::cout) << fmt::format("{} at {:.6f}, {:.6f}, {:.1f} m on {}:\n  F {:.1f} nT  H {:.1f} nT  X {:.1f} nT  Y {:.1f} nT  Z {:.1f} nT\n"
                              "  I {:.3f} deg  D {:.3f} deg\n  normal gravity {:.6f} m/s^2\n",
                              ef->model, p.lat_deg, p.lon_deg, p.alt_m, ef->date, ef->F_nT, ef->H_nT, ef->X_nT, ef->Y_nT,
                              ef->Z_nT, ef->I_deg, ef->D_deg, ef->g_mps2);
     return 0;
   }
   if (inputs.empty()) return usage_error("no input files given");
+  const std::string range = cli::first_out_of_range({
+      {"--gravity", gravity, 0, 1e6, true},  // 1e308 leaked Ceres' "invalid value"
+      {"--field-gauss", field_gauss, 0, 1e6, true, app.count("--field-gauss") > 0},
+      {"--robust-scale", robust_scale, 0, 1e6},
+      {"--period", period_s, 0, 3600},
+      {"--min-hold", min_hold_s, 0, 3600},
+      {"--window", window_s, 0, 3600, true},
+      {"--max-iterations", static_cast<double>(max_iter), 1, 1e6},
+      {"--jobs", static_cast<double>(jobs), 1, 1024},
+      {"--decal-instance", static_cast<double>(decal_instance), 0, 9, false, true, " (the sensor slot, e.g. CAL_ACC0_*)"},
+      {"--sysid", static_cast<double>(sysid), -1, 255, false, app.count("--sysid") > 0},
+      {"--compid", static_cast<double>(compid), -1, 255, false, app.count("--compid") > 0},
+  });
+  if (!range.empty()) return usage_error(range);
+  if (app.count("--decal-instance") > 0 && decal_file.empty()) return usage_error("--decal-instance goes with --decal-params");
+  if (app.count("--alt-m") > 0 && !lat) return usage_error("--alt-m goes with --lat and --lon (a log's GPS gives its own height)");
   if (!json_file.empty() && inputs.size() != 1) return usage_error("--json takes a single input; use --out DIR for several");
   if (jobs < 1) return usage_error("--jobs must be at least 1");
 
@@ -266,11 +320,12 @@ int main(int argc, char** argv) {
   jo.mag.solver = solver;
   jo.mag.initial = *init;
   jo.mag.solver_options = so;
-  if (field_gauss != 0) jo.mag.field_gauss = field_gauss;
+  if (app.count("--field-gauss") > 0) jo.mag.field_gauss = field_gauss;
   std::string why;
   if (!jo.accel.is_valid(&why) || !jo.mag.is_valid(&why) || !jo.reader.is_valid(&why)) return usage_error(why);
 
   // Output names must not collide.
+  if (out_dir == "-") return usage_error("--out takes a folder; --json - writes the JSON of one input to standard output");
   std::vector<std::string> out_paths(inputs.size());
   if (!out_dir.empty()) {
     std::error_code ec;
@@ -285,6 +340,13 @@ int main(int argc, char** argv) {
   } else if (!json_file.empty()) {
     out_paths[0] = json_file;
   }
+  if (report == "-" && inputs.size() != 1) return usage_error("--report - takes a single input (several write one page each)");
+  const FilePlan plan = plan_files(registry, inputs, out_paths, out_dir.empty() ? "--json" : "--out", decal_file, report, jo);
+  if (int rc = check_files(plan); rc != 0) return rc;
+  // With an output on stdout the tables go to stderr, so that stdout holds the file alone.
+  bool any_stdout = false;
+  for (const NamedPath& o : plan.outputs) any_stdout = any_stdout || o.path == "-";
+  std::ostream& text_out = any_stdout ? std::cerr : std::cout;
 
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   std::vector<batch::JobResult> results(inputs.size());
@@ -299,11 +361,11 @@ int main(int argc, char** argv) {
       const batch::JobResult& jr = results[printed];
       if (tty && !quiet) std::cerr << "\r\033[K";
       if (!jr.fatal.empty()) {
-        std::cout << inputs[printed] << ": FAILED: " << jr.fatal << "\n";
+        text_out << inputs[printed] << ": FAILED: " << jr.fatal << "\n";
       } else if (!quiet || !jr.ok()) {
-        std::cout << jr.text;
+        text_out << jr.text;
       }
-      std::cout.flush();
+      text_out.flush();
       ++printed;
     }
   };
@@ -327,8 +389,10 @@ int main(int argc, char** argv) {
       };
       batch::JobResult jr = batch::run_job(registry, inputs[i], jo, status);
       if (jr.fatal.empty() && !out_paths[i].empty()) {
-        auto w = write_file_atomic(out_paths[i], list ? jr.list_json : to_json(jr.result));
+        bool replaced = false;
+        auto w = write_file_atomic(out_paths[i], list ? jr.list_json : to_json(jr.result, 2, &replaced));
         if (!w) jr.fatal = w.error().message;
+        if (replaced) jr.text += std::string("  warning: ") + kUtf8ReplacedWarning + " (" + out_paths[i] + ")\n";
       }
       std::lock_guard<std::mutex> lk(out_mu);
       any_failed = any_failed || !jr.ok();

@@ -3,15 +3,18 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fmt/format.h>
 #include <iostream>
 
+#include "../common/option_range.hpp"
 #include "imucal/usb_boards.hpp"
 #include "outputs.hpp"
 #include "screen.hpp"
 #include "sources.hpp"
+#include "vehicle_write.hpp"
 
 using namespace imucal;
 using namespace imucal::tui;
@@ -86,49 +89,9 @@ struct RunOptions {
   double timeout_s = 600;
   std::string out = "imucal-result.json";
   std::string restore;
+  std::string restore_backup;  // the vehicle's values before a --restore
+  bool all_parameters = false;  // --restore: not only calibration parameters
 };
-
-// Runs a write (or restore) to completion; returns 0 when every value read back equal.
-int run_write(Session& session, Source& src, const ParamSet& params, const std::string& backup_path, double timeout_s) {
-  std::vector<std::string> names;
-  for (const auto& [k, v] : params) names.push_back(k);
-  if (!backup_path.empty()) {
-    auto backup = session.backup_text(names);
-    if (!backup) {
-      std::cerr << "imucal-tui: not writing: " << backup.error().message << "\n";
-      return 1;
-    }
-    if (auto w = write_file_atomic(backup_path, *backup); !w) {
-      std::cerr << "imucal-tui: not writing: the backup could not be saved: " << w.error().message << "\n";
-      return 1;
-    }
-    std::cerr << "imucal-tui: backup of the current values: " << backup_path << "\n";
-  }
-  if (auto w = session.write_parameters(params); !w) {
-    std::cerr << "imucal-tui: " << w.error().message << "\n";
-    return 1;
-  }
-  const std::int64_t t0 = wall_us();
-  while (!g_stop) {
-    src.step(session, 20);
-    const WriteProgress p = session.snapshot().write;
-    if (p.state == WriteProgress::State::kDone) {
-      std::cerr << "imucal-tui: " << p.message << "\n";
-      return 0;
-    }
-    if (p.state == WriteProgress::State::kFailed) {
-      std::cerr << "imucal-tui: write failed: " << p.message << "\n";
-      for (const auto& m : p.mismatches) std::cerr << "  " << m << "\n";
-      if (!backup_path.empty()) std::cerr << "  the previous values are in " << backup_path << " (imucal-tui PORT --restore " << backup_path << ")\n";
-      return 1;
-    }
-    if (static_cast<double>(wall_us() - t0) * 1e-6 > timeout_s) {
-      std::cerr << "imucal-tui: write timed out after " << timeout_s << " s\n";
-      return 1;
-    }
-  }
-  return 1;
-}
 
 // Waits until the vehicle's parameter list is read (restore needs the types).
 bool wait_params(Session& session, Source& src, double timeout_s) {
@@ -160,10 +123,15 @@ std::string missing_reason(const SessionSnapshot& s) {
   return "?";
 }
 
-int run_auto(Session& session, Source& src, const Registry& registry, const RunOptions& ro) {
+// How collection ended: finished (or the log ended), or the reason it stopped short.
+struct Collected {
+  bool ended = false;          // the replayed log ran out
+  std::string partial_reason;  // timeout or interrupt: the result is partial
+};
+
+Collected collect(Session& session, Source& src, const RunOptions& ro) {
   const std::int64_t t0 = wall_us();
   std::uint64_t seen = 0;
-  bool ended = false;
   while (!g_stop) {
     const bool more = src.step(session, 20);
     const SessionSnapshot s = session.snapshot();
@@ -172,22 +140,36 @@ int run_auto(Session& session, Source& src, const Registry& registry, const RunO
     for (std::size_t i = s.events.size() - fresh; i < s.events.size() && !ro.quiet; ++i)
       std::cerr << fmt::format("[{:6.1f} s] {}\n", static_cast<double>(wall_us() - t0) * 1e-6, s.events[i]);
     seen = s.events_total;
-    if (s.phase == SessionPhase::kFinished) break;
-    if (!more) {
-      ended = true;
-      break;
-    }
-    if (static_cast<double>(wall_us() - t0) * 1e-6 > ro.timeout_s) {
-      std::cerr << fmt::format("imucal-tui: timed out after {:.0f} s: {}\n", ro.timeout_s, missing_reason(s));
-      return 1;
-    }
+    if (s.phase == SessionPhase::kFinished) return {};
+    if (!more) return {true, ""};
+    if (static_cast<double>(wall_us() - t0) * 1e-6 > ro.timeout_s)
+      return {false, fmt::format("timed out after {:.0f} s: {}", ro.timeout_s, missing_reason(s))};
   }
-  if (g_stop) {
-    std::cerr << "imucal-tui: interrupted: " << missing_reason(session.snapshot()) << "\n";
+  return {false, "interrupted: " + missing_reason(session.snapshot())};
+}
+
+// A session cut short: the recording and the partial result (marked so) are kept; exit 1.
+int save_partial(Session& session, const Registry& registry, const RunOptions& ro, const std::string& reason) {
+  std::cerr << "imucal-tui: " << reason << "\n";
+  const SessionSnapshot s = session.snapshot();
+  if (s.frames == 0 && !s.have_accel && !s.have_mag) {
+    std::cerr << "imucal-tui: nothing was received from a vehicle: no files written\n";
     return 1;
   }
+  const Saved saved = save_session(session, registry, OutputPaths::from_out(ro.out, s.firmware), reason);
+  std::cout << saved.summary;
+  for (const auto& w : saved.written) std::cout << "  wrote " << w << "\n";
+  for (const auto& e : saved.errors) std::cerr << "imucal-tui: " << e << "\n";
+  std::cerr << "imucal-tui: the result is PARTIAL (\"partial\": true in " << ro.out
+            << "): no parameter file, nothing written to the vehicle; the recording replays with imucal-tui FILE.tlog\n";
+  return 1;
+}
+
+int run_auto(Session& session, Source& src, const Registry& registry, const RunOptions& ro) {
+  const Collected c = collect(session, src, ro);
+  if (!c.partial_reason.empty()) return save_partial(session, registry, ro, c.partial_reason);
   const SessionSnapshot before = session.snapshot();
-  if (ended && before.phase != SessionPhase::kFinished && !ro.quiet)
+  if (c.ended && before.phase != SessionPhase::kFinished && !ro.quiet)
     std::cerr << "imucal-tui: the log ended in the " << to_string(before.phase) << " phase: " << missing_reason(before) << "; fitting what there is\n";
   const OutputPaths paths = OutputPaths::from_out(ro.out, before.firmware);
   Saved saved = save_session(session, registry, paths);
@@ -201,7 +183,7 @@ int run_auto(Session& session, Source& src, const Registry& registry, const RunO
       std::cerr << "imucal-tui: cannot write: " << params.error().message << "\n";
       return 1;
     }
-    return run_write(session, src, *params, paths.backup, 60);
+    return write_with_rollback(session, src, *params, paths.backup, 60, g_stop);
   }
   return 0;
 }
@@ -209,6 +191,7 @@ int run_auto(Session& session, Source& src, const Registry& registry, const RunO
 int run_screen(Session& session, Source& src, const Registry& registry, const RunOptions& ro) {
   Screen screen;
   std::string prompt, pending;  // pending: the action a y/n prompt confirms
+  Rollback rollback;            // a write that fails part-way is undone
   bool saved_once = false;
   std::optional<InputResult> result;
   OutputPaths paths;
@@ -220,6 +203,7 @@ int run_screen(Session& session, Source& src, const Registry& registry, const Ru
       prompt = "the log has ended: s saves, q quits";
     }
     if (ended) ::usleep(20000);
+    if (auto m = rollback.poll(session); !m.empty()) prompt = m;
     const int k = screen.key();
     const SessionSnapshot s = session.snapshot();
     if (k != -1) {
@@ -236,7 +220,10 @@ int run_screen(Session& session, Source& src, const Registry& registry, const Ru
               if (!backup) prompt = "not writing: " + backup.error().message;
               else if (pending == "write" && !write_file_atomic(paths.backup, *backup)) prompt = "not writing: backup failed";
               else if (auto w = session.write_parameters(*params); !w) prompt = w.error().message;
-              else prompt = pending == "write" ? "writing; backup in " + paths.backup : "restoring " + paths.backup;
+              else {
+                prompt = pending == "write" ? "writing; backup in " + paths.backup : "restoring " + paths.backup;
+                if (pending == "write") rollback.arm(*backup, paths.backup);
+              }
             }
           }
         } else {
@@ -278,6 +265,47 @@ int run_screen(Session& session, Source& src, const Registry& registry, const Ru
   return 0;
 }
 
+// Every option in range and in a combination that does something (NaN is out of every range).
+std::string check_options(const CLI::App& app, const RunOptions& ro, double speed, double hold_s, double rate_hz,
+                          double gaps_goal, int baud, int target) {
+  const std::string r = cli::first_out_of_range({
+      {"--speed", speed, 0, 1e6, false, true, " (0 = as fast as possible)"},
+      {"--timeout", ro.timeout_s, 0, 1e7, true},
+      {"--hold-s", hold_s, 0, 3600, true},
+      {"--imu-rate", rate_hz, 0, 10000, true},
+      {"--gaps-goal", gaps_goal, 0, 100, true},
+      {"--baud", static_cast<double>(baud), 0, 2e7, true},
+  });
+  if (!r.empty()) return r;
+  if (target != -1 && (target < 1 || target > 255)) return fmt::format("--target-sysid {} is out of range: a MAVLink system id is 1..255", target);
+  if (ro.all_parameters && ro.restore.empty()) return "--all-parameters goes with --restore";
+  if (ro.write && !ro.restore.empty()) return "--write and --restore do not go together (--restore writes the file)";
+  if (ro.write && !ro.automatic) return "--write goes with --auto (on the screen, w writes)";
+  if (app.count("--out") > 0 && !ro.restore.empty()) return "--out does nothing with --restore (its backup goes beside the file)";
+  return {};
+}
+
+// Before the session: outputs that are inputs or each other, or cannot be written, are refused.
+int check_files(const RunOptions& ro, const std::string& log_file) {
+  if (ro.out == "-") {
+    std::cerr << "imucal-tui: --out names the result JSON and the files beside it (.tlog, .params): it cannot be standard output\n";
+    return 2;
+  }
+  std::vector<NamedPath> inputs, outputs;
+  if (!log_file.empty()) inputs.push_back({"the replayed log", log_file});
+  if (!ro.restore.empty()) {
+    inputs.push_back({"--restore", ro.restore});
+    outputs.push_back({"the backup before the restore", ro.restore_backup});
+  } else {
+    outputs = planned_outputs(ro.out);
+  }
+  if (auto c = check_outputs(inputs, outputs); !c) {
+    std::cerr << "imucal-tui: " << c.error().message << "\n";
+    return 2;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -300,7 +328,8 @@ int main(int argc, char** argv) {
   app.add_option("--timeout", ro.timeout_s, "--auto: give up after this many seconds")->capture_default_str();
   app.add_option("--speed", speed, "replay speed factor (0 = as fast as possible)")->capture_default_str();
   app.add_flag("--write", ro.write, "--auto: write the result to the vehicle (backup first, then read back)");
-  app.add_option("--restore", ro.restore, "write this backup file's values to the vehicle, read them back, exit");
+  app.add_option("--restore", ro.restore, "write this backup file's calibration values to its vehicle (backup first), read them back, exit");
+  app.add_flag("--all-parameters", ro.all_parameters, "--restore: every parameter in the file, not only calibration ones");
   app.add_option("--lat", lat, "latitude, degrees (WMM field and local gravity; else the vehicle's GPS)");
   app.add_option("--lon", lon, "longitude, degrees");
   app.add_option("--alt-m", alt_m, "height above the ellipsoid, m");
@@ -324,8 +353,13 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   if (list) return list_boards();
+  if (!ro.restore.empty()) ro.restore_backup = restore_backup_path(ro.restore);
   if (lat.has_value() != lon.has_value()) {
     std::cerr << "imucal-tui: --lat and --lon go together\n";
+    return 2;
+  }
+  if (std::string why = check_options(app, ro, speed, hold_s, rate_hz, gaps_goal, baud, target); !why.empty()) {
+    std::cerr << "imucal-tui: " << why << "\n(see imucal-tui --help)\n";
     return 2;
   }
   std::signal(SIGINT, on_signal);
@@ -349,7 +383,14 @@ int main(int argc, char** argv) {
   if (lat) {
     GeoPosition p;
     p.lat_deg = *lat, p.lon_deg = *lon, p.alt_m = alt_m, p.source = "user";
+    if (auto ef = expected_field(p); !ef) {  // --lat 95 was ignored silently
+      std::cerr << "imucal-tui: --lat/--lon/--alt-m: " << ef.error().message << "\n";
+      return 2;
+    }
     so.position = p;
+  } else if (app.count("--alt-m") > 0) {
+    std::cerr << "imucal-tui: --alt-m goes with --lat and --lon (else the vehicle's GPS gives the height)\n";
+    return 2;
   }
   std::string why;
   if (!so.accel.is_valid(&why) || !so.mag.is_valid(&why)) {
@@ -364,6 +405,11 @@ int main(int argc, char** argv) {
   std::unique_ptr<Source> src;
   std::string usb_serial;
   const bool is_file = !source.empty() && std::filesystem::is_regular_file(source);
+  if (!is_file && !source.empty() && std::filesystem::exists(source) && !std::filesystem::is_character_file(source)) {
+    std::cerr << "imucal-tui: " << source << ": not a log file or a serial port (a FIFO, directory or socket)\n";
+    return 2;
+  }
+  if (int rc = check_files(ro, is_file ? source : ""); rc != 0) return rc;
   if (is_file) {
     auto r = open_replay(registry, source, speed);
     if (!r) {
@@ -402,11 +448,6 @@ int main(int argc, char** argv) {
   }
   Session session(registry, so);
   if (!ro.restore.empty()) {
-    auto params = load_param_file(ro.restore);
-    if (!params) {
-      std::cerr << "imucal-tui: " << params.error().message << "\n";
-      return 1;
-    }
     if (!src->live()) {
       std::cerr << "imucal-tui: --restore needs a vehicle, not a log file\n";
       return 2;
@@ -415,7 +456,7 @@ int main(int argc, char** argv) {
       std::cerr << "imucal-tui: " << missing_reason(session.snapshot()) << "\n";
       return 1;
     }
-    return run_write(session, *src, *params, "", 60);
+    return run_restore(session, *src, RestoreOptions{ro.restore, ro.restore_backup, ro.all_parameters, 60}, g_stop);
   }
   if (ro.automatic) return run_auto(session, *src, registry, ro);
   if (!::isatty(1)) {

@@ -59,6 +59,9 @@ struct SessionOptions {
   bool require_course_poses = false;
   double duplicate_deg = 12;   ///< a new point closer than this to an existing one is refused
   double link_timeout_s = 3;   ///< no frame for this long: the link is reported lost
+  /// The parameter download gives up after this long (a vehicle announcing 65000 parameters
+  /// would take hours of retries) and goes on with what arrived, saying why.
+  double params_timeout_s = 120;
   AccelTaskOptions accel;      ///< model, solver, gravity (local gravity once a position is known)
   MagTaskOptions mag;          ///< model, solver (the WMM field once a position is known)
   std::optional<GeoPosition> position;  ///< else from the vehicle's GPS
@@ -95,6 +98,7 @@ struct LiveFit {
 struct WriteProgress {
   enum class State { kIdle, kWriting, kVerifying, kDone, kFailed } state = State::kIdle;
   std::size_t total = 0, written = 0, verified = 0;
+  std::vector<std::string> confirmed;   ///< names the vehicle echoed (took), in order
   std::vector<std::string> mismatches;  ///< "CAL_ACC0_XOFF: wrote 0.1, vehicle has 0"
   std::string message;
 };
@@ -182,10 +186,14 @@ class IMUCAL_EXPORT Session {
   /// "ardupilot"), as name → value.
   Expected<ParamSet> parameters_for(const InputResult& result) const;
   /// The current vehicle values of `names` as a QGroundControl .params text (the backup).
+  /// Refused when one is missing or not finite (a backup must be restorable).
   Expected<std::string> backup_text(const std::vector<std::string>& names) const;
   /// Starts writing `params` to the vehicle (PARAM_SET each with its type, wait for the echo,
   /// then read every value back). Progress in snapshot().write. Save a backup first.
+  /// Refused when a parameter is unknown or its current value is not finite (named).
   Expected<void> write_parameters(const ParamSet& params);
+  /// Stops a running write (state kFailed with `why`); what was echoed stays in write.confirmed.
+  void cancel_write(const std::string& why);
 
   /// Parameters the vehicle reported (name → value and type).
   const std::map<std::string, VehicleParam>& vehicle_params() const;
