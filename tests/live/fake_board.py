@@ -342,9 +342,12 @@ class Board:
             return True
         return False
 
-    def imu_message(self, msgid, t_boot):
+    def imu_message(self, msgid, t_sample):
+        """The IMU message of the sample taken at sim time t_sample (the board samples on its own
+        clock; a busy link delivers late, but the timestamps stay regular)."""
         rate = 1.0 / self.intervals.get(msgid, 0.02)
-        acc_raw, gyro, mag_raw = self.truth_sample(self.sim_time(), rate)
+        t_boot = t_sample - self.boot_offset
+        acc_raw, gyro, mag_raw = self.truth_sample(t_sample, rate)
         if self.jitter_s:
             t_boot = max(0.0, t_boot + max(-0.4 / rate, min(0.4 / rate, self.pyrng.gauss(0, self.jitter_s))))
         acc = self.firmware_accel(acc_raw)
@@ -531,14 +534,22 @@ class Board:
                 nxt = self.next_send.get(msgid, 0.0)
                 if st < nxt:
                     continue
-                self.next_send[msgid] = max(nxt + iv, st - iv)
                 if msgid in (26, 27, 105):
                     if (msgid == 27) == self.px4 and msgid != 105:
+                        self.next_send[msgid] = max(nxt + iv, st - iv)
                         continue  # PX4 has no RAW_IMU stream; ArduPilot's SCALED_IMU is not used here
-                    if self.sample_lost():
-                        continue
-                    self.send(self.imu_message(msgid, t_boot))
-                elif msgid == 24:
+                    # Every sample due since the last pass, each at its own time (more than 0.5 s
+                    # behind: the rest is lost, as on a saturated USB link).
+                    if st - nxt > 0.5:
+                        nxt = st - iv
+                    while nxt <= st:
+                        if not self.sample_lost():
+                            self.send(self.imu_message(msgid, nxt))
+                        nxt += iv
+                    self.next_send[msgid] = nxt
+                    continue
+                self.next_send[msgid] = max(nxt + iv, st - iv)
+                if msgid == 24:
                     self.send(self.mav.gps_raw_int_encode(int(t_boot * 1e6), 3, int(LAT * 1e7), int(LON * 1e7),
                                                           int(ALT_M * 1000), 80, 120, 0, 0, 12))
             if "garbage" in self.faults and now - last_garbage > 0.3:

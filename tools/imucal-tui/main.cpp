@@ -266,9 +266,15 @@ int run_screen(Session& session, Source& src, const Registry& registry, const Ru
 }
 
 // Every option in range and in a combination that does something (NaN is out of every range).
+struct Goals {
+  double tilt_deg, heading_deg;
+};
+
 std::string check_options(const CLI::App& app, const RunOptions& ro, double speed, double hold_s, double rate_hz,
-                          double gaps_goal, int baud, int target) {
+                          double gaps_goal, Goals goals, int baud, int target) {
   const std::string r = cli::first_out_of_range({
+      {"--tilt-goal", goals.tilt_deg, 0, 90, true},
+      {"--heading-goal", goals.heading_deg, 0, 180, true},
       {"--speed", speed, 0, 1e6, false, true, " (0 = as fast as possible)"},
       {"--timeout", ro.timeout_s, 0, 1e7, true},
       {"--hold-s", hold_s, 0, 3600, true},
@@ -336,12 +342,12 @@ int main(int argc, char** argv) {
   app.add_option("--accel-model", accel_model, "diag_k (default) or misalign");
   app.add_option("--mag-model", mag_model, "ellipsoid (default), diag_k, misalign");
   app.add_option("--hold-s", hold_s, "seconds of stillness (from when it began) that make a feature point")
-      ->check(CLI::Range(0.2, 60.0))->capture_default_str();
+      ->capture_default_str();
   app.add_option("--imu-rate", rate_hz, "IMU message rate to request, Hz")->capture_default_str();
   app.add_option("--tilt-goal", tilt_goal, "the accelerometer phase ends at this worst-case 1-sigma tilt error, deg")
-      ->check(CLI::Range(1e-4, 10.0))->capture_default_str();
+      ->capture_default_str();
   app.add_option("--heading-goal", heading_goal, "the magnetometer phase also needs this worst-case 1-sigma heading error, deg")
-      ->check(CLI::Range(1e-4, 30.0))->capture_default_str();
+      ->capture_default_str();
   app.add_option("--poses", poses, "guide: the course's poses are shown as guidance; course: all ten are required")
       ->check(CLI::IsMember({"guide", "course"}))->capture_default_str();
   app.add_option("--gaps-goal", gaps_goal, "magnetometer coverage goal: MotionCal gaps at most this, %")->capture_default_str();
@@ -358,7 +364,7 @@ int main(int argc, char** argv) {
     std::cerr << "imucal-tui: --lat and --lon go together\n";
     return 2;
   }
-  if (std::string why = check_options(app, ro, speed, hold_s, rate_hz, gaps_goal, baud, target); !why.empty()) {
+  if (std::string why = check_options(app, ro, speed, hold_s, rate_hz, gaps_goal, Goals{tilt_goal, heading_goal}, baud, target); !why.empty()) {
     std::cerr << "imucal-tui: " << why << "\n(see imucal-tui --help)\n";
     return 2;
   }
