@@ -9,6 +9,7 @@ add_library(imucal_objects OBJECT
   src/expected.cpp
   src/sample_sink.cpp
   src/static_detector.cpp
+  src/gyro_calibrate.cpp
   src/hold_tracker.cpp
   src/hold_tracker_parts.cpp
   src/hold_judge.cpp

@@ -22,7 +22,7 @@ endfunction()
 
 file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
 imucal_test(contract_test contract/model_contract_test.cpp contract/solver_contract_test.cpp)
-imucal_test(recovery_test recovery/recovery_test.cpp recovery/efficiency_test.cpp recovery/hand_session_test.cpp)
+imucal_test(recovery_test recovery/recovery_test.cpp recovery/efficiency_test.cpp recovery/hand_session_test.cpp recovery/gyro_test.cpp)
 imucal_test(course_test course/course_test.cpp)
 imucal_test(unit_test unit/static_detector_test.cpp unit/firmware_params_test.cpp unit/readers_test.cpp
             unit/algebraic_fit_test.cpp unit/orientation_test.cpp

@@ -186,6 +186,9 @@ Expected<FitOutput> fit(const Registry& registry, const FitInput& in) {
   FitOutput out;
   out.model = *model;
   const SensorModel& m = **model;
+  if (!m.magnitude_model())
+    return make_error(ErrorCode::kInvalidArgument,
+                      "model " + m.name() + " is fitted from rotations, not magnitudes: use it for the gyroscope (--sensors gyro)");
   const bool course = (*solver)->name() == "course_lm";
   std::vector<double> p0 =
       initial_guess(m, in.points, in.target, in.si_reference, in.initial, course, in.course_bias, &out.notes);

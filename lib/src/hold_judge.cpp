@@ -39,7 +39,7 @@ std::vector<Core> cores_by_gyro(const HoldTracker::State& st, std::span<const Sa
   const bool rps = st.bias_ref ? st.bias_ref->norm() < 5 : bias.norm() < 5;
   std::vector<double> r(sm.size());
   auto residuals = [&](const Vec3& b) {
-    for (std::size_t i = 0; i < sm.size(); ++i) r[i] = sm[i].allFinite() ? (sm[i] - b).norm() : 0.0;
+    for (std::size_t i = 0; i < sm.size(); ++i) r[i] = sm[i].allFinite() ? (sm[i] - b).norm() : INFINITY;
   };
   // In rad/s the still rate is physical (white noise of Pixhawk gyros low-passed like this is
   // under 0.05 deg/s, and the raw floor would count hand tremor as noise).

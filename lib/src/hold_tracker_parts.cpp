@@ -121,10 +121,16 @@ std::vector<Vec3> GyroMeans::means_at(std::span<const Sample> gyro, std::span<co
   std::vector<Vec3> v(g1 - g0);
   for (std::size_t k = g0; k < g1; ++k) v[k - g0] = gyro[k].value - ref_;  // shifted: raw counts keep precision
   const std::vector<Vec3> sm = box(box(box(v, l1), l2), l3);
+  // A box that spans a gap in the data (lost samples) mixes what came before and after it:
+  // no value there (the hold detector counts it as not still).
+  const auto span_us = static_cast<std::int64_t>(1.5 * static_cast<double>(l1 + l2 + l3) * gdt * 1e6);
   std::size_t k = g0;
   for (std::size_t i = 0; i < at.size(); ++i) {
     while (k + 1 < g1 && std::llabs(gyro[k + 1].t_us - at[i].t_us) <= std::llabs(gyro[k].t_us - at[i].t_us)) ++k;
-    if (std::llabs(gyro[k].t_us - at[i].t_us) <= reach) out[i] = sm[k - g0] + ref_;
+    if (std::llabs(gyro[k].t_us - at[i].t_us) > reach) continue;
+    const std::size_t a = k >= g0 + (l1 + l2 + l3) / 2 ? k - (l1 + l2 + l3) / 2 : g0;
+    const std::size_t b = std::min(g1 - 1, k + (l1 + l2 + l3) / 2);
+    if (gyro[b].t_us - gyro[a].t_us <= span_us) out[i] = sm[k - g0] + ref_;
   }
   return out;
 }

@@ -33,6 +33,7 @@ Registry Registry::with_builtins() {
   register_diag_k(r);
   register_misalign(r);
   register_ellipsoid(r);
+  register_gyro_misalign(r);
   register_ceres_lm(r);
   register_ellipsoid_lsq(r);
   register_course_lm(r);

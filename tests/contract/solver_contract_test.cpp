@@ -98,7 +98,8 @@ std::vector<Case> all_cases() {
   std::vector<Case> v;
   const Registry reg = Registry::with_builtins();
   for (const auto& s : reg.solver_names())
-    for (const auto& m : reg.model_names()) v.push_back({s, m});
+    for (const auto& m : reg.model_names())
+      if ((*reg.model(m))->magnitude_model()) v.push_back({s, m});
   return v;
 }
 

@@ -538,9 +538,10 @@ class Board:
                     if (msgid == 27) == self.px4 and msgid != 105:
                         self.next_send[msgid] = max(nxt + iv, st - iv)
                         continue  # PX4 has no RAW_IMU stream; ArduPilot's SCALED_IMU is not used here
-                    # Every sample due since the last pass, each at its own time (more than 0.5 s
-                    # behind: the rest is lost, as on a saturated USB link).
-                    if st - nxt > 0.5:
+                    # Every sample due since the last pass, each at its own time: a busy host
+                    # delays them, as a USB buffer does (more than 0.5 s of wall time behind: the
+                    # rest is lost, as on a saturated link).
+                    if st - nxt > 0.5 * self.a.speed:
                         nxt = st - iv
                     while nxt <= st:
                         if not self.sample_lost():

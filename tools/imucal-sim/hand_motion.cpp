@@ -81,7 +81,8 @@ std::vector<Segment> timeline(const std::vector<Vec3>& dirs, const HandOptions& 
   std::normal_distribution<double> n01(0, 1);
   auto placed = [&](const Vec3& d) {  // the pose as a person places it: a few degrees off
     const Vec3 axis = d.normalized().cross(random_unit(rng)).normalized();
-    return pose_quat(Eigen::AngleAxisd(o.pose_error_deg * M_PI / 180 * n01(rng), axis) * d, 2 * M_PI * u(rng));
+    const double tilt = o.pose_error_deg * M_PI / 180 * n01(rng), yaw = 2 * M_PI * u(rng);
+    return pose_quat(Eigen::AngleAxisd(tilt, axis) * d, o.random_yaw ? yaw : 0.0);
   };
   Quat cur = dirs.empty() ? Quat::Identity() : placed(dirs[0]);
   for (std::size_t i = 0; i < dirs.size(); ++i) {
@@ -159,11 +160,12 @@ HandRecording simulate_hand_recording(const Truth& truth, const std::vector<Vec3
   Vec3 bias(o.gyro_bias_max_rps * (2 * u(rng) - 1), o.gyro_bias_max_rps * (2 * u(rng) - 1),
             o.gyro_bias_max_rps * (2 * u(rng) - 1));
   rec.gyro_bias_start_rps = bias;
-  const Mat3 Ma_inv = truth.accel.M.inverse(), Mm_inv = truth.mag.M.inverse();
+  const Mat3 Ma_inv = truth.accel.M.inverse(), Mm_inv = truth.mag.M.inverse(), Mg_inv = o.gyro_M.inverse();
   const double dt = 1.0 / o.rate_hz, end = segs.back().t1;
   const Vec3 g_world(0, 0, o.gravity_mps2);
   std::vector<Sample> acc, gyr, mag;
-  std::size_t seg = 0;
+  std::size_t seg = 0, bias_n = 0;
+  Vec3 bias_sum = Vec3::Zero();
   for (std::int64_t k = 0;; ++k) {
     const double t = static_cast<double>(k) * dt;
     if (t >= end) break;
@@ -185,9 +187,11 @@ HandRecording simulate_hand_recording(const Truth& truth, const std::vector<Vec3
     const Vec3 na(n01(rng), n01(rng), n01(rng)), ng(n01(rng), n01(rng), n01(rng)), nm(n01(rng), n01(rng), n01(rng));
     rec.move_rate_dps.push_back(static_cast<float>(c.omega.norm() * 180 / M_PI));
     acc.push_back({t_us, {SensorKind::kAccel, 0}, Vec3(Ma_inv * f - truth.accel.b + rec.accel_sigma.cwiseProduct(na))});
-    gyr.push_back({t_us, {SensorKind::kGyro, 0}, Vec3(w + bias + rec.gyro_sigma.cwiseProduct(ng))});
+    gyr.push_back({t_us, {SensorKind::kGyro, 0}, Vec3(Mg_inv * w + bias + rec.gyro_sigma.cwiseProduct(ng))});
+    if (!segs[seg].move) bias_sum += bias, ++bias_n;
     mag.push_back({t_us, {SensorKind::kMag, 0}, Vec3(Mm_inv * m - truth.mag.b + rec.mag_sigma.cwiseProduct(nm))});
   }
+  if (bias_n > 0) rec.gyro_bias_mean_rps = bias_sum / static_cast<double>(bias_n);
   rec.samples.reserve(acc.size() * 3);
   rec.samples.insert(rec.samples.end(), acc.begin(), acc.end());
   rec.samples.insert(rec.samples.end(), gyr.begin(), gyr.end());

@@ -19,9 +19,13 @@ struct HandOptions {
   double tremor_deg = 0.03;                    ///< physiological tremor amplitude (8–12 Hz)
   double sway_deg = 0.1;                       ///< slow sway amplitude (0.2–0.5 Hz)
   double pose_error_deg = 4;                   ///< a person places each pose by eye: σ of the tilt error
+  bool random_yaw = true;                      ///< each pose at a random heading (false: all at north)
   double translation_m = 0.04;                 ///< hand translation during a move, up to
   double gyro_bias_max_rps = 0.05;             ///< initial bias, uniform per axis
   double gyro_bias_walk_rps_rts = 1e-4;        ///< bias random walk, rad/s/√s
+  /// The gyro's scale and misalignment: calibrated = gyro_M · (raw − bias), so
+  /// raw = gyro_M⁻¹ · ω + bias (identity: a perfect gyro).
+  Mat3 gyro_M = Mat3::Identity();
   std::string imu = "icm42688p", mag = "ist8310";
   double jitter_frac = 0.05;                   ///< timestamp jitter, fraction of the period (uniform ±)
   double drop_prob = 0.002;                    ///< probability a sample is lost
@@ -44,6 +48,7 @@ struct HandRecording {
   std::vector<float> move_rate_dps;  ///< commanded turn rate at each accel sample (no tremor), °/s
   double tumble_begin_s = 0;
   Vec3 gyro_bias_start_rps = Vec3::Zero();
+  Vec3 gyro_bias_mean_rps = Vec3::Zero();   ///< the drifting bias averaged over the holds
   Vec3 accel_sigma = Vec3::Zero(), gyro_sigma = Vec3::Zero(), mag_sigma = Vec3::Zero();  ///< per-sample noise
 };
 

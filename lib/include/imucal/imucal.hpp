@@ -2,6 +2,7 @@
 /// @file imucal.hpp
 /// Umbrella header: the whole public C++ API of libimucal.
 #include "imucal/calibrate.hpp"
+#include "imucal/gyro_calibrate.hpp"
 #include "imucal/calibration.hpp"
 #include "imucal/expected.hpp"
 #include "imucal/exporter.hpp"

@@ -48,6 +48,9 @@ class IMUCAL_EXPORT SensorModel {
   virtual std::vector<double> from_affine(const Affine& a) const = 0;
   /// Added to the native parameters to get the course's parameter vector (k = 1 + s, ...).
   virtual std::vector<double> course_offset() const;
+  /// False for models that a magnitude fit cannot determine (the gyroscope's, fitted from
+  /// rotations by calibrate_gyro): the accelerometer and magnetometer tasks refuse them.
+  virtual bool magnitude_model() const { return true; }
   /// Distinct orientations a magnitude fit of this model needs (its identifiable count).
   virtual int min_orientations() const { return num_params(); }
   /// Parameter vectors that exercise the model (for the contract tests).

@@ -5,6 +5,7 @@ class Registry;
 void register_diag_k(Registry& registry);
 void register_misalign(Registry& registry);
 void register_ellipsoid(Registry& registry);
+void register_gyro_misalign(Registry& registry);
 void register_ceres_lm(Registry& registry);
 void register_ellipsoid_lsq(Registry& registry);
 void register_course_lm(Registry& registry);

@@ -1,0 +1,492 @@
+// The gyroscope from the rotations between holds (imu_tk's method): bias from the holds, then
+// T·K by Ceres so that the integrated calibrated rates carry each hold's gravity direction into
+// the next one's.
+#include "imucal/gyro_calibrate.hpp"
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+
+#include "detail/gyro_integrate.hpp"
+#include "detail/robust_stats.hpp"
+
+namespace imucal {
+
+bool GyroTaskOptions::is_valid(std::string* why) const {
+  auto fail = [&](const char* m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(min_rotation_deg >= 0 && min_rotation_deg < 180)) return fail("min_rotation_deg must be in [0, 180)");
+  if (!(max_transition_s > 0 && max_transition_s < 1e6)) return fail("max_transition_s must be positive");
+  if (max_iterations < 1 || max_iterations > 100000) return fail("max_iterations must be in [1, 100000]");
+  return true;
+}
+
+namespace {
+
+constexpr double kDeg = 180.0 / M_PI;
+
+struct Pair {
+  StaticInterval from, to;
+  Vec3 g_from, g_to;  // gravity directions, accelerometer frame (unit)
+  double sigma_rad = 0;
+  detail::GyroSegment seg;
+  std::int64_t t_from_us = 0, t_to_us = 0;
+};
+
+struct HoldStats {
+  Vec3 gyro_mean = Vec3::Zero();
+  std::size_t count = 0;
+};
+
+// Gyro samples with t in [t0, t1] (time-ordered).
+std::pair<std::size_t, std::size_t> gyro_range(std::span<const Sample> gyro, std::int64_t t0, std::int64_t t1) {
+  auto by_t = [](const Sample& s, std::int64_t t) { return s.t_us < t; };
+  const auto a = std::lower_bound(gyro.begin(), gyro.end(), t0, by_t);
+  const auto b = std::lower_bound(a, gyro.end(), t1 + 1, by_t);
+  return {static_cast<std::size_t>(a - gyro.begin()), static_cast<std::size_t>(b - gyro.begin())};
+}
+
+std::vector<HoldStats> hold_gyro(std::span<const Sample> gyro, std::span<const StaticInterval> holds) {
+  std::vector<HoldStats> out;
+  for (const StaticInterval& h : holds) {
+    const auto [a, b] = gyro_range(gyro, h.t_begin_us, h.t_end_us);
+    HoldStats s;
+    if (b > a) {
+      const Vec3 ref = gyro[a].value;
+      for (std::size_t k = a; k < b; ++k) s.gyro_mean += gyro[k].value - ref;
+      s.gyro_mean = ref + s.gyro_mean / static_cast<double>(b - a);
+    }
+    s.count = b - a;
+    out.push_back(s);
+  }
+  return out;
+}
+
+// The direction of gravity in a hold and its 1σ (rad) from the samples' scatter.
+std::pair<Vec3, double> hold_direction(std::span<const Sample> accel, const StaticInterval& h, const Affine& cal) {
+  const std::vector<StaticInterval> one{h};
+  const std::vector<FeaturePoint> fp = make_feature_points(accel, one);
+  if (fp.empty()) return {Vec3::Zero(), 0};
+  const Vec3 c = cal.apply(fp.front().mean);
+  const Mat3 cov = cal.M * fp.front().cov * cal.M.transpose();
+  return {c.normalized(), std::sqrt(std::max(0.0, cov.trace()) * 2.0 / 3.0) / c.norm()};
+}
+
+// A hand sways by about 0.1° during a hold, so the hold's mean gravity direction is not the
+// one at its end (or start), where the integration begins (or ends). Each accelerometer sample
+// is carried to the frame at t_ref by the gyro's own rotation (scale s, bias removed: for such
+// small turns a rough scale is exact enough) before averaging.
+Vec3 hold_direction_at(std::span<const Sample> accel, std::span<const Sample> gyro, const StaticInterval& h,
+                       const Affine& cal, double scale, const Vec3& gyro_bias_raw, std::int64_t t_ref_us) {
+  const auto [g0, g1] = gyro_range(gyro, h.t_begin_us, h.t_end_us);
+  if (g1 < g0 + 2) return Vec3::Zero();
+  // q_k: rotation from the frame at gyro sample k to the frame at the hold's start.
+  std::vector<Eigen::Quaterniond> q(g1 - g0, Eigen::Quaterniond::Identity());
+  for (std::size_t k = g0 + 1; k < g1; ++k) {
+    const Vec3 w = scale * (0.5 * (gyro[k - 1].value + gyro[k].value) - gyro_bias_raw);
+    const double dt = static_cast<double>(gyro[k].t_us - gyro[k - 1].t_us) * 1e-6;
+    const double ang = w.norm() * dt;
+    const Eigen::Quaterniond dq = ang > 0 ? Eigen::Quaterniond(Eigen::AngleAxisd(ang, w.normalized()))
+                                          : Eigen::Quaterniond::Identity();
+    q[k - g0] = (q[k - 1 - g0] * dq).normalized();
+  }
+  auto nearest = [&](std::int64_t t) {
+    const auto it = std::lower_bound(gyro.begin() + static_cast<std::ptrdiff_t>(g0), gyro.begin() + static_cast<std::ptrdiff_t>(g1),
+                                     t, [](const Sample& s, std::int64_t x) { return s.t_us < x; });
+    return std::min<std::size_t>(g1 - 1, static_cast<std::size_t>(it - gyro.begin())) - g0;
+  };
+  const Eigen::Quaterniond q_ref_inv = q[nearest(t_ref_us)].conjugate();
+  Vec3 sum = Vec3::Zero();
+  for (std::size_t i = h.first; i <= h.last && i < accel.size(); ++i)
+    sum += q_ref_inv * (q[nearest(accel[i].t_us)] * cal.apply(accel[i].value));
+  return sum.normalized();
+}
+
+struct TransitionCost {
+  const Pair* p;
+  Mat3 M0;
+  Vec3 b;
+  template <class T>
+  bool operator()(const T* delta, T* r) const {
+    Eigen::Matrix<T, 3, 3> D;
+    D << delta[0], delta[1], delta[2], delta[3], delta[4], delta[5], delta[6], delta[7], delta[8];
+    const Eigen::Matrix<T, 3, 3> M = (Eigen::Matrix<T, 3, 3>::Identity() + D) * M0.cast<T>();
+    const detail::Vec4T<T> q = detail::integrate_rk4<T>(p->seg, M, b);
+    const detail::Vec3T<T> pred = detail::rotate_back<T>(q, p->g_from.cast<T>());
+    for (int i = 0; i < 3; ++i) r[i] = (pred(i) - T(p->g_to(i))) / T(p->sigma_rad);
+    return true;
+  }
+};
+
+Vec3 predicted(const Pair& p, const Mat3& M, const Vec3& b) {
+  return detail::rotate_back<double>(detail::integrate_rk4<double>(p.seg, M, b), p.g_from);
+}
+
+double angle_deg(const Vec3& a, const Vec3& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * kDeg;
+}
+
+double total_cost(const std::vector<Pair>& pairs, const Mat3& M, const Vec3& b) {
+  double c = 0;
+  for (const Pair& p : pairs) c += ((predicted(p, M, b) - p.g_to) / p.sigma_rad).squaredNorm();
+  return c;
+}
+
+// An isotropic scale to start from (raw counts have no known unit): a coarse log grid, then
+// golden section on log10(s).
+double initial_scale(const std::vector<Pair>& pairs, const Vec3& b) {
+  auto cost = [&](double lg) { return total_cost(pairs, Mat3::Identity() * std::pow(10.0, lg), b); };
+  double best = 0, best_c = INFINITY;
+  for (double lg = -8; lg <= 3; lg += 0.25)
+    if (const double c = cost(lg); c < best_c) best_c = c, best = lg;
+  double lo = best - 0.25, hi = best + 0.25;
+  const double gr = (std::sqrt(5.0) - 1) / 2;
+  for (int i = 0; i < 60; ++i) {
+    const double x1 = hi - gr * (hi - lo), x2 = lo + gr * (hi - lo);
+    (cost(x1) < cost(x2) ? hi : lo) = (cost(x1) < cost(x2) ? x2 : x1);
+  }
+  return std::pow(10.0, (lo + hi) / 2);
+}
+
+struct DeltaFit {
+  std::array<double, 9> delta{};
+  Eigen::Matrix<double, 9, 9> cov = Eigen::Matrix<double, 9, 9>::Zero();
+  Eigen::Matrix<double, 9, 9> info = Eigen::Matrix<double, 9, 9>::Zero();
+  ceres::Solver::Summary summary;
+  double chi2_per_dof = 1;
+};
+
+// Fits Δ (M = (I + Δ) M0) with the entries in `held` fixed at 0.
+DeltaFit fit_delta(const std::vector<Pair>& pairs, const Mat3& M0, const Vec3& /*bias_removed*/, const std::vector<int>& held,
+                   int max_iterations) {
+  DeltaFit f;
+  ceres::Problem problem;
+  for (const Pair& p : pairs) {
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<TransitionCost, 3, 9>(new TransitionCost{&p, M0, Vec3::Zero()}),
+                             new ceres::HuberLoss(3.0), f.delta.data());
+  }
+  if (!held.empty()) problem.SetManifold(f.delta.data(), new ceres::SubsetManifold(9, held));
+  ceres::Solver::Options so;
+  so.max_num_iterations = max_iterations;
+  so.linear_solver_type = ceres::DENSE_QR;
+  ceres::Solve(so, &problem, &f.summary);
+  // Information from the Jacobian at the solution (numerically: the cost is small-residual).
+  ceres::Problem::EvaluateOptions eo;
+  ceres::CRSMatrix J;
+  std::vector<double> res;
+  problem.Evaluate(eo, nullptr, &res, nullptr, &J);
+  Eigen::MatrixXd Jd = Eigen::MatrixXd::Zero(J.num_rows, J.num_cols);
+  for (int r = 0; r < J.num_rows; ++r)
+    for (int k = J.rows[r]; k < J.rows[r + 1]; ++k) Jd(r, J.cols[k]) = J.values[k];
+  std::vector<int> free;
+  for (int k = 0; k < 9; ++k)
+    if (std::find(held.begin(), held.end(), k) == held.end()) free.push_back(k);
+  // With entries held, the Jacobian has the free ones' columns only (the manifold's tangent).
+  Eigen::MatrixXd full = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(res.size()), 9);
+  for (Eigen::Index c = 0; c < Jd.cols() && c < static_cast<Eigen::Index>(free.size()); ++c) full.col(free[c]) = Jd.col(c);
+  f.info = full.transpose() * full;
+  const double dof = std::max(1.0, 2.0 * static_cast<double>(pairs.size()) - static_cast<double>(free.size()));
+  f.chi2_per_dof = std::max(1.0, 2.0 * f.summary.final_cost / dof);
+  Eigen::MatrixXd sub(free.size(), free.size());
+  for (std::size_t i = 0; i < free.size(); ++i)
+    for (std::size_t j = 0; j < free.size(); ++j) sub(i, j) = f.info(free[i], free[j]);
+  const Eigen::MatrixXd inv = sub.completeOrthogonalDecomposition().pseudoInverse() * f.chi2_per_dof;
+  for (std::size_t i = 0; i < free.size(); ++i)
+    for (std::size_t j = 0; j < free.size(); ++j) f.cov(free[i], free[j]) = inv(i, j);
+  return f;
+}
+
+// Names of the Δ entries in gyro_misalign's terms (rows: accelerometer axis, columns: gyro axis).
+const char* kDeltaNames[9] = {"sx", "txy", "txz", "tyx", "sy", "tyz", "tzx", "tzy", "sz"};
+
+// Sample times on the sensor's own grid: timestamps jittered about a regular period (and
+// samples lost) are put back on the least-squares line t = a + b k; integration errors from
+// jitter would otherwise grow with the rate. Irregular times are kept as they are.
+void regularize_times(std::vector<double>* t_s) {
+  std::vector<double>& t = *t_s;
+  if (t.size() < 4) return;
+  std::vector<double> dt;
+  for (std::size_t i = 1; i < t.size(); ++i) dt.push_back(t[i] - t[i - 1]);
+  const double period = detail::median_inplace(dt);
+  if (!(period > 0)) return;
+  std::vector<double> k(t.size());
+  double sk = 0, st = 0, skk = 0, skt = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    k[i] = std::round((t[i] - t[0]) / period);
+    if (std::abs(t[i] - t[0] - k[i] * period) > 0.3 * period) return;  // not a regular grid
+    sk += k[i], st += t[i], skk += k[i] * k[i], skt += k[i] * t[i];
+  }
+  const double n = static_cast<double>(t.size()), den = n * skk - sk * sk;
+  if (!(den > 0)) return;
+  const double slope = (n * skt - sk * st) / den, icpt = (st - slope * sk) / n;
+  for (std::size_t i = 0; i < t.size(); ++i) t[i] = icpt + slope * k[i];
+  if (t[0] != 0) {
+    const double t0 = t[0];
+    for (double& x : t) x -= t0;
+  }
+}
+
+// Consecutive holds, each pair with the gyro readings between them.
+std::vector<Pair> make_pairs(std::span<const Sample> accel, std::span<const Sample> gyro,
+                             std::span<const StaticInterval> holds, const Affine& accel_cal, const GyroTaskOptions& o) {
+  std::vector<Pair> out;
+  for (std::size_t i = 0; i + 1 < holds.size(); ++i) {
+    const StaticInterval &h0 = holds[i], &h1 = holds[i + 1];
+    if (static_cast<double>(h1.t_begin_us - h0.t_end_us) * 1e-6 > o.max_transition_s) continue;
+    const auto [d0, s0] = hold_direction(accel, h0, accel_cal);
+    const auto [d1, s1] = hold_direction(accel, h1, accel_cal);
+    if (!(d0.allFinite() && d1.allFinite()) || d0.isZero() || d1.isZero()) continue;
+    if (angle_deg(d0, d1) < o.min_rotation_deg) continue;
+    Pair p;
+    p.g_from = d0, p.g_to = d1;
+    p.sigma_rad = std::max(1e-6, std::hypot(s0, s1));
+    p.t_from_us = h0.t_end_us, p.t_to_us = h1.t_begin_us;
+    const auto [a, b] = gyro_range(gyro, h0.t_end_us, h1.t_begin_us);
+    if (b < a + 2) continue;
+    // The bias drifts: between two holds it is taken as the line between their mean rates, and
+    // the segment keeps the readings with it removed.
+    const std::vector<StaticInterval> both{h0, h1};
+    const std::vector<HoldStats> hs = hold_gyro(gyro, both);
+    if (hs[0].count == 0 || hs[1].count == 0) continue;
+    const double span_s = std::max(1e-6, static_cast<double>(h1.t_begin_us - h0.t_end_us) * 1e-6);
+    for (std::size_t k = a; k < b; ++k) {
+      const double t_s = static_cast<double>(gyro[k].t_us - h0.t_end_us) * 1e-6;
+      const Vec3 bias_here = hs[0].gyro_mean + (hs[1].gyro_mean - hs[0].gyro_mean) * std::clamp(t_s / span_s, 0.0, 1.0);
+      p.seg.raw.push_back(gyro[k].value - bias_here);
+      p.seg.t_s.push_back(static_cast<double>(gyro[k].t_us - gyro[a].t_us) * 1e-6);
+    }
+    regularize_times(&p.seg.t_s);
+    p.from = h0, p.to = h1;
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+// The pairs' gravity directions at the transition's ends, sway removed (needs a scale).
+void compensate_sway(std::vector<Pair>* pairs, std::span<const Sample> accel, std::span<const Sample> gyro,
+                     const Affine& accel_cal, double scale) {
+  for (Pair& p : *pairs) {
+    const std::vector<StaticInterval> both{p.from, p.to};
+    const std::vector<HoldStats> hs = hold_gyro(gyro, both);
+    const Vec3 d0 = hold_direction_at(accel, gyro, p.from, accel_cal, scale, hs[0].gyro_mean, p.from.t_end_us);
+    const Vec3 d1 = hold_direction_at(accel, gyro, p.to, accel_cal, scale, hs[1].gyro_mean, p.to.t_begin_us);
+    if (d0.allFinite() && d1.allFinite() && !d0.isZero() && !d1.isZero()) p.g_from = d0, p.g_to = d1;
+  }
+}
+
+// The gyro's white noise per sample and axis (raw units), from second differences inside the
+// holds: they cancel the hand's tremor and sway (slow next to the sample rate), not the noise.
+double gyro_white_sigma(std::span<const Sample> gyro, std::span<const StaticInterval> holds) {
+  double sum = 0;
+  std::size_t n = 0;
+  for (const StaticInterval& h : holds) {
+    const auto [a, b] = gyro_range(gyro, h.t_begin_us, h.t_end_us);
+    for (std::size_t k = a + 1; k + 1 < b; ++k) {
+      sum += (gyro[k].value - 0.5 * (gyro[k - 1].value + gyro[k + 1].value)).squaredNorm() / 1.5;
+      n += 3;
+    }
+  }
+  return n ? std::sqrt(sum / static_cast<double>(n)) : 0.0;
+}
+
+// The bias: minus the holds' mean rate (weighted by their samples); its σ from the spread of
+// the holds' means (the bias drifts), never below the white-noise figure.
+struct Bias {
+  Vec3 b = Vec3::Zero(), sigma = Vec3::Zero();
+  double spread = 0;
+};
+
+Bias bias_from_holds(std::span<const Sample> gyro, std::span<const StaticInterval> holds) {
+  const std::vector<HoldStats> hs = hold_gyro(gyro, holds);
+  Bias out;
+  double n = 0;
+  Vec3 sum = Vec3::Zero();
+  for (const HoldStats& h : hs)
+    if (h.count > 0) sum += h.gyro_mean * static_cast<double>(h.count), n += static_cast<double>(h.count);
+  if (n == 0) return out;
+  const Vec3 mean = sum / n;
+  Vec3 var = Vec3::Zero();
+  std::size_t k = 0;
+  for (const HoldStats& h : hs)
+    if (h.count > 0) var += (h.gyro_mean - mean).cwiseAbs2(), ++k;
+  var /= static_cast<double>(std::max<std::size_t>(1, k - 1));
+  out.b = -mean;
+  out.sigma = (var / static_cast<double>(std::max<std::size_t>(1, k))).cwiseSqrt();
+  out.spread = std::sqrt(var.sum());
+  return out;
+}
+
+// Entries of Δ the rotations do not determine (relative 1σ above 1 %): held at the guess.
+std::vector<int> undetermined(const Eigen::Matrix<double, 9, 9>& info, double chi2) {
+  std::vector<int> held;
+  const Eigen::MatrixXd inv = Eigen::MatrixXd(info).completeOrthogonalDecomposition().pseudoInverse() * chi2;
+  for (int k = 0; k < 9; ++k)
+    if (!(info(k, k) > 0) || !(std::sqrt(std::max(0.0, inv(k, k))) < 0.01)) held.push_back(k);
+  return held;
+}
+
+// The native parameters at Δ and b, and their covariance through numerical Jacobians
+// (from_affine is exact, and smooth near the solution).
+void native_params(const SensorModel& m, const Mat3& M0, const DeltaFit& f, const Bias& bias, Calibration* cal) {
+  auto params_at = [&](const std::array<double, 9>& d, const Vec3& b) {
+    Mat3 D;
+    D << d[0], d[1], d[2], d[3], d[4], d[5], d[6], d[7], d[8];
+    return m.from_affine(Affine{(Mat3::Identity() + D) * M0, b});
+  };
+  const std::vector<double> p = params_at(f.delta, bias.b);
+  const int n = static_cast<int>(p.size());
+  Eigen::MatrixXd Jd(n, 9), Jb(n, 3);
+  for (int k = 0; k < 9; ++k) {
+    std::array<double, 9> hi = f.delta, lo = f.delta;
+    hi[k] += 1e-7, lo[k] -= 1e-7;
+    const auto a = params_at(hi, bias.b), c = params_at(lo, bias.b);
+    for (int i = 0; i < n; ++i) Jd(i, k) = (a[i] - c[i]) / 2e-7;
+  }
+  for (int k = 0; k < 3; ++k) {
+    const double h = 1e-6 * std::max(1.0, std::abs(bias.b(k)));
+    Vec3 hi = bias.b, lo = bias.b;
+    hi(k) += h, lo(k) -= h;
+    const auto a = params_at(f.delta, hi), c = params_at(f.delta, lo);
+    for (int i = 0; i < n; ++i) Jb(i, k) = (a[i] - c[i]) / (2 * h);
+  }
+  const Eigen::Matrix3d cov_b = bias.sigma.cwiseAbs2().asDiagonal();
+  cal->params = p;
+  cal->covariance = Jd * f.cov * Jd.transpose() + Jb * cov_b * Jb.transpose();
+  cal->sigma.resize(p.size());
+  for (int i = 0; i < n; ++i) cal->sigma[i] = std::sqrt(std::max(0.0, cal->covariance(i, i)));
+  Mat3 D;
+  D << f.delta[0], f.delta[1], f.delta[2], f.delta[3], f.delta[4], f.delta[5], f.delta[6], f.delta[7], f.delta[8];
+  cal->affine = Affine{(Mat3::Identity() + D) * M0, bias.b};
+}
+
+Residuals errors_of(const std::vector<GyroTransition>& ts, bool after) {
+  Residuals r;
+  double sq = 0;
+  for (const GyroTransition& t : ts) {
+    const double e = after ? t.error_after_deg : t.error_before_deg;
+    sq += e * e, r.max = std::max(r.max, e), ++r.n;
+  }
+  r.rms = r.n ? std::sqrt(sq / static_cast<double>(r.n)) : 0;
+  return r;
+}
+
+GyroReport report_of(const std::vector<Pair>& pairs, const Mat3& M0, const Affine& fitted, const std::vector<int>& held,
+                     const Bias& bias) {
+  GyroReport rep;
+  rep.bias_spread = bias.spread;
+  for (const Pair& p : pairs) {
+    GyroTransition t;
+    t.t_from_us = p.t_from_us, t.t_to_us = p.t_to_us, t.measured = p.g_to;
+    t.predicted_before = predicted(p, M0, Vec3::Zero());
+    t.predicted_after = predicted(p, fitted.M, Vec3::Zero());
+    t.error_before_deg = angle_deg(t.predicted_before, p.g_to);
+    t.error_after_deg = angle_deg(t.predicted_after, p.g_to);
+    Vec3 turned = Vec3::Zero();
+    for (std::size_t k = 0; k + 1 < p.seg.raw.size(); ++k) {
+      const Vec3 w = fitted.M * p.seg.raw[k] * (p.seg.t_s[k + 1] - p.seg.t_s[k]);
+      turned += w;
+      rep.observability.rotation_deg_per_axis += w.cwiseAbs() * kDeg;
+    }
+    t.rotation_deg = turned.norm() * kDeg;
+    t.axis = turned.norm() > 0 ? Vec3(turned.normalized()) : Vec3::UnitX();
+    rep.transitions.push_back(t);
+  }
+  for (int k = 0; k < 9; ++k)
+    (std::find(held.begin(), held.end(), k) == held.end() ? rep.observability.determined : rep.observability.undetermined)
+        .push_back(kDeltaNames[k]);
+  return rep;
+}
+
+Termination termination_of(const ceres::Solver::Summary& s) {
+  switch (s.termination_type) {
+    case ceres::CONVERGENCE: return Termination::kConverged;
+    case ceres::NO_CONVERGENCE: return Termination::kMaxIterations;
+    default: return Termination::kFailed;
+  }
+}
+
+Expected<SensorResult> assemble_gyro_result(const SensorModel& m, const std::vector<Pair>& pairs, const Mat3& M0,
+                                            const Bias& bias, const DeltaFit& f, const std::vector<int>& held,
+                                            GyroReport* report) {
+  SensorResult r;
+  Calibration& cal = r.calibration;
+  cal.sensor = SensorId{SensorKind::kGyro, 0};
+  cal.model = m.name();
+  cal.solver = "ceres_lm (rotations between holds, RK4)";
+  cal.param_names = m.param_names();
+  native_params(m, M0, f, bias, &cal);
+  // A scale far from 1 means the readings are not rad/s (raw counts).
+  cal.raw_unit = std::abs(std::log10(M0(0, 0))) > 1 ? "counts" : "rad/s";
+  cal.calibrated_unit = "rad/s";
+  r.summary.params = cal.params;
+  r.summary.covariance = cal.covariance;
+  r.summary.sigma = cal.sigma;
+  r.summary.termination = termination_of(f.summary);
+  r.summary.message = f.summary.message;
+  r.summary.iterations = static_cast<int>(f.summary.iterations.size());
+  r.summary.final_cost = f.summary.final_cost;
+  r.summary.residual_sigma = std::sqrt(f.chi2_per_dof);
+  for (const auto& it : f.summary.iterations) r.summary.cost_history.push_back(it.cost);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> es(f.info);
+  r.summary.condition = es.eigenvalues().minCoeff() > 0 ? es.eigenvalues().maxCoeff() / es.eigenvalues().minCoeff() : INFINITY;
+  if (!r.summary.is_usable()) return make_error(ErrorCode::kNoConvergence, "gyro fit: " + f.summary.message);
+  GyroReport rep = report_of(pairs, M0, cal.affine, held, bias);
+  rep.observability.condition = r.summary.condition;
+  r.before = errors_of(rep.transitions, false);
+  r.after = errors_of(rep.transitions, true);
+  r.target = Target{0, "deg", "gravity direction between holds", 0};
+  r.samples_used = 0;
+  for (const Pair& p : pairs) r.samples_used += p.seg.raw.size();
+  if (!rep.observability.undetermined.empty()) {
+    std::string names;
+    for (const auto& n : rep.observability.undetermined) names += (names.empty() ? "" : ", ") + n;
+    r.warnings.push_back("the rotations do not determine " + names +
+                         ": held at the isotropic guess (turn about every axis between holds to determine them)");
+  }
+  if (report) *report = std::move(rep);
+  return r;
+}
+
+}  // namespace
+
+Expected<SensorResult> calibrate_gyro(const Registry& registry, std::span<const Sample> accel,
+                                      std::span<const Sample> gyro, std::span<const StaticInterval> holds,
+                                      const Affine& accel_cal, const GyroTaskOptions& options, GyroReport* report) {
+  std::string why;
+  if (!options.is_valid(&why)) return make_error(ErrorCode::kInvalidArgument, why);
+  auto model = registry.model(options.model);
+  if (!model) return model.error();
+  if (options.model != "gyro_misalign")
+    return make_error(ErrorCode::kInvalidArgument, "the gyro calibration needs the gyro_misalign model, not " + options.model);
+  if (gyro.size() < 10) return make_error(ErrorCode::kInsufficientData, "no gyroscope samples");
+  const Bias bias = bias_from_holds(gyro, holds);
+  std::vector<Pair> pairs = make_pairs(accel, gyro, holds, accel_cal, options);
+  if (pairs.size() < 4)
+    return make_error(ErrorCode::kInsufficientData,
+                      fmt::format("the gyro needs rotations between at least 4 pairs of holds, got {} (of {} holds); "
+                                  "turn the board from one still pose to the next",
+                                  pairs.size(), holds.size()));
+  double s0 = initial_scale(pairs, Vec3::Zero());
+  // Each transition's σ also holds the gyro's angle random walk over its duration.
+  const double sg = gyro_white_sigma(gyro, holds);
+  for (Pair& p : pairs) {
+    const double T = p.seg.t_s.back(), dt = T / static_cast<double>(p.seg.t_s.size() - 1);
+    p.sigma_rad = std::sqrt(p.sigma_rad * p.sigma_rad + (s0 * sg) * (s0 * sg) * dt * T);
+  }
+  s0 = initial_scale(pairs, Vec3::Zero());
+  compensate_sway(&pairs, accel, gyro, accel_cal, s0);
+  s0 = initial_scale(pairs, Vec3::Zero());
+  const Mat3 M0 = Mat3::Identity() * s0;
+  DeltaFit f = fit_delta(pairs, M0, Vec3::Zero(), {}, options.max_iterations);
+  const std::vector<int> held = undetermined(f.info, f.chi2_per_dof);
+  if (!held.empty()) f = fit_delta(pairs, M0, Vec3::Zero(), held, options.max_iterations);
+  return assemble_gyro_result(**model, pairs, M0, bias, f, held, report);
+}
+
+}  // namespace imucal

@@ -1,0 +1,1 @@
+target_sources(imucal_objects PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/gyro_misalign.cpp)

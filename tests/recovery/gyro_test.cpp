@@ -1,0 +1,155 @@
+// The gyroscope from a person's session (imucal-sim's hand profile with a known gyro scale,
+// misalignment and drifting bias): recovered within 3σ over many seeds; a rotation-poor session
+// says what it cannot determine and keeps honest σ; imu_tk's real Xsens recording (raw counts)
+// turns each hold's gravity into the next one's.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+
+#include "hand_motion.hpp"
+#include "imucal/imucal.hpp"
+
+namespace imucal::test {
+namespace {
+
+struct Split {
+  std::vector<Sample> acc, gyr;
+};
+
+Split split(const std::vector<Sample>& all) {
+  Split s;
+  for (const Sample& x : all) {
+    if (x.id.kind == SensorKind::kAccel) s.acc.push_back(x);
+    if (x.id.kind == SensorKind::kGyro) s.gyr.push_back(x);
+  }
+  return s;
+}
+
+// The truth in gyro_misalign's native terms: calibrated = T K (raw + b), b = −bias.
+Mat3 gyro_truth_M() {
+  Mat3 T;
+  T << 1, 0.004, -0.006, 0.003, 1, 0.005, -0.002, 0.007, 1;
+  return T * Vec3(1.012, 0.985, 1.021).asDiagonal();
+}
+
+struct GyroRun {
+  Expected<SensorResult> result;
+  GyroReport report;
+  std::vector<double> truth;
+};
+
+GyroRun run(std::uint64_t seed, const std::vector<Vec3>& dirs, double rate_hz, bool truth_accel = false) {
+  const Registry reg = Registry::with_builtins();
+  sim::HandOptions o;
+  if (truth_accel) o.random_yaw = false, o.pose_error_deg = 0;  // turns about body y only
+  o.seed = seed;
+  o.rate_hz = rate_hz;
+  o.tumble_s = 0;
+  o.gyro_M = gyro_truth_M();
+  o.gyro_bias_walk_rps_rts = 2e-5;
+  const sim::HandRecording rec = sim::simulate_hand_recording(sim::example_truth(), dirs, o);
+  const Split x = split(rec.samples);
+  GyroRun out{make_error(ErrorCode::kInsufficientData, "accelerometer failed"), {}, {}};
+  out.truth = (*reg.model("gyro_misalign"))->from_affine(Affine{gyro_truth_M(), -rec.gyro_bias_mean_rps});
+  if (truth_accel || std::getenv("IMUCAL_GYRO_TRUTH_ACCEL")) {  // poses that cannot calibrate the accelerometer: its truth, and the holds
+    const StaticDetection d = detect_static(x.acc, x.gyr);
+    out.result = calibrate_gyro(reg, x.acc, x.gyr, d.intervals, sim::example_truth().accel, GyroTaskOptions{}, &out.report);
+    return out;
+  }
+  AccelTaskOptions ao;
+  ao.model = "misalign";
+  auto acc = calibrate_accel(reg, x.acc, x.gyr, ao);
+  if (!acc) return out;
+  out.result = calibrate_gyro(reg, x.acc, x.gyr, acc->detection->intervals, acc->calibration.affine, GyroTaskOptions{},
+                              &out.report);
+  return out;
+}
+
+TEST(Gyro, RecoveredWithinThreeSigmaOverSeeds) {
+  const auto dirs = sim::sphere_directions(20);
+  std::vector<double> sum_z2(12, 0.0);
+  int runs = 0, worse = 0;
+  for (std::uint64_t seed = 0; seed < 40; ++seed) {
+    GyroRun g = run(seed, dirs, 200);
+    ASSERT_TRUE(g.result) << "seed " << seed << ": " << g.result.error().message;
+    const Calibration& c = g.result->calibration;
+    ASSERT_TRUE(g.report.observability.undetermined.empty()) << "seed " << seed;
+    for (int k = 0; k < 12; ++k) {
+      const double z = (c.params[k] - g.truth[k]) / c.sigma[k];
+      sum_z2[k] += z * z;
+      if (std::abs(z) > 3) ++worse;
+    }
+    EXPECT_LT(g.result->after.rms, g.result->before.rms);
+    ++runs;
+  }
+  const Registry reg = Registry::with_builtins();
+  const auto names = (*reg.model("gyro_misalign"))->param_names();
+  for (int k = 0; k < 12; ++k) {
+    const double rms_z = std::sqrt(sum_z2[k] / runs);
+    std::printf("  %-4s RMS of (estimate - truth)/sigma over %d seeds: %.2f\n", names[k].c_str(), runs, rms_z);
+    // Consecutive transitions share a hold, whose direction noise the fit counts twice:
+    // sigma comes out up to about 1.3x small (issue #15 notes it; a joint fit of the hold
+    // directions would remove it).
+    EXPECT_LT(rms_z, 1.7) << names[k];
+    EXPECT_GT(rms_z, 0.4) << names[k];  // a sigma far too large would hide nothing but say little
+  }
+  // 3σ holds for 99.7 % of normal errors; with the sharing above, up to 3 % of 480.
+  EXPECT_LE(worse, 15);
+}
+
+TEST(Gyro, RotationPoorSessionSaysWhatItCannotDetermine) {
+  // Poses only in the x–z plane of gravity directions: the board turns about y only.
+  std::vector<Vec3> dirs;
+  for (int i = 0; i < 8; ++i) dirs.emplace_back(std::sin(i * M_PI / 4), 0, -std::cos(i * M_PI / 4));
+  GyroRun g = run(7, dirs, 200, true);
+  ASSERT_TRUE(g.result) << g.result.error().message;
+  const auto& und = g.report.observability.undetermined;
+  std::printf("  rotation about y only: determined");
+  for (const auto& n : g.report.observability.determined) std::printf(" %s", n.c_str());
+  std::printf("; not determined");
+  for (const auto& n : und) std::printf(" %s", n.c_str());
+  std::printf("; rotation per axis %.0f %.0f %.0f deg\n", g.report.observability.rotation_deg_per_axis.x(),
+              g.report.observability.rotation_deg_per_axis.y(), g.report.observability.rotation_deg_per_axis.z());
+  EXPECT_FALSE(und.empty());
+  EXPECT_NE(std::find(g.report.observability.determined.begin(), g.report.observability.determined.end(), "sy"),
+            g.report.observability.determined.end());
+  ASSERT_FALSE(g.result->warnings.empty());
+  // What it does report is still honest: sy within 4σ.
+  const Calibration& c = g.result->calibration;
+  EXPECT_LT(std::abs(c.params[7] - g.truth[7]), 4 * c.sigma[7]);
+}
+
+TEST(Gyro, XsensRecordingTurnsEachHoldIntoTheNext) {
+  const std::string dir = std::string(IMUCAL_SHARED_DATA) + "/imu_tk_xsens";
+  if (!std::filesystem::exists(dir)) GTEST_SKIP() << dir << " is absent: the real-data test needs ../shared/data";
+  const Registry reg = Registry::with_builtins();
+  SampleBuffer a, g;
+  ReaderOptions ga;
+  ga.sensor = SensorKind::kGyro;
+  ASSERT_TRUE(read_file(reg, dir + "/xsens_acc.mat", a));
+  ASSERT_TRUE(read_file(reg, dir + "/xsens_gyro.mat", g, ga));
+  AccelTaskOptions ao;
+  ao.model = "misalign";
+  ao.gravity_mps2 = 9.81744;
+  auto acc = calibrate_accel(reg, a.samples(), g.samples(), ao);
+  ASSERT_TRUE(acc) << acc.error().message;
+  GyroReport rep;
+  auto r = calibrate_gyro(reg, a.samples(), g.samples(), acc->detection->intervals, acc->calibration.affine,
+                          GyroTaskOptions{}, &rep);
+  ASSERT_TRUE(r) << r.error().message;
+  std::printf("  Xsens gyro: %zu transitions, direction error RMS %.3f -> %.3f deg (max %.3f); scale %.4g %.4g %.4g rad/s per count\n",
+              rep.transitions.size(), r->before.rms, r->after.rms, r->after.max, r->calibration.affine.M(0, 0),
+              r->calibration.affine.M(1, 1), r->calibration.affine.M(2, 2));
+  for (const GyroTransition& t : rep.transitions)
+    std::printf("    %7.2f-%7.2f s: turned %6.1f deg, error %.3f -> %.3f deg\n", t.t_from_us * 1e-6, t.t_to_us * 1e-6,
+                t.rotation_deg, t.error_before_deg, t.error_after_deg);
+  EXPECT_EQ(r->calibration.raw_unit, "counts");
+  EXPECT_GE(rep.transitions.size(), 30u);
+  EXPECT_LT(r->after.rms, 0.5 * r->before.rms);
+  EXPECT_LT(r->after.rms, 1.0);  // degrees over transitions of about 90 deg
+}
+
+}  // namespace
+}  // namespace imucal::test
