@@ -208,6 +208,7 @@ class Board:
         self.drop_left = 0
         self.field_world_G, self.g = field_and_gravity()
         self.params = self.initial_params()
+        self.nan_reported = set()  # names the vehicle reports as NaN (fault --nan-param), whatever it holds
         self.intervals = {}  # msgid -> interval s (sim time); defaults per firmware
         self.reset_streams()
         self.heard_gcs = False
@@ -275,7 +276,8 @@ class Board:
     def param_msg(self, name, index):
         names = sorted(self.params)
         idx = names.index(name) if index is None else index
-        return self.mav.param_value_encode(name.encode(), self.wire_value(name), self.params[name][1], len(names), idx)
+        value = float("nan") if name in self.nan_reported else self.wire_value(name)
+        return self.mav.param_value_encode(name.encode(), value, self.params[name][1], len(names), idx)
 
     def p(self, name):
         return self.params[name][0]
@@ -525,9 +527,11 @@ class Board:
                     self.send(self.param_msg(name, self.list_index))
                     self.list_index += 1
                     if self.list_index == len(self.list_queue) and self.a.nan_param:
-                        # Fault: an unasked PARAM_VALUE = NaN after the list.
+                        # Fault: an unasked PARAM_VALUE = NaN after the list; from then on the
+                        # vehicle holds NaN (a re-read after lost frames says so too).
                         self.send(self.mav.param_value_encode(self.a.nan_param.encode(), float("nan"), 9,
                                                               len(self.list_queue), 65535))
+                        self.nan_reported.add(self.a.nan_param)
                     if self.list_index == len(self.list_queue) and self.px4:
                         self.send(self.mav.param_value_encode(b"_HASH_CHECK", 0.0, 6, len(self.list_queue), 65535))
             for msgid, iv in list(self.intervals.items()):

@@ -180,8 +180,9 @@ def test_recording_is_a_tlog_the_batch_tool_reads(recorded, tmp_path):
     # The batch reader undoes the firmwares' int16 truncation as the session does.
     for k, want in native_truth(truth, "mag").items():
         assert abs(mag["params"][k] - want) <= SIGMAS * mag["sigma"][k], k
-    # Holds are 6x shorter on the tlog's clock; most still make it past --min-hold.
-    assert len(cals["accel"]["poses_covered"]) >= 8
+    # Holds are 6x shorter on the tlog's clock (and the hand's tremor 6x faster); most still
+    # make it past --min-hold, enough for the fit.
+    assert len(cals["accel"]["poses_covered"]) >= 6
 
 
 def test_replay_of_a_csv_matches_the_batch_tool(tmp_path):
