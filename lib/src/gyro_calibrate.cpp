@@ -84,7 +84,8 @@ std::pair<Vec3, double> hold_direction(std::span<const Sample> accel, const Stat
 // small turns a rough scale is exact enough) before averaging.
 Vec3 hold_direction_at(std::span<const Sample> accel, std::span<const Sample> gyro, const StaticInterval& h,
                        const Affine& cal, double scale, const Vec3& gyro_bias_raw, std::int64_t t_ref_us) {
-  const auto [g0, g1] = gyro_range(gyro, h.t_begin_us, h.t_end_us);
+  const auto range = gyro_range(gyro, h.t_begin_us, h.t_end_us);
+  const std::size_t g0 = range.first, g1 = range.second;  // plain names: lambdas below use them
   if (g1 < g0 + 2) return Vec3::Zero();
   // q_k: rotation from the frame at gyro sample k to the frame at the hold's start.
   std::vector<Eigen::Quaterniond> q(g1 - g0, Eigen::Quaterniond::Identity());
