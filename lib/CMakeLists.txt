@@ -46,6 +46,7 @@ add_library(imucal_objects OBJECT
   src/detail/weighted_problem.cpp
   src/detail/rotations.cpp
   src/detail/text_parse.cpp
+  src/detail/stream_checks.cpp
 )
 target_include_directories(imucal_objects PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

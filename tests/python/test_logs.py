@@ -3,6 +3,7 @@ same run: same streams, same counts, same first/last timestamps, values equal to
 (floats) or exactly (integers)."""
 import glob
 import os
+import struct
 
 import numpy as np
 import pytest
@@ -183,3 +184,94 @@ def test_dataflash_matches_pymavlink(name, tmp_path):
                 raw = np.linalg.solve(M, mag - mo) / sc - ofs  # ArduPilot's correct_field, undone
                 assert np.allclose(np.array(g[1:]) * 1000, raw, rtol=1e-9, atol=1e-9)
             assert [g[0] for g in got] == t
+
+
+# ---- A repeated data section, a half-NaN stream (issue 12, item 9) ---------------------------------
+
+ULOG_BASIC = {"int8_t": 1, "uint8_t": 1, "bool": 1, "char": 1, "int16_t": 2, "uint16_t": 2, "int32_t": 4,
+              "uint32_t": 4, "float": 4, "int64_t": 8, "uint64_t": 8, "double": 8}
+
+
+def ulog_split(data):
+    """(offset, type, whole message bytes) of every message after the 16-byte header (ULog spec)."""
+    out, off = [], 16
+    while off + 3 <= len(data):
+        size = int.from_bytes(data[off:off + 2], "little")
+        out.append((off, chr(data[off + 2]), data[off:off + 3 + size]))
+        off += 3 + size
+    return out
+
+
+def ulog_field_offset(msgs, topic, field):
+    """Byte offset of a top-level field in a topic's data (after msg_id), resolving nested types."""
+    formats = {}
+    for _, t, m in msgs:
+        if t == "F":
+            name, _, body = m[3:].decode().partition(":")
+            formats[name] = [item.split(" ") for item in body.split(";") if " " in item]
+
+    def size(typ):
+        base, _, n = typ.partition("[")
+        count = int(n[:-1]) if n else 1
+        return count * (ULOG_BASIC[base] if base in ULOG_BASIC else sum(size(t) for t, _ in formats[base]))
+
+    off = 0
+    for typ, name in formats[topic]:
+        if name == field:
+            return off
+        off += size(typ)
+    raise KeyError(field)
+
+
+def ulog_msg_ids(msgs, topic):
+    return {int.from_bytes(m[4:6], "little") for _, t, m in msgs if t == "A" and m[6:].decode() == topic}
+
+
+def test_ulog_repeated_data_section_lists_what_pyulog_decodes_once(tmp_path):
+    src = shared("logs", "ulog", "px4_sitl_events.ulg")
+    data = open(src, "rb").read()
+    msgs = ulog_split(data)
+    doubled = tmp_path / "doubled.ulg"
+    doubled.write_bytes(data + b"".join(m for _, t, m in msgs if t == "D"))
+    listing, _ = imucal_list(str(doubled), tmp_path)
+    _, expected = ulog_expected(src)  # pyulog, on the log as it was recorded
+    for key, (t, _) in expected.items():
+        s = stream_of(listing, *key)
+        assert s["count"] == len(t) and s["first_us"] == int(t[0]) and s["last_us"] == int(t[-1]), key
+        if len(t) > 1:
+            assert s["rate_hz"] == pytest.approx((len(t) - 1) / ((t[-1] - t[0]) * 1e-6), rel=1e-12), key
+        label = f"{s['sensor']}{s['instance']} ({s['source']}{' #%d' % s['source_instance'] if s['source_instance'] else ''})"
+        said = [w for w in listing["warnings"] if w.startswith(label + ": ") and "goes backwards dropped in all" in w]
+        if len(t) > 3:  # the first three are reported one by one, then the total
+            assert said and f": {len(t)} readings whose time" in said[0], (key, listing["warnings"])
+
+
+def test_ulog_half_nan_stream_is_reported_with_pyulogs_share(tmp_path):
+    from pyulog import ULog
+    src = shared("logs", "ulog", "px4_sitl_events.ulg")
+    data = bytearray(open(src, "rb").read())
+    msgs = ulog_split(bytes(data))
+    off = ulog_field_offset(msgs, "sensor_combined", "accelerometer_m_s2")
+    ids = ulog_msg_ids(msgs, "sensor_combined")
+    k = 0
+    for pos, t, m in msgs:
+        if t == "D" and int.from_bytes(m[3:5], "little") in ids:
+            if k % 2 == 1:
+                data[pos + 5 + off:pos + 9 + off] = struct.pack("<f", float("nan"))
+            k += 1
+    path = tmp_path / "half_nan.ulg"
+    path.write_bytes(bytes(data))
+    listing, _ = imucal_list(str(path), tmp_path)
+    d = next(x for x in ULog(str(path)).data_list if x.name == "sensor_combined")
+    ax = d.data["accelerometer_m_s2[0]"]
+    finite = np.isfinite(ax)
+    assert 0 < finite.sum() < len(ax)
+    t = (d.data["timestamp"] + d.data["accelerometer_timestamp_relative"])[finite]
+    s = stream_of(listing, "accel", "sensor_combined", 0)
+    assert s["count"] == int(finite.sum())
+    assert s["rate_hz"] == pytest.approx((len(t) - 1) / ((t[-1] - t[0]) * 1e-6), rel=1e-12)
+    share = 100.0 * (~finite).sum() / len(ax)
+    want = f"accel{s['instance']} (sensor_combined): {(~finite).sum()} of {len(ax)} readings ({share:.1f} %) are not finite"
+    assert any(w.startswith(want) for w in listing["warnings"]), listing["warnings"]
+    g = stream_of(listing, "gyro", "sensor_combined", 0)
+    assert g["count"] == len(ax)  # the gyro of the same messages is untouched

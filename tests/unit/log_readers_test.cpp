@@ -35,12 +35,22 @@ void ulog_msg(std::string* s, char type, const std::string& payload) {
   *s += payload;
 }
 
-std::string make_ulog(bool appended, std::uint8_t extra_incompat = 0, int n = 50) {
+struct UlogSpec {
+  bool appended = false;
+  std::uint8_t extra_incompat = 0;
+  int n = 50;              // samples of instance 0, every 10 ms
+  int every1 = 2;          // instance 1 logs every every1-th of them
+  bool half_nan = false;   // instance 0's x is NaN in every other sample
+};
+
+std::string make_ulog(const UlogSpec& spec) {
+  const bool appended = spec.appended;
+  const int n = spec.n;
   std::string s("\x55\x4c\x6f\x67\x01\x12\x35", 7);
   s.push_back(1);
   put<std::uint64_t>(&s, 1000);
   std::string flags(40, '\0');
-  flags[8] = static_cast<char>((appended ? 1 : 0) | extra_incompat);
+  flags[8] = static_cast<char>((appended ? 1 : 0) | spec.extra_incompat);
   ulog_msg(&s, 'B', flags);
   // A nested type and an array, and trailing padding that is not written.
   ulog_msg(&s, 'F', "vec3:float x;float y;float z;uint8_t[4] _padding0");
@@ -69,7 +79,7 @@ std::string make_ulog(bool appended, std::uint8_t extra_incompat = 0, int n = 50
     put<std::uint64_t>(&d, 1000 + 10000 * static_cast<std::uint64_t>(k));
     put<std::uint64_t>(&d, 990 + 10000 * static_cast<std::uint64_t>(k));
     put<std::uint32_t>(&d, 1234u + static_cast<std::uint32_t>(inst));
-    put<float>(&d, 0.5f * static_cast<float>(k));
+    put<float>(&d, spec.half_nan && inst == 0 && k % 2 == 1 ? NAN : 0.5f * static_cast<float>(k));
     put<float>(&d, -1.0f);
     put<float>(&d, -9.8f);
     d.append(2 * 16, '\0');  // nested[2], inner padding present
@@ -78,7 +88,7 @@ std::string make_ulog(bool appended, std::uint8_t extra_incompat = 0, int n = 50
   };
   for (int k = 0; k < n; ++k) {
     data(0, k);
-    if (k % 2 == 0) data(1, k);
+    if (k % spec.every1 == 0) data(1, k);
     if (k == 20) {
       std::string o;
       put<std::uint16_t>(&o, 30);
@@ -97,6 +107,81 @@ std::string make_ulog(bool appended, std::uint8_t extra_incompat = 0, int n = 50
     for (int k = n; k < n + 5; ++k) data(0, k);
   }
   return s;
+}
+
+std::string make_ulog(bool appended, std::uint8_t extra_incompat = 0, int n = 50) {
+  UlogSpec s;
+  s.appended = appended, s.extra_incompat = extra_incompat, s.n = n;
+  return make_ulog(s);
+}
+
+// The log with its data section written a second time (what a logger restart can leave).
+std::string repeat_ulog_data(const std::string& log) {
+  std::string again;
+  for (std::size_t off = 16; off + 3 <= log.size();) {
+    std::uint16_t size = 0;
+    std::memcpy(&size, log.data() + off, 2);
+    if (log[off + 2] == 'D') again += log.substr(off, 3u + size);
+    off += 3u + size;
+  }
+  return log + again;
+}
+
+std::string all_warnings(const SampleBuffer& b) {
+  std::string w;
+  for (const auto& x : b.warnings()) w += x + "\n";
+  return w;
+}
+
+// Kept samples per instance of one kind, and whether each stream's time rises strictly.
+std::vector<std::size_t> counts_in_order(const SampleBuffer& b, SensorKind kind, bool* rising) {
+  std::vector<std::size_t> n;
+  std::vector<std::int64_t> last;
+  *rising = true;
+  for (const Sample& s : b.samples()) {
+    if (s.id.kind != kind) continue;
+    const auto i = static_cast<std::size_t>(s.id.instance);
+    if (i >= n.size()) n.resize(i + 1, 0), last.resize(i + 1, INT64_MIN);
+    *rising = *rising && s.t_us > last[i];
+    last[i] = s.t_us;
+    ++n[i];
+  }
+  return n;
+}
+
+TEST(UlogWriteRead, RepeatedDataSectionIsDroppedAndReported) {
+  const SampleBuffer b = read_as("ulog", repeat_ulog_data(make_ulog(false)), 7);
+  bool rising = false;
+  // Written: 50 samples of instance 0, 25 of instance 1, each twice.
+  EXPECT_EQ(counts_in_order(b, SensorKind::kAccel, &rising), (std::vector<std::size_t>{50, 25}));
+  EXPECT_TRUE(rising);
+  const std::string w = all_warnings(b);
+  EXPECT_NE(w.find("accel0 (sensor_accel) time goes backwards"), std::string::npos) << w;
+  EXPECT_NE(w.find("accel0 (sensor_accel): 50 readings whose time repeats or goes backwards dropped in all"), std::string::npos) << w;
+  EXPECT_NE(w.find("accel1 (sensor_accel #1): 25 readings whose time"), std::string::npos) << w;
+}
+
+TEST(UlogWriteRead, NonFiniteReadingsAreCountedAndReported) {
+  UlogSpec spec;
+  spec.half_nan = true;
+  const SampleBuffer b = read_as("ulog", make_ulog(spec));
+  bool rising = false;
+  EXPECT_EQ(counts_in_order(b, SensorKind::kAccel, &rising), (std::vector<std::size_t>{25, 25}));
+  const std::string w = all_warnings(b);
+  EXPECT_NE(w.find("accel0 (sensor_accel): 25 of 50 readings (50.0 %) are not finite"), std::string::npos) << w;
+  EXPECT_EQ(w.find("accel1 (sensor_accel #1): 25 of"), std::string::npos) << w;
+}
+
+TEST(UlogWriteRead, StreamFarSlowerThanItsKindIsReported) {
+  UlogSpec spec;
+  spec.n = 200;
+  spec.every1 = 20;  // instance 1 at 5 Hz beside instance 0 at 100 Hz
+  const SampleBuffer b = read_as("ulog", make_ulog(spec));
+  const std::string w = all_warnings(b);
+  EXPECT_NE(w.find("accel1 (sensor_accel #1): 10 readings at 5 Hz, far below the 100 Hz of accel0 (sensor_accel)"),
+            std::string::npos) << w;
+  // At the normal 2:1 ratio nothing is said.
+  EXPECT_EQ(all_warnings(read_as("ulog", make_ulog(false))).find("far below"), std::string::npos);
 }
 
 TEST(UlogWriteRead, SamplesDevicesParamsInfoDropouts) {
@@ -227,6 +312,25 @@ TEST(DataflashWriteRead, GarbageIsSkippedAndTruncationIsSafe) {
   }
 }
 
+TEST(DataflashWriteRead, RepeatedMessagesAndNonFiniteReadingsAreDroppedAndReported) {
+  const std::string s = make_df(20);
+  const std::size_t data_at = 3 * 89;  // after the three FMT messages
+  std::string nan_msg("\xA3\x95\xC8", 3);
+  put<std::uint64_t>(&nan_msg, 500000);
+  nan_msg.push_back(0);
+  for (float v : {0.01f, 0.02f, 0.03f, NAN, 0.2f, -9.8f}) put<float>(&nan_msg, v);
+  const SampleBuffer b = read_as("dataflash", s + s.substr(data_at) + nan_msg, 5);
+  bool rising = false;
+  EXPECT_EQ(counts_in_order(b, SensorKind::kAccel, &rising), std::vector<std::size_t>{20});
+  EXPECT_EQ(counts_in_order(b, SensorKind::kGyro, &rising), std::vector<std::size_t>{21});  // the last one's gyro is fine
+  EXPECT_EQ(counts_in_order(b, SensorKind::kMag, &rising), std::vector<std::size_t>{20});
+  EXPECT_TRUE(rising);
+  const std::string w = all_warnings(b);
+  EXPECT_NE(w.find("accel0 (IMU): 20 readings whose time repeats or goes backwards dropped in all"), std::string::npos) << w;
+  EXPECT_NE(w.find("mag0 (MAG): 20 readings whose time"), std::string::npos) << w;
+  EXPECT_NE(w.find("accel0 (IMU): 1 of 41 readings (2.4 %) are not finite"), std::string::npos) << w;
+}
+
 // ---- MAVLink / tlog ------------------------------------------------------------------------
 std::vector<std::uint8_t> hex(const char* h) {
   std::vector<std::uint8_t> v;
@@ -309,6 +413,26 @@ TEST(TlogWriteRead, RawImuScaledImuGpsAndBadFrames) {
     r->feed(bytes(t));
     r->finish();
     EXPECT_TRUE(f.samples().empty());
+  }
+  // The same records again (time going back), and a claimed rate the data do not have.
+  {
+    std::string again = t;
+    std::vector<std::uint8_t> iv(6, 0);
+    const std::int32_t interval_us = 10000;  // "RAW_IMU at 100 Hz"; the 9 kept come 1 ms apart (8 / 9 ms = 889 Hz)
+    const std::uint16_t raw_imu = 27;
+    std::memcpy(iv.data(), &interval_us, 4);
+    std::memcpy(iv.data() + 4, &raw_imu, 2);
+    std::string tail = t.substr(8 + 21);  // after the HEARTBEAT record
+    for (int k = 7; k >= 0; --k) again.push_back(static_cast<char>((20000ull >> (8 * k)) & 0xFF));
+    const auto f = mavlink::encode(2, 0, 1, 1, 244, iv);
+    again.append(reinterpret_cast<const char*>(f.data()), f.size());
+    const SampleBuffer c = read_as("tlog", again + tail, 3);
+    bool rising = false;
+    EXPECT_EQ(counts_in_order(c, SensorKind::kAccel, &rising), std::vector<std::size_t>{9});
+    EXPECT_TRUE(rising);
+    const std::string w = all_warnings(c);
+    EXPECT_NE(w.find("accel0 (RAW_IMU): 9 readings whose time repeats or goes backwards dropped in all"), std::string::npos) << w;
+    EXPECT_NE(w.find("accel0 (RAW_IMU): 9 readings at 889 Hz, but MESSAGE_INTERVAL of RAW_IMU claims 100 Hz"), std::string::npos) << w;
   }
   std::size_t prev = 0;
   for (std::size_t n = 0; n <= t.size(); ++n) {  // truncation at every byte

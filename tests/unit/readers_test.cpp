@@ -208,6 +208,15 @@ TEST(ImutkReader, ReadsTimeAndThreeColumns) {
   EXPECT_EQ(b.samples()[1].value, Vec3(33109, 33333, 36431));
 }
 
+TEST(ImutkReader, TimeOutOfOrderIsDroppedAndReportedAsInEveryReader) {
+  const std::string t = "0.01 1 2 3\n0.02 1 2 3\n0.015 1 2 3\n0.02 1 2 3\n0.03 1 2 3\n";
+  SampleBuffer b = read_with("imutk_text", t, 4);
+  ASSERT_EQ(b.samples().size(), 3u);  // lines 1, 2, 5
+  ASSERT_EQ(b.warnings().size(), 2u);
+  EXPECT_EQ(b.warnings()[0], "line 3: accel time goes backwards (15000 us after 20000 us); reading dropped");
+  EXPECT_EQ(b.warnings()[1], "line 4: accel time repeats (20000 us after 20000 us); reading dropped");
+}
+
 TEST(Detection, FormatsAreRecognisedByContentNotName) {
   const Registry reg = Registry::with_builtins();
   EXPECT_EQ((*reg.detect(bytes("t,ax,ay,az\n1,2,3,4\n")))->name, "csv");

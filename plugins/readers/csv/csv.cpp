@@ -6,6 +6,7 @@
 #include <cstring>
 #include <thread>
 
+#include "detail/stream_checks.hpp"
 #include "detail/text_parse.hpp"
 #include "imucal/registry.hpp"
 
@@ -62,7 +63,7 @@ struct ChunkOut {
 
 class CsvReader final : public Reader {
  public:
-  CsvReader(SampleSink& sink, const ReaderOptions& o) : sink_(sink), opt_(o) {}
+  CsvReader(SampleSink& sink, const ReaderOptions& o) : sink_(sink), checks_(sink, "line"), opt_(o) {}
 
   void feed(std::span<const std::byte> bytes) override {
     if (failed_) return;
@@ -103,6 +104,7 @@ class CsvReader final : public Reader {
       pending_.clear();
     }
     if (!header_done_ && !failed_) fail("no header line found");
+    checks_.finish();
   }
 
  private:
@@ -329,7 +331,7 @@ class CsvReader final : public Reader {
     }
   }
 
-  // Sequential: time order per sensor across chunks, then the samples go out in one batch.
+  // Sequential: time order per sensor across chunks (StreamChecks), then the samples go out in one batch.
   void emit(ChunkOut& o) {
     auto pit = o.problems.begin();
     std::size_t keep = 0;
@@ -342,15 +344,8 @@ class CsvReader final : public Reader {
         ++pit;
       }
       if (numbered) s.t_us = (index_ + s.t_us) * 10000;  // assumed 100 Hz
-      const int g = static_cast<int>(s.id.kind);
-      if (have_last_[g] && s.t_us <= last_t_[g]) {
-        report(line, std::string(to_string(s.id.kind)) + " time " +
-                         (s.t_us == last_t_[g] ? "repeats" : "goes backwards") + " (" + std::to_string(s.t_us) +
-                         " us after " + std::to_string(last_t_[g]) + " us); reading dropped");
-        continue;
-      }
-      have_last_[g] = true;
-      last_t_[g] = s.t_us;
+      checks_.at(static_cast<std::uint64_t>(line));
+      if (!checks_.admit(s)) continue;
       o.samples[keep++] = s;
     }
     index_ += o.rows;
@@ -365,6 +360,7 @@ class CsvReader final : public Reader {
   }
 
   SampleSink& sink_;
+  detail::StreamChecks checks_;  // time order per stream, as every reader checks it
   ReaderOptions opt_;
   std::string pending_;
   bool header_done_ = false;
@@ -375,8 +371,6 @@ class CsvReader final : public Reader {
   int n_cols_ = 0;
   std::int64_t line_ = 0;
   std::int64_t index_ = 0;
-  bool have_last_[3] = {false, false, false};
-  std::int64_t last_t_[3] = {0, 0, 0};
 };
 
 bool probe(std::span<const std::byte> head) {

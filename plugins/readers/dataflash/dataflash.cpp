@@ -7,6 +7,7 @@
 #include <string>
 
 #include "detail/numeric.hpp"
+#include "detail/stream_checks.hpp"
 #include "detail/stream_ids.hpp"
 #include "imucal/registry.hpp"
 
@@ -58,7 +59,7 @@ std::string cstr(const std::uint8_t* p, std::size_t n) {
 
 class DataflashReader final : public Reader {
  public:
-  DataflashReader(SampleSink& sink, const ReaderOptions& o) : sink_(sink), opt_(o) {}
+  DataflashReader(SampleSink& sink, const ReaderOptions& o) : checks_(sink), sink_(checks_), opt_(o) {}
 
   void feed(std::span<const std::byte> bytes) override {
     // 1 MiB slices: memory stays flat however large the file (a 2 GB log is never held).
@@ -90,6 +91,7 @@ class DataflashReader final : public Reader {
                      "parameters, +-0.5 mGauss quantisation",
                      true);
     if (formats_.size() <= 1) sink_.on_error("no FMT messages: not a DataFlash log", false);
+    checks_.finish();
   }
 
  private:
@@ -129,6 +131,7 @@ class DataflashReader final : public Reader {
       if (id == 128) {
         fmt(p + 3);
       } else {
+        checks_.at(base_ + off_);
         message(formats_[id], p + 3);
       }
       off_ += static_cast<std::size_t>(len);
@@ -263,8 +266,10 @@ class DataflashReader final : public Reader {
       const std::int64_t t = time_us(f, p);
       const Vec3 g(num(f, p, f.col("GyrX")), num(f, p, f.col("GyrY")), num(f, p, f.col("GyrZ")));
       const Vec3 a(num(f, p, f.col("AccX")), num(f, p, f.col("AccY")), num(f, p, f.col("AccZ")));
-      if (a.allFinite()) sink_.on_sample(Sample{t, stream(n, inst, SensorKind::kAccel, true), a});
-      if (g.allFinite()) sink_.on_sample(Sample{t, stream(n, inst, SensorKind::kGyro, true), g});
+      // A message type without these columns has no such stream; non-finite readings and time
+      // out of order are counted and dropped by checks_.
+      if (f.col("AccX") >= 0) sink_.on_sample(Sample{t, stream(n, inst, SensorKind::kAccel, true), a});
+      if (f.col("GyrX") >= 0) sink_.on_sample(Sample{t, stream(n, inst, SensorKind::kGyro, true), g});
       return;
     }
     if (n == "ACC" || n == "GYR") {
@@ -273,7 +278,7 @@ class DataflashReader final : public Reader {
       const std::int64_t t = su >= 0 ? detail::saturate<std::int64_t>(num(f, p, su)) : time_us(f, p);
       const std::string pre = n == "ACC" ? "Acc" : "Gyr";
       const Vec3 v(num(f, p, f.col(pre + "X")), num(f, p, f.col(pre + "Y")), num(f, p, f.col(pre + "Z")));
-      if (v.allFinite()) sink_.on_sample(Sample{t, stream(n, inst, n == "ACC" ? SensorKind::kAccel : SensorKind::kGyro, true), v});
+      if (f.col(pre + "X") >= 0) sink_.on_sample(Sample{t, stream(n, inst, n == "ACC" ? SensorKind::kAccel : SensorKind::kGyro, true), v});
       return;
     }
     if (n.rfind("MAG", 0) == 0 && (n.size() == 3 || std::isdigit(static_cast<unsigned char>(n[3])))) {
@@ -283,7 +288,7 @@ class DataflashReader final : public Reader {
       const Vec3 ofs(num(f, p, f.col("OfsX")), num(f, p, f.col("OfsY")), num(f, p, f.col("OfsZ")));
       Vec3 mo(num(f, p, f.col("MOX")), num(f, p, f.col("MOY")), num(f, p, f.col("MOZ")));
       if (!mo.allFinite()) mo = Vec3(num(f, p, f.col("MOfsX")), num(f, p, f.col("MOfsY")), num(f, p, f.col("MOfsZ")));
-      if (!m.allFinite()) return;
+      if (f.col("MagX") < 0) return;
       // Undo the correction: m = M·(s·(raw + Ofs)) + MO  →  raw = M⁻¹(m − MO)/s − Ofs (mGauss).
       const std::string sfx = inst == 0 ? "" : std::to_string(inst + 1);
       Mat3 M = Mat3::Identity();
@@ -315,6 +320,7 @@ class DataflashReader final : public Reader {
     }
   }
 
+  detail::StreamChecks checks_;  // between the reader and the caller's sink
   SampleSink& sink_;
   ReaderOptions opt_;
   std::vector<std::uint8_t> buf_;

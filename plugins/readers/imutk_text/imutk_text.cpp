@@ -2,6 +2,7 @@
 
 #include <string>
 
+#include "detail/stream_checks.hpp"
 #include "detail/text_parse.hpp"
 #include "imucal/registry.hpp"
 
@@ -11,7 +12,7 @@ namespace {
 class ImutkReader final : public Reader {
  public:
   ImutkReader(SampleSink& sink, const ReaderOptions& o)
-      : sink_(sink), kind_(o.sensor.value_or(SensorKind::kAccel)), scale_(kind_ == SensorKind::kMag ? o.mag_to_gauss : 1.0) {}
+      : sink_(sink), checks_(sink, "line"), kind_(o.sensor.value_or(SensorKind::kAccel)), scale_(kind_ == SensorKind::kMag ? o.mag_to_gauss : 1.0) {}
 
   void feed(std::span<const std::byte> bytes) override {
     std::string_view text = detail::as_text(bytes);
@@ -36,6 +37,7 @@ class ImutkReader final : public Reader {
     if (!pending_.empty()) line(pending_, true);
     pending_.clear();
     if (count_ == 0) sink_.on_error("no valid lines of the form 't x y z'", false);
+    checks_.finish();
   }
 
  private:
@@ -55,20 +57,20 @@ class ImutkReader final : public Reader {
     }
     long long t_us = 0;
     if (!detail::seconds_to_us(v[0], &t_us)) return warn("time out of range; dropped");
-    if (count_ > 0 && t_us <= last_t_) {
-      return warn(std::string("time ") + (t_us == last_t_ ? "repeats" : "goes backwards") + "; dropped");
-    }
+    const Sample s{t_us, SensorId{kind_, 0}, Vec3(v[1], v[2], v[3]) * scale_};
+    checks_.at(static_cast<std::uint64_t>(line_));
+    if (!checks_.admit(s)) return;  // time repeats or goes backwards: reported there
     if (unterminated) warn("the file does not end with a newline; kept, but it may be cut short");
-    last_t_ = t_us;
     ++count_;
-    sink_.on_sample(Sample{t_us, SensorId{kind_, 0}, Vec3(v[1], v[2], v[3]) * scale_});
+    sink_.on_sample(s);
   }
 
   SampleSink& sink_;
+  detail::StreamChecks checks_;  // time order, as every reader checks it
   SensorKind kind_;
   double scale_;
   std::string pending_;
-  std::int64_t line_ = 0, last_t_ = 0;
+  std::int64_t line_ = 0;
   std::size_t count_ = 0;
 };
 

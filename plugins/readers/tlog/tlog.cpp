@@ -8,6 +8,7 @@
 #include <string>
 
 #include "detail/mavlink_int16.hpp"
+#include "detail/stream_checks.hpp"
 #include "detail/stream_ids.hpp"
 #include "imucal/mavlink.hpp"
 #include "imucal/registry.hpp"
@@ -20,7 +21,7 @@ using mavlink::get;
 
 class TlogReader final : public Reader {
  public:
-  TlogReader(SampleSink& sink, const ReaderOptions& o) : sink_(sink), opt_(o) {}
+  TlogReader(SampleSink& sink, const ReaderOptions& o) : checks_(sink), sink_(checks_), opt_(o) {}
 
   void feed(std::span<const std::byte> bytes) override {
     // 1 MiB slices: memory stays flat however large the file.
@@ -43,6 +44,13 @@ class TlogReader final : public Reader {
     if (filtered_ > 0)
       sink_.on_error(std::to_string(filtered_) + " frames from other systems/components ignored (--sysid/--compid)", true);
     if (frames_ == 0) sink_.on_error("no valid MAVLink frame found", false);
+    for (const auto& [key, id] : stream_msg_) {
+      // What the vehicle said it streams this message at.
+      auto it = intervals_us_.find(std::make_pair(std::get<0>(key), std::get<1>(key)));
+      if (it != intervals_us_.end() && it->second > 0)
+        checks_.claim_rate(id, 1e6 / it->second, fmt_interval(std::get<1>(key)));
+    }
+    checks_.finish();
   }
 
  private:
@@ -113,7 +121,9 @@ class TlogReader final : public Reader {
         // the vehicle's HEARTBEAT says which (or 2000 frames have passed).
         if (!fw_said_ && f.msgid != 0 && pending_.size() < 2000) {
           pending_.emplace_back(f, static_cast<std::int64_t>(ts));
+          pending_at_.push_back(offset_ + i);
         } else {
+          checks_.at(offset_ + i);
           handle(f, static_cast<std::int64_t>(ts));
           flush();
         }
@@ -125,10 +135,16 @@ class TlogReader final : public Reader {
   }
 
   // The vehicle's streams, keyed by (sysid, compid, message, kind).
-  SensorId stream(std::uint8_t sys, std::uint8_t comp, const std::string& msg, int src_inst, SensorKind kind,
-                  bool calibrated) {
-    return streams_.get(std::make_tuple(sys, comp, msg, static_cast<int>(kind)),
-                        StreamInfo{SensorId{kind, 0}, msg, src_inst, 0, calibrated}, sink_);
+  SensorId stream(std::uint8_t sys, std::uint8_t comp, std::uint32_t msgid, const std::string& msg, int src_inst,
+                  SensorKind kind, bool calibrated) {
+    const SensorId id = streams_.get(std::make_tuple(sys, comp, msg, static_cast<int>(kind)),
+                                     StreamInfo{SensorId{kind, 0}, msg, src_inst, 0, calibrated}, sink_);
+    stream_msg_.try_emplace(std::make_tuple(sys, msgid, static_cast<int>(kind), comp), id);
+    return id;
+  }
+  static std::string fmt_interval(std::uint32_t msgid) {
+    const mavlink::MessageInfo* m = mavlink::message_info(msgid);
+    return std::string("MESSAGE_INTERVAL of ") + (m ? m->name : "?");
   }
 
   void emit(SensorId id, std::int64_t t, const Vec3& v) {
@@ -163,6 +179,9 @@ class TlogReader final : public Reader {
         sink_.on_param(id, static_cast<double>(get<float>(p, 0)));
         break;
       }
+      case 244:  // MESSAGE_INTERVAL: interval_us int32 (-1 off, 0 default), message_id u16
+        intervals_us_[std::make_pair(f.sysid, static_cast<std::uint32_t>(get<std::uint16_t>(p, 4)))] = get<std::int32_t>(p, 0);
+        break;
       case 24: {  // GPS_RAW_INT
         GeoFix g{t_us, get<std::int32_t>(p, 8) * 1e-7, get<std::int32_t>(p, 12) * 1e-7, get<std::int32_t>(p, 16) * 1e-3,
                  p[28], "GPS_RAW_INT"};
@@ -191,10 +210,10 @@ class TlogReader final : public Reader {
         const bool ag_cal = true, mag_cal = ardupilot_ || raw;
         // An all-zero accel and gyro (ArduSub's SCALED_IMU2) is not an IMU.
         if (!(a.isZero() && g.isZero())) {
-          emit(stream(f.sysid, f.compid, name, inst, SensorKind::kAccel, ag_cal), t_us, a);
-          emit(stream(f.sysid, f.compid, name, inst, SensorKind::kGyro, ag_cal), t_us, g);
+          emit(stream(f.sysid, f.compid, f.msgid, name, inst, SensorKind::kAccel, ag_cal), t_us, a);
+          emit(stream(f.sysid, f.compid, f.msgid, name, inst, SensorKind::kGyro, ag_cal), t_us, g);
         }
-        emit(stream(f.sysid, f.compid, name, inst, SensorKind::kMag, mag_cal), t_us, m);
+        emit(stream(f.sysid, f.compid, f.msgid, name, inst, SensorKind::kMag, mag_cal), t_us, m);
         break;
       }
       case 105: {  // HIGHRES_IMU: floats, SI, gauss; calibrated by both firmwares
@@ -202,9 +221,9 @@ class TlogReader final : public Reader {
         Vec3 g(get<float>(p, 20), get<float>(p, 24), get<float>(p, 28));
         Vec3 m(get<float>(p, 32), get<float>(p, 36), get<float>(p, 40));
         const std::uint16_t upd = get<std::uint16_t>(p, 60);
-        if (upd & 0x7) emit(stream(f.sysid, f.compid, "HIGHRES_IMU", 0, SensorKind::kAccel, true), t_us, a);
-        if (upd & 0x38) emit(stream(f.sysid, f.compid, "HIGHRES_IMU", 0, SensorKind::kGyro, true), t_us, g);
-        if (upd & 0x1C0) emit(stream(f.sysid, f.compid, "HIGHRES_IMU", 0, SensorKind::kMag, true), t_us, m);
+        if (upd & 0x7) emit(stream(f.sysid, f.compid, f.msgid, "HIGHRES_IMU", 0, SensorKind::kAccel, true), t_us, a);
+        if (upd & 0x38) emit(stream(f.sysid, f.compid, f.msgid, "HIGHRES_IMU", 0, SensorKind::kGyro, true), t_us, g);
+        if (upd & 0x1C0) emit(stream(f.sysid, f.compid, f.msgid, "HIGHRES_IMU", 0, SensorKind::kMag, true), t_us, m);
         break;
       }
       default: break;
@@ -214,12 +233,19 @@ class TlogReader final : public Reader {
   void flush() {
     if (pending_.empty() || (!fw_said_ && pending_.size() < 2000)) return;
     std::vector<std::pair<mavlink::Frame, std::int64_t>> p;
+    std::vector<std::uint64_t> at;
     p.swap(pending_);
+    at.swap(pending_at_);
     fw_said_ = true;
-    for (const auto& [fr, t] : p) handle(fr, t);
+    for (std::size_t k = 0; k < p.size(); ++k) {
+      checks_.at(at[k]);
+      handle(p[k].first, p[k].second);
+    }
   }
 
   std::vector<std::pair<mavlink::Frame, std::int64_t>> pending_;
+  std::vector<std::uint64_t> pending_at_;  // file offset of each pending record
+  detail::StreamChecks checks_;  // between the reader and the caller's sink
   SampleSink& sink_;
   ReaderOptions opt_;
   std::vector<std::uint8_t> buf_;
@@ -227,6 +253,8 @@ class TlogReader final : public Reader {
   std::uint64_t frames_ = 0, bad_crc_ = 0, filtered_ = 0;
   bool fw_said_ = false, ardupilot_ = false;
   detail::StreamIds<std::tuple<std::uint8_t, std::uint8_t, std::string, int>> streams_;
+  std::map<std::tuple<std::uint8_t, std::uint32_t, int, std::uint8_t>, SensorId> stream_msg_;  // (sys, msgid, kind, comp)
+  std::map<std::pair<std::uint8_t, std::uint32_t>, std::int32_t> intervals_us_;            // (sys, msgid) → interval
 };
 
 bool probe(std::span<const std::byte> head) {

@@ -8,6 +8,7 @@
 
 #include "detail/chunk_feeder.hpp"
 #include "detail/numeric.hpp"
+#include "detail/stream_checks.hpp"
 #include "detail/stream_ids.hpp"
 #include "imucal/registry.hpp"
 
@@ -124,7 +125,7 @@ struct Topic {
 
 class UlogReader final : public Reader {
  public:
-  UlogReader(SampleSink& sink, const ReaderOptions& o) : sink_(sink), opt_(o) {}
+  UlogReader(SampleSink& sink, const ReaderOptions& o) : checks_(sink), sink_(checks_), opt_(o) {}
 
   void feed(std::span<const std::byte> bytes) override {
     if (failed_) return;
@@ -134,6 +135,12 @@ class UlogReader final : public Reader {
   }
 
   void finish() override {
+    finish_messages();
+    checks_.finish();
+  }
+
+ private:
+  void finish_messages() {
     if (failed_) return;
     feeder_.finish([this](const std::uint8_t* p, std::size_t n, std::uint64_t abs, bool end) {
       return parse(p, n, abs, end);
@@ -155,7 +162,6 @@ class UlogReader final : public Reader {
     }
   }
 
- private:
   void fail(const std::string& why) {
     failed_ = true;
     sink_.on_error(why, false);
@@ -378,10 +384,8 @@ class UlogReader final : public Reader {
     if (!std::isfinite(ts)) return;
     const double tss = t.t_sample.ok() ? get(d, dn, t.t_sample) : ts;
     const std::int64_t t_us = detail::saturate<std::int64_t>(std::isfinite(tss) && tss > 0 ? tss : ts);
-    auto emit = [&](SensorId id, std::int64_t tt, const Vec3& v) {
-      if (!v.allFinite()) return;
-      sink_.on_sample(Sample{tt, id, v});
-    };
+    // Non-finite readings and time out of order are counted and dropped by checks_.
+    auto emit = [&](SensorId id, std::int64_t tt, const Vec3& v) { sink_.on_sample(Sample{tt, id, v}); };
     switch (t.kind) {
       case Topic::kSensor: {
         const double dev = t.device_id.ok() ? get(d, dn, t.device_id) : 0;
@@ -507,7 +511,10 @@ class UlogReader final : public Reader {
         last_topic_id_ = -1;
         break;
       }
-      case 'D': data(p, n, abs); break;
+      case 'D':
+        checks_.at(abs);
+        data(p, n, abs);
+        break;
       case 'O': {
         if (n < 2) return;
         std::uint16_t ms = 0;
@@ -520,6 +527,7 @@ class UlogReader final : public Reader {
     }
   }
 
+  detail::StreamChecks checks_;  // between the reader and the caller's sink
   SampleSink& sink_;
   ReaderOptions opt_;
   detail::ChunkFeeder feeder_;
