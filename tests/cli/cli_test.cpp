@@ -96,6 +96,24 @@ TEST(Cli, EmptyMissingAndForeignFilesGetClearErrorsAndNoOutput) {
   EXPECT_FALSE(fs::exists(js));
 }
 
+TEST(Cli, CsvWithAByteOrderMarkCalibratesAsWithout) {
+  const std::string plain = test::tmp_path("plain.csv"), bom = test::tmp_path("bom.csv");
+  const std::string pj = test::tmp_path("plain.json"), bj = test::tmp_path("bom.json");
+  test::write_text(plain, good_csv());
+  test::write_text(bom, "\xEF\xBB\xBF" + good_csv());
+  std::string out;
+  ASSERT_EQ(batch("--json " + pj + " " + plain, &out), 0) << out;
+  ASSERT_EQ(batch("--json " + bj + " " + bom, &out), 0) << out;
+  EXPECT_EQ(out.find("no t column"), std::string::npos) << out;
+  const auto a = nlohmann::json::parse(test::read_text(pj)), b = nlohmann::json::parse(test::read_text(bj));
+  EXPECT_EQ(a["warnings"], b["warnings"]);
+  ASSERT_EQ(a["calibrations"].size(), b["calibrations"].size());
+  for (std::size_t k = 0; k < a["calibrations"].size(); ++k) {
+    EXPECT_EQ(a["calibrations"][k]["M"], b["calibrations"][k]["M"]);
+    EXPECT_EQ(a["calibrations"][k]["b"], b["calibrations"][k]["b"]);
+  }
+}
+
 TEST(Cli, TooFewOrientationsAndFrozenSensorsAreRefusedWithTheReason) {
   std::vector<Vec3> four = {Vec3(0, 0, -1), Vec3(0, 0, 1), Vec3(1, 0, 0), Vec3(0, 1, 0)};
   sim::RecordingOptions o;

@@ -104,6 +104,19 @@ TEST(CsvReader, BadRowsAreDroppedAndReportedWithTheirLine) {
   EXPECT_TRUE(b.fatal().empty());
 }
 
+TEST(CsvReader, Utf8ByteOrderMarkDoesNotHideTheTimeColumn) {
+  std::vector<std::array<double, 10>> truth;
+  const std::string csv = "\xEF\xBB\xBF" + make_csv(50, &truth);
+  const Registry reg = Registry::with_builtins();
+  EXPECT_EQ((*reg.detect(bytes(csv)))->name, "csv");
+  for (std::size_t chunk : {std::size_t{1}, std::size_t{2}, std::size_t{5}, csv.size()}) {
+    SampleBuffer b = read_with("csv", csv, chunk);
+    EXPECT_TRUE(b.warnings().empty()) << b.warnings().front();  // no "no t column"
+    ASSERT_EQ(b.samples().size(), 150u) << "chunk " << chunk;
+    for (std::size_t i = 0; i < 50; ++i) EXPECT_EQ(b.samples()[3 * i].t_us, std::llround(truth[i][0] * 1e6));
+  }
+}
+
 TEST(CsvReader, HeaderWithoutSensorColumnsIsFatal) {
   SampleBuffer b = read_with("csv", "time,foo,bar\n1,2,3\n", 100);
   EXPECT_NE(b.fatal().find("header names none"), std::string::npos) << b.fatal();
@@ -206,6 +219,16 @@ TEST(ImutkReader, ReadsTimeAndThreeColumns) {
   ASSERT_EQ(b.samples().size(), 2u);
   EXPECT_EQ(b.samples()[0].t_us, 29840);
   EXPECT_EQ(b.samples()[1].value, Vec3(33109, 33333, 36431));
+}
+
+TEST(ImutkReader, Utf8ByteOrderMarkIsIgnored) {
+  const std::string t = "\xEF\xBB\xBF" "0.5 1 2 3\n0.6 1 2 3\n";
+  const Registry reg = Registry::with_builtins();
+  EXPECT_EQ((*reg.detect(bytes(t)))->name, "imutk_text");
+  SampleBuffer b = read_with("imutk_text", t, 2);
+  ASSERT_EQ(b.samples().size(), 2u);
+  EXPECT_EQ(b.samples()[0].t_us, 500000);
+  EXPECT_TRUE(b.warnings().empty());
 }
 
 TEST(ImutkReader, TimeOutOfOrderIsDroppedAndReportedAsInEveryReader) {

@@ -31,9 +31,16 @@ inline bool parse_number(std::string_view s, double* out) {
   return ec == std::errc() && p == s.data() + s.size();
 }
 
-/// The first line of a text (without its end of line), at most `limit` bytes.
+/// Without a leading UTF-8 byte order mark (Excel and Windows editors write one), which would
+/// otherwise stick to the first field's name.
+inline std::string_view strip_bom(std::string_view s) {
+  if (s.substr(0, 3) == "\xEF\xBB\xBF") s.remove_prefix(3);
+  return s;
+}
+
+/// The first line of a text (without a byte order mark or its end of line), at most `limit` bytes.
 inline std::string_view first_line(std::string_view text, std::size_t limit = 4096) {
-  text = text.substr(0, limit);
+  text = strip_bom(text.substr(0, limit));
   const auto nl = text.find('\n');
   return trim(nl == std::string_view::npos ? text : text.substr(0, nl));
 }

@@ -117,7 +117,7 @@ class CsvReader final : public Reader {
   void process(std::string_view text, bool last_unterminated) {
     if (!header_done_) {
       const auto nl = text.find('\n');
-      const std::string_view line = detail::trim(text.substr(0, nl));
+      const std::string_view line = detail::trim(detail::strip_bom(text.substr(0, nl)));
       ++line_;
       if (!parse_header(line, &map_, &n_cols_)) {
         fail("line 1: the header names none of ax,ay,az,gx,gy,gz,mx,my,mz (got \"" +

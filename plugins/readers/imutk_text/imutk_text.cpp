@@ -43,7 +43,7 @@ class ImutkReader final : public Reader {
  private:
   void line(std::string_view l, bool unterminated) {
     ++line_;
-    l = detail::trim(l);
+    l = detail::trim(line_ == 1 ? detail::strip_bom(l) : l);
     if (l.empty() || l.front() == '#' || l.front() == '%') return;
     const auto f = detail::split_ws(l);
     auto warn = [&](const std::string& m) {
