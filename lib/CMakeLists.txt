@@ -8,6 +8,7 @@ add_library(imucal_objects OBJECT
   src/types.cpp
   src/expected.cpp
   src/sample_sink.cpp
+  src/rejected_readings.cpp
   src/static_detector.cpp
   src/hold_tracker.cpp
   src/hold_tracker_parts.cpp

@@ -390,17 +390,44 @@ Expected<SensorResult> calibrate_accel_points(const Registry& registry, std::vec
   return res;
 }
 
-Expected<SensorResult> calibrate_accel(const Registry& registry, std::span<const Sample> accel,
-                                       std::span<const Sample> gyro, const AccelTaskOptions& options) {
+namespace {
+
+// `in`, or (only when it holds impossible readings) a filtered copy in *store; the removal is
+// recorded in *rejected.
+std::span<const Sample> without_impossible(std::span<const Sample> in, SensorKind kind, std::string_view unit,
+                                           std::vector<Sample>* store, std::vector<RejectedReadings>* rejected) {
+  const double limit = impossible_limit(kind, unit);
+  const bool any = std::any_of(in.begin(), in.end(), [&](const Sample& s) { return is_impossible(s.value, limit); });
+  if (!any) return in;
+  store->assign(in.begin(), in.end());
+  rejected->push_back(reject_impossible_readings(store, kind, unit));
+  return *store;
+}
+
+// An error of a stream that had impossible readings names them: they may be why.
+Error with_rejected(Error e, const std::vector<RejectedReadings>& rejected) {
+  for (const RejectedReadings& r : rejected) e.message += "; " + r.message();
+  return e;
+}
+
+}  // namespace
+
+Expected<SensorResult> calibrate_accel(const Registry& registry, std::span<const Sample> accel_in,
+                                       std::span<const Sample> gyro_in, const AccelTaskOptions& options) {
   std::string why;
   if (!options.is_valid(&why)) return make_error(ErrorCode::kInvalidArgument, why);
-  if (accel.empty()) return make_error(ErrorCode::kInsufficientData, "no accelerometer samples");
+  // A 1e308 between two holds would break both and move the noise floor: out before detection.
+  std::vector<RejectedReadings> rejected;
+  std::vector<Sample> accel_store, gyro_store;
+  const std::span<const Sample> accel = without_impossible(accel_in, SensorKind::kAccel, options.raw_unit, &accel_store, &rejected);
+  const std::span<const Sample> gyro = without_impossible(gyro_in, SensorKind::kGyro, options.gyro_unit, &gyro_store, &rejected);
+  if (accel.empty()) return with_rejected(Error{ErrorCode::kInsufficientData, "no accelerometer samples"}, rejected);
   {
     std::vector<Vec3> v;
     v.reserve(accel.size());
     for (const Sample& s : accel) v.push_back(s.value);
     std::vector<std::string> ignore;
-    if (auto fz = check_frozen(v, "accelerometer", &ignore); !fz) return fz.error();
+    if (auto fz = check_frozen(v, "accelerometer", &ignore); !fz) return with_rejected(fz.error(), rejected);
   }
   StaticDetection det = detect_static(accel, gyro, options.static_options);
   if (det.intervals.empty()) {
@@ -409,16 +436,18 @@ Expected<SensorResult> calibrate_accel(const Registry& registry, std::span<const
        << det.rejected_short << " too short, " << det.rejected_drift << " rotating, "
        << det.rejected_gyro << " turning by gyro); hold the board still for at least "
        << options.static_options.min_hold_s << " s in each pose";
-    return make_error(ErrorCode::kInsufficientData, os.str());
+    return with_rejected(Error{ErrorCode::kInsufficientData, os.str()}, rejected);
   }
   std::vector<FeaturePoint> fps = make_feature_points(accel, det.intervals);
   auto res = calibrate_accel_points(registry, std::move(fps), options);
   if (!res) {
     Error e = res.error();
     e.message += " (" + std::to_string(det.intervals.size()) + " still periods detected)";
-    return e;
+    return with_rejected(e, rejected);
   }
   res->detection = std::move(det);
+  for (const RejectedReadings& r : rejected) res->warnings.push_back(r.message());
+  res->rejected = std::move(rejected);
   return res;
 }
 
@@ -428,6 +457,16 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   if (!options.is_valid(&why)) return make_error(ErrorCode::kInvalidArgument, why);
   SensorResult res;
   const unsigned threads = std::max(1u, options.solver_options.threads);
+  std::vector<Vec3> finite;
+  {
+    const double limit = impossible_limit(SensorKind::kMag, options.raw_unit);
+    if (std::any_of(mag.begin(), mag.end(), [&](const Vec3& x) { return is_impossible(x, limit); })) {
+      finite.assign(mag.begin(), mag.end());
+      res.rejected.push_back(reject_impossible_readings(&finite, SensorId{SensorKind::kMag, 0}, options.raw_unit));
+      res.warnings.push_back(res.rejected.back().message());
+      mag = finite;
+    }
+  }
   std::vector<Vec3> decal;
   if (options.decalibrate) {
     decal.reserve(mag.size());
@@ -521,14 +560,22 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   return res;
 }
 
-Expected<SensorResult> calibrate_mag(const Registry& registry, std::span<const Sample> mag,
+Expected<SensorResult> calibrate_mag(const Registry& registry, std::span<const Sample> mag_in,
                                      const MagTaskOptions& options) {
+  std::vector<RejectedReadings> rejected;
+  std::vector<Sample> store;
+  const std::span<const Sample> mag = without_impossible(mag_in, SensorKind::kMag, options.raw_unit, &store, &rejected);
   std::vector<Vec3> v;
   v.reserve(mag.size());
   for (const Sample& s : mag) v.push_back(s.value);
-  if (v.empty()) return make_error(ErrorCode::kInsufficientData, "no magnetometer samples");
+  if (v.empty()) return with_rejected(Error{ErrorCode::kInsufficientData, "no magnetometer samples"}, rejected);
   auto res = calibrate_mag_vectors(registry, v, options);
-  if (res) res->calibration.sensor = mag.front().id;
+  if (!res) return with_rejected(res.error(), rejected);
+  {
+    res->calibration.sensor = mag.front().id;
+    for (const RejectedReadings& r : rejected) res->warnings.push_back(r.message());
+    res->rejected = std::move(rejected);
+  }
   return res;
 }
 

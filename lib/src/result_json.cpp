@@ -58,6 +58,15 @@ json sensor_json(const SensorResult& s) {
   j["distinct_orientations"] = s.distinct_orientations;
   j["poses_covered"] = s.poses_covered;
   j["samples_used"] = s.samples_used;
+  json rej = json::array();
+  for (const RejectedReadings& r : s.rejected) {
+    json e = {{"sensor", std::string(to_string(r.sensor.kind))}, {"instance", r.sensor.instance}, {"count", r.count},
+              {"of", r.of}, {"limit", r.limit}, {"unit", r.unit}, {"first_index", r.first_index}};
+    if (r.timed) e["first_t_us"] = r.first_t_us;
+    e["first_value"] = vec(r.first_value);
+    rej.push_back(e);
+  }
+  j["rejected_readings"] = rej;
   json pts = json::array();
   for (const PointReport& p : s.points) {
     pts.push_back({{"label", p.point.label},

@@ -114,6 +114,49 @@ TEST(Cli, CsvWithAByteOrderMarkCalibratesAsWithout) {
   }
 }
 
+// The row of `csv` at time t_s gets `value` in column `col` (1 = ax).
+std::string with_spike(std::string csv, double t_s, int col, const std::string& value) {
+  std::size_t pos = csv.find('\n') + 1;
+  while (pos < csv.size() && std::stod(csv.substr(pos, csv.find(',', pos) - pos)) < t_s) pos = csv.find('\n', pos) + 1;
+  std::size_t b = pos;
+  for (int k = 0; k < col; ++k) b = csv.find(',', b) + 1;
+  return csv.replace(b, csv.find_first_of(",\n", b) - b, value);
+}
+
+TEST(Cli, ImpossibleReadingsBetweenHoldsAreRejectedCountedAndLeaveTheCalibration) {
+  const std::string plain = test::tmp_path("nospike.csv"), spiked = test::tmp_path("spiked.csv");
+  const std::string pj = test::tmp_path("nospike.json"), sj = test::tmp_path("spiked.json");
+  test::write_text(plain, good_csv());
+  std::string out;
+  ASSERT_EQ(batch("--json " + pj + " " + plain, &out), 0) << out;
+  const auto a = nlohmann::json::parse(test::read_text(pj));
+  const auto& holds = a["calibrations"][0]["still_detection"]["holds"];
+  ASSERT_GE(holds.size(), 6u);
+  auto between = [&](int k) { return 0.5e-6 * (holds[k]["t_end_us"].get<double>() + holds[k + 1]["t_begin_us"].get<double>()); };
+  std::string csv = with_spike(good_csv(), between(1), 1, "1e308");  // ax
+  csv = with_spike(csv, between(4), 3, "1e30");                      // az
+  csv = with_spike(csv, between(2), 7, "1e308");                     // mx
+  test::write_text(spiked, csv);
+  ASSERT_EQ(batch("--json " + sj + " " + spiked, &out), 0) << out;
+  EXPECT_NE(out.find("accel0: 2 impossible readings of"), std::string::npos) << out;
+  EXPECT_NE(out.find("mag0: 1 impossible reading of"), std::string::npos) << out;
+  const auto b = nlohmann::json::parse(test::read_text(sj));
+  EXPECT_EQ(b["calibrations"][0]["still_detection"]["holds"], holds);
+  EXPECT_EQ(b["calibrations"][0]["rejected_readings"][0]["count"], 2);
+  EXPECT_EQ(b["calibrations"][1]["rejected_readings"][0]["count"], 1);
+  EXPECT_EQ(a["calibrations"][0]["rejected_readings"].size(), 0u);
+  for (int c = 0; c < 2; ++c) {
+    for (const auto& [name, sigma] : a["calibrations"][c]["sigma"].items()) {
+      EXPECT_LE(std::abs(b["calibrations"][c]["params"][name].get<double>() - a["calibrations"][c]["params"][name].get<double>()),
+                sigma.get<double>())
+          << name;
+    }
+  }
+  std::string w;
+  for (const auto& x : b["warnings"]) w += x.get<std::string>() + "\n";
+  EXPECT_NE(w.find("accel0: 2 impossible readings"), std::string::npos) << w;
+}
+
 TEST(Cli, TooFewOrientationsAndFrozenSensorsAreRefusedWithTheReason) {
   std::vector<Vec3> four = {Vec3(0, 0, -1), Vec3(0, 0, 1), Vec3(1, 0, 0), Vec3(0, 1, 0)};
   sim::RecordingOptions o;

@@ -360,7 +360,20 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   };
   for (const auto& [k, v] : by_id) {
     if (k.first == static_cast<int>(SensorKind::kAccel) && median_norm(v) > 50) opt.accel.raw_unit = "counts";
+    if (k.first == static_cast<int>(SensorKind::kGyro) && median_norm(v) > 100) opt.accel.gyro_unit = "counts";
     if (k.first == static_cast<int>(SensorKind::kMag) && median_norm(v) > 20) opt.mag.raw_unit = "counts";
+  }
+  // Impossible readings (a 1e308 between two holds) leave every stream before detection, the
+  // quality checks, plots and dip see them.
+  std::map<std::pair<int, int>, RejectedReadings> impossible;
+  for (auto& [k, v] : by_id) {
+    const auto kind = static_cast<SensorKind>(k.first);
+    const std::string& unit = kind == SensorKind::kAccel ? opt.accel.raw_unit : kind == SensorKind::kGyro ? opt.accel.gyro_unit : opt.mag.raw_unit;
+    RejectedReadings rr = reject_impossible_readings(&v, kind, unit);
+    if (rr.count == 0) continue;
+    if (wanted(options, kind == SensorKind::kGyro ? SensorKind::kAccel : kind))
+      r.warnings.push_back(sensor_name(SensorId{kind, k.second}) + ": " + rr.message());
+    impossible[k] = std::move(rr);
   }
   std::vector<SensorId> accel_ids, mag_ids;
   // Logs: streams the firmware calibrated are used only when no raw stream of that kind
@@ -426,6 +439,11 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   auto record = [&](SensorId id, Expected<SensorResult> res) {
     if (res) {
       res->calibration.sensor = id;
+      for (SensorKind k : {id.kind, SensorKind::kGyro}) {
+        if (k == SensorKind::kGyro && id.kind != SensorKind::kAccel) continue;
+        auto it = impossible.find({static_cast<int>(k), id.instance});
+        if (it != impossible.end()) res->rejected.push_back(it->second);
+      }
       r.calibrations.push_back(std::move(*res));
     } else {
       r.failures.push_back({id, res.error()});

@@ -15,6 +15,7 @@
 #include "imucal/quality.hpp"
 #include "imucal/firmware_params.hpp"
 #include "imucal/registry.hpp"
+#include "imucal/rejected_readings.hpp"
 #include "imucal/solver.hpp"
 #include "imucal/static_detector.hpp"
 
@@ -39,6 +40,8 @@ struct AccelTaskOptions {
   StaticOptions static_options;
   std::optional<FirmwareCalibration> decalibrate;  ///< undo this before fitting
   std::string raw_unit = "m/s^2";
+  /// Unit of the gyro samples, "rad/s" or "counts" (sets which readings are impossible).
+  std::string gyro_unit = "rad/s";
   std::string target_source;  ///< recorded as target.source; empty: "default" or "user"
   IMUCAL_EXPORT bool is_valid(std::string* why) const;
 };
@@ -104,6 +107,8 @@ struct SensorResult {
   std::vector<std::string> poses_covered;  ///< course poses seen (accel)
   std::optional<StaticDetection> detection;
   std::size_t samples_used = 0;
+  /// Impossible readings removed before detection and fit (accel: its stream and the gyro's).
+  std::vector<RejectedReadings> rejected;
   std::vector<std::string> warnings;
   std::optional<Quality> quality;      ///< coverage, checks, uncertainty in degrees, advice
   std::optional<PlotData> plot;        ///< for the HTML report

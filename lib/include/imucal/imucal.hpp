@@ -18,6 +18,7 @@
 #include "imucal/field_model.hpp"
 #include "imucal/reader.hpp"
 #include "imucal/registry.hpp"
+#include "imucal/rejected_readings.hpp"
 #include "imucal/sample_sink.hpp"
 #include "imucal/sensor_model.hpp"
 #include "imucal/session.hpp"
