@@ -19,6 +19,7 @@ add_library(imucal_objects OBJECT
   src/solver.cpp
   src/registry.cpp
   src/firmware_params.cpp
+  src/decal_params.cpp
   src/decalibrate.cpp
   src/input.cpp
   src/calibrate.cpp

@@ -180,6 +180,14 @@ std::string to_json(const InputResult& r, int indent, bool* utf8_replaced) {
     j["dip"] = {{"mean_deg", r.dip->mean_deg}, {"spread_deg", r.dip->spread_deg}, {"poses", r.dip->poses}};
     if (r.dip->expected_deg) j["dip"]["expected_deg"] = *r.dip->expected_deg;
   }
+  if (r.decal_params) {
+    const DecalReport& d = *r.decal_params;
+    json values = json::object(), lines = json::object();
+    for (const auto& [k, v] : d.values) values[k] = v;
+    for (const auto& [k, v] : d.lines) lines[k] = v;
+    j["decal_params"] = {{"file", d.file}, {"vehicle", d.vehicle >= 0 ? json(d.vehicle) : json(nullptr)},
+                         {"firmware", d.firmware}, {"values", values}, {"lines", lines}};
+  }
   // Non-finite numbers (a rank-deficient condition) become null rather than invalid JSON;
   // invalid UTF-8 (type_error 316 would abort) is replaced, and said so.
   if (utf8_replaced != nullptr) *utf8_replaced = false;

@@ -5,7 +5,10 @@
 
 #include <array>
 #include <filesystem>
+#include <cstring>
 #include <set>
+
+#include <fmt/format.h>
 
 #include "imucal/imucal.hpp"
 #include "simulate.hpp"
@@ -285,6 +288,82 @@ TEST(Cli, CoursePspFileWithFeatureChannelsAndPx4Decalibration) {
   }
   EXPECT_EQ(c["points"][0]["label"], "up");
   EXPECT_EQ(c["points"][4]["label"], "forward");
+}
+
+TEST(Cli, DecalParamsOfSeveralVehiclesNeedsDecalSysidAndSaysWhichValuesItUsed) {
+  // The same course file as above; vehicle 2's lines hold the calibration PX4 applied, vehicle
+  // 1's another one. Without a choice the run is refused; with --decal-sysid 2 it recovers the truth.
+  Affine truth;
+  truth.M = Vec3(0.9912, 0.9974, 0.9947).asDiagonal();
+  truth.b << 0.0168, 0.2691, 0.1253;
+  const Vec3 off(0.05, -0.1, 0.2), k(1.01, 0.99, 1.005);
+  std::vector<std::array<float, 6>> recs;
+  for (const Pose& p : course_poses()) {
+    const Vec3 logged = (truth.M.inverse() * (9.8 * p.direction) - truth.b - off).cwiseProduct(k);
+    for (int i = 0; i < 20; ++i) recs.push_back({static_cast<float>(logged.x()), static_cast<float>(logged.y()), static_cast<float>(logged.z()), 0, 0, 0});
+    recs.push_back({0, 0, 0, static_cast<float>(logged.x()), static_cast<float>(logged.y()), static_cast<float>(logged.z())});
+  }
+  const std::string bin = test::tmp_path("e3_two.bin"), par = test::tmp_path("two.params"), js = test::tmp_path("e3_two.json");
+  test::write_text(bin, psp_v01(recs));
+  std::string text;
+  const char* names[] = {"XOFF", "YOFF", "ZOFF", "XSCALE", "YSCALE", "ZSCALE"};
+  const double v2[] = {off.x(), off.y(), off.z(), k.x(), k.y(), k.z()};
+  for (int i = 0; i < 6; ++i) text += fmt::format("1\t1\tCAL_ACC0_{}\t{}\t9\n", names[i], i < 3 ? 0.0 : 1.0);
+  for (int i = 0; i < 6; ++i) text += fmt::format("2\t1\tCAL_ACC0_{}\t{:.9g}\t9\n", names[i], v2[i]);
+  test::write_text(par, text);
+  std::string out;
+  EXPECT_EQ(batch("--gravity 9.8 --decal-params " + par + " --json " + js + " " + bin, &out), 2);
+  EXPECT_NE(out.find(par + " holds the parameters of vehicles 1 and 2: choose one with --decal-sysid N"), std::string::npos) << out;
+  EXPECT_EQ(batch("--decal-sysid 2 " + bin, &out), 2);
+  EXPECT_NE(out.find("--decal-sysid goes with --decal-params"), std::string::npos) << out;
+  ASSERT_EQ(batch("--gravity 9.8 --decal-sysid 2 --decal-params " + par + " --json " + js + " " + bin, &out), 0) << out;
+  EXPECT_NE(out.find("undone with " + par + ", vehicle 2 (px4 formulas): CAL_ACC0_XOFF = 0.05 (line 7);"), std::string::npos) << out;
+  const auto j = nlohmann::json::parse(test::read_text(js));
+  const auto& c = j["calibrations"][0];
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(c["M"][a][a].get<double>(), truth.M(a, a), 2e-4);
+    EXPECT_NEAR(c["b"][a].get<double>(), truth.b(a), 2e-3);
+  }
+  const auto& d = j["decal_params"];
+  EXPECT_EQ(d["file"], par);
+  EXPECT_EQ(d["vehicle"], 2);
+  EXPECT_EQ(d["firmware"], "px4");
+  ASSERT_EQ(d["values"].size(), 6u);
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_DOUBLE_EQ(d["values"][std::string("CAL_ACC0_") + names[i]].get<double>(), v2[i]) << names[i];
+    EXPECT_EQ(d["lines"][std::string("CAL_ACC0_") + names[i]], 7 + i);
+  }
+}
+
+// A PX4 tlog: HEARTBEAT, then SCALED_IMU records (still, level).
+std::string px4_tlog(int n) {
+  std::string t;
+  auto rec = [&](std::uint64_t ts, const std::vector<std::uint8_t>& frame) {
+    for (int b = 7; b >= 0; --b) t.push_back(static_cast<char>((ts >> (8 * b)) & 0xFF));
+    t.append(reinterpret_cast<const char*>(frame.data()), frame.size());
+  };
+  rec(1000, mavlink::encode(2, 0, 1, 1, 0, std::vector<std::uint8_t>{0, 0, 0, 0, 2, 12, 1, 3, 3}));
+  for (int i = 0; i < n; ++i) {
+    std::vector<std::uint8_t> p(22, 0);
+    const std::int16_t v[9] = {0, 0, -1000, 0, 0, 0, 200, 0, 400};
+    std::memcpy(p.data() + 4, v, sizeof v);
+    rec(2000 + 10000u * static_cast<std::uint64_t>(i), mavlink::encode(2, static_cast<std::uint8_t>(i), 1, 1, 26, p));
+  }
+  return t;
+}
+
+TEST(Cli, DecalParamsOfAnotherFirmwareThanTheLogIsWarnedAbout) {
+  const std::string log = test::tmp_path("px4.tlog"), par = test::tmp_path("ap.param"), js = test::tmp_path("px4_ap.json");
+  test::write_text(log, px4_tlog(300));
+  test::write_text(par, "INS_ACCOFFS_X 0.1\nINS_ACCOFFS_Y 0\nINS_ACCOFFS_Z 0\n");
+  std::string out;
+  batch("--sensors accel --decal-params " + par + " --json " + js + " " + log, &out);
+  const auto j = nlohmann::json::parse(test::read_text(js));
+  std::string w;
+  for (const auto& x : j["warnings"]) w += x.get<std::string>() + "\n";
+  EXPECT_NE(w.find("--decal-params " + par + " holds ArduPilot parameters, but this log is from PX4"), std::string::npos) << w;
+  EXPECT_EQ(j["decal_params"]["firmware"], "ardupilot");
+  EXPECT_DOUBLE_EQ(j["decal_params"]["values"]["INS_ACCOFFS_X"].get<double>(), 0.1);
 }
 
 TEST(Cli, RobustLossListsTheOutliersAndKeepsTheFit) {

@@ -125,6 +125,101 @@ TEST(ParamFile, ReadsAllThreeLayoutsAndRejectsGarbage) {
   EXPECT_FALSE(parse_param_text("", "empty"));
 }
 
+TEST(ParamFile, DecimalCommasFractionalIntegersAndExtraFieldsAreRefusedWithTheLine) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"CAL_ACC0_YOFF 0.2\nCAL_ACC0_XOFF,0,1\n", "x.param:2: value \"0,1\" has a decimal comma (write 0.1)"},
+      {"1\t1\tCAL_ACC0_XOFF\t0,1\t9\n", "x.param:1: value \"0,1\" has a decimal comma (write 0.1)"},
+      {"CAL_ACC0_XOFF 0,1\n", "x.param:1: value \"0,1\" has a decimal comma (write 0.1)"},
+      {"1\t1\tCAL_ACC0_ROT\t2.5\t6\n", "x.param:1: value 2.5 is not a whole number, but its type (6) is an integer"},
+      {"1\t1\tCAL_ACC0_XOFF\t0.1\t42\n", "x.param:1: type \"42\" is not a MAV_PARAM_TYPE"},
+      {"CAL_ACC0_XOFF 0.1 0.2\n", "x.param:1: expected NAME VALUE; got 3 fields"},
+      {"CAL_ACC0_XOFF,0.1,abc\n", "x.param:1: expected one value after the name"},
+      {"CAL_ACC0_XOFF inf\n", "x.param:1: value \"inf\" is not a finite number"},
+  };
+  for (const auto& [text, want] : cases) {
+    auto p = parse_param_file(text, "x.param");
+    ASSERT_FALSE(p) << text;
+    EXPECT_NE(p.error().message.find(want), std::string::npos) << p.error().message;
+  }
+  // A byte order mark (Windows editors) is not part of the first name.
+  auto bom = parse_param_text("\xEF\xBB\xBF" "CAL_ACC0_XOFF 0.25\n", "bom");
+  ASSERT_TRUE(bom) << bom.error().message;
+  EXPECT_DOUBLE_EQ(bom->at("CAL_ACC0_XOFF"), 0.25);
+}
+
+const char* kTwoVehicles =
+    "# Onboard parameters for two vehicles\n"
+    "1\t1\tCAL_ACC0_XOFF\t0.1\t9\n1\t1\tCAL_ACC0_XSCALE\t1.01\t9\n"
+    "2\t1\tCAL_ACC0_XOFF\t0.3\t9\n2\t1\tCAL_ACC0_XSCALE\t0.97\t9\n";
+
+TEST(DecalParams, AFileOfSeveralVehiclesNeedsOneChosen) {
+  auto f = parse_param_file(kTwoVehicles, "two.params");
+  ASSERT_TRUE(f) << f.error().message;
+  EXPECT_EQ(f->vehicles, (std::vector<int>{1, 2}));
+  auto none = check_decal_params(*f);
+  ASSERT_FALSE(none);
+  EXPECT_NE(none.error().message.find("two.params holds the parameters of vehicles 1 and 2: choose one with --decal-sysid N"),
+            std::string::npos) << none.error().message;
+  auto two = check_decal_params(*f, 2);
+  ASSERT_TRUE(two) << two.error().message;
+  EXPECT_EQ(two->vehicle, 2);
+  EXPECT_DOUBLE_EQ(two->params.at("CAL_ACC0_XOFF"), 0.3);  // lines 4 and 5, not the last line of vehicle 1
+  EXPECT_DOUBLE_EQ(two->params.at("CAL_ACC0_XSCALE"), 0.97);
+  EXPECT_EQ(two->lines.at("CAL_ACC0_XOFF"), 4u);
+  auto one = check_decal_params(*f, 1);
+  ASSERT_TRUE(one);
+  EXPECT_DOUBLE_EQ(one->params.at("CAL_ACC0_XOFF"), 0.1);
+  auto three = check_decal_params(*f, 3);
+  ASSERT_FALSE(three);
+  EXPECT_NE(three.error().message.find("no parameters of vehicle 3 (it holds vehicles 1 and 2)"), std::string::npos)
+      << three.error().message;
+  auto plain = parse_param_file("CAL_ACC0_XOFF 0.1\n", "plain.param");
+  ASSERT_TRUE(plain);
+  auto chosen = check_decal_params(*plain, 1);
+  ASSERT_FALSE(chosen);
+  EXPECT_NE(chosen.error().message.find("names no vehicle"), std::string::npos) << chosen.error().message;
+  EXPECT_EQ(check_decal_params(*plain)->vehicle, -1);
+}
+
+TEST(DecalParams, RepeatedNamesConflictingAreRefusedIdenticalAreWarned) {
+  auto f = parse_param_file("CAL_ACC0_XOFF 0.1\nCAL_ACC0_YOFF 0.2\nCAL_ACC0_XOFF 0.15\n", "dup.param");
+  ASSERT_TRUE(f);
+  auto d = check_decal_params(*f);
+  ASSERT_FALSE(d);
+  EXPECT_NE(d.error().message.find("dup.param:3: CAL_ACC0_XOFF = 0.15 contradicts line 1 (0.1)"), std::string::npos)
+      << d.error().message;
+  auto g = check_decal_params(*parse_param_file("CAL_ACC0_XOFF 0.1\nCAL_ACC0_XOFF 0.1\n", "same.param"));
+  ASSERT_TRUE(g) << g.error().message;
+  ASSERT_EQ(g->warnings.size(), 1u);
+  EXPECT_NE(g->warnings[0].find("same.param:2: CAL_ACC0_XOFF repeats line 1 with the same value"), std::string::npos) << g->warnings[0];
+}
+
+TEST(DecalParams, RotationCodesMustBeWholeAndValuesPlausible) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"CAL_ACC0_XOFF 0.1\nCAL_ACC0_ROT 2.5\n", "r.param:2: CAL_ACC0_ROT = 2.5 is not a rotation code: those are whole numbers"},
+      {"AHRS_ORIENTATION 1000\n", "r.param:1: AHRS_ORIENTATION = 1000 is not a rotation code"},
+      {"CAL_ACC0_XSCALE 1e9\n", "r.param:1: CAL_ACC0_XSCALE = 1e+09 is absurd for a scale"},
+      {"CAL_MAG1_YOFF -400\n", "r.param:1: CAL_MAG1_YOFF = -400 is absurd for a magnetometer offset, gauss"},
+      {"INS_ACC2SCAL_Z -1\n", "r.param:1: INS_ACC2SCAL_Z = -1 is absurd for a scale"},
+      {"COMPASS_OFS3_X 1e7\n", "r.param:1: COMPASS_OFS3_X = 1e+07 is absurd for a compass offset, mGauss"},
+      {"COMPASS_ODI_Y 9\n", "r.param:1: COMPASS_ODI_Y = 9 is absurd for an off-diagonal term"},
+      {"COMPASS_EXTERNAL 0.5\n", "r.param:1: COMPASS_EXTERNAL = 0.5 is not a whole number"},
+  };
+  for (const auto& [text, want] : cases) {
+    auto f = parse_param_file(text, "r.param");
+    ASSERT_TRUE(f) << f.error().message;
+    auto d = check_decal_params(*f);
+    ASSERT_FALSE(d) << text;
+    EXPECT_NE(d.error().message.find(want), std::string::npos) << d.error().message;
+  }
+  // What calibrations write is accepted: "not calibrated" zeros, PX4's -1 rotation, small terms.
+  auto ok = check_decal_params(*parse_param_file(
+      "CAL_ACC0_ROT -1\nCAL_ACC0_XSCALE 1.02\nINS_ACCSCAL_X 0\nCOMPASS_DIA_X 0\nCOMPASS_OFS_X -350\nCOMPASS_SCALE 0\n"
+      "SENS_BOARD_Y_OFF -1.5\nCAL_MAG0_ID 396809\nSYS_AUTOSTART 4001\nANY_OTHER 1e30\n", "ok.param"));
+  ASSERT_TRUE(ok) << ok.error().message;
+  EXPECT_EQ(ok->firmwares, (std::vector<Firmware>{Firmware::kPx4, Firmware::kArduPilot}));
+}
+
 TEST(Rotations, EnumMatchesHandWrittenMatrices) {
   EXPECT_TRUE(rotation_from_enum(2)->isApprox(yaw90(), 1e-15));
   EXPECT_TRUE(rotation_from_enum(8)->isApprox(roll180(), 1e-15));

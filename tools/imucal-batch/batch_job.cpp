@@ -194,6 +194,49 @@ bool wanted(const JobOptions& o, SensorKind k) {
   return std::find(o.sensors.begin(), o.sensors.end(), k) != o.sensors.end();
 }
 
+// Impossible readings (a 1e308 between two holds) leave every stream before detection, the
+// quality checks, plots and dip see them; each stream's removal is warned about.
+std::map<std::pair<int, int>, RejectedReadings> reject_impossible(std::map<std::pair<int, int>, std::vector<Sample>>* by_id,
+                                                                  const JobOptions& units, const JobOptions& options,
+                                                                  InputResult* r) {
+  std::map<std::pair<int, int>, RejectedReadings> out;
+  for (auto& [k, v] : *by_id) {
+    const auto kind = static_cast<SensorKind>(k.first);
+    const std::string& unit = kind == SensorKind::kAccel  ? units.accel.raw_unit
+                              : kind == SensorKind::kGyro ? units.accel.gyro_unit
+                                                          : units.mag.raw_unit;
+    RejectedReadings rr = reject_impossible_readings(&v, kind, unit);
+    if (rr.count == 0) continue;
+    if (wanted(options, kind == SensorKind::kGyro ? SensorKind::kAccel : kind))
+      r->warnings.push_back(sensor_name(SensorId{kind, k.second}) + ": " + rr.message());
+    out[k] = std::move(rr);
+  }
+  return out;
+}
+
+// --decal-params for sensor slot `slot`: the firmware calibration, each value read recorded
+// in r->decal_params (file, vehicle, line), and a warning when the file is of another firmware
+// than the log.
+Expected<FirmwareCalibration> decal_from_file(const DecalParams& d, SensorId slot, const std::string& log_firmware,
+                                              InputResult* r) {
+  auto fc = firmware_calibration(d.params, slot);
+  if (!fc) return fc;
+  const std::string fw(to_string(fc->firmware));
+  if (!r->decal_params) {
+    r->decal_params = DecalReport{d.origin, d.vehicle, fw, {}, {}};
+    if (!log_firmware.empty() && log_firmware != fw)
+      r->warnings.push_back(fmt::format("--decal-params {} holds {} parameters, but this log is from {}: its calibration is undone "
+                                        "with the {} formulas as asked; check that the file belongs to this vehicle",
+                                        d.origin, fw == "px4" ? "PX4" : "ArduPilot", log_firmware == "px4" ? "PX4" : "ArduPilot",
+                                        fw == "px4" ? "PX4" : "ArduPilot"));
+  }
+  for (const std::string& name : fc->used) {
+    r->decal_params->values[name] = d.params.at(name);
+    if (auto it = d.lines.find(name); it != d.lines.end()) r->decal_params->lines[name] = it->second;
+  }
+  return fc;
+}
+
 }  // namespace
 
 JobResult run_job(const Registry& registry, const std::string& path, const JobOptions& options,
@@ -336,10 +379,12 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   std::map<int, std::vector<GivenFeature>> given;
   for (const GivenFeature& g : buf.features()) given[g.id.instance].push_back(g);
 
+  if (options.decal_params)
+    for (const auto& w : options.decal_params->warnings) r.warnings.push_back("--decal-params: " + w);
+  const std::string log_firmware = buf.info().count("firmware") ? buf.info().at("firmware") : "";
   auto decal_for = [&](SensorId id, std::optional<FirmwareCalibration>* out) -> bool {
     if (!options.decal_params) return true;
-    SensorId want{id.kind, options.decal_instance};
-    auto fc = firmware_calibration(*options.decal_params, want);
+    auto fc = decal_from_file(*options.decal_params, SensorId{id.kind, options.decal_instance}, log_firmware, &r);
     if (!fc) {
       r.failures.push_back({id, Error{fc.error().code, "--decal-params: " + fc.error().message}});
       return false;
@@ -363,18 +408,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     if (k.first == static_cast<int>(SensorKind::kGyro) && median_norm(v) > 100) opt.accel.gyro_unit = "counts";
     if (k.first == static_cast<int>(SensorKind::kMag) && median_norm(v) > 20) opt.mag.raw_unit = "counts";
   }
-  // Impossible readings (a 1e308 between two holds) leave every stream before detection, the
-  // quality checks, plots and dip see them.
-  std::map<std::pair<int, int>, RejectedReadings> impossible;
-  for (auto& [k, v] : by_id) {
-    const auto kind = static_cast<SensorKind>(k.first);
-    const std::string& unit = kind == SensorKind::kAccel ? opt.accel.raw_unit : kind == SensorKind::kGyro ? opt.accel.gyro_unit : opt.mag.raw_unit;
-    RejectedReadings rr = reject_impossible_readings(&v, kind, unit);
-    if (rr.count == 0) continue;
-    if (wanted(options, kind == SensorKind::kGyro ? SensorKind::kAccel : kind))
-      r.warnings.push_back(sensor_name(SensorId{kind, k.second}) + ": " + rr.message());
-    impossible[k] = std::move(rr);
-  }
+  const auto impossible = reject_impossible(&by_id, opt, options, &r);
   std::vector<SensorId> accel_ids, mag_ids;
   // Logs: streams the firmware calibrated are used only when no raw stream of that kind
   // exists, and then decalibrated with the log's own parameters; streams too thin to
@@ -454,7 +488,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   auto decal_of = [&](SensorId id) {
     std::optional<FirmwareCalibration> fc;
     if (options.decal_params) {
-      auto f = firmware_calibration(*options.decal_params, SensorId{id.kind, options.decal_instance});
+      auto f = firmware_calibration(options.decal_params->params, SensorId{id.kind, options.decal_instance});
       if (f) fc = *f;
     }
     apply_log_decal(id, &fc);
@@ -647,6 +681,12 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     t += fmt::format("  dip: gravity-to-field angle {:.2f} +- {:.2f} deg over {} poses", r.dip->mean_deg, r.dip->spread_deg,
                      r.dip->poses);
     t += r.dip->expected_deg ? fmt::format(" (WMM expects {:.2f})\n", *r.dip->expected_deg) : std::string("\n");
+  }
+  if (r.decal_params) {
+    const DecalReport& d = *r.decal_params;
+    t += fmt::format("  undone with {}{} ({} formulas):", d.file, d.vehicle >= 0 ? fmt::format(", vehicle {}", d.vehicle) : "", d.firmware);
+    for (const auto& [name, v] : d.values) t += fmt::format(" {} = {:.9g} (line {});", name, v, d.lines.count(name) ? d.lines.at(name) : 0);
+    t.back() = '\n';
   }
   for (const auto& e : jr.exported) t += "  wrote " + e + "\n";
   for (const auto& e : jr.export_errors) t += "  EXPORT FAILED: " + e + "\n";

@@ -17,7 +17,7 @@ struct JobOptions {
   ReaderOptions reader;
   std::string format;               // forced reader name, empty = detect
   std::string gyro_file;            // imu_tk: gyro samples of the same recording
-  std::optional<ParamSet> decal_params;
+  std::optional<DecalParams> decal_params;  // --decal-params, checked (and its vehicle chosen)
   int decal_instance = 0;
   bool verbose = false;
   std::optional<GeoPosition> position;  // --lat/--lon: WMM target and local gravity

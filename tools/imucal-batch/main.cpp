@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
   std::string out_dir, json_file, mag_unit = "gauss", channels, var, format, decal_file, gyro_file, initial = "auto";
   double gravity = kStandardGravity_mps2, field_gauss = 0, robust_scale = 0, period_s = 0, min_hold_s = 1.0,
          window_s = 1.0;
-  int jobs = 1, decal_instance = 0, max_iter = 200;
+  int jobs = 1, decal_instance = 0, decal_sysid = -1, max_iter = 200;
   bool quiet = false, verbose = false, show_version = false, project = false;
   std::optional<double> lat, lon;
   double alt_m = 0;
@@ -127,6 +127,7 @@ int main(int argc, char** argv) {
   app.add_option("--gyro-file", gyro_file, "gyro samples of the same recording (imu_tk pair), helps hold detection");
   app.add_option("--decal-params", decal_file, "undo the autopilot's calibration given by this .params/.param file");
   app.add_option("--decal-instance", decal_instance, "sensor instance whose parameters --decal-params uses (default 0)");
+  app.add_option("--decal-sysid", decal_sysid, "vehicle whose values --decal-params uses, for a QGroundControl file of several");
   app.add_option("--initial", initial, "initial guess: auto (default), data, course");
   app.add_option("--max-iterations", max_iter, "solver iteration limit (default 200)");
   app.add_option("--min-hold", min_hold_s, "shortest still hold that becomes a feature point, s (default 1)");
@@ -217,11 +218,13 @@ int main(int argc, char** argv) {
       {"--max-iterations", static_cast<double>(max_iter), 1, 1e6},
       {"--jobs", static_cast<double>(jobs), 1, 1024},
       {"--decal-instance", static_cast<double>(decal_instance), 0, 9, false, true, " (the sensor slot, e.g. CAL_ACC0_*)"},
+      {"--decal-sysid", static_cast<double>(decal_sysid), 1, 255, false, app.count("--decal-sysid") > 0, " (a MAVLink system id)"},
       {"--sysid", static_cast<double>(sysid), -1, 255, false, app.count("--sysid") > 0},
       {"--compid", static_cast<double>(compid), -1, 255, false, app.count("--compid") > 0},
   });
   if (!range.empty()) return usage_error(range);
   if (app.count("--decal-instance") > 0 && decal_file.empty()) return usage_error("--decal-instance goes with --decal-params");
+  if (app.count("--decal-sysid") > 0 && decal_file.empty()) return usage_error("--decal-sysid goes with --decal-params");
   if (app.count("--alt-m") > 0 && !lat) return usage_error("--alt-m goes with --lat and --lon (a log's GPS gives its own height)");
   if (!json_file.empty() && inputs.size() != 1) return usage_error("--json takes a single input; use --out DIR for several");
   if (jobs < 1) return usage_error("--jobs must be at least 1");
@@ -259,8 +262,8 @@ int main(int argc, char** argv) {
     jo.reader.channels = *c;
   }
   if (!decal_file.empty()) {
-    auto p = load_param_file(decal_file);
-    if (!p) return usage_error(p.error().message);
+    auto p = load_decal_params(decal_file, decal_sysid);
+    if (!p) return usage_error("--decal-params: " + p.error().message);
     jo.decal_params = *p;
   }
   jo.decal_instance = decal_instance;

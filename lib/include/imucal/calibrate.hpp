@@ -2,6 +2,7 @@
 /// @file calibrate.hpp
 /// The calibration tasks: accelerometer from still poses, magnetometer from a tumble.
 
+#include <map>
 #include <optional>
 #include <span>
 #include <string>
@@ -147,6 +148,16 @@ struct DipReport {
   std::size_t poses = 0;
 };
 
+/// The parameters a firmware calibration was undone with (`--decal-params`): where they came
+/// from and each value read.
+struct DecalReport {
+  std::string file;                              ///< the parameter file
+  int vehicle = -1;                              ///< its vehicle id used; -1: the file names none
+  std::string firmware;                          ///< whose formulas: "px4" or "ardupilot"
+  std::map<std::string, double> values;          ///< name → value, every parameter read
+  std::map<std::string, std::size_t> lines;      ///< name → line in the file
+};
+
 /// Everything imucal-batch produces for one input file.
 struct InputResult {
   std::string imucal_version;
@@ -158,6 +169,7 @@ struct InputResult {
   std::optional<GeoPosition> position;  ///< where the field came from, if known
   std::optional<ExpectedField> field;   ///< WMM and normal gravity there
   std::optional<DipReport> dip;
+  std::optional<DecalReport> decal_params;  ///< when a parameter file undid a calibration
 };
 
 /// The expected field as JSON (imucal-batch --field): F_nT, H_nT, X_nT, Y_nT, Z_nT, I_deg,

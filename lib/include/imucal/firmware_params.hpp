@@ -17,15 +17,55 @@ namespace imucal {
 /// Parameter name → value (firmware names, firmware units).
 using ParamSet = std::map<std::string, double>;
 
+/// One parameter line of a file.
+struct ParamEntry {
+  std::string name;
+  double value = 0;
+  std::size_t line = 0;  ///< 1-based line in the file
+  int vehicle = -1;      ///< QGroundControl's vehicle (system) id; -1 when the layout has none
+  int component = -1;    ///< QGroundControl's component id; -1 when none
+  int type = -1;         ///< QGroundControl's MAV_PARAM_TYPE (1..8 whole numbers, 9, 10 real); -1 when none
+};
+
+/// A parameter file as written, line by line.
+struct ParamFile {
+  std::string origin;               ///< the file, as named in messages
+  std::vector<ParamEntry> entries;  ///< in file order
+  std::vector<int> vehicles;        ///< vehicle ids it names, in order of first appearance
+};
+
 /// Parses a parameter file: QGroundControl's tab-separated `.params`
 /// (`vehicle component NAME VALUE TYPE`), or `NAME VALUE` / `NAME,VALUE` lines
-/// (Mission Planner, MAVProxy). `#` starts a comment. `origin` names the file in errors.
+/// (Mission Planner, MAVProxy). `#` starts a comment; a UTF-8 byte order mark is ignored.
+/// Refused, with `origin:line` and the reason: a value that is not a finite number, a decimal
+/// comma (`0,1`), a whole-number type (QGC type 1..8) holding a fraction, extra fields.
+IMUCAL_EXPORT Expected<ParamFile> parse_param_file(std::string_view text, std::string_view origin);
+/// parse_param_file() as name → value (a name given twice: the last line's value).
 IMUCAL_EXPORT Expected<ParamSet> parse_param_text(std::string_view text, std::string_view origin);
 /// Reads and parses a parameter file.
 IMUCAL_EXPORT Expected<ParamSet> load_param_file(const std::string& path);
 
 enum class Firmware { kPx4, kArduPilot };
 IMUCAL_EXPORT std::string_view to_string(Firmware fw);
+
+/// A parameter file checked for undoing an autopilot's calibration (`--decal-params`).
+struct DecalParams {
+  std::string origin;                        ///< the file
+  int vehicle = -1;                          ///< the vehicle its values are of; -1: the file names none
+  std::vector<Firmware> firmwares;           ///< whose calibration parameters it holds (by their names)
+  ParamSet params;                           ///< that vehicle's parameters
+  std::map<std::string, std::size_t> lines;  ///< the line each value came from
+  std::vector<std::string> warnings;         ///< names repeated with the same value
+};
+
+/// Checks `file` for use by firmware_calibration(): one vehicle (`sysid`, or the only one the
+/// file names; -1 = not chosen), every name once (a repeat with the same value is a warning,
+/// with another value an error), and the calibration parameters imucal reads in range
+/// (offsets, scales, off-diagonals, board angles) and whole where the firmware stores
+/// integers (rotation codes, flags, device ids). Errors name `file:line` and the reason.
+IMUCAL_EXPORT Expected<DecalParams> check_decal_params(const ParamFile& file, int sysid = -1);
+/// Reads, parses and checks a parameter file (load_param_file(), then check_decal_params()).
+IMUCAL_EXPORT Expected<DecalParams> load_decal_params(const std::string& path, int sysid = -1);
 
 /// The autopilot's own calibration of one sensor, as an affine map from the driver's raw
 /// reading (imucal units: m/s², gauss) to what it logs or streams.
