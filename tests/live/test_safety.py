@@ -225,3 +225,27 @@ def test_every_option_is_checked(tmp_path, args, says):
     assert p.returncode == 2, p.stderr
     assert says in p.stderr, p.stderr
     assert not (tmp_path / "r.json").exists()
+
+
+def test_second_listener_on_a_udp_port_is_refused(tmp_path):
+    """Two imucal-tui on one UDP port would split the vehicle's packets: the second is refused,
+    naming the port and the first, as a locked serial port is."""
+    import socket
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    first = subprocess.Popen([TUI, f"udp:{port}", "--auto", "--timeout", "30", "--out", str(tmp_path / "a.json")],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        for _ in range(200):  # until the first one listens
+            if f":{port:04X} " in open("/proc/net/udp").read():
+                break
+            time.sleep(0.02)
+        p = run_tui(f"udp:{port}", "--auto", "--timeout", "5", "--out", str(tmp_path / "b.json"), timeout=20)
+        assert p.returncode == 1, p.stderr
+        assert f"udp:{port}: UDP port {port} is in use by imucal-tui (pid {first.pid})" in p.stderr, p.stderr
+        assert first.poll() is None, "the first listener keeps running"
+    finally:
+        first.send_signal(signal.SIGINT)
+        first.wait(timeout=20)

@@ -3,6 +3,12 @@
 // vehicle byte stream.
 #include <gtest/gtest.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -53,6 +59,65 @@ TEST(LinkSpec, ParsesPortsAndRefusesNonsense) {
   auto c = parse_link_spec("/dev/ttyACM0", 921600);
   ASSERT_TRUE(c);
   EXPECT_EQ(c->baud, 921600);
+}
+
+// A free UDP port on this machine (the kernel's pick, released again).
+int free_udp_port() {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+TEST(Link, UdpPortAlreadyListenedOnIsRefusedNamingThePortAndTheProgram) {
+  const int port = free_udp_port();
+  const std::string spec = "udp:" + std::to_string(port);
+  auto first = open_link(*parse_link_spec(spec));
+  ASSERT_TRUE(first) << first.error().message;
+  auto second = open_link(*parse_link_spec(spec));
+  ASSERT_FALSE(second) << "two listeners on one port";
+  EXPECT_NE(second.error().message.find(spec + ": UDP port " + std::to_string(port) + " is in use by"), std::string::npos)
+      << second.error().message;
+  first->reset();
+  EXPECT_TRUE(open_link(*parse_link_spec(spec))) << "the port is free again once closed";
+
+  // Another program holding the port with SO_REUSEADDR, as ground stations do: still refused,
+  // and named with its pid.
+  int ready[2], done[2];
+  ASSERT_EQ(::pipe(ready), 0);
+  ASSERT_EQ(::pipe(done), 0);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::close(done[1]);
+    ::close(ready[0]);
+    const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+    const int one = 1;
+    ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    const char ok = ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 ? 'y' : 'n';
+    (void)!::write(ready[1], &ok, 1);
+    char c;
+    (void)!::read(done[0], &c, 1);  // until the parent closes its end
+    ::_exit(0);
+  }
+  ::close(done[0]);
+  ::close(ready[1]);
+  char ok = 0;
+  ASSERT_EQ(::read(ready[0], &ok, 1), 1);
+  ASSERT_EQ(ok, 'y');
+  auto third = open_link(*parse_link_spec(spec));
+  ::close(done[1]);
+  ::waitpid(child, nullptr, 0);
+  ASSERT_FALSE(third) << "the other program's SO_REUSEADDR must not let imucal share its port";
+  EXPECT_NE(third.error().message.find("(pid " + std::to_string(child) + ")"), std::string::npos) << third.error().message;
 }
 
 TEST(Link, MissingDeviceAndBadBaudSayWhat) {

@@ -145,10 +145,15 @@ Expected<std::unique_ptr<Link>> open_serial(const LinkSpec& spec) {
 }
 
 std::vector<std::string> processes_holding(const std::string& device) {
-  std::vector<std::string> out;
   std::error_code ec;
   const auto target = std::filesystem::canonical(device, ec);
-  if (ec) return out;
+  if (ec) return {};
+  return processes_with_fd_to(target);
+}
+
+std::vector<std::string> processes_with_fd_to(const std::filesystem::path& target) {
+  std::vector<std::string> out;
+  std::error_code ec;
   const std::string self = std::to_string(::getpid());
   for (const auto& proc : std::filesystem::directory_iterator("/proc", ec)) {
     const std::string pid = proc.path().filename().string();

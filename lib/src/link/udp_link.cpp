@@ -7,10 +7,13 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cstring>
 #include <fmt/format.h>
+#include <fstream>
+#include <sstream>
 
 #include "link/link_detail.hpp"
 
@@ -49,6 +52,39 @@ class UdpLink final : public Link {
   sockaddr_storage peer_;
   socklen_t len_;
 };
+
+// Processes with a UDP socket bound to `port` (IPv4 or IPv6), from /proc/net/udp*.
+std::vector<std::string> udp_port_holders(int port) {
+  std::vector<std::string> out;
+  for (const char* table : {"/proc/net/udp", "/proc/net/udp6"}) {
+    std::ifstream f(table);
+    std::string line;
+    std::getline(f, line);  // header
+    while (std::getline(f, line)) {
+      // "  sl  local_address rem_address   st tx_queue rx_queue tr tm->when retrnsmt   uid  timeout inode"
+      std::istringstream in(line);
+      std::string sl, local, remote, st, queues, timer, retr, uid, timeout, inode;
+      if (!(in >> sl >> local >> remote >> st >> queues >> timer >> retr >> uid >> timeout >> inode)) continue;
+      const auto colon = local.rfind(':');
+      int p = -1;
+      if (colon != std::string::npos) std::from_chars(local.data() + colon + 1, local.data() + local.size(), p, 16);
+      if (p != port || inode == "0") continue;
+      for (std::string& who : processes_with_fd_to("socket:[" + inode + "]"))
+        if (std::find(out.begin(), out.end(), who) == out.end()) out.push_back(std::move(who));
+    }
+  }
+  return out;
+}
+
+// As for a serial port held by another program: who has it, and what to do.
+std::string port_in_use(const LinkSpec& spec) {
+  const auto who = udp_port_holders(spec.port);
+  std::string w = who.empty() ? std::string("another program (not visible to this user)") : who.front();
+  for (std::size_t i = 1; i < who.size(); ++i) w += ", " + who[i];
+  return fmt::format("{}: UDP port {} is in use by {}: close it first (two listeners on one port would split or steal the vehicle's packets), "
+                     "or let that program forward to another port and listen there",
+                     spec.describe(), spec.port, w);
+}
 
 }  // namespace
 
@@ -118,13 +154,13 @@ Expected<std::unique_ptr<Link>> open_udp(const LinkSpec& spec) {
   const socklen_t len = static_cast<socklen_t>(res->ai_addrlen);
   ::freeaddrinfo(res);
   if (listen) {
-    const int one = 1;
-    ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    // No SO_REUSEADDR: with it a second listener binds the same port and the packets are
+    // split between the two; the port is exclusive, as a serial port is locked.
     if (::bind(fd, reinterpret_cast<const sockaddr*>(&peer), len) != 0) {
       const int e = errno;
       ::close(fd);
-      return make_error(ErrorCode::kIo, fmt::format("{}: cannot listen: {}{}", spec.describe(), std::strerror(e),
-                                                    e == EADDRINUSE ? " (another ground station or MAVProxy listens there)" : ""));
+      if (e == EADDRINUSE) return make_error(ErrorCode::kIo, port_in_use(spec));
+      return make_error(ErrorCode::kIo, fmt::format("{}: cannot listen: {}", spec.describe(), std::strerror(e)));
     }
     return std::unique_ptr<Link>(std::make_unique<UdpLink>(fd, false, sockaddr_storage{}, 0));
   }
