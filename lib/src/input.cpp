@@ -1,12 +1,13 @@
 #include "imucal/input.hpp"
 
 #include <fcntl.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <vector>
 
 namespace imucal {
 
@@ -52,20 +53,6 @@ Expected<std::vector<ChannelRole>> parse_channel_map(std::string_view text) {
   return out;
 }
 
-namespace {
-
-struct Mapped {
-  const std::byte* data = nullptr;
-  std::size_t size = 0;
-  int fd = -1;
-  ~Mapped() {
-    if (data != nullptr && size > 0) ::munmap(const_cast<std::byte*>(data), size);
-    if (fd >= 0) ::close(fd);
-  }
-};
-
-}  // namespace
-
 Expected<int> open_regular(const std::string& path) {
   // O_NONBLOCK: a FIFO with no writer would block open() forever; it is refused below anyway.
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
@@ -100,23 +87,50 @@ Expected<std::string> read_text_file(const std::string& path) {
   return out;
 }
 
+namespace {
+
+// Bytes handed to a reader at a time: memory stays flat whatever the file's size (a 300 MB CSV
+// mapped whole and parsed in one piece peaked at 700 MB), and a chunk is still big enough for
+// the CSV reader to split it across threads.
+constexpr std::size_t kReadChunk = 8u << 20;
+
+// Reads until `buf` is full or the file ends; the count, or an error.
+Expected<std::size_t> read_full(int fd, std::vector<std::byte>* buf, const std::string& path) {
+  std::size_t got = 0;
+  while (got < buf->size()) {
+    const ssize_t n = ::read(fd, buf->data() + got, buf->size() - got);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) return make_error(ErrorCode::kIo, path + ": read failed at byte " + std::to_string(got) + ": " + std::strerror(errno));
+    if (n == 0) break;
+    got += static_cast<std::size_t>(n);
+  }
+  return got;
+}
+
+struct Fd {
+  int fd = -1;
+  ~Fd() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+
+}  // namespace
+
 Expected<std::string> read_file(const Registry& registry, const std::string& path, SampleSink& sink,
                                 const ReaderOptions& options, const std::string& format_hint) {
   std::string why;
   if (!options.is_valid(&why)) return make_error(ErrorCode::kInvalidArgument, why);
-  Mapped m;
   auto fd = open_regular(path);
   if (!fd) return fd.error();
-  m.fd = *fd;
+  Fd f{*fd};
   struct stat st {};
-  if (::fstat(m.fd, &st) != 0) return make_error(ErrorCode::kIo, path + ": cannot stat: " + std::strerror(errno));
-  m.size = static_cast<std::size_t>(st.st_size);
-  if (m.size == 0) return make_error(ErrorCode::kFormat, path + ": the file is empty");
-  void* p = ::mmap(nullptr, m.size, PROT_READ, MAP_PRIVATE, m.fd, 0);
-  if (p == MAP_FAILED) return make_error(ErrorCode::kIo, path + ": cannot map: " + std::strerror(errno));
-  m.data = static_cast<const std::byte*>(p);
-  ::madvise(p, m.size, MADV_SEQUENTIAL | MADV_WILLNEED);
-  const std::span<const std::byte> all(m.data, m.size);
+  if (::fstat(f.fd, &st) != 0) return make_error(ErrorCode::kIo, path + ": cannot stat: " + std::strerror(errno));
+  if (st.st_size == 0) return make_error(ErrorCode::kFormat, path + ": the file is empty");
+  ::posix_fadvise(f.fd, 0, 0, POSIX_FADV_SEQUENTIAL);
+  std::vector<std::byte> buf(std::min<std::size_t>(kReadChunk, static_cast<std::size_t>(st.st_size) + 1));
+  auto n = read_full(f.fd, &buf, path);
+  if (!n) return n.error();
+  if (*n == 0) return make_error(ErrorCode::kFormat, path + ": the file is empty");
 
   const ReaderInfo* info = nullptr;
   if (!format_hint.empty()) {
@@ -124,13 +138,19 @@ Expected<std::string> read_file(const Registry& registry, const std::string& pat
     if (!r) return r.error();
     info = *r;
   } else {
-    auto r = registry.detect(all.first(std::min<std::size_t>(all.size(), 4096)));
+    auto r = registry.detect(std::span<const std::byte>(buf.data(), std::min<std::size_t>(*n, 4096)));
     if (!r) return make_error(r.error().code, path + ": " + r.error().message);
     info = *r;
   }
   sink.on_format(info->name);
   auto reader = info->create(sink, options);
-  reader->feed(all);
+  // Readers take any chunking (they keep a partial record between calls).
+  while (*n > 0) {
+    reader->feed(std::span<const std::byte>(buf.data(), *n));
+    if (*n < buf.size()) break;
+    n = read_full(f.fd, &buf, path);
+    if (!n) return n.error();
+  }
   reader->finish();
   return info->name;
 }

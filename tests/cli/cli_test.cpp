@@ -5,7 +5,13 @@
 
 #include <array>
 #include <filesystem>
+#include <fcntl.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <cstring>
+#include <fstream>
 #include <set>
 
 #include <fmt/format.h>
@@ -216,6 +222,48 @@ TEST(Cli, BadRowsAreCountedInWarningsAndTheRestIsCalibrated) {
   for (const auto& x : j["warnings"]) w += x.get<std::string>() + "\n";
   EXPECT_NE(w.find("line 201: ax = \"nan\""), std::string::npos) << w;
   EXPECT_NE(w.find("does not end with a newline"), std::string::npos) << w;
+}
+
+// Peak resident memory of a program run to its end, kB (wait4's rusage of that process alone).
+long peak_rss_kb(const std::vector<std::string>& argv, int* exit_status) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int null = ::open("/dev/null", O_WRONLY);
+    ::dup2(null, 1);
+    ::dup2(null, 2);
+    std::vector<char*> args;
+    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    ::execv(args[0], args.data());
+    ::_exit(127);
+  }
+  int st = 0;
+  rusage ru{};
+  ::wait4(pid, &st, 0, &ru);
+  *exit_status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return ru.ru_maxrss;
+}
+
+TEST(Cli, ListStreamsABigCsvInFlatMemory) {
+  // About 110 MB of CSV: read whole, as --list once did, it took 2.3 times that.
+  const std::string big = test::tmp_path("big_list.csv");
+  {
+    std::ofstream f(big, std::ios::binary);
+    f << "t,ax,ay,az,gx,gy,gz,mx,my,mz\n";
+    char line[256];
+    for (int i = 0; i < 1100000; ++i) {
+      const double w = 0.001 * (i % 997);
+      const int n = std::snprintf(line, sizeof line, "%.6f,%.7f,%.7f,%.7f,%.7f,%.7f,%.7f,%.7f,%.7f,%.7f\n", i * 0.01, 0.1 + w, -0.2 - w,
+                                  -9.8 + w, w, -w, 0.5 * w, 0.2 + w, -0.1, 0.4 - w);
+      f.write(line, n);
+    }
+  }
+  ASSERT_GT(fs::file_size(big), 100u << 20);
+  int status = -1;
+  const long kb = peak_rss_kb({kExe, "-q", "--list", big}, &status);
+  EXPECT_EQ(status, 0);
+  EXPECT_LE(kb, 64 * 1024) << "peak RSS " << kb / 1024 << " MB for a " << fs::file_size(big) / 1000000 << " MB file";
+  fs::remove(big);
 }
 
 TEST(Cli, ManyInputsOneFailsOthersStillWrittenNoTemporaries) {

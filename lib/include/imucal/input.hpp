@@ -13,8 +13,8 @@
 
 namespace imucal {
 
-/// Reads `path` into `sink`: maps the file, detects the format from its first bytes and
-/// feeds it to the matching reader. `format_hint` (a reader name) skips detection.
+/// Reads `path` into `sink`: detects the format from its first bytes and feeds the file to the
+/// matching reader 8 MiB at a time (memory stays flat whatever the file's size). `format_hint` (a reader name) skips detection.
 /// Returns the reader's name. Unrecoverable problems are errors naming the file.
 IMUCAL_EXPORT Expected<std::string> read_file(const Registry& registry, const std::string& path,
                                              SampleSink& sink, const ReaderOptions& options = {},
