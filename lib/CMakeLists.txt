@@ -8,6 +8,7 @@ add_library(imucal_objects OBJECT
   src/types.cpp
   src/expected.cpp
   src/sample_sink.cpp
+  src/rejected_readings.cpp
   src/static_detector.cpp
   src/gyro_calibrate.cpp
   src/hold_tracker.cpp
@@ -19,6 +20,7 @@ add_library(imucal_objects OBJECT
   src/solver.cpp
   src/registry.cpp
   src/firmware_params.cpp
+  src/decal_params.cpp
   src/decalibrate.cpp
   src/input.cpp
   src/calibrate.cpp
@@ -47,6 +49,7 @@ add_library(imucal_objects OBJECT
   src/detail/weighted_problem.cpp
   src/detail/rotations.cpp
   src/detail/text_parse.cpp
+  src/detail/stream_checks.cpp
 )
 target_include_directories(imucal_objects PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

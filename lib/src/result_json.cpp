@@ -58,6 +58,15 @@ json sensor_json(const SensorResult& s) {
   j["distinct_orientations"] = s.distinct_orientations;
   j["poses_covered"] = s.poses_covered;
   j["samples_used"] = s.samples_used;
+  json rej = json::array();
+  for (const RejectedReadings& r : s.rejected) {
+    json e = {{"sensor", std::string(to_string(r.sensor.kind))}, {"instance", r.sensor.instance}, {"count", r.count},
+              {"of", r.of}, {"limit", r.limit}, {"unit", r.unit}, {"first_index", r.first_index}};
+    if (r.timed) e["first_t_us"] = r.first_t_us;
+    e["first_value"] = vec(r.first_value);
+    rej.push_back(e);
+  }
+  j["rejected_readings"] = rej;
   json pts = json::array();
   for (const PointReport& p : s.points) {
     pts.push_back({{"label", p.point.label},
@@ -170,6 +179,14 @@ std::string to_json(const InputResult& r, int indent, bool* utf8_replaced) {
   if (r.dip) {
     j["dip"] = {{"mean_deg", r.dip->mean_deg}, {"spread_deg", r.dip->spread_deg}, {"poses", r.dip->poses}};
     if (r.dip->expected_deg) j["dip"]["expected_deg"] = *r.dip->expected_deg;
+  }
+  if (r.decal_params) {
+    const DecalReport& d = *r.decal_params;
+    json values = json::object(), lines = json::object();
+    for (const auto& [k, v] : d.values) values[k] = v;
+    for (const auto& [k, v] : d.lines) lines[k] = v;
+    j["decal_params"] = {{"file", d.file}, {"vehicle", d.vehicle >= 0 ? json(d.vehicle) : json(nullptr)},
+                         {"firmware", d.firmware}, {"values", values}, {"lines", lines}};
   }
   // Non-finite numbers (a rank-deficient condition) become null rather than invalid JSON;
   // invalid UTF-8 (type_error 316 would abort) is replaced, and said so.

@@ -5,7 +5,16 @@
 
 #include <array>
 #include <filesystem>
+#include <fcntl.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <fstream>
 #include <set>
+
+#include <fmt/format.h>
 
 #include "imucal/imucal.hpp"
 #include "simulate.hpp"
@@ -96,6 +105,67 @@ TEST(Cli, EmptyMissingAndForeignFilesGetClearErrorsAndNoOutput) {
   EXPECT_FALSE(fs::exists(js));
 }
 
+TEST(Cli, CsvWithAByteOrderMarkCalibratesAsWithout) {
+  const std::string plain = test::tmp_path("plain.csv"), bom = test::tmp_path("bom.csv");
+  const std::string pj = test::tmp_path("plain.json"), bj = test::tmp_path("bom.json");
+  test::write_text(plain, good_csv());
+  test::write_text(bom, "\xEF\xBB\xBF" + good_csv());
+  std::string out;
+  ASSERT_EQ(batch("--json " + pj + " " + plain, &out), 0) << out;
+  ASSERT_EQ(batch("--json " + bj + " " + bom, &out), 0) << out;
+  EXPECT_EQ(out.find("no t column"), std::string::npos) << out;
+  const auto a = nlohmann::json::parse(test::read_text(pj)), b = nlohmann::json::parse(test::read_text(bj));
+  EXPECT_EQ(a["warnings"], b["warnings"]);
+  ASSERT_EQ(a["calibrations"].size(), b["calibrations"].size());
+  for (std::size_t k = 0; k < a["calibrations"].size(); ++k) {
+    EXPECT_EQ(a["calibrations"][k]["M"], b["calibrations"][k]["M"]);
+    EXPECT_EQ(a["calibrations"][k]["b"], b["calibrations"][k]["b"]);
+  }
+}
+
+// The row of `csv` at time t_s gets `value` in column `col` (1 = ax).
+std::string with_spike(std::string csv, double t_s, int col, const std::string& value) {
+  std::size_t pos = csv.find('\n') + 1;
+  while (pos < csv.size() && std::stod(csv.substr(pos, csv.find(',', pos) - pos)) < t_s) pos = csv.find('\n', pos) + 1;
+  std::size_t b = pos;
+  for (int k = 0; k < col; ++k) b = csv.find(',', b) + 1;
+  return csv.replace(b, csv.find_first_of(",\n", b) - b, value);
+}
+
+TEST(Cli, ImpossibleReadingsBetweenHoldsAreRejectedCountedAndLeaveTheCalibration) {
+  const std::string plain = test::tmp_path("nospike.csv"), spiked = test::tmp_path("spiked.csv");
+  const std::string pj = test::tmp_path("nospike.json"), sj = test::tmp_path("spiked.json");
+  test::write_text(plain, good_csv());
+  std::string out;
+  ASSERT_EQ(batch("--json " + pj + " " + plain, &out), 0) << out;
+  const auto a = nlohmann::json::parse(test::read_text(pj));
+  const auto& holds = a["calibrations"][0]["still_detection"]["holds"];
+  ASSERT_GE(holds.size(), 6u);
+  auto between = [&](int k) { return 0.5e-6 * (holds[k]["t_end_us"].get<double>() + holds[k + 1]["t_begin_us"].get<double>()); };
+  std::string csv = with_spike(good_csv(), between(1), 1, "1e308");  // ax
+  csv = with_spike(csv, between(4), 3, "1e30");                      // az
+  csv = with_spike(csv, between(2), 7, "1e308");                     // mx
+  test::write_text(spiked, csv);
+  ASSERT_EQ(batch("--json " + sj + " " + spiked, &out), 0) << out;
+  EXPECT_NE(out.find("accel0: 2 impossible readings of"), std::string::npos) << out;
+  EXPECT_NE(out.find("mag0: 1 impossible reading of"), std::string::npos) << out;
+  const auto b = nlohmann::json::parse(test::read_text(sj));
+  EXPECT_EQ(b["calibrations"][0]["still_detection"]["holds"], holds);
+  EXPECT_EQ(b["calibrations"][0]["rejected_readings"][0]["count"], 2);
+  EXPECT_EQ(b["calibrations"][1]["rejected_readings"][0]["count"], 1);
+  EXPECT_EQ(a["calibrations"][0]["rejected_readings"].size(), 0u);
+  for (int c = 0; c < 2; ++c) {
+    for (const auto& [name, sigma] : a["calibrations"][c]["sigma"].items()) {
+      EXPECT_LE(std::abs(b["calibrations"][c]["params"][name].get<double>() - a["calibrations"][c]["params"][name].get<double>()),
+                sigma.get<double>())
+          << name;
+    }
+  }
+  std::string w;
+  for (const auto& x : b["warnings"]) w += x.get<std::string>() + "\n";
+  EXPECT_NE(w.find("accel0: 2 impossible readings"), std::string::npos) << w;
+}
+
 TEST(Cli, TooFewOrientationsAndFrozenSensorsAreRefusedWithTheReason) {
   std::vector<Vec3> four = {Vec3(0, 0, -1), Vec3(0, 0, 1), Vec3(1, 0, 0), Vec3(0, 1, 0)};
   sim::RecordingOptions o;
@@ -152,6 +222,48 @@ TEST(Cli, BadRowsAreCountedInWarningsAndTheRestIsCalibrated) {
   for (const auto& x : j["warnings"]) w += x.get<std::string>() + "\n";
   EXPECT_NE(w.find("line 201: ax = \"nan\""), std::string::npos) << w;
   EXPECT_NE(w.find("does not end with a newline"), std::string::npos) << w;
+}
+
+// Peak resident memory of a program run to its end, kB (wait4's rusage of that process alone).
+long peak_rss_kb(const std::vector<std::string>& argv, int* exit_status) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int null = ::open("/dev/null", O_WRONLY);
+    ::dup2(null, 1);
+    ::dup2(null, 2);
+    std::vector<char*> args;
+    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    ::execv(args[0], args.data());
+    ::_exit(127);
+  }
+  int st = 0;
+  rusage ru{};
+  ::wait4(pid, &st, 0, &ru);
+  *exit_status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return ru.ru_maxrss;
+}
+
+TEST(Cli, ListStreamsABigCsvInFlatMemory) {
+  // About 110 MB of CSV: read whole, as --list once did, it took 2.3 times that.
+  const std::string big = test::tmp_path("big_list.csv");
+  {
+    std::ofstream f(big, std::ios::binary);
+    f << "t,ax,ay,az,gx,gy,gz,mx,my,mz\n";
+    char line[256];
+    for (int i = 0; i < 1100000; ++i) {
+      const double w = 0.001 * (i % 997);
+      const int n = std::snprintf(line, sizeof line, "%.6f,%.7f,%.7f,%.7f,%.7f,%.7f,%.7f,%.7f,%.7f,%.7f\n", i * 0.01, 0.1 + w, -0.2 - w,
+                                  -9.8 + w, w, -w, 0.5 * w, 0.2 + w, -0.1, 0.4 - w);
+      f.write(line, n);
+    }
+  }
+  ASSERT_GT(fs::file_size(big), 100u << 20);
+  int status = -1;
+  const long kb = peak_rss_kb({kExe, "-q", "--list", big}, &status);
+  EXPECT_EQ(status, 0);
+  EXPECT_LE(kb, 64 * 1024) << "peak RSS " << kb / 1024 << " MB for a " << fs::file_size(big) / 1000000 << " MB file";
+  fs::remove(big);
 }
 
 TEST(Cli, ManyInputsOneFailsOthersStillWrittenNoTemporaries) {
@@ -224,6 +336,82 @@ TEST(Cli, CoursePspFileWithFeatureChannelsAndPx4Decalibration) {
   }
   EXPECT_EQ(c["points"][0]["label"], "up");
   EXPECT_EQ(c["points"][4]["label"], "forward");
+}
+
+TEST(Cli, DecalParamsOfSeveralVehiclesNeedsDecalSysidAndSaysWhichValuesItUsed) {
+  // The same course file as above; vehicle 2's lines hold the calibration PX4 applied, vehicle
+  // 1's another one. Without a choice the run is refused; with --decal-sysid 2 it recovers the truth.
+  Affine truth;
+  truth.M = Vec3(0.9912, 0.9974, 0.9947).asDiagonal();
+  truth.b << 0.0168, 0.2691, 0.1253;
+  const Vec3 off(0.05, -0.1, 0.2), k(1.01, 0.99, 1.005);
+  std::vector<std::array<float, 6>> recs;
+  for (const Pose& p : course_poses()) {
+    const Vec3 logged = (truth.M.inverse() * (9.8 * p.direction) - truth.b - off).cwiseProduct(k);
+    for (int i = 0; i < 20; ++i) recs.push_back({static_cast<float>(logged.x()), static_cast<float>(logged.y()), static_cast<float>(logged.z()), 0, 0, 0});
+    recs.push_back({0, 0, 0, static_cast<float>(logged.x()), static_cast<float>(logged.y()), static_cast<float>(logged.z())});
+  }
+  const std::string bin = test::tmp_path("e3_two.bin"), par = test::tmp_path("two.params"), js = test::tmp_path("e3_two.json");
+  test::write_text(bin, psp_v01(recs));
+  std::string text;
+  const char* names[] = {"XOFF", "YOFF", "ZOFF", "XSCALE", "YSCALE", "ZSCALE"};
+  const double v2[] = {off.x(), off.y(), off.z(), k.x(), k.y(), k.z()};
+  for (int i = 0; i < 6; ++i) text += fmt::format("1\t1\tCAL_ACC0_{}\t{}\t9\n", names[i], i < 3 ? 0.0 : 1.0);
+  for (int i = 0; i < 6; ++i) text += fmt::format("2\t1\tCAL_ACC0_{}\t{:.9g}\t9\n", names[i], v2[i]);
+  test::write_text(par, text);
+  std::string out;
+  EXPECT_EQ(batch("--gravity 9.8 --decal-params " + par + " --json " + js + " " + bin, &out), 2);
+  EXPECT_NE(out.find(par + " holds the parameters of vehicles 1 and 2: choose one with --decal-sysid N"), std::string::npos) << out;
+  EXPECT_EQ(batch("--decal-sysid 2 " + bin, &out), 2);
+  EXPECT_NE(out.find("--decal-sysid goes with --decal-params"), std::string::npos) << out;
+  ASSERT_EQ(batch("--gravity 9.8 --decal-sysid 2 --decal-params " + par + " --json " + js + " " + bin, &out), 0) << out;
+  EXPECT_NE(out.find("undone with " + par + ", vehicle 2 (px4 formulas): CAL_ACC0_XOFF = 0.05 (line 7);"), std::string::npos) << out;
+  const auto j = nlohmann::json::parse(test::read_text(js));
+  const auto& c = j["calibrations"][0];
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(c["M"][a][a].get<double>(), truth.M(a, a), 2e-4);
+    EXPECT_NEAR(c["b"][a].get<double>(), truth.b(a), 2e-3);
+  }
+  const auto& d = j["decal_params"];
+  EXPECT_EQ(d["file"], par);
+  EXPECT_EQ(d["vehicle"], 2);
+  EXPECT_EQ(d["firmware"], "px4");
+  ASSERT_EQ(d["values"].size(), 6u);
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_DOUBLE_EQ(d["values"][std::string("CAL_ACC0_") + names[i]].get<double>(), v2[i]) << names[i];
+    EXPECT_EQ(d["lines"][std::string("CAL_ACC0_") + names[i]], 7 + i);
+  }
+}
+
+// A PX4 tlog: HEARTBEAT, then SCALED_IMU records (still, level).
+std::string px4_tlog(int n) {
+  std::string t;
+  auto rec = [&](std::uint64_t ts, const std::vector<std::uint8_t>& frame) {
+    for (int b = 7; b >= 0; --b) t.push_back(static_cast<char>((ts >> (8 * b)) & 0xFF));
+    t.append(reinterpret_cast<const char*>(frame.data()), frame.size());
+  };
+  rec(1000, mavlink::encode(2, 0, 1, 1, 0, std::vector<std::uint8_t>{0, 0, 0, 0, 2, 12, 1, 3, 3}));
+  for (int i = 0; i < n; ++i) {
+    std::vector<std::uint8_t> p(22, 0);
+    const std::int16_t v[9] = {0, 0, -1000, 0, 0, 0, 200, 0, 400};
+    std::memcpy(p.data() + 4, v, sizeof v);
+    rec(2000 + 10000u * static_cast<std::uint64_t>(i), mavlink::encode(2, static_cast<std::uint8_t>(i), 1, 1, 26, p));
+  }
+  return t;
+}
+
+TEST(Cli, DecalParamsOfAnotherFirmwareThanTheLogIsWarnedAbout) {
+  const std::string log = test::tmp_path("px4.tlog"), par = test::tmp_path("ap.param"), js = test::tmp_path("px4_ap.json");
+  test::write_text(log, px4_tlog(300));
+  test::write_text(par, "INS_ACCOFFS_X 0.1\nINS_ACCOFFS_Y 0\nINS_ACCOFFS_Z 0\n");
+  std::string out;
+  batch("--sensors accel --decal-params " + par + " --json " + js + " " + log, &out);
+  const auto j = nlohmann::json::parse(test::read_text(js));
+  std::string w;
+  for (const auto& x : j["warnings"]) w += x.get<std::string>() + "\n";
+  EXPECT_NE(w.find("--decal-params " + par + " holds ArduPilot parameters, but this log is from PX4"), std::string::npos) << w;
+  EXPECT_EQ(j["decal_params"]["firmware"], "ardupilot");
+  EXPECT_DOUBLE_EQ(j["decal_params"]["values"]["INS_ACCOFFS_X"].get<double>(), 0.1);
 }
 
 TEST(Cli, RobustLossListsTheOutliersAndKeepsTheFit) {

@@ -2,6 +2,7 @@
 /// @file calibrate.hpp
 /// The calibration tasks: accelerometer from still poses, magnetometer from a tumble.
 
+#include <map>
 #include <optional>
 #include <span>
 #include <string>
@@ -15,6 +16,7 @@
 #include "imucal/quality.hpp"
 #include "imucal/firmware_params.hpp"
 #include "imucal/registry.hpp"
+#include "imucal/rejected_readings.hpp"
 #include "imucal/solver.hpp"
 #include "imucal/static_detector.hpp"
 
@@ -39,6 +41,8 @@ struct AccelTaskOptions {
   StaticOptions static_options;
   std::optional<FirmwareCalibration> decalibrate;  ///< undo this before fitting
   std::string raw_unit = "m/s^2";
+  /// Unit of the gyro samples, "rad/s" or "counts" (sets which readings are impossible).
+  std::string gyro_unit = "rad/s";
   std::string target_source;  ///< recorded as target.source; empty: "default" or "user"
   IMUCAL_EXPORT bool is_valid(std::string* why) const;
 };
@@ -104,6 +108,8 @@ struct SensorResult {
   std::vector<std::string> poses_covered;  ///< course poses seen (accel)
   std::optional<StaticDetection> detection;
   std::size_t samples_used = 0;
+  /// Impossible readings removed before detection and fit (accel: its stream and the gyro's).
+  std::vector<RejectedReadings> rejected;
   std::vector<std::string> warnings;
   std::optional<Quality> quality;      ///< coverage, checks, uncertainty in degrees, advice
   std::optional<PlotData> plot;        ///< for the HTML report
@@ -142,6 +148,16 @@ struct DipReport {
   std::size_t poses = 0;
 };
 
+/// The parameters a firmware calibration was undone with (`--decal-params`): where they came
+/// from and each value read.
+struct DecalReport {
+  std::string file;                              ///< the parameter file
+  int vehicle = -1;                              ///< its vehicle id used; -1: the file names none
+  std::string firmware;                          ///< whose formulas: "px4" or "ardupilot"
+  std::map<std::string, double> values;          ///< name → value, every parameter read
+  std::map<std::string, std::size_t> lines;      ///< name → line in the file
+};
+
 /// Everything imucal-batch produces for one input file.
 struct InputResult {
   std::string imucal_version;
@@ -153,6 +169,7 @@ struct InputResult {
   std::optional<GeoPosition> position;  ///< where the field came from, if known
   std::optional<ExpectedField> field;   ///< WMM and normal gravity there
   std::optional<DipReport> dip;
+  std::optional<DecalReport> decal_params;  ///< when a parameter file undid a calibration
 };
 
 /// The expected field as JSON (imucal-batch --field): F_nT, H_nT, X_nT, Y_nT, Z_nT, I_deg,
