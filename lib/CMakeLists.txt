@@ -18,6 +18,7 @@ add_library(imucal_objects OBJECT
   src/solver.cpp
   src/registry.cpp
   src/firmware_params.cpp
+  src/device_slot.cpp
   src/decalibrate.cpp
   src/input.cpp
   src/calibrate.cpp

@@ -96,6 +96,12 @@ json sensor_json(const SensorResult& s) {
     j["still_detection"]["holds"] = holds;
     j["still_detection"]["not_holds"] = rejected;
   }
+  if (s.device) {
+    j["device"] = {{"firmware", std::string(to_string(s.device->firmware))}, {"device_id", s.device->device_id},
+                   {"slot", s.device->slot}, {"source", s.device->source}};
+    if (s.device->slot >= 0)
+      j["device"]["id_parameter"] = device_id_param(s.device->firmware, c.sensor.kind, s.device->slot);
+  }
   j["warnings"] = s.warnings;
   if (s.quality) {
     const Quality& q = *s.quality;

@@ -3,12 +3,42 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
+#include <optional>
+#include <set>
 #include <string>
 
 #include "imucal/calibrate.hpp"
 #include "imucal/projection.hpp"
 
 namespace imucal::detail {
+
+/// Where a calibration goes in `firmware`'s parameters: the slot matched by device id when
+/// the log said, else the sensor's instance; the id itself only in that firmware's numbering
+/// (PX4 and ArduPilot number device types differently).
+struct SlotChoice {
+  int slot = 0;
+  std::optional<std::uint32_t> device_id;
+  std::string note;  ///< a comment line for the file when the id cannot be written
+};
+
+inline SlotChoice export_slot(const SensorResult& s, Firmware firmware) {
+  SlotChoice c;
+  c.slot = s.calibration.sensor.instance;
+  if (!s.device) return c;
+  if (s.device->firmware != firmware) {
+    c.note = std::string(to_string(s.calibration.sensor.kind)) + std::to_string(s.calibration.sensor.instance) +
+             ": device id " + std::to_string(s.device->device_id) + " is in " + std::string(to_string(s.device->firmware)) +
+             "'s numbering, not written; set the slot's id on the vehicle";
+    return c;
+  }
+  if (s.device->slot >= 0) c.slot = s.device->slot;
+  if (s.device->device_id != 0) c.device_id = s.device->device_id;
+  return c;
+}
+
+/// A device id as the int32 parameter both firmwares store it in.
+inline std::string id_text(std::uint32_t id) { return std::to_string(static_cast<std::int32_t>(id)); }
 
 inline std::string num(double v) {
   char b[40];

@@ -124,5 +124,41 @@ TEST(Export, RawCountsAndGravityOneAreNotFirmwareParameters) {
   EXPECT_NE(e.error().message.find("counts"), std::string::npos);
 }
 
+// PX4 and ArduPilot match a slot to a sensor by device id: the slot the log matched, its id,
+// and never two calibrations in one slot.
+TEST(Export, DeviceSlotChoosesTheSlotAndWritesTheId) {
+  InputResult r = calibrated("diag_k", false);
+  const Registry reg = Registry::with_builtins();
+  const ParamSet log{{"CAL_ACC0_ID", 111}, {"CAL_ACC1_ID", 0}, {"CAL_ACC2_ID", 3932170}, {"INS_ACC_ID", 5}, {"INS_ACC2_ID", 3932170}};
+  r.calibrations[0].device = find_device_slot(log, Firmware::kPx4, SensorKind::kAccel, 3932170, -1);
+  ASSERT_TRUE(r.calibrations[0].device);
+  EXPECT_EQ(r.calibrations[0].device->slot, 2);
+  auto px4 = (*reg.exporter("px4"))->render(r, {});
+  ASSERT_TRUE(px4) << px4.error().message;
+  const ParamSet p = *parse_param_text(*px4, "px4");
+  EXPECT_EQ(p.at("CAL_ACC2_ID"), 3932170);
+  EXPECT_TRUE(p.count("CAL_ACC2_XOFF") && !p.count("CAL_ACC0_XOFF"));
+  EXPECT_FALSE(p.count("CAL_MAG1_ID"));  // no device known for the magnetometer: no id line
+  // ArduPilot's slot 1 is INS_ACC2_*; a PX4 device id is not written to ArduPilot.
+  EXPECT_EQ(find_device_slot(log, Firmware::kArduPilot, SensorKind::kAccel, 3932170, -1)->slot, 1);
+  auto ap = (*reg.exporter("ardupilot"))->render(r, {});
+  ASSERT_TRUE(ap);
+  EXPECT_EQ(ap->find("INS_ACC_ID,"), std::string::npos);
+  EXPECT_NE(ap->find("px4's numbering"), std::string::npos);
+  // Unknown id: no slot from the id, the first free one instead; nothing known at all: none.
+  EXPECT_EQ(find_device_slot(log, Firmware::kPx4, SensorKind::kAccel, 42, -1)->slot, 1);
+  EXPECT_FALSE(find_device_slot({}, Firmware::kPx4, SensorKind::kAccel, 0, -1));
+  // A stream without an id gets the id of the slot whose parameters calibrated it.
+  auto d = find_device_slot(log, Firmware::kArduPilot, SensorKind::kAccel, 0, 0);
+  EXPECT_EQ(d->device_id, 5u);
+  EXPECT_EQ(d->slot, 0);
+  EXPECT_EQ(device_id_param(Firmware::kArduPilot, SensorKind::kMag, 2), "COMPASS_DEV_ID3");
+  // Two calibrations for one slot are refused.
+  r.calibrations.push_back(r.calibrations[0]);
+  auto twice = (*reg.exporter("px4"))->render(r, {});
+  ASSERT_FALSE(twice);
+  EXPECT_NE(twice.error().message.find("same PX4 slot"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace imucal

@@ -189,6 +189,21 @@ std::string option_for_other_format(const ReaderOptions& o, const std::string& f
 
 std::string sensor_name(SensorId id) { return std::string(to_string(id.kind)) + std::to_string(id.instance); }
 
+// Each calibrated sensor's firmware slot and device id, from its stream and the log's
+// parameters (PX4 and ArduPilot match a slot to a sensor by device id).
+void attach_devices(InputResult* r, const SampleBuffer& buf) {
+  const auto fw_it = buf.info().find("firmware");
+  if (fw_it == buf.info().end() || (fw_it->second != "px4" && fw_it->second != "ardupilot")) return;
+  const Firmware fw = fw_it->second == "px4" ? Firmware::kPx4 : Firmware::kArduPilot;
+  for (SensorResult& s : r->calibrations) {
+    for (const StreamInfo& si : buf.streams()) {
+      if (!(si.id == s.calibration.sensor)) continue;
+      s.device = find_device_slot(buf.params(), fw, si.id.kind, si.device_id, si.calibrated ? si.source_instance : -1);
+      if (s.device) s.device->source = si.source + (si.source_instance ? " #" + std::to_string(si.source_instance) : "") + ": " + s.device->source;
+    }
+  }
+}
+
 bool wanted(const JobOptions& o, SensorKind k) {
   if (o.sensors.empty()) return k != SensorKind::kGyro;
   return std::find(o.sensors.begin(), o.sensors.end(), k) != o.sensors.end();
@@ -577,6 +592,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
       r.dip = d;
     }
   }
+  attach_devices(&r, buf);
   // Firmware parameter files.
   for (const std::string& e : options.exports) {
     auto ex = registry.exporter(e);
@@ -610,6 +626,10 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   }
   for (const SensorResult& s : r.calibrations) {
     t += s.brief();
+    if (s.device && s.device->slot >= 0)
+      t += fmt::format("    {} slot {} ({} = {}; {})\n", to_string(s.device->firmware), s.device->slot,
+                       device_id_param(s.device->firmware, s.calibration.sensor.kind, s.device->slot), s.device->device_id,
+                       s.device->source);
     if (!s.quality) continue;
     const Quality& q = *s.quality;
     if (s.calibration.sensor.kind == SensorKind::kAccel) {

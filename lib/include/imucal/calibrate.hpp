@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "imucal/calibration.hpp"
+#include "imucal/device_slot.hpp"
 #include "imucal/expected.hpp"
 #include "imucal/export.hpp"
 #include "imucal/feature_point.hpp"
@@ -107,6 +108,8 @@ struct SensorResult {
   std::vector<std::string> warnings;
   std::optional<Quality> quality;      ///< coverage, checks, uncertainty in degrees, advice
   std::optional<PlotData> plot;        ///< for the HTML report
+  /// The firmware's device id and calibration slot of the sensor (from a log), for exports.
+  std::optional<DeviceSlot> device;
   /// One paragraph: model, parameters ± 1σ, residuals before → after.
   IMUCAL_EXPORT std::string brief() const;
 };

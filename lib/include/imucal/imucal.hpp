@@ -3,6 +3,7 @@
 /// Umbrella header: the whole public C++ API of libimucal.
 #include "imucal/calibrate.hpp"
 #include "imucal/calibration.hpp"
+#include "imucal/device_slot.hpp"
 #include "imucal/expected.hpp"
 #include "imucal/exporter.hpp"
 #include "imucal/feature_point.hpp"

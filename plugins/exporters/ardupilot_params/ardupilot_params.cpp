@@ -16,18 +16,27 @@ class ArduPilotExporter final : public Exporter {
     std::string out = "# Written by imucal " + r.imucal_version + " from " + r.input +
                       "\n# ArduPilot convention: accel offsets subtracted; compass offsets added, mGauss.\n";
     int written = 0;
+    std::set<std::string> slots;
     for (const SensorResult& s : r.calibrations) {
       if (s.calibration.sensor.kind == SensorKind::kGyro) continue;
-      const int inst = s.calibration.sensor.instance;
-      if (inst > 2) return make_error(ErrorCode::kUnsupported, "ArduPilot parameters cover instances 0..2 only");
+      const detail::SlotChoice slot = detail::export_slot(s, Firmware::kArduPilot);
+      const int inst = slot.slot;
+      if (inst < 0 || inst > 2) return make_error(ErrorCode::kUnsupported, "ArduPilot parameters cover instances 0..2 only");
       auto p = detail::firmware_form(s, o, "ArduPilot");
       if (!p) return p.error();
+      const bool acc = s.calibration.sensor.kind == SensorKind::kAccel;
+      const std::string id_name = device_id_param(Firmware::kArduPilot, s.calibration.sensor.kind, inst);
+      if (!slots.insert(id_name).second)
+        return make_error(ErrorCode::kUnsupported, "two calibrations for the same ArduPilot slot (" + id_name + "): export them one at a time");
       const std::string n = inst == 0 ? "" : std::to_string(inst + 1);
       const Affine& a = p->affine;
       const char* ax[3] = {"X", "Y", "Z"};
       auto line = [&](const std::string& name, double v) { out += name + "," + detail::num(v) + "\n"; };
       if (!p->exact) out += "# projected: " + p->what + "\n";
-      if (s.calibration.sensor.kind == SensorKind::kAccel) {
+      if (!slot.note.empty()) out += "# " + id_name + ": " + slot.note + "\n";
+      // The slot applies to the sensor whose device id it holds.
+      if (slot.device_id) out += id_name + "," + detail::id_text(*slot.device_id) + "\n";
+      if (acc) {
         for (int i = 0; i < 3; ++i) line("INS_ACC" + n + "OFFS_" + ax[i], -a.b(i));
         for (int i = 0; i < 3; ++i) line("INS_ACC" + n + "SCAL_" + ax[i], a.M(i, i));
       } else {

@@ -17,15 +17,22 @@ class Px4Exporter final : public Exporter {
                       "\n# PX4 convention: offsets subtracted, sensor frame, gauss.\n#\n"
                       "# Vehicle-Id Component-Id Name Value Type\n";
     int written = 0;
+    std::set<std::string> slots;
     for (const SensorResult& s : r.calibrations) {
       if (s.calibration.sensor.kind == SensorKind::kGyro) continue;
       auto p = detail::firmware_form(s, o, "PX4");
       if (!p) return p.error();
-      if (s.calibration.sensor.instance > 3) return make_error(ErrorCode::kUnsupported, "PX4 has calibration slots 0..3 only");
+      const detail::SlotChoice slot = detail::export_slot(s, Firmware::kPx4);
+      if (slot.slot < 0 || slot.slot > 3) return make_error(ErrorCode::kUnsupported, "PX4 has calibration slots 0..3 only");
       const bool acc = s.calibration.sensor.kind == SensorKind::kAccel;
-      const std::string pre = std::string(acc ? "CAL_ACC" : "CAL_MAG") + std::to_string(s.calibration.sensor.instance) + "_";
+      const std::string pre = std::string(acc ? "CAL_ACC" : "CAL_MAG") + std::to_string(slot.slot) + "_";
+      if (!slots.insert(pre).second)
+        return make_error(ErrorCode::kUnsupported, "two calibrations for the same PX4 slot " + pre + "*: export them one at a time");
       if (!p->exact) out += "# " + pre + "*: projected: " + p->what + "\n";
+      if (!slot.note.empty()) out += "# " + pre + "ID: " + slot.note + "\n";
       auto line = [&](const std::string& n, double v) { out += "1\t1\t" + pre + n + "\t" + detail::num(v) + "\t9\n"; };
+      // The slot applies to the sensor whose device id it holds (INT32, type 6).
+      if (slot.device_id) out += "1\t1\t" + pre + "ID\t" + detail::id_text(*slot.device_id) + "\t6\n";
       const Affine& a = p->affine;
       const char* ax[3] = {"X", "Y", "Z"};
       for (int i = 0; i < 3; ++i) line(std::string(ax[i]) + "OFF", -a.b(i));  // OFF is subtracted
