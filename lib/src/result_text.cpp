@@ -11,7 +11,68 @@ std::string fmt(const char* f, double v) {
   std::snprintf(b, sizeof b, f, v);
   return b;
 }
+
+bool same_units(const Calibration& c) { return c.raw_unit == c.calibrated_unit; }
+bool counts(const Calibration& c) { return c.raw_unit == "counts"; }
+// Parameter kinds by the built-in models' names: offsets b*, scales s* (M_ii = 1 + s),
+// ellipsoid terms e** (M = I + E), cross-axis t** (rad).
+bool is_offset(const std::string& n) { return n.size() == 2 && n[0] == 'b'; }
+bool is_scale(const std::string& n) { return n.size() == 2 && n[0] == 's'; }
+bool is_soft(const std::string& n) { return n.size() == 3 && n[0] == 'e'; }
+bool is_cross(const std::string& n) { return n.size() == 3 && n[0] == 't'; }
 }  // namespace
+
+std::string matrix_unit(const Calibration& c) {
+  if (same_units(c)) return "";
+  if (c.calibrated_unit == "normalized") return "1/" + c.raw_unit;
+  return c.calibrated_unit + " per " + (counts(c) ? std::string("count") : c.raw_unit);
+}
+
+std::vector<ParamView> display_params(const Calibration& c) {
+  std::vector<ParamView> out;
+  const double n = c.normalized ? c.normalization : 1.0;
+  for (std::size_t k = 0; k < c.params.size() && k < c.param_names.size(); ++k) {
+    const std::string& name = c.param_names[k];
+    const double v = c.params[k], s = k < c.sigma.size() ? c.sigma[k] : 0.0;
+    if (is_offset(name)) {
+      out.push_back({name, v * n, s * n, c.raw_unit});
+    } else if (counts(c) && (is_scale(name) || (is_soft(name) && name[1] == name[2]))) {
+      // From counts, 1 + s is the M entry itself (m/s^2 per count), not a small correction.
+      out.push_back({(is_scale(name) ? "k" : "M") + name.substr(1), (1 + v) / n, s / n, matrix_unit(c)});
+    } else if (counts(c) && is_soft(name)) {
+      out.push_back({"M" + name.substr(1), v / n, s / n, matrix_unit(c)});
+    } else if (is_cross(name)) {
+      out.push_back({name, v, s, "rad"});
+    } else {
+      out.push_back({name, v, s, ""});
+    }
+  }
+  return out;
+}
+
+std::string display_params_legend(const Calibration& c) {
+  bool off = false, scale = false, soft = false, cross = false, other = false;
+  for (const std::string& n : c.param_names) {
+    off = off || is_offset(n), scale = scale || is_scale(n), soft = soft || is_soft(n), cross = cross || is_cross(n);
+    other = other || !(is_offset(n) || is_scale(n) || is_soft(n) || is_cross(n));
+  }
+  std::string l;
+  auto add = [&](const std::string& s) { l += (l.empty() ? "" : "; ") + s; };
+  if (cross) add("t: axis non-orthogonality, rad");
+  if (counts(c)) {
+    if (scale) add("k = M_ii, " + matrix_unit(c) + (cross ? " (M = T*diag(k))" : ""));
+    if (soft) add("M entries, " + matrix_unit(c));
+  } else {
+    // A normalized fit's E and s live in the fitted space: M = (I + E) / normalization.
+    const std::string over = c.normalized ? " / " + fmt("%.6g", c.normalization) + " " + c.raw_unit : "";
+    if (scale)
+      add("s dimensionless, " + std::string(cross ? "M = T*diag(1 + s)" : "M = diag(1 + s)") + over);
+    if (soft) add("E dimensionless, M = (I + E)" + over);
+  }
+  if (off) add("b in " + c.raw_unit);
+  if (other) add("other names: the model's own, as fitted");
+  return l;
+}
 
 std::string SensorResult::brief() const {
   std::ostringstream os;
@@ -21,29 +82,45 @@ std::string SensorResult::brief() const {
      << "\n";
   os << "    target " << fmt("%.6g", target.value) << " " << target.unit << " (" << target.source << ")";
   if (c.normalized) os << ", mean norm " << fmt("%.6g", target.mean_norm) << " " << c.raw_unit;
-  os << "\n    params";
-  for (std::size_t k = 0; k < c.params.size(); ++k) {
+  os << "\n    params ± 1σ (" << display_params_legend(c) << ")";
+  const std::vector<ParamView> pv = display_params(c);
+  for (std::size_t k = 0; k < pv.size(); ++k) {
     if (k % 3 == 0) os << "\n     ";
-    char b[96];
-    std::snprintf(b, sizeof b, " %4s = %12.6g ± %-10.3g", c.param_names[k].c_str(), c.params[k],
-                  k < c.sigma.size() ? c.sigma[k] : 0.0);
+    char b[128];
+    std::snprintf(b, sizeof b, " %4s = %12.6g ± %-9.3g %-7s", pv[k].name.c_str(), pv[k].value, pv[k].sigma,
+                  pv[k].unit.c_str());
     os << b;
   }
-  os << "\n    M (calibrated = M·(raw + b))";
+  const std::string mu = matrix_unit(c);
+  os << "\n    M (calibrated = M·(raw + b); M " << (mu.empty() ? std::string("dimensionless") : "in " + mu) << ", b in "
+     << c.raw_unit << ")";
   for (int r = 0; r < 3; ++r) {
     char b[160];
     std::snprintf(b, sizeof b, "\n      [%13.7g %13.7g %13.7g]   b = %13.7g", c.affine.M(r, 0), c.affine.M(r, 1),
                   c.affine.M(r, 2), c.affine.b(r));
     os << b;
   }
-  char b[256];
-  std::snprintf(b, sizeof b, "\n    residual |c|-target: RMS %.4g → %.4g, max %.4g → %.4g %s over %zu %s",
-                before.rms, after.rms, before.max, after.max, target.unit.c_str(), after.n,
-                points.empty() ? "samples" : "feature points");
+  char b[320];
+  const char* unit = target.unit.c_str();
+  const char* over = points.empty() ? "samples" : "feature points";
+  if (counts(c)) {
+    // |raw| in counts against a target in m/s^2 would be a meaningless number.
+    std::snprintf(b, sizeof b, "\n    residual |c|-target: RMS %.4g %s, max %.4g %s over %zu %s (raw counts: no residual before)",
+                  after.rms, unit, after.max, unit, after.n, over);
+  } else {
+    std::snprintf(b, sizeof b, "\n    residual |c|-target: RMS %.4g → %.4g %s, max %.4g → %.4g %s over %zu %s", before.rms,
+                  after.rms, unit, before.max, after.max, unit, after.n, over);
+  }
   os << b;
+  if (c.normalized && !counts(c)) {
+    const double n = target.mean_norm;
+    std::snprintf(b, sizeof b, " (x %.6g %s: RMS %.4g → %.4g %s)", n, c.raw_unit.c_str(), before.rms * n, after.rms * n,
+                  c.raw_unit.c_str());
+    os << b;
+  }
   if (autopilot) {
-    std::snprintf(b, sizeof b, "\n    with the autopilot's calibration: RMS %.4g, max %.4g", autopilot->rms,
-                  autopilot->max);
+    std::snprintf(b, sizeof b, "\n    with the autopilot's calibration: RMS %.4g %s, max %.4g %s", autopilot->rms, unit,
+                  autopilot->max, unit);
     os << b;
   }
   if (!points.empty()) {

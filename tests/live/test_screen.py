@@ -103,5 +103,14 @@ def test_replay_screen_without_hardware(tmp_path):
     try:
         s = wait_for(lambda t: "replay" in t and poses(t) >= 2, 30, "the replay ticking poses")
         assert "LINK UP" in s
+        # No position: the magnetometer fit is normalized, and the screen says so (not "G").
+        tmux("resize-window", "-t", "tui", "-x", "160", "-y", "40")
+        s = wait_for(lambda t: re.search(r"mag\s+rms", t) is not None, 40, "the magnetometer fit")
+        fit = [l for l in s.splitlines() if re.match(r"\s*mag\s+rms", l)][0]
+        assert "(norm.)" in fit and " G" not in fit, fit
+        cal = [l for l in s.splitlines() if re.match(r"\s*mag\s+raw", l)][0]
+        assert re.search(r"cal \([^)]*\) \(norm\.\)", cal), cal
+        # Offsets in the units of the M/b form: gauss, as the raw reading.
+        assert re.search(r"bx=-?[\d.]+\+-[\d.e-]+ G", s), s
     finally:
         tmux("kill-server")

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <fmt/format.h>
+#include <vector>
 
 namespace imucal::tui {
 namespace {
@@ -37,17 +38,32 @@ std::string rates(const SessionSnapshot& s) {
   return r;
 }
 
-std::string fit_row(const char* name, const LiveFit& f, const char* unit, bool accel) {
-  if (!f.valid) return fmt::format(" {:<5} {}", name, f.error.empty() ? "no fit yet" : f.error);
-  return fmt::format(" {:<5} rms {:.4g} -> {:.4g} {}  max {:.3g}  {} {:.3g} deg  target {}", name, f.before.rms, f.after.rms, unit,
-                     f.after.max, accel ? "tilt" : "heading", accel ? f.tilt_error_deg : f.heading_error_deg, f.target);
+// Units as the screen writes them (short).
+std::string short_unit(const std::string& u) {
+  if (u == "gauss") return "G";
+  if (u == "m/s^2") return "m/s2";
+  if (u == "normalized") return "(norm.)";
+  return u;
 }
 
-std::string params_row(const LiveFit& f, std::size_t from, std::size_t to) {
-  std::string r = "      ";
-  for (std::size_t i = from; i < std::min(to, f.names.size()); ++i)
-    r += fmt::format("{}={:.4g}+-{:.2g} ", f.names[i], f.values[i], i < f.sigma.size() ? f.sigma[i] : 0.0);
-  return r;
+std::string fit_row(const char* name, const LiveFit& f, bool accel) {
+  if (!f.valid) return fmt::format(" {:<5} {}", name, f.error.empty() ? "no fit yet" : f.error);
+  const std::string u = short_unit(f.unit);
+  return fmt::format(" {:<5} rms {:.4g} -> {:.4g} {}  max {:.3g} {}  {} {:.3g} deg  target {}", name, f.before.rms, f.after.rms, u,
+                     f.after.max, u, accel ? "tilt" : "heading", accel ? f.tilt_error_deg : f.heading_error_deg, f.target);
+}
+
+// Every parameter with its unit, wrapped to `width` columns.
+std::vector<std::string> params_rows(const LiveFit& f, int width) {
+  std::vector<std::string> rows{"     "};
+  for (std::size_t i = 0; i < f.names.size(); ++i) {
+    const std::string u = i < f.units.size() ? short_unit(f.units[i]) : "";
+    const std::string item = fmt::format(" {}={:.4g}+-{:.2g}{}{}", f.names[i], f.values[i], i < f.sigma.size() ? f.sigma[i] : 0.0,
+                                         u.empty() ? "" : " ", u);
+    if (static_cast<int>(rows.back().size() + item.size()) > width) rows.push_back("     ");
+    rows.back() += item;
+  }
+  return rows;
 }
 
 }  // namespace
@@ -108,7 +124,7 @@ void Screen::draw(const SessionSnapshot& s, const std::string& where, const std:
                         tab(SessionPhase::kFinished, "done"), s.params_received, s.params_total, s.elapsed_s));
   line(y++, "> " + s.instruction, A_BOLD);
   line(y++, fmt::format(" accel raw {} cal {} m/s2  {}", vec(s.accel_raw, 3), vec(s.accel_cal, 3), s.accel_source));
-  line(y++, fmt::format(" mag   raw {} cal {} G     {}", vec(s.mag_raw, 3), vec(s.mag_cal, 3), s.mag_source));
+  line(y++, fmt::format(" mag   raw {} G cal {} {} {}", vec(s.mag_raw, 3), vec(s.mag_cal, 3), short_unit(s.mag_cal_unit), s.mag_source));
   if (!s.accel_refusal.empty()) line(y++, " ACCEL REFUSED: " + s.accel_refusal, bad);
   if (!s.mag_refusal.empty()) line(y++, " MAG REFUSED: " + s.mag_refusal, bad);
   // Pose checklist (the course's LED): two rows of five.
@@ -143,10 +159,14 @@ void Screen::draw(const SessionSnapshot& s, const std::string& where, const std:
     a = b + 1;
   }
   line(y++, " fit (|calibrated| - target, before -> after; worst-case 1 sigma angle)", A_UNDERLINE);
-  line(y++, fit_row("accel", s.accel_fit, "m/s2", true));
-  if (s.accel_fit.valid && y < LINES - 5) line(y++, params_row(s.accel_fit, 0, 6));
-  line(y++, fit_row("mag", s.mag_fit, "G", false));
-  if (s.mag_fit.valid && y < LINES - 4) line(y++, params_row(s.mag_fit, 0, 6));
+  line(y++, fit_row("accel", s.accel_fit, true));
+  if (s.accel_fit.valid)
+    for (const std::string& r : params_rows(s.accel_fit, COLS - 1))
+      if (y < LINES - 5) line(y++, r);
+  line(y++, fit_row("mag", s.mag_fit, false));
+  if (s.mag_fit.valid)
+    for (const std::string& r : params_rows(s.mag_fit, COLS - 1))
+      if (y < LINES - 4) line(y++, r);
   if (!s.accel_fit.verdict.empty() && s.phase == SessionPhase::kAccel) line(y++, " verdict: " + s.accel_fit.verdict);
   if (!s.mag_fit.verdict.empty() && s.phase != SessionPhase::kAccel) line(y++, " verdict: " + s.mag_fit.verdict);
   if (!s.advice.empty()) line(y++, " next: " + s.advice, colour_ ? COLOR_PAIR(3) : A_NORMAL);

@@ -33,4 +33,22 @@ struct Calibration {
   Vec3 invert(const Vec3& calibrated) const { return affine.invert(calibrated); }
 };
 
+/// One parameter as the text output shows it: in the units of the affine form's M and b.
+struct ParamView {
+  std::string name;   ///< native name, or the M entry it becomes ("kx" = M_xx for raw counts)
+  double value = 0;   ///< in `unit`
+  double sigma = 0;   ///< 1σ, in `unit`
+  std::string unit;   ///< "m/s^2", "gauss", "counts", "m/s^2 per count"; empty: dimensionless
+};
+
+/// The native parameters in the units of `affine`: offsets in the raw unit (a normalized fit's
+/// offsets times `normalization`), scale terms dimensionless where raw and calibrated units
+/// agree and as the M entry they make otherwise (raw counts).
+IMUCAL_EXPORT std::vector<ParamView> display_params(const Calibration& c);
+/// What the names of display_params() mean and how they make M, in one line:
+/// "s = M_ii - 1, dimensionless; b in m/s^2".
+IMUCAL_EXPORT std::string display_params_legend(const Calibration& c);
+/// The unit of M's entries: empty (dimensionless), "1/gauss" (normalized), "m/s^2 per count".
+IMUCAL_EXPORT std::string matrix_unit(const Calibration& c);
+
 }  // namespace imucal

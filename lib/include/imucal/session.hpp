@@ -85,9 +85,11 @@ struct LiveFit {
   bool valid = false;
   std::string model;
   std::string error;                 ///< why there is no fit yet ("need 6 points, have 4")
-  Residuals before, after;           ///< |raw| − target and |calibrated| − target
-  std::vector<std::string> names;    ///< native parameter names
+  Residuals before, after;           ///< |raw| − target and |calibrated| − target, in `unit`
+  std::string unit;                  ///< of the residuals: "m/s^2", "gauss" or "normalized" (no position)
+  std::vector<std::string> names;    ///< parameter names (display_params(): in the units of M and b)
   std::vector<double> values, sigma; ///< and their values ± 1σ
+  std::vector<std::string> units;    ///< unit of each ("" dimensionless)
   double tilt_error_deg = 0;         ///< accel: worst-case 1σ tilt error
   double heading_error_deg = 0;      ///< mag: worst-case 1σ heading error
   std::string verdict;
@@ -122,7 +124,8 @@ struct SessionSnapshot {
   std::string accel_refusal, mag_refusal;            ///< why the data cannot be decalibrated
   bool have_accel = false, have_mag = false;
   Vec3 accel_raw = Vec3::Zero(), accel_cal = Vec3::Zero();  ///< m/s²; cal = with the live fit
-  Vec3 mag_raw = Vec3::Zero(), mag_cal = Vec3::Zero();      ///< gauss
+  Vec3 mag_raw = Vec3::Zero(), mag_cal = Vec3::Zero();      ///< gauss; cal in `mag_cal_unit`
+  std::string mag_cal_unit = "gauss";  ///< "normalized" when the live fit has no position (no WMM)
   std::vector<PoseCheck> poses;                      ///< the course's 10 poses
   std::size_t accel_points = 0;
   bool still = false;

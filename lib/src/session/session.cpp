@@ -345,6 +345,7 @@ SessionSnapshot Session::snapshot() const {
   if (s.mag.any) {
     v.mag_raw = s.decal_ready ? s.to_raw(s.mag, s.mag.latest_logged) : s.mag.latest_logged;
     v.mag_cal = s.mag_result ? s.mag_result->calibration.apply(v.mag_raw) : s.mag.latest_logged;
+    v.mag_cal_unit = s.mag_result ? s.mag_result->calibration.calibrated_unit : "gauss";
   }
   for (const Pose& p : course_poses()) {
     PoseCheck c{p.name, p.words, false};

@@ -247,9 +247,14 @@ void Session::Impl::judge(SensorResult& r, std::span<const Vec3> raw, LiveFit* f
   fit->valid = true;
   fit->before = r.before;
   fit->after = r.after;
-  fit->names = r.calibration.param_names;
-  fit->values = r.calibration.params;
-  fit->sigma = r.calibration.sigma;
+  fit->unit = r.target.unit;
+  fit->names.clear(), fit->values.clear(), fit->sigma.clear(), fit->units.clear();
+  for (const ParamView& p : display_params(r.calibration)) {
+    fit->names.push_back(p.name);
+    fit->values.push_back(p.value);
+    fit->sigma.push_back(p.sigma);
+    fit->units.push_back(p.unit);
+  }
   fit->tilt_error_deg = r.quality->tilt_error_deg;
   fit->heading_error_deg = r.quality->heading_error_deg;
   fit->verdict = r.quality->verdict;

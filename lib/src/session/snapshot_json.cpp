@@ -15,13 +15,16 @@ J fit(const LiveFit& f) {
   J j = {{"valid", f.valid}, {"model", f.model}, {"error", f.error}, {"target", f.target},
          {"rms_before", f.before.rms}, {"rms_after", f.after.rms}, {"max_after", f.after.max},
          {"tilt_error_deg", f.tilt_error_deg}, {"heading_error_deg", f.heading_error_deg}, {"verdict", f.verdict}};
-  J params = J::object(), sigma = J::object();
+  j["unit"] = f.unit;
+  J params = J::object(), sigma = J::object(), units = J::object();
   for (std::size_t i = 0; i < f.names.size(); ++i) {
     params[f.names[i]] = f.values[i];
     sigma[f.names[i]] = i < f.sigma.size() ? f.sigma[i] : 0.0;
+    units[f.names[i]] = i < f.units.size() ? f.units[i] : "";
   }
   j["params"] = params;
   j["sigma"] = sigma;
+  j["units"] = units;
   return j;
 }
 
@@ -69,6 +72,7 @@ std::string snapshot_to_json(const SessionSnapshot& s, int indent) {
   j["accel_cal"] = vec(s.accel_cal);
   j["mag_raw"] = vec(s.mag_raw);
   j["mag_cal"] = vec(s.mag_cal);
+  j["mag_cal_unit"] = s.mag_cal_unit;
   J poses = J::array();
   for (const PoseCheck& p : s.poses) poses.push_back({{"name", p.name}, {"words", p.words}, {"done", p.done}});
   j["poses"] = poses;
