@@ -16,6 +16,27 @@ json mat(const Mat3& m) {
 }
 json residuals(const Residuals& r) { return json{{"rms", r.rms}, {"max", r.max}}; }
 
+json detection_json(const StaticDetection& d) {
+  json j = {{"intervals", d.intervals.size()},
+            {"window_samples", d.window_samples},
+            {"noise_floor", d.noise_floor},
+            {"threshold", d.threshold},
+            {"rejected_short", d.rejected_short},
+            {"rejected_rotating", d.rejected_drift},
+            {"rejected_gyro", d.rejected_gyro}};
+  json holds = json::array(), rejected = json::array();
+  for (const StaticInterval& h : d.intervals)
+    holds.push_back({{"t_begin_us", h.t_begin_us}, {"t_end_us", h.t_end_us}, {"run_begin_us", h.run_begin_us},
+                     {"run_end_us", h.run_end_us}, {"begin_cut", std::string(to_string(h.begin_cut))},
+                     {"end_cut", std::string(to_string(h.end_cut))}});
+  for (const RejectedHold& h : d.rejected)
+    rejected.push_back({{"t_begin_us", h.t_begin_us}, {"t_end_us", h.t_end_us},
+                        {"reason", std::string(to_string(h.reason))}, {"why", h.why}});
+  j["holds"] = holds;
+  j["not_holds"] = rejected;
+  return j;
+}
+
 json sensor_json(const SensorResult& s) {
   const Calibration& c = s.calibration;
   json j;
@@ -77,25 +98,7 @@ json sensor_json(const SensorResult& s) {
   for (const DownWeighted& d : s.summary.down_weighted)
     dw.push_back({{"index", d.index}, {"t_us", d.t_us}, {"residual", d.residual}, {"weight", d.weight}});
   j["down_weighted"] = dw;
-  if (s.detection) {
-    j["still_detection"] = {{"intervals", s.detection->intervals.size()},
-                            {"window_samples", s.detection->window_samples},
-                            {"noise_floor", s.detection->noise_floor},
-                            {"threshold", s.detection->threshold},
-                            {"rejected_short", s.detection->rejected_short},
-                            {"rejected_rotating", s.detection->rejected_drift},
-                            {"rejected_gyro", s.detection->rejected_gyro}};
-    json holds = json::array(), rejected = json::array();
-    for (const StaticInterval& h : s.detection->intervals)
-      holds.push_back({{"t_begin_us", h.t_begin_us}, {"t_end_us", h.t_end_us}, {"run_begin_us", h.run_begin_us},
-                       {"run_end_us", h.run_end_us}, {"begin_cut", std::string(to_string(h.begin_cut))},
-                       {"end_cut", std::string(to_string(h.end_cut))}});
-    for (const RejectedHold& h : s.detection->rejected)
-      rejected.push_back({{"t_begin_us", h.t_begin_us}, {"t_end_us", h.t_end_us},
-                          {"reason", std::string(to_string(h.reason))}, {"why", h.why}});
-    j["still_detection"]["holds"] = holds;
-    j["still_detection"]["not_holds"] = rejected;
-  }
+  if (s.detection) j["still_detection"] = detection_json(*s.detection);
   if (s.device) {
     j["device"] = {{"firmware", std::string(to_string(s.device->firmware))}, {"device_id", s.device->device_id},
                    {"slot", s.device->slot}, {"source", s.device->source}};
@@ -161,6 +164,7 @@ std::string to_json(const InputResult& r, int indent, bool* utf8_replaced) {
                      {"instance", f.sensor.instance},
                      {"error", std::string(to_string(f.error.code))},
                      {"message", f.error.message}});
+    if (f.detection) fails.back()["still_detection"] = detection_json(*f.detection);
   }
   j["failures"] = fails;
   if (r.field && r.position) {

@@ -93,6 +93,7 @@ class StreamSink final : public SampleBuffer {
 };
 
 std::string sensor_name(SensorId id);
+std::string warnings_text(const std::string& path, const std::vector<std::string>& w, bool verbose);
 
 // --list and --export-samples: what a file holds, per stream.
 void list_streams(const InputResult& r, const SampleBuffer& buf, const std::map<std::pair<int, int>, std::vector<Sample>>& by_id,
@@ -147,7 +148,8 @@ void list_streams(const InputResult& r, const SampleBuffer& buf, const std::map<
   for (const auto& [k, v] : buf.params()) params[k] = v;
   j["parameters"] = params;
   j["warnings"] = r.warnings;
-  t += fmt::format("  {} parameters, {} GPS fixes, {} warnings\n", buf.params().size(), buf.fixes().size(), r.warnings.size());
+  t += fmt::format("  {} parameters, {} GPS fixes\n", buf.params().size(), buf.fixes().size());
+  t += warnings_text(r.input, r.warnings, options.verbose);
   try {
     jr->list_json = j.dump(2) + "\n";
   } catch (const nlohmann::json::type_error&) {  // invalid UTF-8 in the log's text (316) must not abort
@@ -209,6 +211,124 @@ bool wanted(const JobOptions& o, SensorKind k) {
   return std::find(o.sensors.begin(), o.sensors.end(), k) != o.sensors.end();
 }
 
+// A reader's warning about a sensor --sensors left out ("MAG is logged corrected ...",
+// "mag1 (sensor_mag): ..."), which would only distract.
+bool about_unwanted_sensor(const std::string& w, const JobOptions& o) {
+  auto starts = [&](std::initializer_list<const char*> ps) {
+    for (const char* p : ps)
+      if (w.rfind(p, 0) == 0) return true;
+    return false;
+  };
+  if (!wanted(o, SensorKind::kMag) && starts({"MAG", "mag", "sensor_mag", "vehicle_magnetometer", "COMPASS"})) return true;
+  if (!wanted(o, SensorKind::kAccel) && starts({"accel", "sensor_accel", "ACC", "INS_ACC"})) return true;
+  return false;
+}
+
+
+// Warnings after a table: the first five, all with -v.
+std::string warnings_text(const std::string& path, const std::vector<std::string>& w, bool verbose) {
+  if (w.empty()) return {};
+  std::string t = fmt::format("  {} warning{}:\n", w.size(), w.size() == 1 ? "" : "s");
+  const std::size_t show = verbose ? w.size() : std::min<std::size_t>(w.size(), 5);
+  for (std::size_t i = 0; i < show; ++i) t += "    " + path + ": " + w[i] + "\n";
+  if (show < w.size()) t += fmt::format("    ... {} more (-v shows all; all are in the JSON)\n", w.size() - show);
+  return t;
+}
+
+// -v: every hold the detector found or refused, and why each end is where it is.
+std::string holds_text(const StaticDetection& d) {
+  auto sec = [](std::int64_t us) { return static_cast<double>(us) * 1e-6; };
+  std::string t;
+  for (const StaticInterval& h : d.intervals)
+    t += fmt::format("    hold {:9.3f} - {:9.3f} s ({:.2f} s of a still run {:.3f} - {:.3f} s): start {}, end {}\n",
+                     sec(h.t_begin_us), sec(h.t_end_us), sec(h.t_end_us - h.t_begin_us), sec(h.run_begin_us),
+                     sec(h.run_end_us), to_string(h.begin_cut), to_string(h.end_cut));
+  for (const RejectedHold& h : d.rejected)
+    t += fmt::format("    not a hold {:9.3f} - {:9.3f} s: {}\n", sec(h.t_begin_us), sec(h.t_end_us), h.why);
+  return t;
+}
+
+// "accel1 (sensor_accel): FAILED: 6 samples ..." with the sensor named once, however the
+// message begins.
+std::string failure_line(const SensorFailure& f) {
+  const std::string sn = sensor_name(f.sensor);
+  std::string label = sn, msg = f.error.message;
+  if (msg.rfind(sn, 0) == 0) {
+    std::string rest = msg.substr(sn.size());
+    if (rest.rfind(" (", 0) == 0 && rest.find(')') != std::string::npos) {
+      label += rest.substr(0, rest.find(')') + 1);
+      rest = rest.substr(rest.find(')') + 1);
+    }
+    if (rest.rfind(": ", 0) == 0) rest = rest.substr(2);
+    else if (!rest.empty() && rest.front() == ' ') rest = rest.substr(1);
+    msg = rest;
+  }
+  return fmt::format("  {}: FAILED: {}\n", label, msg);
+}
+
+// The table of one input: field, each calibration with its judgement, dip, files, failures,
+// warnings; -v adds solver details, feature points and holds.
+std::string result_text(const InputResult& r, const JobResult& jr, const JobOptions& options,
+                        const std::vector<std::pair<std::string, double>>& timings) {
+  std::string t = fmt::format("{} [{}]\n", r.input, r.format);
+  if (r.field) {
+    t += fmt::format("  field (WMM {} at {:.5f}, {:.5f}, {:.0f} m, {}): F {:.0f} nT, I {:.2f} deg, D {:.2f} deg; g {:.5f} m/s^2\n",
+                     r.field->model, r.position->lat_deg, r.position->lon_deg, r.position->alt_m, r.field->date,
+                     r.field->F_nT, r.field->I_deg, r.field->D_deg, r.field->g_mps2);
+  } else {
+    t += std::string("  field: no WMM (no position given: --lat/--lon)") +
+         (wanted(options, SensorKind::kMag) ? "; magnetometer normalised to its mean norm\n" : "\n");
+  }
+  for (const SensorResult& s : r.calibrations) {
+    t += s.brief();
+    if (s.device && s.device->slot >= 0)
+      t += fmt::format("    {} slot {} ({} = {}; {})\n", to_string(s.device->firmware), s.device->slot,
+                       device_id_param(s.device->firmware, s.calibration.sensor.kind, s.device->slot), s.device->device_id,
+                       s.device->source);
+    if (!s.quality) continue;
+    const Quality& q = *s.quality;
+    if (s.calibration.sensor.kind == SensorKind::kAccel) {
+      t += fmt::format("    uncertainty: worst-case tilt error {:.3g} deg (1 sigma)\n", q.tilt_error_deg);
+    } else {
+      if (q.sphere)
+        t += fmt::format("    coverage: gaps {:.1f} %, variance {:.2f} %, wobble {:.2f} %, {} of 100 cells, {} of 80 sections\n",
+                         q.sphere->gaps_pct, q.sphere->variance_pct, q.sphere->wobble_pct, q.sphere->occupied,
+                         q.sphere->geodesic_hit);
+      t += fmt::format("    uncertainty: worst-case heading error {:.3g} deg (1 sigma) at inclination {:.1f} deg\n",
+                       q.heading_error_deg, q.inclination_deg);
+    }
+    t += "    verdict: " + q.verdict + "\n";
+    for (const auto& a : q.advice) t += "    advice: " + a + "\n";
+  }
+  if (r.dip) {
+    t += fmt::format("  dip: gravity-to-field angle {:.2f} +- {:.2f} deg over {} poses", r.dip->mean_deg, r.dip->spread_deg,
+                     r.dip->poses);
+    t += r.dip->expected_deg ? fmt::format(" (WMM expects {:.2f})\n", *r.dip->expected_deg) : std::string("\n");
+  }
+  for (const auto& e : jr.exported) t += "  wrote " + e + "\n";
+  for (const auto& e : jr.export_errors) t += "  EXPORT FAILED: " + e + "\n";
+  for (const SensorFailure& f : r.failures) t += failure_line(f);
+  t += warnings_text(r.input, r.warnings, options.verbose);
+  if (!options.verbose) return t;
+  t += "  time:";
+  for (const auto& [what, ms] : timings) t += fmt::format(" {} {:.1f} ms;", what, ms);
+  t += "\n";
+  for (const SensorResult& s : r.calibrations) {
+    t += fmt::format("  {} solver: {}\n", sensor_name(s.calibration.sensor), s.summary.brief());
+    for (const PointReport& p : s.points) {
+      t += fmt::format("    point {:>11} n={:<5} pitch {:7.2f} roll {:8.2f}  |a|-g {:+.5f} -> {:+.5f} {}\n", p.point.label,
+                       p.point.count, p.pitch_deg, p.roll_deg, p.residual_before, p.residual_after, s.target.unit);
+    }
+    if (s.detection) t += holds_text(*s.detection);
+  }
+  for (const SensorFailure& f : r.failures) {
+    if (!f.detection) continue;
+    t += fmt::format("  {} (failed): {} holds, {} refused\n", sensor_name(f.sensor), f.detection->intervals.size(),
+                     f.detection->rejected.size());
+    t += holds_text(*f.detection);
+  }
+  return t;
+}
 }  // namespace
 
 JobResult run_job(const Registry& registry, const std::string& path, const JobOptions& options,
@@ -256,7 +376,8 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     return jr;
   }
   lap("read " + std::to_string(buf.count()) + " samples");
-  for (const auto& w : buf.warnings()) r.warnings.push_back(w);
+  for (const auto& w : buf.warnings())
+    if (!about_unwanted_sensor(w, options)) r.warnings.push_back(w);
   if (buf.warning_count() > buf.warnings().size()) {
     r.warnings.push_back(fmt::format("... and {} more problems of the same kinds", buf.warning_count() - buf.warnings().size()));
   }
@@ -418,9 +539,11 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
                                                                       "cannot undo it: " + fc.error().message}});
             continue;
           }
-          r.warnings.push_back(name + ": calibrated by the firmware; decalibrated with the log's own parameters (" +
-                               std::string(to_string(fc->firmware)) + ")");
-          for (const auto& w : fc->warnings) r.warnings.push_back(name + ": " + w);
+          if (wanted(options, id.kind)) {
+            r.warnings.push_back(name + ": calibrated by the firmware; decalibrated with the log's own parameters (" +
+                                 std::string(to_string(fc->firmware)) + ")");
+            for (const auto& w : fc->warnings) r.warnings.push_back(name + ": " + w);
+          }
           log_decal[k] = *fc;
         }
       }
@@ -471,7 +594,14 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
         const auto& acc = by_id[{static_cast<int>(SensorKind::kAccel), id.instance}];
         const auto git = by_id.find({static_cast<int>(SensorKind::kGyro), id.instance});
         const std::vector<Sample> none;
-        res = calibrate_accel(registry, acc, git != by_id.end() ? git->second : none, ao);
+        const std::vector<Sample>& gyro = git != by_id.end() ? git->second : none;
+        res = calibrate_accel(registry, acc, gyro, ao);
+        if (!res && (options.verbose || options.plots)) {
+          // The holds found and refused say why it failed (-v, the report's diagnostic page).
+          record(id, std::move(res));
+          r.failures.back().detection = detect_static(acc, gyro, ao.static_options);
+          continue;
+        }
       }
       record(id, std::move(res));
     }
@@ -614,74 +744,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     }
   }
 
-  // Text table.
-  std::string& t = jr.text;
-  t += fmt::format("{} [{}]\n", path, r.format);
-  if (r.field) {
-    t += fmt::format("  field (WMM {} at {:.5f}, {:.5f}, {:.0f} m, {}): F {:.0f} nT, I {:.2f} deg, D {:.2f} deg; g {:.5f} m/s^2\n",
-                     r.field->model, r.position->lat_deg, r.position->lon_deg, r.position->alt_m, r.field->date,
-                     r.field->F_nT, r.field->I_deg, r.field->D_deg, r.field->g_mps2);
-  } else {
-    t += "  field: no WMM (no position given: --lat/--lon); magnetometer normalised to its mean norm\n";
-  }
-  for (const SensorResult& s : r.calibrations) {
-    t += s.brief();
-    if (s.device && s.device->slot >= 0)
-      t += fmt::format("    {} slot {} ({} = {}; {})\n", to_string(s.device->firmware), s.device->slot,
-                       device_id_param(s.device->firmware, s.calibration.sensor.kind, s.device->slot), s.device->device_id,
-                       s.device->source);
-    if (!s.quality) continue;
-    const Quality& q = *s.quality;
-    if (s.calibration.sensor.kind == SensorKind::kAccel) {
-      t += fmt::format("    uncertainty: worst-case tilt error {:.3g} deg (1 sigma)\n", q.tilt_error_deg);
-    } else {
-      if (q.sphere)
-        t += fmt::format("    coverage: gaps {:.1f} %, variance {:.2f} %, wobble {:.2f} %, {} of 100 cells, {} of 80 sections\n",
-                         q.sphere->gaps_pct, q.sphere->variance_pct, q.sphere->wobble_pct, q.sphere->occupied,
-                         q.sphere->geodesic_hit);
-      t += fmt::format("    uncertainty: worst-case heading error {:.3g} deg (1 sigma) at inclination {:.1f} deg\n",
-                       q.heading_error_deg, q.inclination_deg);
-    }
-    t += "    verdict: " + q.verdict + "\n";
-    for (const auto& a : q.advice) t += "    advice: " + a + "\n";
-  }
-  if (r.dip) {
-    t += fmt::format("  dip: gravity-to-field angle {:.2f} +- {:.2f} deg over {} poses", r.dip->mean_deg, r.dip->spread_deg,
-                     r.dip->poses);
-    t += r.dip->expected_deg ? fmt::format(" (WMM expects {:.2f})\n", *r.dip->expected_deg) : std::string("\n");
-  }
-  for (const auto& e : jr.exported) t += "  wrote " + e + "\n";
-  for (const auto& e : jr.export_errors) t += "  EXPORT FAILED: " + e + "\n";
-  for (const SensorFailure& f : r.failures) {
-    t += fmt::format("  {}: FAILED: {}\n", sensor_name(f.sensor), f.error.message);
-  }
-  if (!r.warnings.empty()) {
-    t += fmt::format("  {} warning{}:\n", r.warnings.size(), r.warnings.size() == 1 ? "" : "s");
-    const std::size_t show = options.verbose ? r.warnings.size() : std::min<std::size_t>(r.warnings.size(), 5);
-    for (std::size_t i = 0; i < show; ++i) t += "    " + path + ": " + r.warnings[i] + "\n";
-    if (show < r.warnings.size()) t += fmt::format("    ... {} more (-v shows all; all are in the JSON)\n", r.warnings.size() - show);
-  }
-  if (options.verbose) {
-    t += "  time:";
-    for (const auto& [what, ms] : timings) t += fmt::format(" {} {:.1f} ms;", what, ms);
-    t += "\n";
-    for (const SensorResult& s : r.calibrations) {
-      t += fmt::format("  {} solver: {}\n", sensor_name(s.calibration.sensor), s.summary.brief());
-      for (const PointReport& p : s.points) {
-        t += fmt::format("    point {:>11} n={:<5} pitch {:7.2f} roll {:8.2f}  |a|-g {:+.5f} -> {:+.5f}\n", p.point.label,
-                         p.point.count, p.pitch_deg, p.roll_deg, p.residual_before, p.residual_after);
-      }
-      if (s.detection) {
-        auto sec = [](std::int64_t us) { return static_cast<double>(us) * 1e-6; };
-        for (const StaticInterval& h : s.detection->intervals)
-          t += fmt::format("    hold {:9.3f} - {:9.3f} s ({:.2f} s of a still run {:.3f} - {:.3f} s): start {}, end {}\n",
-                           sec(h.t_begin_us), sec(h.t_end_us), sec(h.t_end_us - h.t_begin_us), sec(h.run_begin_us),
-                           sec(h.run_end_us), to_string(h.begin_cut), to_string(h.end_cut));
-        for (const RejectedHold& h : s.detection->rejected)
-          t += fmt::format("    not a hold {:9.3f} - {:9.3f} s: {}\n", sec(h.t_begin_us), sec(h.t_end_us), h.why);
-      }
-    }
-  }
+  jr.text += result_text(r, jr, options, timings);
   return jr;
 }
 

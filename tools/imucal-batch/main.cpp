@@ -93,11 +93,20 @@ int check_files(const FilePlan& plan) {
   return 0;
 }
 
+// The built-in readers, as --help and --format name them.
+std::string reader_list() {
+  std::string out;
+  for (const std::string& n : Registry::with_builtins().reader_names()) out += (out.empty() ? "" : ", ") + n;
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  const std::string readers = reader_list();
   CLI::App app{"imucal-batch: calibrate accelerometers and magnetometers from recorded files\n"
-               "(CSV, MATLAB PSP binary logger, MATLAB .mat, imu_tk text; format detected from content)"};
+               "(PX4 ULog, ArduPilot DataFlash, MAVLink tlog, CSV, MATLAB PSP binary logger, MATLAB .mat, imu_tk text;\n"
+               "format detected from content)"};
   app.footer(kExamples);
   std::vector<std::string> inputs;
   std::string sensors_s, accel_model = "diag_k", mag_model = "ellipsoid", solver = "ceres_lm", robust = "none";
@@ -122,7 +131,7 @@ int main(int argc, char** argv) {
   app.add_option("--mag-unit", mag_unit, "unit of magnetometer input: gauss (default), mG, uT, nT");
   app.add_option("--channels", channels, "channel map for PSP files, e.g. ax,ay,az,fx,fy,fz (- ignores)");
   app.add_option("--var", var, "variable to read from a .mat file");
-  app.add_option("--format", format, "force a reader: csv, psp, mat, imutk_text");
+  app.add_option("--format", format, "force a reader: " + readers + " (default: detected from content)");
   app.add_option("--period", period_s, "sample period of inputs without time (PSP V01), s");
   app.add_option("--gyro-file", gyro_file, "gyro samples of the same recording (imu_tk pair), helps hold detection");
   app.add_option("--decal-params", decal_file, "undo the autopilot's calibration given by this .params/.param file");
@@ -155,7 +164,7 @@ int main(int argc, char** argv) {
   app.add_option("--json", json_file, "write the JSON result of a single input to this file");
   app.add_option("-j,--jobs", jobs, "files processed in parallel (default 1)");
   app.add_flag("-q,--quiet", quiet, "print only failures");
-  app.add_flag("-v,--verbose", verbose, "print solver details, every feature point and every warning");
+  app.add_flag("-v,--verbose", verbose, "print solver details, every feature point, every hold found or refused and every warning");
   app.add_flag("--version", show_version, "print the version and exit");
   try {
     app.parse(argc, argv);
@@ -439,7 +448,9 @@ int main(int argc, char** argv) {
   if (!quiet) {
     std::size_t ok = 0;
     for (const auto& r : results) ok += r.ok() ? 1 : 0;
-    std::cerr << fmt::format("imucal-batch: {} of {} input{} calibrated\n", ok, inputs.size(), inputs.size() == 1 ? "" : "s");
+    // What the run did: --list lists, --export-samples exports, otherwise calibrates.
+    const char* did = list ? "listed" : !export_samples.empty() ? "exported" : "calibrated";
+    std::cerr << fmt::format("imucal-batch: {} of {} input{} {}\n", ok, inputs.size(), inputs.size() == 1 ? "" : "s", did);
   }
   return any_failed ? 1 : 0;
 }

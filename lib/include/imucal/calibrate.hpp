@@ -136,6 +136,9 @@ IMUCAL_EXPORT Expected<SensorResult> calibrate_mag_vectors(const Registry& regis
 struct SensorFailure {
   SensorId sensor;
   Error error;
+  /// Accelerometer from a recording: the holds found and refused, to see why it failed
+  /// (filled by imucal-batch for -v and --report).
+  std::optional<StaticDetection> detection = std::nullopt;
 };
 
 /// Angle between calibrated gravity and calibrated field over still poses (dip consistency).

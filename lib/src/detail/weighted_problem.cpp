@@ -296,9 +296,8 @@ Expected<void> finish_summary(const MagnitudeProblem& problem, const SolverOptio
     const auto names = problem.model->param_names();
     int worst = 0;
     v.cwiseAbs().maxCoeff(&worst);
-    s->message = "rank-deficient: the data cannot determine " + names[worst] +
-                 " (condition " + (std::isfinite(s->condition) ? std::to_string(s->condition) : "inf") +
-                 "); add orientations that change it";
+    // The condition number stays in the summary (JSON); the message says what to do.
+    s->message = "rank-deficient: the data cannot determine " + names[worst] + "; add orientations that change it";
     return make_error(ErrorCode::kInsufficientData, problem.model->name() + ": " + s->message);
   }
   const Eigen::MatrixXd Hinv_s = es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
