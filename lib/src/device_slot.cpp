@@ -33,6 +33,12 @@ int slot_of_device(const ParamSet& params, Firmware firmware, SensorKind kind, s
   return -1;
 }
 
+int calibrated_slot(const ParamSet& params, Firmware firmware, SensorKind kind, std::uint32_t device_id,
+                    int source_instance) {
+  if (const int s = slot_of_device(params, firmware, kind, device_id); s >= 0) return s;
+  return source_instance;
+}
+
 std::optional<DeviceSlot> find_device_slot(const ParamSet& params, Firmware firmware, SensorKind kind,
                                            std::uint32_t stream_device_id, int calibrated_slot) {
   DeviceSlot d;

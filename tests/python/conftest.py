@@ -18,18 +18,23 @@ def shared(*parts):
 def imucal_list(path, tmp_path):
     out = tmp_path / "list.json"
     csv = tmp_path / "samples.csv"
-    subprocess.run([BATCH, "--list", "--json", str(out), "--export-samples", str(csv), path], check=True,
-                   capture_output=True)
+    # The decoded values as the log holds them (the default undoes the firmware's calibration);
+    # instance n of each sensor goes to samples.n.csv.
+    subprocess.run([BATCH, "--list", "--json", str(out), "--export-samples", str(csv), "--export-samples-as", "logged", path],
+                   check=True, capture_output=True)
     listing = json.load(open(out))
     samples = {}
-    with open(csv) as f:
-        header = f.readline().strip().split(",")
-        for line in f:
-            c = line.rstrip("\n").split(",")
-            stream = c[-1]
-            kind = stream.rstrip("0123456789")
-            off = {"accel": 1, "gyro": 4, "mag": 7}[kind]
-            samples.setdefault(stream, []).append((round(float(c[0]) * 1e6), float(c[off]), float(c[off + 1]), float(c[off + 2])))
+    for name in sorted(os.listdir(tmp_path)):
+        if not (name.startswith("samples.") and name.endswith(".csv")):
+            continue
+        with open(tmp_path / name) as f:
+            f.readline()
+            for line in f:
+                c = line.rstrip("\n").split(",")
+                stream = c[-1]
+                kind = stream.rstrip("0123456789")
+                off = {"accel": 1, "gyro": 4, "mag": 7}[kind]
+                samples.setdefault(stream, []).append((round(float(c[0]) * 1e6), float(c[off]), float(c[off + 1]), float(c[off + 2])))
     return listing, samples
 
 

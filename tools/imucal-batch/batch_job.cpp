@@ -1,4 +1,5 @@
 #include "batch_job.hpp"
+#include "sample_export.hpp"
 
 #include <fmt/format.h>
 
@@ -157,25 +158,6 @@ void list_streams(const InputResult& r, const SampleBuffer& buf, const std::map<
     jr->list_json = j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
     t += std::string("  warning: ") + kUtf8ReplacedWarning + "\n";
   }
-  if (!options.export_samples.empty()) {
-    // The engine's CSV: one row per sample of each stream, its sensor's columns filled.
-    std::string csv = "t,ax,ay,az,gx,gy,gz,mx,my,mz,stream\n";
-    char line[320];
-    for (const auto& [key, v] : by_id) {
-      const int g = key.first;
-      for (const Sample& s : v) {
-        const Vec3& x = s.value;
-        const std::string a = g == 0 ? fmt::format("{:.17g},{:.17g},{:.17g}", x.x(), x.y(), x.z()) : ",,";
-        const std::string gy = g == 1 ? fmt::format("{:.17g},{:.17g},{:.17g}", x.x(), x.y(), x.z()) : ",,";
-        const std::string m = g == 2 ? fmt::format("{:.17g},{:.17g},{:.17g}", x.x(), x.y(), x.z()) : ",,";
-        std::snprintf(line, sizeof line, "%.6f,%s,%s,%s,%s%d\n", static_cast<double>(s.t_us) * 1e-6, a.c_str(), gy.c_str(),
-                      m.c_str(), std::string(to_string(static_cast<SensorKind>(g))).c_str(), key.second);
-        csv += line;
-      }
-    }
-    if (auto w = write_file_atomic(options.export_samples, csv); !w) jr->export_errors.push_back(w.error().message);
-    else jr->exported.push_back(options.export_samples);
-  }
 }
 
 // A reader option given for an input of another format would be ignored silently.
@@ -191,6 +173,13 @@ std::string option_for_other_format(const ReaderOptions& o, const std::string& f
 
 std::string sensor_name(SensorId id) { return std::string(to_string(id.kind)) + std::to_string(id.instance); }
 
+// The slot whose parameters the firmware applied to a calibrated stream of this log.
+int log_slot(const SampleBuffer& buf, const StreamInfo& si) {
+  const auto fw = buf.info().find("firmware");
+  const Firmware f = fw != buf.info().end() && fw->second == "px4" ? Firmware::kPx4 : Firmware::kArduPilot;
+  return calibrated_slot(buf.params(), f, si.id.kind, si.device_id, si.source_instance);
+}
+
 // Each calibrated sensor's firmware slot and device id, from its stream and the log's
 // parameters (PX4 and ArduPilot match a slot to a sensor by device id).
 void attach_devices(InputResult* r, const SampleBuffer& buf) {
@@ -200,7 +189,7 @@ void attach_devices(InputResult* r, const SampleBuffer& buf) {
   for (SensorResult& s : r->calibrations) {
     for (const StreamInfo& si : buf.streams()) {
       if (!(si.id == s.calibration.sensor)) continue;
-      s.device = find_device_slot(buf.params(), fw, si.id.kind, si.device_id, si.calibrated ? si.source_instance : -1);
+      s.device = find_device_slot(buf.params(), fw, si.id.kind, si.device_id, si.calibrated ? log_slot(buf, si) : -1);
       if (s.device) s.device->source = si.source + (si.source_instance ? " #" + std::to_string(si.source_instance) : "") + ": " + s.device->source;
     }
   }
@@ -463,10 +452,26 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   std::map<std::pair<int, int>, std::vector<Sample>>& by_id = buf.by_sensor();
   if (options.list_only || !options.export_samples.empty()) {
     list_streams(r, buf, by_id, buf.stats(), options, &jr);
-    if (options.list_only) {
-      jr.listed = true;
-      return jr;
+    jr.listed = true;
+    if (!options.export_samples.empty()) {
+      // The samples themselves, with the firmware's calibration undone: no calibration runs.
+      std::map<StreamKey, StreamInfo> info;
+      for (const StreamInfo& si : buf.streams()) info[{static_cast<int>(si.id.kind), si.id.instance}] = si;
+      SampleExportOptions eo;
+      eo.path = options.export_samples;
+      eo.logged = options.export_logged;
+      eo.decal_params = options.decal_params ? &*options.decal_params : nullptr;
+      eo.decal_instance = options.decal_instance;
+      eo.firmware = buf.info().count("firmware") && buf.info().at("firmware") == "px4" ? Firmware::kPx4 : Firmware::kArduPilot;
+      eo.inputs = {path};
+      SampleExportResult ex = export_samples(by_id, info, buf.params(), eo);
+      for (const std::string& w : ex.written) jr.text += "  wrote " + w + "\n";
+      for (const std::string& n : ex.notes) jr.text += "  " + n + "\n";
+      for (const std::string& e : ex.errors) jr.text += "  EXPORT FAILED: " + e + "\n";
+      jr.export_errors = ex.errors;
+      for (const std::string& w : ex.written) jr.exported.push_back(w.substr(0, w.find(": ")));
     }
+    return jr;
   }
   if (!gyro_extra.empty()) by_id[{static_cast<int>(SensorKind::kGyro), 0}] = gyro_extra;
   std::map<int, std::vector<GivenFeature>> given;
@@ -532,7 +537,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
       if (si.calibrated) {
         if (has_raw(id.kind)) continue;  // the raw stream is calibrated instead
         if (!options.decal_params) {
-          auto fc = firmware_calibration(buf.params(), SensorId{id.kind, si.source_instance});
+          auto fc = firmware_calibration(buf.params(), SensorId{id.kind, log_slot(buf, si)});
           if (!fc) {
             if (wanted(options, id.kind))
               r.failures.push_back({id, Error{fc.error().code, name + " was calibrated by the firmware and the log's parameters "

@@ -28,7 +28,8 @@ struct JobOptions {
   ExportOptions export_options;
   std::string export_dir;               // where <stem>.params goes
   bool list_only = false;               // --list: what the file holds, no calibration
-  std::string export_samples;           // --export-samples FILE.csv
+  std::string export_samples;           // --export-samples FILE.csv (no calibration then)
+  bool export_logged = false;           // --export-samples-as logged: no decalibration
   bool plots = false;                   // fill SensorResult::plot (--report)
 };
 

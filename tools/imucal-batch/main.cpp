@@ -77,7 +77,7 @@ FilePlan plan_files(const Registry& registry, const std::vector<std::string>& in
     const std::string stem = fs::path(in).stem().string();
     if (!report.empty() && inputs.size() > 1)
       f.outputs.push_back({"--report page", (fs::path(report).parent_path() / (stem + ".html")).string()});
-    if (jo.list_only) continue;
+    if (jo.list_only || !jo.export_samples.empty()) continue;
     for (const auto& e : jo.exports)
       if (auto ex = registry.exporter(e))
         f.outputs.push_back({"--export " + e, (fs::path(jo.export_dir.empty() ? "." : jo.export_dir) / (stem + (*ex)->file_extension())).string()});
@@ -158,7 +158,12 @@ int main(int argc, char** argv) {
   app.add_option("--report", report, "write a self-contained HTML report (several inputs: one page each plus this summary)");
   std::string export_samples;
   app.add_flag("--list", list, "print what each file holds (streams, rates, raw or calibrated) without calibrating");
-  app.add_option("--export-samples", export_samples, "write the decoded samples as imucal CSV (single input)");
+  app.add_option("--export-samples", export_samples,
+                 "write the raw samples as imucal CSV and exit (single input): the firmware's calibration undone, instance n "
+                 "of each sensor in FILE.n.csv (0 in FILE)");
+  std::string export_as = "raw";
+  app.add_option("--export-samples-as", export_as, "raw (default: decalibrated) or logged (the values as the log holds them)")
+      ->check(CLI::IsMember({"raw", "logged"}));
   app.add_flag("--project", project, "let --export drop what the firmware cannot store (reports the error)");
   app.add_option("--out", out_dir, "write <input-stem>.json for each input into this folder");
   app.add_option("--json", json_file, "write the JSON result of a single input to this file");
@@ -304,6 +309,11 @@ int main(int argc, char** argv) {
   jo.reader.mavlink_compid = compid;
   jo.plots = !report.empty();
   jo.export_samples = export_samples;
+  jo.export_logged = export_as == "logged";
+  if (app.count("--export-samples-as") > 0 && export_samples.empty()) return usage_error("--export-samples-as goes with --export-samples");
+  // --list and --export-samples do not calibrate: what needs a calibration would do nothing.
+  if ((list || !export_samples.empty()) && (!exports.empty() || !report.empty()))
+    return usage_error(std::string(list ? "--list" : "--export-samples") + " does not calibrate: --export and --report need a calibration");
   if (!export_samples.empty() && inputs.size() != 1) return usage_error("--export-samples takes a single input");
   jo.export_options.allow_projection = project;
   jo.export_dir = !out_dir.empty() ? out_dir : !json_file.empty() ? fs::path(json_file).parent_path().string() : ".";
@@ -399,7 +409,7 @@ int main(int argc, char** argv) {
       batch::JobResult jr = batch::run_job(registry, inputs[i], jo, status);
       if (jr.fatal.empty() && !out_paths[i].empty()) {
         bool replaced = false;
-        auto w = write_file_atomic(out_paths[i], list ? jr.list_json : to_json(jr.result, 2, &replaced));
+        auto w = write_file_atomic(out_paths[i], jr.listed ? jr.list_json : to_json(jr.result, 2, &replaced));
         if (!w) jr.fatal = w.error().message;
         if (replaced) jr.text += std::string("  warning: ") + kUtf8ReplacedWarning + " (" + out_paths[i] + ")\n";
       }

@@ -29,6 +29,11 @@ IMUCAL_EXPORT std::string device_id_param(Firmware firmware, SensorKind kind, in
 /// The slot whose device-id parameter equals `device_id` (slots 0..7 searched), or -1.
 IMUCAL_EXPORT int slot_of_device(const ParamSet& params, Firmware firmware, SensorKind kind, std::uint32_t device_id);
 
+/// The slot whose parameters the firmware applied to a calibrated stream: the one holding its
+/// device id when it has one, else the slot numbered like the stream (`source_instance`).
+IMUCAL_EXPORT int calibrated_slot(const ParamSet& params, Firmware firmware, SensorKind kind, std::uint32_t device_id,
+                                  int source_instance);
+
 /// The slot and device id of a stream from a log. `stream_device_id` is what the stream
 /// carries (ULog device_id, 0 if none); `calibrated_slot` is the slot whose parameters the
 /// firmware applied to the stream (its source instance), or -1 for a raw stream.
