@@ -77,7 +77,7 @@ FilePlan plan_files(const Registry& registry, const std::vector<std::string>& in
     const std::string stem = fs::path(in).stem().string();
     if (!report.empty() && inputs.size() > 1)
       f.outputs.push_back({"--report page", (fs::path(report).parent_path() / (stem + ".html")).string()});
-    if (jo.list_only) continue;
+    if (jo.list_only || !jo.export_samples.empty()) continue;
     for (const auto& e : jo.exports)
       if (auto ex = registry.exporter(e))
         f.outputs.push_back({"--export " + e, (fs::path(jo.export_dir.empty() ? "." : jo.export_dir) / (stem + (*ex)->file_extension())).string()});
@@ -93,11 +93,20 @@ int check_files(const FilePlan& plan) {
   return 0;
 }
 
+// The built-in readers, as --help and --format name them.
+std::string reader_list() {
+  std::string out;
+  for (const std::string& n : Registry::with_builtins().reader_names()) out += (out.empty() ? "" : ", ") + n;
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  const std::string readers = reader_list();
   CLI::App app{"imucal-batch: calibrate accelerometers and magnetometers from recorded files\n"
-               "(CSV, MATLAB PSP binary logger, MATLAB .mat, imu_tk text; format detected from content)"};
+               "(PX4 ULog, ArduPilot DataFlash, MAVLink tlog, CSV, MATLAB PSP binary logger, MATLAB .mat, imu_tk text;\n"
+               "format detected from content)"};
   app.footer(kExamples);
   std::vector<std::string> inputs;
   std::string sensors_s, accel_model = "diag_k", mag_model = "ellipsoid", solver = "ceres_lm", robust = "none";
@@ -122,7 +131,7 @@ int main(int argc, char** argv) {
   app.add_option("--mag-unit", mag_unit, "unit of magnetometer input: gauss (default), mG, uT, nT");
   app.add_option("--channels", channels, "channel map for PSP files, e.g. ax,ay,az,fx,fy,fz (- ignores)");
   app.add_option("--var", var, "variable to read from a .mat file");
-  app.add_option("--format", format, "force a reader: csv, psp, mat, imutk_text");
+  app.add_option("--format", format, "force a reader: " + readers + " (default: detected from content)");
   app.add_option("--period", period_s, "sample period of inputs without time (PSP V01), s");
   app.add_option("--gyro-file", gyro_file, "gyro samples of the same recording (imu_tk pair), helps hold detection");
   app.add_option("--decal-params", decal_file, "undo the autopilot's calibration given by this .params/.param file");
@@ -150,13 +159,18 @@ int main(int argc, char** argv) {
   app.add_option("--report", report, "write a self-contained HTML report (several inputs: one page each plus this summary)");
   std::string export_samples;
   app.add_flag("--list", list, "print what each file holds (streams, rates, raw or calibrated) without calibrating");
-  app.add_option("--export-samples", export_samples, "write the decoded samples as imucal CSV (single input)");
+  app.add_option("--export-samples", export_samples,
+                 "write the raw samples as imucal CSV and exit (single input): the firmware's calibration undone, instance n "
+                 "of each sensor in FILE.n.csv (0 in FILE)");
+  std::string export_as = "raw";
+  app.add_option("--export-samples-as", export_as, "raw (default: decalibrated) or logged (the values as the log holds them)")
+      ->check(CLI::IsMember({"raw", "logged"}));
   app.add_flag("--project", project, "let --export drop what the firmware cannot store (reports the error)");
   app.add_option("--out", out_dir, "write <input-stem>.json for each input into this folder");
   app.add_option("--json", json_file, "write the JSON result of a single input to this file");
   app.add_option("-j,--jobs", jobs, "files processed in parallel (default 1)");
   app.add_flag("-q,--quiet", quiet, "print only failures");
-  app.add_flag("-v,--verbose", verbose, "print solver details, every feature point and every warning");
+  app.add_flag("-v,--verbose", verbose, "print solver details, every feature point, every hold found or refused and every warning");
   app.add_flag("--version", show_version, "print the version and exit");
   try {
     app.parse(argc, argv);
@@ -298,6 +312,11 @@ int main(int argc, char** argv) {
   jo.reader.mavlink_compid = compid;
   jo.plots = !report.empty();
   jo.export_samples = export_samples;
+  jo.export_logged = export_as == "logged";
+  if (app.count("--export-samples-as") > 0 && export_samples.empty()) return usage_error("--export-samples-as goes with --export-samples");
+  // --list and --export-samples do not calibrate: what needs a calibration would do nothing.
+  if ((list || !export_samples.empty()) && (!exports.empty() || !report.empty()))
+    return usage_error(std::string(list ? "--list" : "--export-samples") + " does not calibrate: --export and --report need a calibration");
   if (!export_samples.empty() && inputs.size() != 1) return usage_error("--export-samples takes a single input");
   jo.export_options.allow_projection = project;
   jo.export_dir = !out_dir.empty() ? out_dir : !json_file.empty() ? fs::path(json_file).parent_path().string() : ".";
@@ -393,7 +412,7 @@ int main(int argc, char** argv) {
       batch::JobResult jr = batch::run_job(registry, inputs[i], jo, status);
       if (jr.fatal.empty() && !out_paths[i].empty()) {
         bool replaced = false;
-        auto w = write_file_atomic(out_paths[i], list ? jr.list_json : to_json(jr.result, 2, &replaced));
+        auto w = write_file_atomic(out_paths[i], jr.listed ? jr.list_json : to_json(jr.result, 2, &replaced));
         if (!w) jr.fatal = w.error().message;
         if (replaced) jr.text += std::string("  warning: ") + kUtf8ReplacedWarning + " (" + out_paths[i] + ")\n";
       }
@@ -442,7 +461,9 @@ int main(int argc, char** argv) {
   if (!quiet) {
     std::size_t ok = 0;
     for (const auto& r : results) ok += r.ok() ? 1 : 0;
-    std::cerr << fmt::format("imucal-batch: {} of {} input{} calibrated\n", ok, inputs.size(), inputs.size() == 1 ? "" : "s");
+    // What the run did: --list lists, --export-samples exports, otherwise calibrates.
+    const char* did = list ? "listed" : !export_samples.empty() ? "exported" : "calibrated";
+    std::cerr << fmt::format("imucal-batch: {} of {} input{} {}\n", ok, inputs.size(), inputs.size() == 1 ? "" : "s", did);
   }
   return any_failed ? 1 : 0;
 }

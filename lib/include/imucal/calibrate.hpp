@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "imucal/calibration.hpp"
+#include "imucal/device_slot.hpp"
 #include "imucal/expected.hpp"
 #include "imucal/export.hpp"
 #include "imucal/feature_point.hpp"
@@ -113,6 +114,8 @@ struct SensorResult {
   std::vector<std::string> warnings;
   std::optional<Quality> quality;      ///< coverage, checks, uncertainty in degrees, advice
   std::optional<PlotData> plot;        ///< for the HTML report
+  /// The firmware's device id and calibration slot of the sensor (from a log), for exports.
+  std::optional<DeviceSlot> device;
   /// One paragraph: model, parameters ± 1σ, residuals before → after.
   IMUCAL_EXPORT std::string brief() const;
 };
@@ -139,6 +142,9 @@ IMUCAL_EXPORT Expected<SensorResult> calibrate_mag_vectors(const Registry& regis
 struct SensorFailure {
   SensorId sensor;
   Error error;
+  /// Accelerometer from a recording: the holds found and refused, to see why it failed
+  /// (filled by imucal-batch for -v and --report).
+  std::optional<StaticDetection> detection = std::nullopt;
 };
 
 /// Angle between calibrated gravity and calibrated field over still poses (dip consistency).

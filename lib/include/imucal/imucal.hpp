@@ -4,6 +4,7 @@
 #include "imucal/calibrate.hpp"
 #include "imucal/gyro_calibrate.hpp"
 #include "imucal/calibration.hpp"
+#include "imucal/device_slot.hpp"
 #include "imucal/expected.hpp"
 #include "imucal/exporter.hpp"
 #include "imucal/feature_point.hpp"
