@@ -396,7 +396,7 @@ namespace {
 // recorded in *rejected.
 std::span<const Sample> without_impossible(std::span<const Sample> in, SensorKind kind, std::string_view unit,
                                            std::vector<Sample>* store, std::vector<RejectedReadings>* rejected) {
-  const double limit = impossible_limit(kind, unit);
+  const double limit = impossible_limit(kind, effective_unit(in, kind, unit));
   const bool any = std::any_of(in.begin(), in.end(), [&](const Sample& s) { return is_impossible(s.value, limit); });
   if (!any) return in;
   store->assign(in.begin(), in.end());
@@ -459,7 +459,7 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   const unsigned threads = std::max(1u, options.solver_options.threads);
   std::vector<Vec3> finite;
   {
-    const double limit = impossible_limit(SensorKind::kMag, options.raw_unit);
+    const double limit = impossible_limit(SensorKind::kMag, effective_unit(mag, SensorKind::kMag, options.raw_unit));
     if (std::any_of(mag.begin(), mag.end(), [&](const Vec3& x) { return is_impossible(x, limit); })) {
       finite.assign(mag.begin(), mag.end());
       res.rejected.push_back(reject_impossible_readings(&finite, SensorId{SensorKind::kMag, 0}, options.raw_unit));
@@ -467,6 +467,7 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
       mag = finite;
     }
   }
+  if (mag.empty()) return with_rejected(Error{ErrorCode::kInsufficientData, "no magnetometer samples"}, res.rejected);
   std::vector<Vec3> decal;
   if (options.decalibrate) {
     decal.reserve(mag.size());

@@ -17,6 +17,24 @@ double impossible_limit(SensorKind kind, std::string_view unit) {
 
 namespace {
 
+template <class T, class Value>
+std::string effective_unit_of(std::span<const T> v, SensorKind kind, std::string_view unit, Value value) {
+  const double si_max = kind == SensorKind::kAccel ? 50 : kind == SensorKind::kGyro ? 100 : 20;
+  const bool si = unit == "m/s^2" || unit == "rad/s" || unit == "gauss";
+  if (!si || v.empty()) return std::string(unit);
+  std::vector<double> n;
+  for (std::size_t i = 0; i < v.size(); i += v.size() / 1000 + 1) {
+    const double x = value(v[i]).norm();
+    if (std::isfinite(x)) n.push_back(x);
+  }
+  if (n.empty()) return std::string(unit);
+  std::nth_element(n.begin(), n.begin() + static_cast<std::ptrdiff_t>(n.size() / 2), n.end());
+  return n[n.size() / 2] > si_max ? "counts" : std::string(unit);
+}
+
+const Vec3& value_of(const Sample& s) { return s.value; }
+const Vec3& value_of(const Vec3& v) { return v; }
+
 // Removes the values beyond r->limit from v (order kept); returns the first one removed.
 template <class T, class Value>
 std::optional<T> remove_impossible(std::vector<T>* v, Value value, RejectedReadings* r) {
@@ -35,11 +53,19 @@ std::optional<T> remove_impossible(std::vector<T>* v, Value value, RejectedReadi
 
 }  // namespace
 
+std::string effective_unit(std::span<const Sample> samples, SensorKind kind, std::string_view unit) {
+  return effective_unit_of(samples, kind, unit, [](const Sample& s) -> const Vec3& { return value_of(s); });
+}
+
+std::string effective_unit(std::span<const Vec3> values, SensorKind kind, std::string_view unit) {
+  return effective_unit_of(values, kind, unit, [](const Vec3& v) -> const Vec3& { return value_of(v); });
+}
+
 RejectedReadings reject_impossible_readings(std::vector<Sample>* samples, SensorKind kind, std::string_view unit) {
   RejectedReadings r;
   r.sensor = samples->empty() ? SensorId{kind, 0} : samples->front().id;
-  r.limit = impossible_limit(kind, unit);
-  r.unit = std::string(unit);
+  r.unit = effective_unit(*samples, kind, unit);
+  r.limit = impossible_limit(kind, r.unit);
   if (auto f = remove_impossible(samples, [](const Sample& s) -> const Vec3& { return s.value; }, &r)) r.first_t_us = f->t_us;
   return r;
 }
@@ -47,8 +73,8 @@ RejectedReadings reject_impossible_readings(std::vector<Sample>* samples, Sensor
 RejectedReadings reject_impossible_readings(std::vector<Vec3>* values, SensorId id, std::string_view unit) {
   RejectedReadings r;
   r.sensor = id;
-  r.limit = impossible_limit(id.kind, unit);
-  r.unit = std::string(unit);
+  r.unit = effective_unit(*values, id.kind, unit);
+  r.limit = impossible_limit(id.kind, r.unit);
   r.timed = false;
   remove_impossible(values, [](const Vec3& v) -> const Vec3& { return v; }, &r);
   return r;

@@ -38,6 +38,36 @@ TEST(RejectedReadings, BeyondTheUnitsLimitOrNotFiniteIsRemovedInOrder) {
   EXPECT_NE(rm.message().find("first at reading 2"), std::string::npos) << rm.message();
 }
 
+TEST(RejectedReadings, RawCountsClaimedAsSiAreJudgedAsCounts) {
+  // 16-bit counts (imu_tk, Xsens) given with the default m/s^2: not all impossible.
+  std::vector<Sample> v;
+  for (int i = 0; i < 100; ++i) v.push_back(Sample{i, SensorId{SensorKind::kAccel, 0}, Vec3(33108 + i, 33334, 36432)});
+  v[50].value.y() = 1e30;
+  EXPECT_EQ(effective_unit(v, SensorKind::kAccel, "m/s^2"), "counts");
+  const RejectedReadings r = reject_impossible_readings(&v, SensorKind::kAccel, "m/s^2");
+  EXPECT_EQ(r.count, 1u);
+  EXPECT_EQ(r.unit, "counts");
+  // Milligauss read as gauss (480 "gauss"): the units are wrong, but nothing is impossible.
+  std::vector<Vec3> m(50, Vec3(300, -200, 310));
+  EXPECT_EQ(reject_impossible_readings(&m, SensorId{SensorKind::kMag, 0}, "gauss").count, 0u);
+  EXPECT_EQ(m.size(), 50u);
+  EXPECT_EQ(effective_unit(std::vector<Vec3>(5, Vec3(0.2, 0, 0.4)), SensorKind::kMag, "gauss"), "gauss");
+}
+
+TEST(RejectedReadings, AStreamOfOnlyImpossibleReadingsIsAnErrorNotACrash) {
+  const Registry reg = Registry::with_builtins();
+  std::vector<Sample> v;
+  for (int i = 0; i < 10; ++i) v.push_back(Sample{i, SensorId{SensorKind::kMag, 0}, Vec3(NAN, 0, 0)});
+  auto r = calibrate_mag(reg, v, {});
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("no magnetometer samples; 10 impossible readings of 10 rejected"), std::string::npos)
+      << r.error().message;
+  std::vector<Vec3> w(10, Vec3(0, INFINITY, 0));
+  auto q = calibrate_mag_vectors(reg, w, {});
+  ASSERT_FALSE(q);
+  EXPECT_NE(q.error().message.find("no magnetometer samples"), std::string::npos) << q.error().message;
+}
+
 struct Streams {
   std::vector<Sample> acc, gyr, mag;
 };

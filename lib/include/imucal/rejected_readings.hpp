@@ -4,6 +4,7 @@
 /// before hold detection, the noise floor or a fit sees them.
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -35,11 +36,17 @@ struct RejectedReadings {
 /// ±49 G), raw counts 2³¹ (no sensor register is wider than 32 bits; also any other unit).
 IMUCAL_EXPORT double impossible_limit(SensorKind kind, std::string_view unit);
 
+/// The unit a stream is really in: `unit`, or "counts" when an SI unit is claimed but the
+/// median magnitude is beyond any SI reading (accel 50 m/s², gyro 100 rad/s, mag 20 gauss: raw
+/// counts, or milligauss read as gauss), so that such data are not all taken for impossible.
+IMUCAL_EXPORT std::string effective_unit(std::span<const Sample> samples, SensorKind kind, std::string_view unit);
+IMUCAL_EXPORT std::string effective_unit(std::span<const Vec3> values, SensorKind kind, std::string_view unit);
+
 /// True when a reading is not finite or has a component beyond ±limit.
 inline bool is_impossible(const Vec3& v, double limit) { return !(v.allFinite() && v.cwiseAbs().maxCoeff() <= limit); }
 
-/// Removes (in place, order kept) every sample with a component beyond impossible_limit() or
-/// not finite, and says how many and which was first.
+/// Removes (in place, order kept) every sample with a component beyond impossible_limit() of
+/// its effective_unit() or not finite, and says how many and which was first.
 IMUCAL_EXPORT RejectedReadings reject_impossible_readings(std::vector<Sample>* samples, SensorKind kind,
                                                           std::string_view unit);
 /// The same for bare vectors of sensor `id` (no time base).
