@@ -572,11 +572,9 @@ Expected<SensorResult> calibrate_mag(const Registry& registry, std::span<const S
   if (v.empty()) return with_rejected(Error{ErrorCode::kInsufficientData, "no magnetometer samples"}, rejected);
   auto res = calibrate_mag_vectors(registry, v, options);
   if (!res) return with_rejected(res.error(), rejected);
-  {
-    res->calibration.sensor = mag.front().id;
-    for (const RejectedReadings& r : rejected) res->warnings.push_back(r.message());
-    res->rejected = std::move(rejected);
-  }
+  res->calibration.sensor = mag.front().id;
+  for (const RejectedReadings& r : rejected) res->warnings.push_back(r.message());
+  res->rejected = std::move(rejected);
   return res;
 }
 

@@ -473,11 +473,12 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   auto record = [&](SensorId id, Expected<SensorResult> res) {
     if (res) {
       res->calibration.sensor = id;
-      for (SensorKind k : {id.kind, SensorKind::kGyro}) {
-        if (k == SensorKind::kGyro && id.kind != SensorKind::kAccel) continue;
-        auto it = impossible.find({static_cast<int>(k), id.instance});
-        if (it != impossible.end()) res->rejected.push_back(it->second);
-      }
+      // What reject_impossible() took from its streams (accel: its own and the gyro's).
+      auto add = [&](SensorKind k) {
+        if (auto it = impossible.find({static_cast<int>(k), id.instance}); it != impossible.end()) res->rejected.push_back(it->second);
+      };
+      add(id.kind);
+      if (id.kind == SensorKind::kAccel) add(SensorKind::kGyro);
       r.calibrations.push_back(std::move(*res));
     } else {
       r.failures.push_back({id, res.error()});
@@ -684,7 +685,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
   }
   if (r.decal_params) {
     const DecalReport& d = *r.decal_params;
-    t += fmt::format("  undone with {}{} ({} formulas):", d.file, d.vehicle >= 0 ? fmt::format(", vehicle {}", d.vehicle) : "", d.firmware);
+    t += fmt::format("  firmware calibration undone with {}{} ({} formulas):", d.file, d.vehicle >= 0 ? fmt::format(", vehicle {}", d.vehicle) : "", d.firmware);
     for (const auto& [name, v] : d.values) t += fmt::format(" {} = {:.9g} (line {});", name, v, d.lines.count(name) ? d.lines.at(name) : 0);
     t.back() = '\n';
   }
