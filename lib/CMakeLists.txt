@@ -22,6 +22,7 @@ add_library(imucal_objects OBJECT
   src/decalibrate.cpp
   src/input.cpp
   src/calibrate.cpp
+  src/dip.cpp
   src/result_text.cpp
   src/result_json.cpp
   src/atomic_write.cpp

@@ -391,7 +391,9 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
       add(&q, "off_diagonal", "ardupilot", std::max({std::abs(D(0, 1)), std::abs(D(0, 2)), std::abs(D(1, 2))}), "", "< 1.0",
           odi_ok, "COMPASS_ODI in range");
     }
-    q.inclination_deg = ctx.field ? ctx.field->I_deg : 0.0;
+    // The heading error grows with the inclination: the WMM's, else the dip the run measured.
+    q.inclination_deg = ctx.field ? ctx.field->I_deg : ctx.measured_inclination_deg.value_or(0.0);
+    q.inclination_source = ctx.field ? "wmm" : ctx.measured_inclination_deg ? "measured" : "none";
     if (model != nullptr) {
       const double perp = worst_direction_error_deg(*model, p_fit, cal.covariance, sphere, t_fit);
       q.heading_error_deg = perp / std::max(0.05, std::cos(q.inclination_deg / kDeg));

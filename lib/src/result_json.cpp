@@ -120,6 +120,7 @@ json sensor_json(const SensorResult& s) {
     } else {
       qj["heading_error_deg"] = q.heading_error_deg;
       qj["inclination_deg"] = q.inclination_deg;
+      qj["inclination_source"] = q.inclination_source;
     }
     if (q.sphere) {
       const SphereCoverage& sc = *q.sphere;

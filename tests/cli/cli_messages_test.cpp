@@ -3,6 +3,8 @@
 // the holds (of a failed accelerometer too), --sensors keeps other sensors' warnings out.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <nlohmann/json.hpp>
 #include <regex>
 
 #include "imucal/imucal.hpp"
@@ -109,6 +111,32 @@ TEST(CliMessages, SensorsAccelKeepsMagnetometerWarningsOut) {
     EXPECT_TRUE(std::regex_search(all, std::regex("mag", std::regex::icase))) << all;  // without --sensors they are there
     EXPECT_FALSE(std::regex_search(accel, std::regex("mag|MAG|magnetometer", std::regex::icase))) << accel;
   }
+}
+
+// No position: the heading error uses the inclination the run measured (the simulator's field
+// dips atan(0.45 / 0.2) = 66.0 deg), and says so; without the accelerometer there is no dip.
+TEST(CliMessages, HeadingErrorUsesTheMeasuredDip) {
+  const std::string in = test::tmp_path("msg_dip.csv"), js = test::tmp_path("msg_dip.json"), js_mag = test::tmp_path("msg_dip_mag.json");
+  test::write_text(in, recording_csv(10, 60));
+  std::string out;
+  ASSERT_EQ(batch("--json " + js + " " + in, &out), 0) << out;
+  EXPECT_NE(out.find("(measured dip, no position)"), std::string::npos) << out;
+  const auto j = nlohmann::json::parse(test::read_text(js));
+  nlohmann::json mag;
+  for (const auto& c : j["calibrations"])
+    if (c["sensor"] == "mag") mag = c;
+  const double truth_deg = std::atan2(0.45, 0.2) * 180 / M_PI;
+  EXPECT_EQ(mag["quality"]["inclination_source"], "measured");
+  EXPECT_NEAR(mag["quality"]["inclination_deg"].get<double>(), truth_deg, 0.5);
+  EXPECT_NEAR(j["dip"]["mean_deg"].get<double>() - 90, mag["quality"]["inclination_deg"].get<double>(), 1e-9);
+  ASSERT_EQ(batch("--sensors mag --json " + js_mag + " " + in, &out), 0) << out;
+  const auto m0 = nlohmann::json::parse(test::read_text(js_mag))["calibrations"][0]["quality"];
+  EXPECT_EQ(m0["inclination_source"], "none");
+  EXPECT_NE(out.find("assumed: no position and no dip measured"), std::string::npos) << out;
+  // heading error = perpendicular error / cos(inclination): the same fit, a larger figure.
+  const double cos_i = std::cos(mag["quality"]["inclination_deg"].get<double>() * M_PI / 180);
+  EXPECT_NEAR(mag["quality"]["heading_error_deg"].get<double>(), m0["heading_error_deg"].get<double>() / cos_i,
+              1e-6 * m0["heading_error_deg"].get<double>() / cos_i);
 }
 
 }  // namespace

@@ -283,8 +283,11 @@ std::string result_text(const InputResult& r, const JobResult& jr, const JobOpti
         t += fmt::format("    coverage: gaps {:.1f} %, variance {:.2f} %, wobble {:.2f} %, {} of 100 cells, {} of 80 sections\n",
                          q.sphere->gaps_pct, q.sphere->variance_pct, q.sphere->wobble_pct, q.sphere->occupied,
                          q.sphere->geodesic_hit);
-      t += fmt::format("    uncertainty: worst-case heading error {:.3g} deg (1 sigma) at inclination {:.1f} deg\n",
-                       q.heading_error_deg, q.inclination_deg);
+      const char* from = q.inclination_source == "wmm"        ? "WMM"
+                         : q.inclination_source == "measured" ? "measured dip, no position"
+                                                              : "assumed: no position and no dip measured; the error is larger where the field dips";
+      t += fmt::format("    uncertainty: worst-case heading error {:.3g} deg (1 sigma) at inclination {:.1f} deg ({})\n",
+                       q.heading_error_deg, q.inclination_deg, from);
     }
     t += "    verdict: " + q.verdict + "\n";
     for (const auto& a : q.advice) t += "    advice: " + a + "\n";
@@ -630,23 +633,34 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
                                                 (have.empty() ? std::string() : " (found" + have + ")")}});
   }
 
+  // Dip: the angle between calibrated gravity and field in each still pose (the first
+  // accelerometer and magnetometer calibrated); it gives the inclination when no position does.
+  const SensorResult* acc_res = nullptr;
+  const SensorResult* mag_res = nullptr;
+  for (const SensorResult& s : r.calibrations) {
+    if (s.calibration.sensor.kind == SensorKind::kAccel && acc_res == nullptr) acc_res = &s;
+    if (s.calibration.sensor.kind == SensorKind::kMag && mag_res == nullptr) mag_res = &s;
+  }
+  if (acc_res != nullptr && mag_res != nullptr) {
+    const SensorId mid = mag_res->calibration.sensor;
+    const std::optional<FirmwareCalibration> undo = decal_of(mid);
+    r.dip = measure_dip(*acc_res, *mag_res, by_id[{static_cast<int>(SensorKind::kMag), mid.instance}], undo ? &*undo : nullptr);
+    if (r.dip && r.field) r.dip->expected_deg = 90 + r.field->I_deg;
+  }
   // Judge each result: coverage, firmware checks, uncertainty in degrees, advice.
   QualityContext qc;
   qc.field = r.field;
   qc.registry = &registry;
-  const SensorResult* acc_res = nullptr;
-  const SensorResult* mag_res = nullptr;
+  if (r.dip) qc.measured_inclination_deg = r.dip->mean_deg - 90;
   for (SensorResult& s : r.calibrations) {
     std::vector<Vec3> raw;
     if (s.calibration.sensor.kind == SensorKind::kAccel) {
       for (const PointReport& p : s.points) raw.push_back(p.point.mean);
-      if (s.calibration.sensor.instance == 0) acc_res = &s;
     } else {
       const auto& v = by_id[{static_cast<int>(s.calibration.sensor.kind), s.calibration.sensor.instance}];
       const std::optional<FirmwareCalibration> fc = decal_of(s.calibration.sensor);
       raw.reserve(v.size());
       for (const Sample& x : v) raw.push_back(fc ? fc->to_raw(x.value) : x.value);
-      if (s.calibration.sensor.instance == 0) mag_res = &s;
     }
     s.quality = assess(s, raw, qc);
   }
@@ -699,32 +713,6 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
         }
       }
       s.plot = std::move(pd);
-    }
-  }
-  // Dip consistency: the angle between calibrated gravity and field in each still pose.
-  if (acc_res != nullptr && mag_res != nullptr) {
-    const auto& mv = by_id[{static_cast<int>(SensorKind::kMag), 0}];
-    const std::optional<FirmwareCalibration> fc = decal_of(SensorId{SensorKind::kMag, 0});
-    std::vector<double> ang;
-    for (const PointReport& p : acc_res->points) {
-      if (p.point.t_end_us <= p.point.t_begin_us) continue;
-      Vec3 sum = Vec3::Zero();
-      std::size_t n = 0;
-      auto it = std::lower_bound(mv.begin(), mv.end(), p.point.t_begin_us,
-                                 [](const Sample& s, std::int64_t t) { return s.t_us < t; });
-      for (; it != mv.end() && it->t_us <= p.point.t_end_us; ++it, ++n) sum += fc ? fc->to_raw(it->value) : it->value;
-      if (n < 3) continue;
-      const Vec3 m = mag_res->calibration.apply(sum / static_cast<double>(n));
-      ang.push_back(std::acos(std::clamp(m.normalized().dot(p.calibrated.normalized()), -1.0, 1.0)) * 180 / M_PI);
-    }
-    if (ang.size() >= 3) {
-      DipReport d;
-      d.poses = ang.size();
-      for (double a : ang) d.mean_deg += a / static_cast<double>(ang.size());
-      for (double a : ang) d.spread_deg += (a - d.mean_deg) * (a - d.mean_deg) / static_cast<double>(ang.size() - 1);
-      d.spread_deg = std::sqrt(d.spread_deg);
-      if (r.field) d.expected_deg = 90 + r.field->I_deg;
-      r.dip = d;
     }
   }
   attach_devices(&r, buf);

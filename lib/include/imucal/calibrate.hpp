@@ -148,6 +148,13 @@ struct DipReport {
   std::size_t poses = 0;
 };
 
+/// The dip from a recording: in each still pose of `accel` (its points' spans), the angle
+/// between calibrated gravity and the calibrated field averaged over the same span of `mag`
+/// (samples as logged; `undo` is the firmware calibration to take off first, may be null).
+/// The mean is 90° + the inclination. Nothing with fewer than 3 poses holding 3 samples each.
+IMUCAL_EXPORT std::optional<DipReport> measure_dip(const SensorResult& accel, const SensorResult& mag,
+                                                   std::span<const Sample> mag_logged, const FirmwareCalibration* undo);
+
 /// Everything imucal-batch produces for one input file.
 struct InputResult {
   std::string imucal_version;

@@ -59,7 +59,10 @@ struct Quality {
   std::vector<std::string> faces_covered;        ///< accelerometer: of ±x, ±y, ±z
   double tilt_error_deg = 0;     ///< worst-case 1σ tilt error the accel σ imply (accel)
   double heading_error_deg = 0;  ///< worst-case 1σ heading error the mag σ imply, at the inclination
-  double inclination_deg = 0;    ///< used for the heading error (WMM, or 0 without position)
+  double inclination_deg = 0;    ///< used for the heading error (see inclination_source)
+  /// Where inclination_deg came from: "wmm", "measured" (the dip between calibrated gravity and
+  /// field, no position) or "none" (neither: 0 assumed, the heading error is then a lower bound).
+  std::string inclination_source = "none";
   std::vector<std::string> advice;  ///< what to do next, in words
   std::string verdict;           ///< one line: "PX4 would accept; ArduPilot would fail: ..."
 };
@@ -67,6 +70,8 @@ struct Quality {
 /// Context for judging.
 struct QualityContext {
   std::optional<ExpectedField> field;  ///< WMM at the position, if known
+  /// Without a position: the inclination the run measured (dip angle − 90°), degrees.
+  std::optional<double> measured_inclination_deg;
   const Registry* registry = nullptr;  ///< for the advisor's model (misalign observability)
 };
 

@@ -227,6 +227,10 @@ InputResult Session::finish() {
       r.failures.push_back({mag_id, res.error()});
     }
   }
+  if (r.calibrations.size() == 2 && r.calibrations[0].calibration.sensor.kind == SensorKind::kAccel) {
+    r.dip = measure_dip(r.calibrations[0], r.calibrations[1], s.mag.logged, s.mag.decal ? &*s.mag.decal : nullptr);
+    if (r.dip && s.field) r.dip->expected_deg = 90 + s.field->I_deg;
+  }
   if (s.firmware == "px4")
     r.warnings.push_back("PX4: SCALED_IMU is taken to be the sensors of calibration slot 0 (CAL_ACC0, CAL_MAG0)");
   s.event(fmt::format("finished: {} calibrated, {} failed", r.calibrations.size(), r.failures.size()));

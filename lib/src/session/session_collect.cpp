@@ -242,7 +242,12 @@ void Session::Impl::consider_hold(const StaticInterval& iv, bool closed) {
 }
 
 void Session::Impl::judge(SensorResult& r, std::span<const Vec3> raw, LiveFit* fit) const {
-  r.quality = assess(r, raw, quality_context());
+  QualityContext qc = quality_context();
+  if (!field && r.calibration.sensor.kind == SensorKind::kMag && accel_result) {
+    // No position: the inclination from the dip this session measured, as imucal-batch does.
+    if (auto d = measure_dip(*accel_result, r, mag.logged, mag.decal ? &*mag.decal : nullptr)) qc.measured_inclination_deg = d->mean_deg - 90;
+  }
+  r.quality = assess(r, raw, qc);
   if (fit == nullptr) return;
   fit->valid = true;
   fit->before = r.before;
