@@ -34,8 +34,23 @@ rc=$?
 set -e
 [[ $rc -eq 2 ]] && grep -q "was built for plugin ABI 1001, this imucal" <<< "$out" || { echo "ABI refusal wrong: rc $rc: $out"; exit 1; }
 echo "plugin: loaded, used, and a wrong ABI refused"
-PKG_CONFIG_PATH="$tmp/prefix/lib/pkgconfig" pkg-config --exists imucal
-PKG_CONFIG_PATH="$tmp/prefix/lib/pkgconfig" pkg-config --modversion imucal
+pc() { PKG_CONFIG_PATH="$tmp/prefix/lib/pkgconfig" pkg-config "$@"; }
+pc --exists imucal imucal++
+pc --modversion imucal
+# pkg-config: the prefix is where the .pc file lies (whatever CMAKE_INSTALL_PREFIX said), the C
+# flags carry nothing C++ (clang refuses -std=c++20 on a C file), imucal++ adds C++20 and Eigen.
+[[ "$(realpath -m "$(pc --variable=prefix imucal)")" == "$(realpath "$tmp/prefix")" ]] \
+  || { echo "imucal.pc is not relocatable: prefix=$(pc --variable=prefix imucal)"; exit 1; }
+cflags=$(pc --cflags imucal)
+if grep -q -- "-std=\|c++" <<< "$cflags"; then echo "imucal.pc has C++ flags in Cflags: $cflags"; exit 1; fi
+for cc in cc clang; do
+  command -v $cc > /dev/null || continue
+  $cc -Wall -Werror $cflags "$src/consumer_c/main.c" -o "$tmp/pc_c_$cc" $(pc --libs imucal)
+  LD_LIBRARY_PATH="$tmp/prefix/lib" "$tmp/pc_c_$cc" > /dev/null
+done
+c++ $(pc --cflags imucal++) "$src/consumer/main.cpp" -o "$tmp/pc_cxx" $(pc --libs imucal++)
+LD_LIBRARY_PATH="$tmp/prefix/lib" "$tmp/pc_cxx" > /dev/null
+echo "pkg-config: relocatable prefix, C without C++ flags, C++ with imucal++"
 # The ground-station examples (C++ and C) against the installed package: a simulated PX4
 # recording fed to a session; the fitted accelerometer offsets must match the simulator's truth.
 cmake -S "$root/examples/ground_station" -B "$tmp/g" -G Ninja -DCMAKE_PREFIX_PATH="$tmp/prefix" -DCMAKE_BUILD_TYPE=Release > /dev/null
@@ -74,6 +89,8 @@ mv "$tmp/prefix" "$tmp/moved"
 v=$(LD_LIBRARY_PATH="$tmp/moved/lib" "$tmp/moved/bin/imucal-batch" --version)
 grep -q "magnetic models: $tmp/moved/share/imucal/magnetic" <<< "$v" || { echo "moved prefix: $v"; exit 1; }
 LD_LIBRARY_PATH="$tmp/moved/lib" "$tmp/moved/bin/imucal-batch" --field 47.4,8.5,400,2026-07-01 > /dev/null
+grep -q -- "-I$tmp/moved/" <<< "$(PKG_CONFIG_PATH="$tmp/moved/lib/pkgconfig" pkg-config --cflags imucal)" \
+  || { echo "moved prefix: imucal.pc still points elsewhere"; exit 1; }
 echo "relocated prefix: WMM data found at $tmp/moved/share/imucal/magnetic"
 # add_subdirectory: the host's targets get none of imucal's warning flags, and imucal's tests,
 # tools, benchmarks and Python module stay out of the host's build.

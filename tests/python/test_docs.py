@@ -33,3 +33,36 @@ def test_python_examples_run(tmp_path):
     p = run_example("session_replay.py", str(tlog))
     assert p.returncode == 0, p.stderr
     assert "[accelerometer] poses" in p.stdout and "CAL_ACC0_XOFF" in p.stdout
+
+
+def repo_files():
+    out = set()
+    for base, dirs, files in os.walk(ROOT):
+        dirs[:] = [d for d in dirs if d not in (".git", ".venv", "build") and not d.startswith("build")]
+        out.update(files)
+    return out
+
+
+def test_docs_cite_only_what_the_repository_has():
+    """README, docs/*.md and the man pages cite no document outside the repository (the
+    engineers' shared notes are not shipped): every *.md they name exists here, no § marks."""
+    names = repo_files()
+    pages = [os.path.join(ROOT, "README.md")] + [os.path.join(ROOT, "docs", f) for f in os.listdir(os.path.join(ROOT, "docs"))
+                                                 if f.endswith(".md")]
+    pages += [os.path.join(ROOT, "docs", "man", f) for f in os.listdir(os.path.join(ROOT, "docs", "man"))]
+    for page in pages:
+        text = open(page).read()
+        assert "shared/docs" not in text and "§" not in text, page
+        for md in re.findall(r"([A-Za-z0-9_.-]+\.md)\b", text):
+            assert os.path.basename(md) in names, f"{page} cites {md}, which is not in the repository"
+
+
+def test_readme_cmake_is_the_consumer_the_tests_build():
+    readme = open(os.path.join(ROOT, "README.md")).read()
+    m = re.search(r"A host needs (\w+) lines of CMake.*?```cmake\n(.*?)```", readme, re.S)
+    assert m, "README lost its CMake snippet"
+    lines = [l for l in m.group(2).splitlines() if l.strip()]
+    words = {"three": 3, "four": 4, "five": 5, "six": 6}
+    assert len(lines) == words[m.group(1)], (m.group(1), lines)
+    consumer = open(os.path.join(ROOT, "tests", "install", "consumer", "CMakeLists.txt")).read()
+    assert m.group(2).strip() == consumer.strip()

@@ -15,8 +15,9 @@ using namespace imucal;
 
 namespace {
 
-// A plain ULog writer for benchmarks: the formats PX4 writes for the three sensor topics.
-int write_ulog(const std::string& path, double mb, unsigned seed) {
+// A PX4 ULog of the recording (sensor_accel/gyro/mag in the formats PX4 writes), repeated
+// with its time shifted until the file has about `mb` MB: poses and tumble in every pass.
+int write_ulog(const std::string& path, double mb, const std::vector<Sample>& rec) {
   std::string s("\x55\x4c\x6f\x67\x01\x12\x35\x01", 8);
   auto put64 = [&](std::uint64_t v) { s.append(reinterpret_cast<const char*>(&v), 8); };
   auto msg = [&](char type, const std::string& p) {
@@ -39,30 +40,37 @@ int write_ulog(const std::string& path, double mb, unsigned seed) {
     a += topics[i];
     msg('A', a);
   }
-  std::mt19937 rng(seed);
-  std::normal_distribution<float> n(0, 0.02f);
+  const std::size_t n = rec.size() / 3;  // accel, gyro, mag: n samples each, same times
+  if (n == 0) return 1;
   const std::size_t target = static_cast<std::size_t>(mb * 1e6);
   s.reserve(target + 1024);
-  std::uint64_t t = 1000000;
-  while (s.size() < target) {
-    for (std::uint16_t i = 0; i < 3; ++i) {
-      std::string d(2 + 8 + 8 + 4 + 4 * 5, '\0');
-      std::memcpy(&d[0], &i, 2);
-      std::memcpy(&d[2], &t, 8);
-      std::memcpy(&d[10], &t, 8);
-      const std::uint32_t dev = 1000u + i;
-      std::memcpy(&d[18], &dev, 4);
-      const float v[5] = {n(rng), n(rng), (i == 0 ? -9.8f : 0.4f) + n(rng), 40.0f, 0.0f};
-      std::memcpy(&d[22], v, sizeof v);
-      msg('D', d);
+  const std::int64_t pass_us = rec[n - 1].t_us - rec[0].t_us + 1000000;
+  std::size_t passes = 0, rows = 0;
+  for (std::int64_t shift = 1000000 - rec[0].t_us; s.size() < target; shift += pass_us, ++passes) {
+    for (std::size_t k = 0; k < n && s.size() < target; ++k, ++rows) {
+      for (std::uint16_t i = 0; i < 3; ++i) {
+        const Sample& x = rec[i * n + k];
+        const std::uint64_t t = static_cast<std::uint64_t>(x.t_us + shift);
+        std::string d(2 + 8 + 8 + 4 + 4 * 5, '\0');
+        std::memcpy(&d[0], &i, 2);
+        std::memcpy(&d[2], &t, 8);
+        std::memcpy(&d[10], &t, 8);
+        const std::uint32_t dev = 1000u + i;
+        std::memcpy(&d[18], &dev, 4);
+        const float v[5] = {static_cast<float>(x.value.x()), static_cast<float>(x.value.y()), static_cast<float>(x.value.z()),
+                            40.0f, 0.0f};
+        std::memcpy(&d[22], v, sizeof v);
+        msg('D', d);
+      }
     }
-    t += 1000;
   }
   if (auto w = write_file_atomic(path, s); !w) {
     std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());
     return 1;
   }
-  std::fprintf(stderr, "imucal-sim: wrote %.0f MB of ULog to %s\n", static_cast<double>(s.size()) / 1e6, path.c_str());
+  std::fprintf(stderr, "imucal-sim: wrote %.1f MB of ULog to %s: %zu rows, %zu pass%s of the recording (%.0f s each)\n",
+               static_cast<double>(s.size()) / 1e6, path.c_str(), rows, passes, passes == 1 ? "" : "es",
+               static_cast<double>(pass_us) * 1e-6);
   return 0;
 }
 
@@ -90,7 +98,9 @@ int main(int argc, char** argv) {
   app.add_flag("--tlog", tlog, "instead of CSV, write a PX4-style MAVLink tlog (SCALED_IMU, parameters, GPS) as imucal-tui records");
   app.add_option("--lat", lat, "--tlog: also stream GPS_RAW_INT at this latitude, degrees (the WMM then sets the field)");
   app.add_option("--lon", lon, "--tlog: GPS longitude, degrees");
-  app.add_option("--ulog-mb", ulog_mb, "instead of CSV, write a PX4 ULog of about this many MB (sensor_accel/gyro/mag at 1 kHz)");
+  app.add_option("--ulog-mb", ulog_mb,
+                 "instead of CSV, write a PX4 ULog of about this many MB: the recording (poses, then the tumble) as "
+                 "sensor_accel/gyro/mag at 1 kHz (or --rate), repeated to reach the size");
   std::string motion = "hand", imu = "icm42688p", mag = "ist8310", support = "hand";
   std::vector<double> hold_range{1.5, 5.0}, move_range{0.8, 2.5};
   bool vibration = false;
@@ -122,7 +132,7 @@ int main(int argc, char** argv) {
   if (!(hold_range[0] > 0 && hold_range[1] >= hold_range[0])) return bad("--hold-range needs 0 < LO <= HI");
   if (!(move_range[0] > 0 && move_range[1] >= move_range[0])) return bad("--move-range needs 0 < LO <= HI");
   if (!(gyro_bias_max >= 0) || !(drop_prob >= 0 && drop_prob < 1)) return bad("--gyro-bias >= 0 and --drop in [0, 1)");
-  if (ulog_mb > 0) return write_ulog(out, ulog_mb, seed);
+  if (ulog_mb > 0 && app.count("--rate") == 0) rate = 1000;  // what PX4 logs at full rate
   sim::RecordingOptions o;
   o.rate_hz = rate;
   o.tumble_s = tumble_s;
@@ -172,6 +182,7 @@ int main(int argc, char** argv) {
     }
   }
   const std::size_t n = s.size() / 3;
+  if (ulog_mb > 0) return write_ulog(out, ulog_mb, s);
   if (tlog) {
     if (auto w = write_file_atomic(out, sim::tlog_of(s, lat && lon ? std::optional<std::array<double, 3>>(std::array<double, 3>{*lat, *lon, alt_m}) : std::nullopt)); !w) {
       std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());

@@ -1,0 +1,42 @@
+"""imucal-sim: --ulog-mb writes a PX4 ULog with calibration motion (poses, then a tumble) that
+pyulog reads and imucal calibrates back to the simulator's truth; bad sizes and rates refused."""
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import BATCH
+from log_append import SIM
+
+
+def test_ulog_has_calibration_motion(tmp_path):
+    from pyulog import ULog
+    log, truth = tmp_path / "sim.ulg", tmp_path / "truth.json"
+    r = subprocess.run([SIM, "--ulog-mb", "16", "-o", str(log), "--truth", str(truth), "--seed", "4"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    u = ULog(str(log))
+    acc = [d for d in u.data_list if d.name == "sensor_accel"][0].data
+    a = np.column_stack([acc["x"], acc["y"], acc["z"]])
+    t = acc["timestamp"].astype(np.float64) * 1e-6
+    assert abs(1 / np.median(np.diff(t)) - 1000) < 1  # 1 kHz
+    # Gravity seen from all sides: the readings' directions span the sphere, not one constant.
+    u_dir = a / np.linalg.norm(a, axis=1, keepdims=True)
+    assert np.min(u_dir @ u_dir[0]) < -0.9 and np.ptp(a, axis=0).min() > 15
+    mag = [d for d in u.data_list if d.name == "sensor_mag"][0].data
+    m = np.column_stack([mag["x"], mag["y"], mag["z"]])
+    assert np.ptp(m, axis=0).min() > 0.5  # tumbled: each axis sees the field both ways
+    out = tmp_path / "r.json"
+    r = subprocess.run([BATCH, "--json", str(out), str(log)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    res = {c["sensor"]: c for c in json.load(open(out))["calibrations"]}
+    want = json.load(open(truth))
+    for kind, tol in (("accel", 0.05), ("mag", 0.005)):
+        assert np.allclose(res[kind]["b"], want[kind]["b"], atol=tol), (kind, res[kind]["b"], want[kind]["b"])
+
+
+@pytest.mark.parametrize("bad", [["--rate", "0"], ["--rows", "-1"], ["--ulog-mb", "-1"], ["--rate", "nan"]])
+def test_bad_sizes_refused(bad, tmp_path):
+    r = subprocess.run([SIM, *bad, "-o", str(tmp_path / "x.csv")], capture_output=True, text=True)
+    assert r.returncode == 2 and "must" in r.stderr, r.stderr
+    assert not (tmp_path / "x.csv").exists()
