@@ -35,8 +35,16 @@ std::vector<Vec3> vectors(const py::array_t<double, py::array::c_style | py::arr
   return v;
 }
 
-py::object document(Expected<SensorResult> r, const char* input) {
+// The result document of one fit, judged as imucal-batch judges it (coverage, firmware
+// checks, tilt or heading error, advice) on the raw vectors it used.
+py::object document(Expected<SensorResult> r, const char* input, std::span<const Vec3> raw_mag = {}) {
   if (!r) raise(r.error());
+  std::vector<Vec3> raw(raw_mag.begin(), raw_mag.end());
+  if (r->calibration.sensor.kind == SensorKind::kAccel)
+    for (const PointReport& p : r->points) raw.push_back(p.point.mean);
+  QualityContext qc;
+  qc.registry = &registry();
+  r->quality = assess(*r, raw, qc);
   InputResult doc;
   doc.imucal_version = std::string(version());
   doc.input = input;
@@ -45,8 +53,18 @@ py::object document(Expected<SensorResult> r, const char* input) {
   return from_json(to_json(doc));
 }
 
+// Gauss per unit of a magnetometer reading, as imucal-batch --mag-unit takes it.
+double gauss_per(const std::string& unit) {
+  if (unit == "gauss" || unit == "G") return 1.0;
+  if (unit == "mG" || unit == "mgauss") return 1e-3;
+  if (unit == "uT") return 1e-2;
+  if (unit == "nT") return 1e-5;
+  raise(make_error(ErrorCode::kInvalidArgument, "unit: unknown magnetometer unit '" + unit + "' (gauss, mG, uT or nT)"));
+}
+
 py::object calibrate_mag_py(const py::array_t<double, py::array::c_style | py::array::forcecast>& samples,
-                            std::optional<double> field_gauss, const std::string& model, const std::string& solver) {
+                            std::optional<double> field_gauss, const std::string& model, const std::string& solver,
+                            const std::string& unit) {
   MagTaskOptions o;
   o.model = model;
   o.solver = solver;
@@ -54,11 +72,13 @@ py::object calibrate_mag_py(const py::array_t<double, py::array::c_style | py::a
   if (field_gauss) o.target_source = "user";
   std::string why;
   if (!o.is_valid(&why)) raise(make_error(ErrorCode::kInvalidArgument, why));
-  const auto v = vectors(samples, "samples");
+  const double to_gauss = gauss_per(unit);
+  auto v = vectors(samples, "samples");
+  for (Vec3& x : v) x *= to_gauss;  // the result is in gauss whatever the input's unit
   py::gil_scoped_release nogil;
   auto r = calibrate_mag_vectors(registry(), v, o);
   py::gil_scoped_acquire gil;
-  return document(std::move(r), "(python: magnetometer samples)");
+  return document(std::move(r), "(python: magnetometer samples)", v);
 }
 
 py::object calibrate_accel_points_py(const py::array_t<double, py::array::c_style | py::array::forcecast>& points, double gravity,
@@ -76,9 +96,21 @@ py::object calibrate_accel_points_py(const py::array_t<double, py::array::c_styl
   return document(calibrate_accel_points(registry(), fp, o), "(python: feature points)");
 }
 
-std::vector<Sample> samples_of(const py::array_t<std::int64_t>& t_us, const py::array_t<double, py::array::c_style | py::array::forcecast>& v,
+// Times must be integer microseconds: float seconds cast to int64 would become 0, 1, 2, ...
+py::array_t<std::int64_t> times_us(const py::object& obj) {
+  const py::array t = py::module_::import("numpy").attr("asarray")(obj);
+  const char k = t.dtype().kind();
+  if (k != 'i' && k != 'u')
+    raise(make_error(ErrorCode::kInvalidArgument,
+                     "t_us must be integer microseconds, got dtype " + py::str(t.dtype()).cast<std::string>() +
+                         " (seconds? pass (t_s * 1e6).round().astype(numpy.int64))"));
+  return py::array_t<std::int64_t>::ensure(t);
+}
+
+std::vector<Sample> samples_of(const py::object& t_in, const py::array_t<double, py::array::c_style | py::array::forcecast>& v,
                                SensorKind kind, const char* what) {
   const auto vec = vectors(v, what);
+  const py::array_t<std::int64_t> t_us = times_us(t_in);
   if (t_us.ndim() != 1 || static_cast<std::size_t>(t_us.shape(0)) != vec.size())
     raise(make_error(ErrorCode::kInvalidArgument, std::string(what) + ": t_us must be 1-D with one time per row"));
   auto t = t_us.unchecked<1>();
@@ -87,7 +119,7 @@ std::vector<Sample> samples_of(const py::array_t<std::int64_t>& t_us, const py::
   return s;
 }
 
-py::object calibrate_accel_py(const py::array_t<std::int64_t>& t_us, const py::array_t<double, py::array::c_style | py::array::forcecast>& accel,
+py::object calibrate_accel_py(const py::object& t_us, const py::array_t<double, py::array::c_style | py::array::forcecast>& accel,
                               std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>> gyro, double gravity,
                               const std::string& model) {
   AccelTaskOptions o;
@@ -97,6 +129,18 @@ py::object calibrate_accel_py(const py::array_t<std::int64_t>& t_us, const py::a
   std::vector<Sample> g;
   if (gyro) g = samples_of(t_us, *gyro, SensorKind::kGyro, "gyro");
   return document(calibrate_accel(registry(), a, g, o), "(python: accelerometer recording)");
+}
+
+// Firmware parameters from a result dict (calibrate_mag(), calibrate_accel(), Session.finish()).
+std::string export_py(const py::dict& result, const std::string& exporter, bool project) {
+  const std::string text = py::module_::import("json").attr("dumps")(result).cast<std::string>();
+  auto r = result_from_json(text);
+  if (!r) raise(r.error());
+  auto ex = registry().exporter(exporter);
+  if (!ex) raise(ex.error());
+  auto t = (*ex)->render(*r, ExportOptions{project});
+  if (!t) raise(t.error());
+  return *t;
 }
 
 py::dict read_log_py(const std::string& path, const std::string& format) {
@@ -246,15 +290,23 @@ PYBIND11_MODULE(_imucal, m) {
   g_error = err.ptr();
   m.def("version", [] { return std::string(version()); });
   m.def("calibrate_mag", &calibrate_mag_py, py::arg("samples"), py::arg("field_gauss") = py::none(), py::arg("model") = "ellipsoid",
-        py::arg("solver") = "ceres_lm",
-        "Magnetometer from raw vectors ((N, 3), gauss). field_gauss None: normalised to the mean norm (the course). "
-        "Returns the result document (dict) with one calibration: M, b (calibrated = M (raw + b)), params, sigma, residual, ...");
+        py::arg("solver") = "ceres_lm", py::arg("unit") = "gauss",
+        "Magnetometer from raw vectors ((N, 3) in `unit`: gauss (default), mG, uT or nT; converted to gauss). "
+        "field_gauss None: normalised to the mean norm (the course). Returns the result document (dict) with one "
+        "calibration: M, b (calibrated = M (raw + b), gauss), params, sigma, residual, quality (coverage, checks, "
+        "heading error, advice), ...");
+  m.def("export", &export_py, py::arg("result"), py::arg("exporter"), py::arg("project") = false,
+        "A result dict (from calibrate_mag, calibrate_accel, calibrate_accel_points or Session.finish) as 'px4', "
+        "'ardupilot' or 'json' parameter text. project: drop what the firmware cannot store instead of refusing.");
   m.def("calibrate_accel_points", &calibrate_accel_points_py, py::arg("points"), py::arg("gravity") = kStandardGravity_mps2,
         py::arg("model") = "diag_k", py::arg("solver") = "ceres_lm",
-        "Accelerometer from still feature points ((N, 3), m/s^2, one mean per pose).");
+        "Accelerometer from still feature points ((N, 3), m/s^2, one mean per pose). The result has quality "
+        "(firmware checks, tilt error, advice).");
   m.def("calibrate_accel", &calibrate_accel_py, py::arg("t_us"), py::arg("accel"), py::arg("gyro") = py::none(),
         py::arg("gravity") = kStandardGravity_mps2, py::arg("model") = "diag_k",
-        "Accelerometer from a recording: still holds are detected (helped by the gyro, rad/s, same times), then fitted.");
+        "Accelerometer from a recording: t_us integer microseconds (float seconds are refused), accel (N, 3) m/s^2, "
+        "gyro (N, 3) rad/s at the same times (helps find the holds). Still holds are detected, then fitted; the "
+        "result has quality.");
   m.def("read_log", &read_log_py, py::arg("path"), py::arg("format") = "",
         "Reads any log imucal-batch reads: {format, streams: [{sensor, instance, source, calibrated, t_us, values}], params, info, fixes, warnings}.");
   m.def("expected_field", &expected_field_py, py::arg("lat_deg"), py::arg("lon_deg"), py::arg("alt_m") = 0.0, py::arg("date") = py::none(),
@@ -267,10 +319,15 @@ PYBIND11_MODULE(_imucal, m) {
       .def("poll", &PySession::poll, py::arg("now_us"), "Advances timers and fits; returns the bytes to send.")
       .def("snapshot", &PySession::snapshot, "Everything a screen draws, as a dict.")
       .def("set_phase", &PySession::set_phase, py::arg("phase"))
-      .def("accept", [](PySession& s) { s.session().accept_phase(); })
-      .def("discard_last", [](PySession& s) { s.session().discard_last_point(); })
-      .def("link_lost", [](PySession& s, const std::string& why, std::int64_t now) { s.session().link_lost(why, now); })
-      .def("link_restored", [](PySession& s, const std::string& what, std::int64_t now) { s.session().link_restored(what, now); })
+      .def("accept", [](PySession& s) { s.session().accept_phase(); }, "Ends the current phase now (the 'a' key).")
+      .def("discard_last", [](PySession& s) { s.session().discard_last_point(); }, "Drops the last accelerometer point (the 'd' key).")
+      .def("link_lost", [](PySession& s, const std::string& why, std::int64_t now_us) { s.session().link_lost(why, now_us); },
+           py::arg("why"), py::arg("now_us"),
+           "Tells the session the link went down at now_us (microseconds, the clock of feed/poll); why is shown "
+           "to the user ('USB unplugged'). Collection pauses; nothing is lost.")
+      .def("link_restored", [](PySession& s, const std::string& what, std::int64_t now_us) { s.session().link_restored(what, now_us); },
+           py::arg("what"), py::arg("now_us"),
+           "The link is back at now_us (microseconds); what names it ('/dev/ttyACM0'). Collection resumes.")
       .def("finish", &PySession::finish, "Fits everything collected; the result document (dict).")
       .def("export", &PySession::export_, py::arg("exporter"), "The finished result as 'px4', 'ardupilot' or 'json' text.")
       .def("parameters", &PySession::parameters, "The finished result as the detected firmware's parameters (name -> value).")

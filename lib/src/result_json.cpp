@@ -142,6 +142,73 @@ json field_json(const ExpectedField& f) {
 
 }  // namespace
 
+namespace {
+
+Expected<SensorResult> calibration_from_json(const json& c, std::size_t k) {
+  const std::string where = "calibrations[" + std::to_string(k) + "]";
+  SensorResult s;
+  Calibration& cal = s.calibration;
+  const auto kind = sensor_kind_from_string(c.at("sensor").get<std::string>());
+  if (!kind) return make_error(ErrorCode::kInvalidArgument, where + ".sensor: '" + c.at("sensor").get<std::string>() + "' is not accel, gyro or mag");
+  cal.sensor = SensorId{*kind, c.at("instance").get<int>()};
+  cal.model = c.at("model").get<std::string>();
+  cal.solver = c.value("solver", std::string());
+  for (int r = 0; r < 3; ++r) {
+    cal.affine.b(r) = c.at("b").at(static_cast<std::size_t>(r)).get<double>();
+    for (int q = 0; q < 3; ++q) cal.affine.M(r, q) = c.at("M").at(static_cast<std::size_t>(r)).at(static_cast<std::size_t>(q)).get<double>();
+  }
+  if (!cal.affine.M.allFinite() || !cal.affine.b.allFinite()) return make_error(ErrorCode::kInvalidArgument, where + ": M and b must be finite");
+  cal.raw_unit = c.at("raw_unit").get<std::string>();
+  cal.calibrated_unit = c.at("calibrated_unit").get<std::string>();
+  cal.normalized = c.value("normalized", false);
+  cal.normalization = c.value("normalization", 1.0);
+  if (c.contains("params"))
+    for (const auto& [name, v] : c.at("params").items()) {
+      cal.param_names.push_back(name);
+      cal.params.push_back(v.get<double>());
+      cal.sigma.push_back(c.contains("sigma") && c.at("sigma").contains(name) && c.at("sigma").at(name).is_number() ? c.at("sigma").at(name).get<double>() : 0.0);
+    }
+  const json& t = c.at("target");
+  s.target = Target{t.at("value").get<double>(), t.at("unit").get<std::string>(), t.value("source", std::string()), t.value("mean_norm", 0.0)};
+  if (c.contains("device")) {
+    const json& d = c.at("device");
+    DeviceSlot ds;
+    ds.firmware = d.at("firmware").get<std::string>() == "px4" ? Firmware::kPx4 : Firmware::kArduPilot;
+    ds.device_id = d.at("device_id").get<std::uint32_t>();
+    ds.slot = d.at("slot").get<int>();
+    ds.source = d.value("source", std::string());
+    s.device = ds;
+  }
+  return s;
+}
+
+}  // namespace
+
+Expected<InputResult> result_from_json(std::string_view text) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::exception& e) {
+    return make_error(ErrorCode::kFormat, std::string("not JSON: ") + e.what());
+  }
+  if (!j.is_object() || !j.contains("calibrations") || !j["calibrations"].is_array())
+    return make_error(ErrorCode::kInvalidArgument, "not an imucal result: no 'calibrations' list");
+  InputResult r;
+  r.imucal_version = j.value("imucal_version", std::string(version()));
+  r.input = j.value("input", std::string());
+  r.format = j.value("format", std::string());
+  try {
+    for (std::size_t k = 0; k < j["calibrations"].size(); ++k) {
+      auto s = calibration_from_json(j["calibrations"][k], k);
+      if (!s) return s.error();
+      r.calibrations.push_back(std::move(*s));
+    }
+  } catch (const json::exception& e) {
+    return make_error(ErrorCode::kInvalidArgument, std::string("not an imucal result: ") + e.what());
+  }
+  return r;
+}
+
 std::string field_to_json(const ExpectedField& f, const GeoPosition& p, int indent) {
   json j = field_json(f);
   j["position"] = {{"lat_deg", p.lat_deg}, {"lon_deg", p.lon_deg}, {"alt_m", p.alt_m}};

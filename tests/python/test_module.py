@@ -132,3 +132,83 @@ def test_live_session_speaks_mavlink_pymavlink_understands():
     assert "PARAM_REQUEST_LIST" in kinds
     assert any(m.get_type() == "COMMAND_LONG" and m.command == 511 and int(m.param1) == 26 for m in msgs)
     assert s.snapshot()["firmware"] == "px4"
+
+
+def mag_sphere(rng, n, E, b, F, sigma=0.002):
+    field = np.einsum("nij,j->ni", random_rotations(rng, n), np.array([0.2, 0.0, 0.436]) * F / np.hypot(0.2, 0.436))
+    return np.linalg.solve(np.eye(3) + E, field.T).T - b + rng.normal(0, sigma, field.shape)
+
+
+def test_results_carry_quality():
+    rng = np.random.default_rng(5)
+    E = np.diag([0.05, -0.03, 0.02])
+    raw = mag_sphere(rng, 4000, E, np.array([0.1, -0.2, 0.05]), 0.48)
+    q = imucal.calibrate_mag(raw, field_gauss=0.48)["calibrations"][0]["quality"]
+    assert q["coverage"]["gaps_pct"] < 15  # uniform over the sphere
+    assert q["heading_error_deg"] > 0 and "PX4 would accept" in q["verdict"]
+    dirs = np.vstack([np.eye(3), -np.eye(3), rng.normal(size=(12, 3))])  # every face, and more
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    qa = imucal.calibrate_accel_points(dirs * 9.80665 + rng.normal(0, 1e-3, dirs.shape))["calibrations"][0]["quality"]
+    assert sorted(f.split()[0] for f in qa["faces_covered"]) == sorted(["+x", "-x", "+y", "-y", "+z", "-z"])
+    assert qa["tilt_error_deg"] > 0 and qa["verdict"]
+
+
+def test_calibrate_mag_takes_a_unit():
+    rng = np.random.default_rng(9)
+    b = np.array([0.1, -0.2, 0.05])
+    raw = mag_sphere(rng, 3000, np.diag([0.04, -0.02, 0.01]), b, 0.5)
+    ref = imucal.calibrate_mag(raw, field_gauss=0.5)["calibrations"][0]
+    for unit, per_gauss in (("mG", 1000), ("uT", 100), ("nT", 1e5)):
+        c = imucal.calibrate_mag(raw * per_gauss, field_gauss=0.5, unit=unit)["calibrations"][0]
+        assert c["raw_unit"] == "gauss"
+        assert np.allclose(c["b"], ref["b"], atol=1e-9) and np.allclose(c["b"], b, atol=2e-3), unit
+    with pytest.raises(imucal.Error, match="unknown magnetometer unit"):
+        imucal.calibrate_mag(raw, unit="furlong")
+
+
+def test_export_from_a_standalone_result():
+    """The PX4 and ArduPilot files of a calibrate_mag() result, applied with each firmware's own
+    formula (written here), give the calibrated vectors."""
+    rng = np.random.default_rng(2)
+    E = np.array([[0.05, 0.02, -0.01], [0.02, -0.03, 0.015], [-0.01, 0.015, 0.04]])
+    raw = mag_sphere(rng, 4000, E, np.array([0.1, -0.2, 0.05]), 0.48)
+    r = imucal.calibrate_mag(raw, field_gauss=0.48)
+    c = r["calibrations"][0]
+    want = (np.array(c["M"]) @ (raw + np.array(c["b"])).T).T
+    p = {}
+    for line in imucal.export(r, "px4").splitlines():
+        if not line.startswith("#"):
+            f = line.split("\t")
+            p[f[2]] = float(f[3])
+    S = np.array([[p["CAL_MAG0_XSCALE"], p["CAL_MAG0_XODIAG"], p["CAL_MAG0_YODIAG"]],
+                  [p["CAL_MAG0_XODIAG"], p["CAL_MAG0_YSCALE"], p["CAL_MAG0_ZODIAG"]],
+                  [p["CAL_MAG0_YODIAG"], p["CAL_MAG0_ZODIAG"], p["CAL_MAG0_ZSCALE"]]])
+    off = np.array([p[f"CAL_MAG0_{a}OFF"] for a in "XYZ"])
+    assert np.allclose((S @ (raw - off).T).T, want, rtol=1e-6, atol=1e-7)  # PX4: m = S (raw - OFF)
+    ap = dict(line.split(",") for line in imucal.export(r, "ardupilot").splitlines() if not line.startswith("#"))
+    ap = {k: float(v) for k, v in ap.items()}
+    M = np.array([[ap["COMPASS_DIA_X"], ap["COMPASS_ODI_X"], ap["COMPASS_ODI_Y"]],
+                  [ap["COMPASS_ODI_X"], ap["COMPASS_DIA_Y"], ap["COMPASS_ODI_Z"]],
+                  [ap["COMPASS_ODI_Y"], ap["COMPASS_ODI_Z"], ap["COMPASS_DIA_Z"]]])
+    ofs = np.array([ap[f"COMPASS_OFS_{a}"] for a in "XYZ"])
+    got = (M @ (ap["COMPASS_SCALE"] * (raw * 1000 + ofs)).T).T / 1000  # ArduPilot, mGauss
+    assert np.allclose(got, want, rtol=1e-6, atol=1e-6)
+    with pytest.raises(imucal.Error, match="calibrations"):
+        imucal.export({"input": "x"}, "px4")
+
+
+def test_float_seconds_are_refused_as_t_us():
+    t_s = np.arange(600) * 0.01
+    with pytest.raises(imucal.Error, match=r"integer microseconds.*float64"):
+        imucal.calibrate_accel(t_s, np.tile([0.0, 0.0, -9.8], (600, 1)))
+    with pytest.raises(imucal.Error, match="integer microseconds"):
+        imucal.calibrate_accel(list(t_s), np.tile([0.0, 0.0, -9.8], (600, 1)))
+
+
+def test_session_link_calls_have_named_documented_arguments():
+    for name, args in (("link_lost", "why: str, now_us: int"), ("link_restored", "what: str, now_us: int")):
+        doc = getattr(imucal.Session, name).__doc__
+        assert args in doc and "microseconds" in doc, doc
+    s = imucal.Session(talk=False)
+    s.link_lost(why="unplugged", now_us=1_000_000)
+    s.link_restored(what="/dev/ttyACM0", now_us=2_000_000)

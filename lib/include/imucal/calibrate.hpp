@@ -174,6 +174,10 @@ IMUCAL_EXPORT std::string field_to_json(const ExpectedField& f, const GeoPositio
 
 /// The JSON document of docs/json-schema.md (keys stable, numbers at full precision).
 IMUCAL_EXPORT std::string to_json(const InputResult& result, int indent = 2);
+/// A result document back from its JSON (to_json's output, or a Python result dict dumped):
+/// per calibration the sensor, model, M, b, units, normalisation, target, parameters ± 1σ and
+/// device, which is what the exporters and brief() need. Errors name the key that is wrong.
+IMUCAL_EXPORT Expected<InputResult> result_from_json(std::string_view json);
 /// Text from an input that is not valid UTF-8 (a warning quoting a damaged file, a log's
 /// stream name) is replaced by U+FFFD, and the document's warnings say so. `utf8_replaced`
 /// (may be null) is set when that happened, so that the caller can warn too.

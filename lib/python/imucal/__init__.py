@@ -17,6 +17,7 @@ from ._imucal import (  # noqa: F401
     calibrate_accel_points,
     calibrate_mag,
     expected_field,
+    export,
     read_log,
     version,
 )
