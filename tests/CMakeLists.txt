@@ -29,6 +29,11 @@ imucal_test(unit_test unit/static_detector_test.cpp unit/firmware_params_test.cp
             unit/field_test.cpp unit/export_test.cpp unit/quality_test.cpp unit/log_readers_test.cpp unit/live_link_test.cpp
             unit/c_api_test.cpp unit/output_file_test.cpp unit/session_safety_test.cpp unit/result_text_test.cpp)
 imucal_test(real_data_test real/xsens_test.cpp)
+if(TARGET imucal-tui)
+  imucal_test(tui_layout_test tui/screen_layout_test.cpp ${PROJECT_SOURCE_DIR}/tools/imucal-tui/screen_layout.cpp)
+  target_include_directories(tui_layout_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/imucal-tui)
+  target_link_libraries(tui_layout_test PRIVATE fmt::fmt)
+endif()
 imucal_test(cli_test cli/cli_test.cpp cli/cli_safety_test.cpp cli/cli_messages_test.cpp)
 add_dependencies(cli_test imucal-batch)
 

@@ -194,8 +194,10 @@ Expected<FitOutput> fit(const Registry& registry, const FitInput& in) {
     std::vector<Vec3> dirs;
     const Affine a0 = m.affine(p0.data());
     for (const Vec3& x : in.points) dirs.push_back(a0.apply(x));
-    out.distinct = count_distinct_directions(dirs, 15.0);
-    if (out.distinct == 0 || !a0.M.allFinite()) out.distinct = count_distinct_directions(in.points, 15.0);
+    // Directions after the initial guess (raw counts far off zero), or the raw ones when a
+    // guess from few points collapses them: the larger count, so that poses held never count less.
+    out.distinct = a0.M.allFinite() ? count_distinct_directions(dirs, 15.0) : 0;
+    out.distinct = std::max(out.distinct, count_distinct_directions(in.points, 15.0));
     if (out.distinct < m.min_orientations()) {
       return make_error(ErrorCode::kInsufficientData,
                         m.name() + " needs >= " + std::to_string(m.min_orientations()) +

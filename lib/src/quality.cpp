@@ -1,6 +1,7 @@
 #include "imucal/quality.hpp"
 
 #include <Eigen/Dense>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -163,6 +164,29 @@ std::string describe_direction(const Vec3& f) {
   }
   if (near.size() >= 3) return std::string("on a corner between ") + near[0].second + ", " + near[1].second + " and " + near[2].second;
   return "other";
+}
+
+std::string describe_field_pose(const Vec3& sensor_dir, double inclination_deg) {
+  const double inc = inclination_deg / kDeg;
+  const Vec3 f(std::cos(inc), 0, std::sin(inc));  // NED, magnetic north
+  // Every attitude that puts the direction on the field differs by a turn about the field; the
+  // one with the least pitch and roll is the easiest to hold (the heading is free to choose).
+  const Mat3 R0 = Eigen::Quaterniond::FromTwoVectors(sensor_dir.normalized(), f).toRotationMatrix();  // body -> NED
+  double yaw = 0, pitch = 0, roll = 0, best = 1e9;
+  for (int k = 0; k < 72; ++k) {
+    const Mat3 R = Eigen::AngleAxisd(k * 5.0 / kDeg, f).toRotationMatrix() * R0;
+    const double p = -std::asin(std::clamp(R(2, 0), -1.0, 1.0)) * kDeg, r = std::atan2(R(2, 1), R(2, 2)) * kDeg;
+    if (std::abs(p) + std::abs(r) < best) best = std::abs(p) + std::abs(r), yaw = std::atan2(R(1, 0), R(0, 0)) * kDeg, pitch = p, roll = r;
+  }
+  static const char* kCompass[8] = {"north", "north-east", "east", "south-east", "south", "south-west", "west", "north-west"};
+  const int sector = static_cast<int>(std::lround((yaw < 0 ? yaw + 360 : yaw) / 45.0)) % 8;
+  std::string s = "point the nose (magnetic) " + std::string(kCompass[sector]);
+  if (std::abs(pitch) >= 5) s += " and " + fmt("%.0f", std::abs(pitch)) + " deg " + (pitch > 0 ? "up" : "down");
+  else s += ", level";
+  if (std::abs(roll) >= 5)
+    s += ", " + std::string(roll > 0 ? "right" : "left") + " side " + fmt("%.0f", std::min(std::abs(roll), 90.0)) + " deg down" +
+         (std::abs(roll) > 90 ? " and on past upside down to " + fmt("%.0f", std::abs(roll)) + " deg of roll" : "");
+  return s + fmt(" (heading %.0f", yaw < 0 ? yaw + 360 : yaw) + fmt(", pitch %+.0f", pitch) + fmt(", roll %+.0f deg)", roll);
 }
 
 namespace {
@@ -411,9 +435,7 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
       }
       if (best >= 0) {
         const Vec3 d = cell_centre(best);
-        q.advice.push_back("fill the empty part of the sphere: turn the board so that the sensor direction (" +
-                           fmt("%+.2f", d.x()) + ", " + fmt("%+.2f", d.y()) + ", " + fmt("%+.2f", d.z()) +
-                           ") points along the field (north and " + (q.inclination_deg >= 0 ? "down" : "up") + ")");
+        q.advice.push_back("fill the empty part of the sphere: " + describe_field_pose(d, q.inclination_deg));
       }
     }
   }

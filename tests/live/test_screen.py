@@ -114,3 +114,38 @@ def test_replay_screen_without_hardware(tmp_path):
         assert re.search(r"bx=-?[\d.]+\+-[\d.e-]+ G", s), s
     finally:
         tmux("kill-server")
+
+
+def test_eighty_columns_show_the_whole_magnetometer_phase(tmp_path):
+    """At 80x24 (the smallest size): every coverage band with both caps, every magnetometer
+    parameter, no line wider than the terminal."""
+    import os
+    csv = os.path.join(os.path.dirname(__file__), "..", "..", "data", "sample_session.csv")
+    tmux("kill-server")
+    tmux("new-session", "-d", "-s", "tui", "-x", "80", "-y", "24", f"{TUI} {csv} --speed 20 --out {tmp_path / 'r.json'}; sleep 30")
+    try:
+        s = wait_for(lambda t: "[MAG]" in t and re.search(r"mag\s+rms", t) is not None, 60, "the magnetometer fit at 80x24")
+        lines = s.splitlines()
+        assert all(len(l) <= 80 for l in lines)
+        assert "S cap" in s and "N cap" in s and "S 43-79" in s
+        for n in ("exx", "eyy", "ezz", "exy", "exz", "eyz", "bx", "by", "bz"):
+            assert re.search(rf"\b{n}=", s), (n, s)
+        assert "quit" in lines[-1]
+    finally:
+        tmux("kill-server")
+
+
+def test_udp_with_nothing_connected_says_so():
+    import socket
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    sock.close()
+    tmux("kill-server")
+    tmux("new-session", "-d", "-s", "tui", "-x", "80", "-y", "24", f"{TUI} udp:{port}; sleep 30")
+    try:
+        s = wait_for(lambda t: "LINK" in t and ">" in t, 20, "the first screen")
+        s = wait_for(lambda t: f"UDP port {port}" in t, 10, "the UDP hint")
+        assert "by USB" not in s, s
+    finally:
+        tmux("kill-server")

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <regex>
+#include <Eigen/Geometry>
 
 #include "imucal/imucal.hpp"
 #include "simulate.hpp"
@@ -83,6 +85,37 @@ TEST(Quality, TiltAndHeadingErrorsShrinkWithMoreData) {
 TEST(Quality, DescribesPosesInWords) {
   EXPECT_EQ(describe_direction(Vec3(0, 0, -1)), "level");
   EXPECT_EQ(describe_direction(Vec3(-1, -1, 0)), "tilted 45 deg from nose down toward right side down");
+}
+
+}  // namespace
+}  // namespace imucal
+
+namespace imucal {
+namespace {
+
+// The magnetometer hint in words: the heading, pitch and roll it names, turned into an attitude
+// (ZYX, body FRD to NED), bring the sensor direction onto the field within the rounding.
+TEST(Quality, FieldPoseInWordsPutsTheDirectionOnTheField) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0, 1);
+  for (double inc : {0.0, 48.5, 66.0, -60.0}) {
+    const Vec3 f(std::cos(inc * M_PI / 180), 0, std::sin(inc * M_PI / 180));
+    for (int k = 0; k < 40; ++k) {
+      const Vec3 d = Vec3(n(rng), n(rng), n(rng)).normalized();
+      const std::string s = describe_field_pose(d, inc);
+      std::smatch m;
+      ASSERT_TRUE(std::regex_search(s, m, std::regex(R"(heading (\d+), pitch ([+-]\d+), roll ([+-]\d+) deg)"))) << s;
+      const double y = std::stod(m[1]) * M_PI / 180, p = std::stod(m[2]) * M_PI / 180, r = std::stod(m[3]) * M_PI / 180;
+      const Mat3 R = (Eigen::AngleAxisd(y, Vec3::UnitZ()) * Eigen::AngleAxisd(p, Vec3::UnitY()) * Eigen::AngleAxisd(r, Vec3::UnitX()))
+                         .toRotationMatrix();
+      EXPECT_LT(std::acos(std::clamp((R * d).dot(f), -1.0, 1.0)) * 180 / M_PI, 2.0) << s;
+      // The words agree with the numbers.
+      if (std::abs(std::stod(m[2])) >= 5) {
+        EXPECT_NE(s.find(std::stod(m[2]) > 0 ? "deg up" : "deg down"), std::string::npos) << s;
+      }
+      EXPECT_EQ(s.find("sensor direction"), std::string::npos);
+    }
+  }
 }
 
 }  // namespace

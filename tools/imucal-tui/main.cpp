@@ -94,6 +94,19 @@ struct RunOptions {
 };
 
 // Waits until the vehicle's parameter list is read (restore needs the types).
+// What to do while nothing is heard, for this kind of link.
+std::string connect_hint(const LinkSpec& spec) {
+  switch (spec.kind) {
+    case LinkSpec::Kind::kUdpListen:
+      return fmt::format("listening on UDP port {}: nothing heard yet; start SITL or point the radio bridge (mavproxy --out) at this port",
+                         spec.port);
+    case LinkSpec::Kind::kUdpSend:
+      return fmt::format("sending to {}:{}: no heartbeat back yet; is the vehicle (or SITL) there and answering?", spec.path, spec.port);
+    case LinkSpec::Kind::kSerial: break;
+  }
+  return "connect the board to " + spec.path + " (USB or radio); waiting for its heartbeat";
+}
+
 bool wait_params(Session& session, Source& src, double timeout_s) {
   const std::int64_t t0 = wall_us();
   while (!g_stop && static_cast<double>(wall_us() - t0) * 1e-6 < timeout_s) {
@@ -437,6 +450,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     if (usb_serial.empty() && spec->kind == LinkSpec::Kind::kSerial) usb_serial = serial_of(spec->path);
+    so.connect_hint = connect_hint(*spec);
     std::vector<std::string> warnings;
     auto l = open_live(*spec, usb_serial, &warnings);
     if (!l) {

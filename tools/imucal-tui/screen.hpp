@@ -4,6 +4,7 @@
 #include <string>
 
 #include "imucal/session.hpp"
+#include "screen_layout.hpp"
 
 namespace imucal::tui {
 
@@ -23,8 +24,7 @@ class Screen {
   bool colour_ = false;
 };
 
-/// The coverage map rows as text (also used by tests and --auto's progress lines): one row
-/// per band of MotionCal's cells, north first, '#' for a cell with 3+ points, '+' 1–2, '.' none.
+/// The coverage map rows as text (coverage_map(), one per line, cut to `width`).
 std::string coverage_rows(const SessionSnapshot& s, int width);
 
 }  // namespace imucal::tui

@@ -83,4 +83,11 @@ IMUCAL_EXPORT Quality assess(const SensorResult& result, std::span<const Vec3> r
 /// "level", "nose down", "tilted 45 deg between nose down and right side down", ...
 IMUCAL_EXPORT std::string describe_direction(const Vec3& specific_force_dir);
 
+/// How to hold the board so that the sensor-frame direction `sensor_dir` (FRD body) points
+/// along the field (magnetic north, dipping by `inclination_deg`): the smallest turn from
+/// level with the nose to magnetic north, in words: "point the nose north-east and 30 deg
+/// down, right side 40 deg down (heading 45, pitch -30, roll +40 deg)". Angles are whole
+/// degrees (yaw, pitch, roll in ZYX order).
+IMUCAL_EXPORT std::string describe_field_pose(const Vec3& sensor_dir, double inclination_deg);
+
 }  // namespace imucal

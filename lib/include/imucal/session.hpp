@@ -42,6 +42,9 @@ struct SessionOptions {
   int target_sysid = -1;       ///< vehicle to talk to; −1: the first autopilot heard
   /// Send heartbeats, stream requests and parameter requests. Off when replaying a log.
   bool talk = true;
+  /// The instruction while no heartbeat has come: how to connect over this link ("start SITL
+  /// sending to UDP port 14550"); empty: "connect the board by USB".
+  std::string connect_hint;
   double imu_rate_hz = 100;    ///< requested IMU message rate
   double gps_rate_hz = 2;
   /// A still period becomes a feature point after this long (its still core, from the moment

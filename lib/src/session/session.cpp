@@ -377,7 +377,9 @@ SessionSnapshot Session::snapshot() const {
   // One line of instruction.
   switch (s.phase) {
     case SessionPhase::kConnecting:
-      v.instruction = s.opt.talk ? "connect the board by USB; waiting for its heartbeat" : "replaying: waiting for data";
+      v.instruction = !s.opt.talk                  ? "replaying: waiting for data"
+                      : s.opt.connect_hint.empty() ? "connect the board by USB; waiting for its heartbeat"
+                                                   : s.opt.connect_hint;
       break;
     case SessionPhase::kParameters:
       v.instruction = fmt::format("reading the vehicle's parameters ({} of {})", s.params_received, s.params_total);

@@ -278,13 +278,19 @@ void Session::Impl::fit_accel() {
   const AccelTaskOptions ao = accel_options();
   accel_fit.model = ao.model;
   accel_fit.target = fmt::format("{:.5f} m/s^2 ({})", ao.gravity_mps2, ao.target_source.empty() ? "default" : ao.target_source);
-  if (points.size() < 4) {
-    accel_fit.error = fmt::format("{} of at least 6 poses held", points.size());
-    return;
-  }
   std::vector<FeaturePoint> fps;
   std::vector<Vec3> raw;
   for (const Point& p : points) fps.push_back(p.fp), raw.push_back(p.raw);
+  // One count for the screen: distinct poses held against what the model needs (its
+  // orientations, and one point more than it has parameters), never the solver's own words.
+  if (auto m = registry.model(ao.model)) {
+    const int need = std::max((*m)->min_orientations(), (*m)->num_params() + 1);
+    const int have = count_distinct_directions(raw, 15.0);
+    if (have < need) {
+      accel_fit.error = fmt::format("{} of at least {} distinct poses held", have, need);
+      return;
+    }
+  }
   auto r = calibrate_accel_points(registry, fps, ao);
   if (!r) {
     accel_fit.error = r.error().message;
@@ -371,7 +377,7 @@ std::string Session::Impl::mag_missing() const {
   if (coverage.geodesic_hit < opt.mag_sections_goal)
     add(fmt::format("{} of 80 sections (goal {})", coverage.geodesic_hit, opt.mag_sections_goal));
   if (!(mag_fit.heading_error_deg <= opt.heading_goal_deg))
-    add(fmt::format("worst-case heading error {:.3f} deg (goal {:.3f})", mag_fit.heading_error_deg, opt.heading_goal_deg));
+    add(fmt::format("worst-case heading error {:.3f} deg (goal {:.3g})", mag_fit.heading_error_deg, opt.heading_goal_deg));
   return need;
 }
 
