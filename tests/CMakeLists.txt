@@ -27,7 +27,7 @@ imucal_test(course_test course/course_test.cpp)
 imucal_test(unit_test unit/static_detector_test.cpp unit/firmware_params_test.cpp unit/readers_test.cpp
             unit/algebraic_fit_test.cpp unit/orientation_test.cpp
             unit/field_test.cpp unit/export_test.cpp unit/quality_test.cpp unit/log_readers_test.cpp unit/live_link_test.cpp
-            unit/c_api_test.cpp unit/output_file_test.cpp unit/session_safety_test.cpp unit/result_text_test.cpp)
+            unit/c_api_test.cpp unit/output_file_test.cpp unit/session_safety_test.cpp unit/result_text_test.cpp unit/mat_reader_test.cpp)
 imucal_test(real_data_test real/xsens_test.cpp)
 if(TARGET imucal-tui)
   imucal_test(tui_layout_test tui/screen_layout_test.cpp ${PROJECT_SOURCE_DIR}/tools/imucal-tui/screen_layout.cpp)

@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 
@@ -19,10 +21,47 @@ std::string lower(std::string s) {
   return s;
 }
 
+std::string fmt_time_error(const std::string& name, std::size_t k, double before, double t) {
+  return "variable '" + name + "' has 4 columns but the first is not a rising time (row " + std::to_string(k + 1) + ": " +
+         std::to_string(t) + " after " + std::to_string(before) + "); imucal reads [t x y z] with t in seconds";
+}
+
+bool numeric(const matvar_t* v) {
+  return v != nullptr && v->rank == 2 && v->isComplex == 0 && v->class_type != MAT_C_CELL && v->class_type != MAT_C_STRUCT &&
+         v->class_type != MAT_C_CHAR && v->class_type != MAT_C_SPARSE;
+}
+
+// A matrix of vectors: 3xN or Nx3, or 4xN / Nx4 with time first ([t x y z], seconds).
 bool is_3xn(const matvar_t* v) {
-  return v != nullptr && v->rank == 2 && v->isComplex == 0 && v->class_type != MAT_C_CELL &&
-         v->class_type != MAT_C_STRUCT && v->class_type != MAT_C_CHAR && v->class_type != MAT_C_SPARSE &&
-         (v->dims[0] == 3 || v->dims[1] == 3);
+  return numeric(v) && (v->dims[0] == 3 || v->dims[1] == 3 || v->dims[0] == 4 || v->dims[1] == 4);
+}
+
+// matio reads 7.3 files through HDF5, which needs a real path (it resolves the name; a memfd
+// has none): those bytes go to a temporary file, the others to an anonymous in-memory one.
+int buffer_file(const std::vector<std::byte>& bytes, std::string* path, std::string* temp) {
+  const bool hdf5 = bytes.size() >= 19 && std::memcmp(bytes.data(), "MATLAB 7.3 MAT-file", 19) == 0;
+  int fd = -1;
+  if (hdf5) {
+    const char* dir = std::getenv("TMPDIR");
+    std::string t = std::string(dir != nullptr && *dir ? dir : "/tmp") + "/imucal-mat-XXXXXX";
+    fd = ::mkstemp(t.data());
+    if (fd >= 0) *temp = t;
+  } else {
+    fd = ::memfd_create("imucal-mat", MFD_CLOEXEC);
+  }
+  if (fd < 0) return -1;
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n <= 0) {
+      ::close(fd);
+      if (!temp->empty()) ::unlink(temp->c_str());
+      return -1;
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  *path = hdf5 ? *temp : "/proc/self/fd/" + std::to_string(fd);
+  return fd;
 }
 
 // matio reads files, not memory: the bytes go to an anonymous in-memory file.
@@ -31,27 +70,20 @@ class MatReader final : public Reader {
   MatReader(SampleSink& sink, const ReaderOptions& o) : sink_(sink), opt_(o) {}
   void feed(std::span<const std::byte> bytes) override { buf_.insert(buf_.end(), bytes.begin(), bytes.end()); }
   void finish() override {
-    const int fd = ::memfd_create("imucal-mat", MFD_CLOEXEC);
-    if (fd < 0) return fail("cannot create an in-memory file for matio");
-    std::size_t done = 0;
-    while (done < buf_.size()) {
-      const ssize_t n = ::write(fd, buf_.data() + done, buf_.size() - done);
-      if (n <= 0) {
-        ::close(fd);
-        return fail("cannot buffer the file for matio");
-      }
-      done += static_cast<std::size_t>(n);
-    }
-    const std::string path = "/proc/self/fd/" + std::to_string(fd);
+    std::string path, temp;
+    const int fd = buffer_file(buf_, &path, &temp);
+    if (fd < 0) return fail("cannot buffer the file for matio (in memory, or in $TMPDIR for a 7.3 file)");
     Mat_LogInitFunc("imucal", [](int, char*) {});  // matio's own messages stay quiet
     mat_t* mat = Mat_Open(path.c_str(), MAT_ACC_RDONLY);
     if (mat == nullptr) {
       ::close(fd);
+      if (!temp.empty()) ::unlink(temp.c_str());
       return fail("matio cannot open this as a MATLAB file (damaged or truncated?)");
     }
     read(mat);
     Mat_Close(mat);
     ::close(fd);
+    if (!temp.empty()) ::unlink(temp.c_str());
   }
 
  private:
@@ -64,7 +96,7 @@ class MatReader final : public Reader {
       if (var == nullptr) return fail("no variable '" + opt_.mat_variable + "' in the file");
       if (!is_3xn(var)) {
         Mat_VarFree(var);
-        return fail("variable '" + opt_.mat_variable + "' is not a real 3xN or Nx3 matrix");
+        return fail("variable '" + opt_.mat_variable + "' is not a real 3xN, Nx3 or time-first Nx4 matrix");
       }
     } else {
       std::vector<std::string> names;
@@ -82,7 +114,7 @@ class MatReader final : public Reader {
       }
       if (pick.empty() && names.size() == 1) pick = names[0];
       if (pick.empty()) {
-        return fail(names.empty() ? "no real 3xN or Nx3 matrix in the file (variables: " + list + ")"
+        return fail(names.empty() ? "no real 3xN, Nx3 or time-first Nx4 matrix in the file (variables: " + list + ")"
                                   : "several 3xN matrices (" + list + "); name one with --var");
       }
       var = Mat_VarRead(mat, pick.c_str());
@@ -102,8 +134,11 @@ class MatReader final : public Reader {
       // Convert any numeric class by reading element-wise below.
     }
     const std::size_t rows = var->dims[0], cols = var->dims[1];
-    // 3×N: columns are vectors (the course's layout); N×3: rows are. 3×3: columns.
-    const bool columns = rows == 3;
+    // 3×N: columns are vectors (the course's layout); N×3: rows are. 3×3: columns. With 4,
+    // the first row (4×N) or column (N×4) is the time, s: [t x y z].
+    const bool columns = rows == 3 || (rows == 4 && cols != 3);
+    const std::size_t width = columns ? rows : cols;
+    const bool timed = width == 4;
     const std::size_t n = columns ? cols : rows;
     auto at = [&](std::size_t r, std::size_t c) -> double {
       const std::size_t i = c * rows + r;  // column-major
@@ -119,18 +154,30 @@ class MatReader final : public Reader {
         default: return NAN;
       }
     };
+    auto elem = [&](std::size_t k, std::size_t a) { return columns ? at(a, k) : at(k, a); };
     if (var->data == nullptr || n == 0) {
       Mat_VarFree(var);
       return fail("variable '" + name + "' is empty");
     }
+    if (timed) {
+      // Time first: it must rise (else the 4 numbers are not [t x y z]).
+      for (std::size_t k = 1; k < n; ++k)
+        if (!(elem(k, 0) >= elem(k - 1, 0))) {
+          Mat_VarFree(var);
+          return fail(fmt_time_error(name, k, elem(k - 1, 0), elem(k, 0)));
+        }
+    }
     for (std::size_t k = 0; k < n; ++k) {
       Vec3 v;
-      for (int a = 0; a < 3; ++a) v(a) = columns ? at(static_cast<std::size_t>(a), k) : at(k, static_cast<std::size_t>(a));
+      for (std::size_t a = 0; a < 3; ++a) v(static_cast<int>(a)) = elem(k, a + (timed ? 1 : 0));
       if (!v.allFinite()) {
         sink_.on_error(name + " vector " + std::to_string(k + 1) + ": not a finite number; dropped", true);
         continue;
       }
-      if (kind == SensorKind::kAccel) {
+      if (timed) {
+        // A recording: samples on its own time base (accel holds are then detected).
+        sink_.on_sample(Sample{static_cast<std::int64_t>(std::llround(elem(k, 0) * 1e6)), SensorId{kind, 0}, v});
+      } else if (kind == SensorKind::kAccel) {
         sink_.on_feature(GivenFeature{SensorId{kind, 0}, v, 0, static_cast<std::int64_t>(k + 1)});
       } else {
         sink_.on_sample(Sample{static_cast<std::int64_t>(k), SensorId{kind, 0}, v});
@@ -157,7 +204,7 @@ std::unique_ptr<Reader> create(SampleSink& sink, const ReaderOptions& o) {
 }  // namespace
 
 void register_mat(Registry& registry) {
-  registry.add_reader(ReaderInfo{"mat", "MATLAB .mat (3xN or Nx3 matrix, via matio)", &probe, &create});
+  registry.add_reader(ReaderInfo{"mat", "MATLAB .mat, v5 or 7.3 (3xN or Nx3 matrix, or [t x y z] with t in s, via matio)", &probe, &create});
 }
 
 }  // namespace imucal
