@@ -5,6 +5,7 @@
 
 #include "imucal/calibrate.hpp"
 #include "imucal/orientation.hpp"
+#include "imucal/registry.hpp"
 #include "imucal/svg_plot.hpp"
 
 namespace imucal {
@@ -30,27 +31,28 @@ svg .plot-title{font-size:13px;font-weight:bold}svg .legend{font-size:11px}
 @media print{body{max-width:none}h2{page-break-before:auto}svg.plot{page-break-inside:avoid}}
 </style>)";
 
-std::string raw_stream_figure(const SensorResult& s, const std::string& id) {
-  const PlotData& p = *s.plot;
-  SvgPlot plot(std::string(s.calibration.sensor.kind == SensorKind::kAccel ? "Accelerometer" : "Magnetometer") +
-                   " raw stream" + (p.still_s.empty() ? "" : ", still intervals shaded, feature points marked"),
-               "time (s)", "raw reading (" + s.calibration.raw_unit + ")");
-  plot.bands(p.still_s, p.still_s.empty() ? "" : "still", "#ff9900");
+// The raw stream with the holds found (shaded) and refused (grey), and the feature points.
+std::string raw_stream_figure(const PlotData& p, SensorKind kind, const std::string& raw_unit, const std::vector<PointReport>& points,
+                              const std::string& id) {
+  const bool holds = !p.still_s.empty() || !p.rejected_s.empty();
+  SvgPlot plot(std::string(kind == SensorKind::kAccel ? "Accelerometer" : "Magnetometer") + " raw stream" +
+                   (holds ? ", holds shaded" : "") + (points.empty() ? "" : ", feature points marked"),
+               "time (s)", "raw reading (" + raw_unit + ")");
+  plot.bands(p.still_s, p.still_s.empty() ? "" : "hold", "#ff9900");
+  plot.bands(p.rejected_s, p.rejected_s.empty() ? "" : "refused as a hold", "#777777");
   const char* ax = "xyz";
   for (int a = 0; a < 3; ++a) {
     std::vector<double> y;
     for (const Vec3& v : p.raw) y.push_back(v(a));
     plot.line(p.t_s, y, std::string(1, ax[a]), kColors[a]);
   }
-  if (!s.points.empty()) {
-    for (int a = 0; a < 3; ++a) {
-      std::vector<double> x, y;
-      for (const PointReport& pr : s.points) {
-        x.push_back(0.5e-6 * static_cast<double>(pr.point.t_begin_us + pr.point.t_end_us));
-        y.push_back(pr.point.mean(a));
-      }
-      plot.points(x, y, a == 0 ? "feature points" : "", kColors[a]);
+  for (int a = 0; a < 3 && !points.empty(); ++a) {
+    std::vector<double> x, y;
+    for (const PointReport& pr : points) {
+      x.push_back(0.5e-6 * static_cast<double>(pr.point.t_begin_us + pr.point.t_end_us - 2 * p.t0_us));
+      y.push_back(pr.point.mean(a));
     }
+    plot.points(x, y, a == 0 ? "feature points" : "", kColors[a]);
   }
   return plot.render(id);
 }
@@ -60,6 +62,7 @@ std::string residual_figure(const SensorResult& s, const std::string& id) {
   if (!s.points.empty()) {
     SvgPlot plot("f = |c| - target per feature point, before and after calibration", "feature point",
                  "|c| - target (" + unit + ")");
+    plot.set_x_integer(true);
     std::vector<double> x, b, a, ap;
     for (std::size_t i = 0; i < s.points.size(); ++i) {
       x.push_back(static_cast<double>(i + 1));
@@ -82,16 +85,35 @@ std::string residual_figure(const SensorResult& s, const std::string& id) {
   return plot.render(id);
 }
 
+// How far each iteration's cost is above the final one, relative: on a log axis when that
+// spans decades (the first step is often huge, the last ones tiny), else on a linear one that
+// the plot zooms into, so that the change is always visible.
 std::string cost_figure(const SensorResult& s, const std::string& id) {
-  SvgPlot plot("Objective against iterations (" + s.calibration.solver + ")", "iteration", "cost (sum of squares)");
-  std::vector<double> x, y;
-  for (std::size_t i = 0; i < s.summary.cost_history.size(); ++i) {
+  const std::vector<double>& c = s.summary.cost_history;
+  const double last = c.empty() ? 0 : c.back();
+  std::vector<double> x, ex;
+  double lo = INFINITY, hi = 0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
     x.push_back(static_cast<double>(i));
-    y.push_back(std::max(1e-300, s.summary.cost_history[i]));
+    ex.push_back(last > 0 ? (c[i] - last) / last : c[i]);
+    if (ex.back() > 0) lo = std::min(lo, ex.back()), hi = std::max(hi, ex.back());
   }
-  plot.set_y_log(true);
-  plot.line(x, y, "", kColors[0]);
-  plot.points(x, y, "cost", kColors[0]);
+  const bool log = hi > 0 && hi / lo > 100;
+  SvgPlot plot("Objective against iterations (" + s.calibration.solver + "): final cost " + f("%.6g", last) +
+                   (log ? ", log axis (the final iteration is 0 and not drawn)" : ""),
+               "iteration", last > 0 ? "(cost - final) / final" : "cost");
+  plot.set_x_integer(true);
+  if (log) {
+    std::vector<double> lx, ly;
+    for (std::size_t i = 0; i < ex.size(); ++i)
+      if (ex[i] > 0) lx.push_back(x[i]), ly.push_back(ex[i]);
+    plot.set_y_log(true);
+    plot.line(lx, ly, "", kColors[0]);
+    plot.points(lx, ly, "relative excess cost", kColors[0]);
+  } else {
+    plot.line(x, ex, "", kColors[0]);
+    plot.points(x, ex, "relative excess cost", kColors[0]);
+  }
   return plot.render(id);
 }
 
@@ -100,6 +122,7 @@ std::string pitch_figure(const SensorResult& s, const std::string& id) {
   SvgPlot plot(g1 ? "Pitch and roll per feature point: target g and target 1 (the analysis experiment)"
                   : "Pitch and roll per feature point",
                "feature point", "angle (deg)");
+  plot.set_x_integer(true);
   std::vector<double> x, pi, ro;
   for (std::size_t i = 0; i < s.points.size(); ++i) {
     x.push_back(static_cast<double>(i + 1));
@@ -117,13 +140,13 @@ std::string pitch_figure(const SensorResult& s, const std::string& id) {
   return plot.render(id);
 }
 
-// Two hemispheres, Lambert azimuthal equal-area, every MotionCal cell a dot shaded by count.
-std::string sphere_figure(const SensorResult& s, const std::string& id) {
+// Two hemispheres, Lambert azimuthal equal-area, one dot per direction.
+std::string sphere_figure(const std::vector<Vec3>& directions, const std::string& what, const std::string& id) {
   const int W = 760, H = 362, R = 140;
   std::string o = "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"plot\" data-figure=\"" + id + "\" viewBox=\"0 0 " +
                   std::to_string(W) + " " + std::to_string(H) + "\" width=\"100%\" role=\"img\">\n"
                   "<title>Magnetometer sampling directions</title>\n"
-                  "<text x=\"20\" y=\"20\" class=\"plot-title\">Magnetometer directions (sensor frame), equal-area, two hemispheres</text>\n";
+                  "<text x=\"20\" y=\"20\" class=\"plot-title\">" + xml_escape(what) + " (sensor frame), equal-area, two hemispheres</text>\n";
   for (int hemi = 0; hemi < 2; ++hemi) {
     const double cx = 200 + hemi * 360, cy = 175;
     o += "<circle class=\"frame\" cx=\"" + f("%.1f", cx) + "\" cy=\"" + f("%.1f", cy) + "\" r=\"" + std::to_string(R) + "\"/>\n";
@@ -131,13 +154,13 @@ std::string sphere_figure(const SensorResult& s, const std::string& id) {
          (hemi == 0 ? "+z hemisphere (x right, y up)" : "-z hemisphere (x right, y up)") + "</text>\n";
   }
   // The sampled directions.
-  for (const Vec3& u : s.plot->directions) {
+  for (const Vec3& u : directions) {
     const int hemi = u.z() >= 0 ? 0 : 1;
     const double k = std::sqrt(2.0 / (1.0 + std::abs(u.z())));  // equal-area radius scale
     const double px = 200 + hemi * 360 + R / std::sqrt(2.0) * k * u.x(), py = 175 - R / std::sqrt(2.0) * k * u.y();
     o += "<circle class=\"mark\" cx=\"" + f("%.1f", px) + "\" cy=\"" + f("%.1f", py) + "\" r=\"1.3\" fill=\"#1f77b4\" fill-opacity=\"0.5\"/>";
   }
-  o += "\n<text class=\"axis-label\" x=\"20\" y=\"" + std::to_string(H - 6) + "\">x, y: sensor-frame direction of the calibrated field (unitless)</text>\n</svg>\n";
+  o += "\n<text class=\"axis-label\" x=\"20\" y=\"" + std::to_string(H - 6) + "\">x, y: sensor-frame direction (unit vector)</text>\n</svg>\n";
   return o;
 }
 
@@ -158,14 +181,48 @@ std::string poses_figure(const SensorResult& s, const std::string& id) {
   return o;
 }
 
+// MotionCal's 100 cells in their six bands (north first), shaded by count, and ArduPilot's 80
+// geodesic sections, hit or not.
+std::string coverage_figure(const SphereCoverage& c, const std::string& id) {
+  static const int first[6] = {0, 1, 16, 50, 84, 99}, count[6] = {1, 15, 34, 34, 15, 1};
+  static const char* band[6] = {"N cap", "N 43-79", "N 0-43", "S 0-43", "S 43-79", "S cap"};
+  std::string o = "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"plot\" data-figure=\"" + id +
+                  "\" viewBox=\"0 0 760 250\" width=\"100%\" role=\"img\">\n<title>Magnetometer coverage</title>\n"
+                  "<text x=\"10\" y=\"18\" class=\"plot-title\">Coverage: " + std::to_string(c.occupied) + " of 100 cells (gaps " +
+                  f("%.1f", c.gaps_pct) + " %), " + std::to_string(c.geodesic_hit) + " of 80 sections</text>\n";
+  for (int b = 0; b < 6; ++b) {
+    const double y = 30 + 20.0 * b, w = 600.0 / count[b];
+    o += "<text class=\"tick\" x=\"70\" y=\"" + f("%.1f", y + 13) + "\" text-anchor=\"end\">" + band[b] + "</text>";
+    for (int k = 0; k < count[b]; ++k) {
+      const int n = c.cells[static_cast<std::size_t>(first[b] + k)];
+      o += "<rect class=\"cell\" data-count=\"" + std::to_string(n) + "\" x=\"" + f("%.1f", 80 + w * k) + "\" y=\"" + f("%.1f", y) +
+           "\" width=\"" + f("%.1f", w - 1) + "\" height=\"18\" fill=\"" + (n >= 3 ? "#1f77b4" : n > 0 ? "#9ecae1" : "#fff") +
+           "\" stroke=\"#999\"/>";
+    }
+    o += "\n";
+  }
+  o += "<text class=\"tick\" x=\"70\" y=\"173\" text-anchor=\"end\">sections</text>";
+  for (int k = 0; k < 80; ++k)
+    o += "<rect class=\"section\" data-hit=\"" + std::string(c.geodesic[static_cast<std::size_t>(k)] ? "1" : "0") + "\" x=\"" +
+         f("%.1f", 80 + 7.5 * k) + "\" y=\"160\" width=\"6.5\" height=\"18\" fill=\"" +
+         (c.geodesic[static_cast<std::size_t>(k)] ? "#2ca02c" : "#fff") + "\" stroke=\"#999\"/>";
+  o += "\n<text class=\"axis-label\" x=\"10\" y=\"205\">cells: MotionCal's equal-area bands (dark: 3 or more samples, light: 1-2, "
+       "white: none);</text>\n<text class=\"axis-label\" x=\"10\" y=\"222\">sections: ArduPilot's 80 geodesic sections "
+       "(green: hit)</text>\n</svg>\n";
+  return o;
+}
+
 std::string param_table(const SensorResult& s) {
   const Calibration& c = s.calibration;
-  std::string t = "<table><tr><th class=\"l\">parameter</th><th>value</th><th>1&sigma;</th></tr>\n";
-  for (std::size_t k = 0; k < c.params.size(); ++k) {
-    t += "<tr><td class=\"l\">" + xml_escape(c.param_names[k]) + "</td><td>" + f("%.7g", c.params[k]) + "</td><td>" +
-         f("%.3g", k < c.sigma.size() ? c.sigma[k] : 0.0) + "</td></tr>\n";
+  std::string t = "<p>" + xml_escape(display_params_legend(c)) + "</p>\n<table><tr><th class=\"l\">parameter</th><th>value</th>"
+                  "<th>1&sigma;</th><th class=\"l\">unit</th></tr>\n";
+  for (const ParamView& p : display_params(c)) {
+    t += "<tr><td class=\"l\">" + xml_escape(p.name) + "</td><td>" + f("%.7g", p.value) + "</td><td>" + f("%.3g", p.sigma) +
+         "</td><td class=\"l\">" + xml_escape(p.unit.empty() ? "-" : p.unit) + "</td></tr>\n";
   }
-  t += "</table>\n<p>calibrated = M&middot;(raw + b), raw in " + xml_escape(c.raw_unit) + ":</p><table>";
+  const std::string mu = matrix_unit(c);
+  t += "</table>\n<p>calibrated = M&middot;(raw + b), M " + xml_escape(mu.empty() ? "dimensionless" : "in " + mu) + ", b in " +
+       xml_escape(c.raw_unit) + ":</p><table>";
   for (int r = 0; r < 3; ++r) {
     t += "<tr>";
     for (int q = 0; q < 3; ++q) t += "<td>" + f("%.7g", c.affine.M(r, q)) + "</td>";
@@ -173,6 +230,70 @@ std::string param_table(const SensorResult& s) {
   }
   t += "</table>\n";
   return t;
+}
+
+// The parameters each firmware would be given (as --export writes them), or why not.
+std::string exports_section(const InputResult& r) {
+  if (r.calibrations.empty()) return {};
+  const Registry reg = Registry::with_builtins();
+  std::string o = "<h2>Firmware parameters</h2>\n";
+  for (const char* name : {"px4", "ardupilot"}) {
+    auto ex = reg.exporter(name);
+    if (!ex) continue;
+    o += std::string("<h3>") + (std::string(name) == "px4" ? "PX4 (.params)" : "ArduPilot (.param)") + "</h3>\n";
+    auto text = (*ex)->render(r, ExportOptions{});
+    if (!text) {
+      o += "<p class=\"fail\">not exported: " + xml_escape(text.error().message) + "</p>\n";
+      continue;
+    }
+    auto params = parse_param_text(*text, name);
+    if (!params) continue;
+    o += "<table class=\"export\" data-firmware=\"" + std::string(name) + "\"><tr><th class=\"l\">parameter</th><th>value</th></tr>\n";
+    for (const auto& [k, v] : *params)
+      o += "<tr class=\"export-row\"><td class=\"l\">" + xml_escape(k) + "</td><td>" + f("%.9g", v) + "</td></tr>\n";
+    o += "</table>\n";
+  }
+  return o;
+}
+
+// Why a sensor failed: the message, its raw stream with the holds found and refused, the holds
+// in a table with why each ends where it does, and where its readings point.
+std::string failure_section(const SensorFailure& fl, int* fig) {
+  const std::string name = std::string(to_string(fl.sensor.kind)) + std::to_string(fl.sensor.instance);
+  std::string o = "<h2>" + name + ": not calibrated</h2><p class=\"fail\">" + xml_escape(fl.error.message) + "</p>\n";
+  if (fl.plot) {
+    o += raw_stream_figure(*fl.plot, fl.sensor.kind, fl.sensor.kind == SensorKind::kAccel ? "m/s^2" : "gauss", {},
+                           name + "-diagstream-" + std::to_string(++*fig));
+    o += sphere_figure(fl.plot->directions,
+                       fl.sensor.kind == SensorKind::kMag ? "Raw magnetometer directions about their centroid" : "Raw accelerometer directions",
+                       name + "-diagsphere-" + std::to_string(++*fig));
+  }
+  if (fl.detection) {
+    const std::int64_t t0 = fl.plot ? fl.plot->t0_us : 0;
+    auto sec = [&](std::int64_t us) { return f("%.3f", static_cast<double>(us - t0) * 1e-6); };
+    o += "<h3>Holds found</h3><table><tr><th>from (s)</th><th>to (s)</th><th>length (s)</th><th class=\"l\">start</th><th class=\"l\">end</th></tr>\n";
+    for (const StaticInterval& h : fl.detection->intervals)
+      o += "<tr class=\"hold\"><td>" + sec(h.t_begin_us) + "</td><td>" + sec(h.t_end_us) + "</td><td>" +
+           f("%.2f", static_cast<double>(h.t_end_us - h.t_begin_us) * 1e-6) + "</td><td class=\"l\">" +
+           xml_escape(std::string(to_string(h.begin_cut))) + "</td><td class=\"l\">" + xml_escape(std::string(to_string(h.end_cut))) +
+           "</td></tr>\n";
+    o += "</table>\n<h3>Refused as holds</h3><table><tr><th>from (s)</th><th>to (s)</th><th class=\"l\">reason</th><th class=\"l\">why</th></tr>\n";
+    for (const RejectedHold& h : fl.detection->rejected)
+      o += "<tr class=\"rejected\"><td>" + sec(h.t_begin_us) + "</td><td>" + sec(h.t_end_us) + "</td><td class=\"l\">" +
+           xml_escape(std::string(to_string(h.reason))) + "</td><td class=\"l\">" + xml_escape(h.why) + "</td></tr>\n";
+    o += "</table>\n";
+  }
+  return o;
+}
+
+std::string uncertainty_text(const SensorResult& s) {
+  const Quality& q = *s.quality;
+  if (s.calibration.sensor.kind == SensorKind::kAccel)
+    return "Uncertainty: worst-case tilt error " + f("%.3g", q.tilt_error_deg) + "&deg; (1&sigma;).";
+  const std::string from = q.inclination_source == "wmm" ? "WMM" : q.inclination_source == "measured" ? "measured dip, no position"
+                                                                                                       : "assumed, no position and no dip";
+  return "Uncertainty: worst-case heading error " + f("%.3g", q.heading_error_deg) + "&deg; (1&sigma;) at inclination " +
+         f("%.1f", q.inclination_deg) + "&deg; (" + from + ").";
 }
 
 std::string checks_table(const Quality& q) {
@@ -211,22 +332,28 @@ std::string html_report(const InputResult& r) {
     o += "<p>Residual RMS " + f("%.4g", s.before.rms) + " &rarr; " + f("%.4g", s.after.rms) + " " + xml_escape(s.target.unit) +
          " over " + std::to_string(s.after.n) + (s.points.empty() ? " samples" : " feature points") + "; " +
          std::to_string(s.summary.iterations) + " iterations, " + xml_escape(std::string(to_string(s.summary.termination))) + ".</p>\n";
-    if (s.plot) o += raw_stream_figure(s, name + "-stream-" + std::to_string(++fig));
+    if (s.quality) o += "<p class=\"uncertainty\">" + uncertainty_text(s) + "</p>\n";
+    if (s.plot) o += raw_stream_figure(*s.plot, s.calibration.sensor.kind, s.calibration.raw_unit, s.points, name + "-stream-" + std::to_string(++fig));
     if (s.plot || !s.points.empty()) o += residual_figure(s, name + "-residual-" + std::to_string(++fig));
     o += cost_figure(s, name + "-cost-" + std::to_string(++fig));
     if (s.calibration.sensor.kind == SensorKind::kAccel) {
       o += poses_figure(s, name + "-poses-" + std::to_string(++fig));
       o += pitch_figure(s, name + "-pitch-" + std::to_string(++fig));
-    } else if (s.plot) {
-      o += sphere_figure(s, name + "-sphere-" + std::to_string(++fig));
+    } else {
+      if (s.plot) o += sphere_figure(s.plot->directions, "Magnetometer directions", name + "-sphere-" + std::to_string(++fig));
+      if (s.quality && s.quality->sphere) o += coverage_figure(*s.quality->sphere, name + "-coverage-" + std::to_string(++fig));
     }
     o += "<h3>Parameters</h3>\n" + param_table(s);
     if (s.quality) o += "<h3>Checks</h3>\n" + checks_table(*s.quality);
   }
-  for (const SensorFailure& fl : r.failures) {
-    o += "<h2>" + std::string(to_string(fl.sensor.kind)) + std::to_string(fl.sensor.instance) + ": not calibrated</h2><p class=\"fail\">" +
-         xml_escape(fl.error.message) + "</p>\n";
+  if (r.dip) {
+    o += "<h2>Dip</h2><p class=\"dip\">Angle between calibrated gravity and the calibrated field: " + f("%.2f", r.dip->mean_deg) +
+         " &plusmn; " + f("%.2f", r.dip->spread_deg) + "&deg; over " + std::to_string(r.dip->poses) + " poses, an inclination of " +
+         f("%.2f", r.dip->mean_deg - 90) + "&deg;" +
+         (r.dip->expected_deg ? "; the WMM expects " + f("%.2f", *r.dip->expected_deg) + "&deg;" : std::string("")) + ".</p>\n";
   }
+  o += exports_section(r);
+  for (const SensorFailure& fl : r.failures) o += failure_section(fl, &fig);
   if (!r.warnings.empty()) {
     o += "<h2>Warnings</h2><ul>";
     for (std::size_t i = 0; i < r.warnings.size() && i < 50; ++i) o += "<li>" + xml_escape(r.warnings[i]) + "</li>";

@@ -87,7 +87,26 @@ std::string SvgPlot::render(const std::string& id) const {
   if (y1 <= y0) y0 -= 0.5, y1 += 0.5;
   const double pad = 0.05 * (y1 - y0);
   y0 -= pad, y1 += pad;
-  const double L = 84, R = 20, T = 34, B = 48;  // margins, px
+  // The legend sits between the title and the plot, in rows, so that it never covers data.
+  struct Key {
+    const Series* s;
+    double x;
+    int row;
+  };
+  std::vector<Key> keys;
+  {
+    double lx = 84;
+    int row = 0;
+    for (const Series& se : series_) {
+      if (se.label.empty()) continue;
+      const double wk = 24 + 6.5 * static_cast<double>(se.label.size());
+      if (lx + wk > w_ - 20 && lx > 84) lx = 84, ++row;
+      keys.push_back({&se, lx, row});
+      lx += wk;
+    }
+  }
+  const int legend_rows = keys.empty() ? 0 : keys.back().row + 1;
+  const double L = 84, R = 20, T = 34 + 16.0 * legend_rows, B = 48;  // margins, px
   const double pw = w_ - L - R, ph = h_ - T - B;
   auto X = [&](double v) { return L + (v - x0) / (x1 - x0) * pw; };
   auto Y = [&](double v) { return T + (1 - (ty(v) - y0) / (y1 - y0)) * ph; };
@@ -105,7 +124,14 @@ std::string SvgPlot::render(const std::string& id) const {
     }
   }
   // Ticks and grid.
-  for (double v : nice_ticks(x0, x1)) {
+  std::vector<double> xt = nice_ticks(x0, x1);
+  if (x_integer_) {
+    // Whole numbers: the 1-2-5 step, at least 1.
+    const double step = std::max(1.0, xt.size() > 1 ? std::round(xt[1] - xt[0]) : 1.0);
+    xt.clear();
+    for (double v = std::ceil(x0); v <= x1 + 1e-9; v += step) xt.push_back(v);
+  }
+  for (double v : xt) {
     s += "<line class=\"grid\" x1=\"" + num(X(v)) + "\" x2=\"" + num(X(v)) + "\" y1=\"" + num(T) + "\" y2=\"" + num(T + ph) + "\"/>";
     s += "<text class=\"tick\" x=\"" + num(X(v)) + "\" y=\"" + num(T + ph + 16) + "\" text-anchor=\"middle\">" + tick_label(v) + "</text>\n";
   }
@@ -132,13 +158,11 @@ std::string SvgPlot::render(const std::string& id) const {
            num(Y(se.y[0])) + "\" stroke=\"" + se.color + "\" stroke-dasharray=\"4 3\"/>\n";
     }
   }
-  // Legend.
-  double lx = L + 8;
-  for (const Series& se : series_) {
-    if (se.label.empty()) continue;
-    s += "<rect class=\"legend-key\" x=\"" + num(lx) + "\" y=\"" + num(T + 6) + "\" width=\"10\" height=\"10\" fill=\"" + se.color + "\"/>";
-    s += "<text class=\"legend\" x=\"" + num(lx + 14) + "\" y=\"" + num(T + 15) + "\">" + xml_escape(se.label) + "</text>\n";
-    lx += 24 + 7.0 * static_cast<double>(se.label.size());
+  // Legend, above the frame.
+  for (const Key& k : keys) {
+    const double ky = 26 + 16.0 * k.row;
+    s += "<rect class=\"legend-key\" x=\"" + num(k.x) + "\" y=\"" + num(ky) + "\" width=\"10\" height=\"10\" fill=\"" + k.s->color + "\"/>";
+    s += "<text class=\"legend\" x=\"" + num(k.x + 14) + "\" y=\"" + num(ky + 9) + "\">" + xml_escape(k.s->label) + "</text>\n";
   }
   s += "</svg>\n";
   return s;

@@ -255,6 +255,30 @@ std::string failure_line(const SensorFailure& f) {
   return fmt::format("  {}: FAILED: {}\n", label, msg);
 }
 
+// The report's diagnostic figures of a sensor that could not be calibrated: the raw stream
+// (subsampled), the holds found and refused, and where the readings point (about the centroid
+// for a magnetometer, whose offset is not known; as read for an accelerometer).
+PlotData failure_plot(const std::vector<Sample>& v, const FirmwareCalibration* fc, SensorKind kind, const StaticDetection* det) {
+  PlotData pd;
+  pd.t0_us = v.front().t_us;
+  const std::size_t stride = v.size() / 3000 + 1;
+  Vec3 centre = Vec3::Zero();
+  for (const Sample& x : v) centre += (fc ? fc->to_raw(x.value) : x.value) / static_cast<double>(v.size());
+  for (std::size_t i = 0; i < v.size(); i += stride) {
+    const Vec3 raw = fc ? fc->to_raw(v[i].value) : v[i].value;
+    pd.t_s.push_back(static_cast<double>(v[i].t_us - pd.t0_us) * 1e-6);
+    pd.raw.push_back(raw);
+    const Vec3 d = kind == SensorKind::kMag ? Vec3(raw - centre) : raw;
+    if (d.norm() > 0) pd.directions.push_back(d.normalized());
+  }
+  auto sec = [&](std::int64_t us) { return static_cast<double>(us - pd.t0_us) * 1e-6; };
+  if (det != nullptr) {
+    for (const StaticInterval& iv : det->intervals) pd.still_s.emplace_back(sec(iv.t_begin_us), sec(iv.t_end_us));
+    for (const RejectedHold& h : det->rejected) pd.rejected_s.emplace_back(sec(h.t_begin_us), sec(h.t_end_us));
+  }
+  return pd;
+}
+
 // The table of one input: field, each calibration with its judgement, dip, files, failures,
 // warnings; -v adds solver details, feature points and holds.
 std::string result_text(const InputResult& r, const JobResult& jr, const JobOptions& options,
@@ -694,8 +718,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
           for (const StaticInterval& iv : s.detection->intervals)
             pd.still_s.emplace_back(static_cast<double>(iv.t_begin_us - t_first) * 1e-6, static_cast<double>(iv.t_end_us - t_first) * 1e-6);
         }
-        // Feature points on the same time axis as the stream.
-        for (PointReport& p : s.points) p.point.t_begin_us -= t_first, p.point.t_end_us -= t_first;
+        pd.t0_us = t_first;  // the report puts the feature points on this axis
       }
       if (id.kind == SensorKind::kAccel && !s.points.empty()) {
         // The analysis experiment: the same points with target 1.
@@ -713,6 +736,13 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
         }
       }
       s.plot = std::move(pd);
+    }
+    // A sensor that failed: its raw stream, holds found and refused, and directions, to see why.
+    for (SensorFailure& f : r.failures) {
+      const auto it = by_id.find({static_cast<int>(f.sensor.kind), f.sensor.instance});
+      if (it == by_id.end() || it->second.size() < 2 || f.sensor.kind == SensorKind::kGyro) continue;
+      const std::optional<FirmwareCalibration> fc = decal_of(f.sensor);
+      f.plot = failure_plot(it->second, fc ? &*fc : nullptr, f.sensor.kind, f.detection ? &*f.detection : nullptr);
     }
   }
   attach_devices(&r, buf);

@@ -85,12 +85,15 @@ struct PointReport {
 
 /// What the report's figures draw (subsampled; filled by the batch tool when a report is asked).
 struct PlotData {
+  std::int64_t t0_us = 0;                           ///< the time t_s counts from (the stream's first), µs
   std::vector<double> t_s;                          ///< time of each plotted raw sample, s
   std::vector<Vec3> raw;                            ///< raw (decalibrated) readings
   std::vector<std::pair<double, double>> still_s;   ///< detected holds, s
+  std::vector<std::pair<double, double>> rejected_s;  ///< runs refused as holds, s (same order as detection.rejected)
   std::vector<double> res_t_s, res_before, res_after, res_autopilot;  ///< mag: |c| − target per sample
   std::vector<double> pitch_g1_deg, roll_g1_deg;    ///< accel: the same points fitted with g = 1
-  std::vector<Vec3> directions;                     ///< mag: calibrated unit directions (subsampled)
+  std::vector<Vec3> directions;                     ///< mag: calibrated unit directions (subsampled); a failed
+                                                    ///< sensor's: raw directions about the centroid (mag) or raw (accel)
 };
 
 /// One sensor's calibration and everything needed to judge it.
@@ -139,6 +142,8 @@ struct SensorFailure {
   /// Accelerometer from a recording: the holds found and refused, to see why it failed
   /// (filled by imucal-batch for -v and --report).
   std::optional<StaticDetection> detection = std::nullopt;
+  /// The raw stream, holds and directions for the report's diagnostic page (--report).
+  std::optional<PlotData> plot = std::nullopt;
 };
 
 /// Angle between calibrated gravity and calibrated field over still poses (dip consistency).

@@ -22,6 +22,8 @@ class IMUCAL_EXPORT SvgPlot {
   /// A horizontal reference line.
   void hline(double y, const std::string& label, const std::string& color);
   void set_y_log(bool on) { y_log_ = on; }
+  /// Ticks on whole numbers only (iterations, point numbers).
+  void set_x_integer(bool on) { x_integer_ = on; }
   /// The figure as an <svg> element; `figure_id` goes into data-figure.
   std::string render(const std::string& figure_id) const;
 
@@ -35,6 +37,7 @@ class IMUCAL_EXPORT SvgPlot {
   std::string title_, xl_, yl_;
   int w_, h_;
   bool y_log_ = false;
+  bool x_integer_ = false;
   std::vector<Series> series_;
 };
 
