@@ -345,6 +345,66 @@ std::string result_text(const InputResult& r, const JobResult& jr, const JobOpti
   }
   return t;
 }
+// Figures for the HTML report: subsampled streams, holds, residuals, the g = 1 refit, and the
+// diagnostic figures of each sensor that failed.
+void add_plots(InputResult& r, std::map<std::pair<int, int>, std::vector<Sample>>& by_id, const Registry& registry,
+               const AccelTaskOptions& accel_options, const std::function<std::optional<FirmwareCalibration>(SensorId)>& decal_of) {
+  for (SensorResult& s : r.calibrations) {
+    PlotData pd;
+    const SensorId id = s.calibration.sensor;
+    const auto it = by_id.find({static_cast<int>(id.kind), id.instance});
+    const std::optional<FirmwareCalibration> fc = decal_of(id);
+    if (it != by_id.end() && !it->second.empty()) {
+      const auto& v = it->second;
+      const std::int64_t t_first = v.front().t_us;
+      const std::size_t stride = v.size() / 3000 + 1;
+      Affine before;
+      if (s.calibration.normalized) before.M /= s.calibration.normalization;
+      const double t = s.target.value;
+      for (std::size_t i = 0; i < v.size(); i += stride) {
+        const Vec3 raw = fc ? fc->to_raw(v[i].value) : v[i].value;
+        pd.t_s.push_back(static_cast<double>(v[i].t_us - t_first) * 1e-6);
+        pd.raw.push_back(raw);
+        if (id.kind == SensorKind::kMag) {
+          pd.res_t_s.push_back(pd.t_s.back());
+          pd.res_before.push_back(before.apply(raw).norm() - t);
+          pd.res_after.push_back(s.calibration.apply(raw).norm() - t);
+          if (fc) pd.res_autopilot.push_back(before.apply(v[i].value).norm() - t);
+          pd.directions.push_back(s.calibration.apply(raw).normalized());
+        }
+      }
+      if (s.detection) {
+        for (const StaticInterval& iv : s.detection->intervals)
+          pd.still_s.emplace_back(static_cast<double>(iv.t_begin_us - t_first) * 1e-6, static_cast<double>(iv.t_end_us - t_first) * 1e-6);
+      }
+      pd.t0_us = t_first;  // the report puts the feature points on this axis
+    }
+    if (id.kind == SensorKind::kAccel && !s.points.empty()) {
+      // The analysis experiment: the same points with target 1.
+      std::vector<FeaturePoint> pts;
+      for (const PointReport& p : s.points) pts.push_back(p.point);
+      AccelTaskOptions g1 = accel_options;
+      g1.gravity_mps2 = 1.0;
+      g1.decalibrate.reset();
+      g1.target_source.clear();
+      if (auto r1 = calibrate_accel_points(registry, pts, g1)) {
+        for (const PointReport& p : r1->points) {
+          pd.pitch_g1_deg.push_back(p.pitch_deg);
+          pd.roll_g1_deg.push_back(p.roll_deg);
+        }
+      }
+    }
+    s.plot = std::move(pd);
+  }
+  // A sensor that failed: its raw stream, holds found and refused, and directions, to see why.
+  for (SensorFailure& f : r.failures) {
+    const auto it = by_id.find({static_cast<int>(f.sensor.kind), f.sensor.instance});
+    if (it == by_id.end() || it->second.size() < 2 || f.sensor.kind == SensorKind::kGyro) continue;
+    const std::optional<FirmwareCalibration> fc = decal_of(f.sensor);
+    f.plot = failure_plot(it->second, fc ? &*fc : nullptr, f.sensor.kind, f.detection ? &*f.detection : nullptr);
+  }
+}
+
 }  // namespace
 
 JobResult run_job(const Registry& registry, const std::string& path, const JobOptions& options,
@@ -688,63 +748,7 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     }
     s.quality = assess(s, raw, qc);
   }
-  // Figures for the HTML report: subsampled streams, holds, residuals, the g = 1 refit.
-  if (options.plots) {
-    for (SensorResult& s : r.calibrations) {
-      PlotData pd;
-      const SensorId id = s.calibration.sensor;
-      const auto it = by_id.find({static_cast<int>(id.kind), id.instance});
-      const std::optional<FirmwareCalibration> fc = decal_of(id);
-      if (it != by_id.end() && !it->second.empty()) {
-        const auto& v = it->second;
-        const std::int64_t t_first = v.front().t_us;
-        const std::size_t stride = v.size() / 3000 + 1;
-        Affine before;
-        if (s.calibration.normalized) before.M /= s.calibration.normalization;
-        const double t = s.target.value;
-        for (std::size_t i = 0; i < v.size(); i += stride) {
-          const Vec3 raw = fc ? fc->to_raw(v[i].value) : v[i].value;
-          pd.t_s.push_back(static_cast<double>(v[i].t_us - t_first) * 1e-6);
-          pd.raw.push_back(raw);
-          if (id.kind == SensorKind::kMag) {
-            pd.res_t_s.push_back(pd.t_s.back());
-            pd.res_before.push_back(before.apply(raw).norm() - t);
-            pd.res_after.push_back(s.calibration.apply(raw).norm() - t);
-            if (fc) pd.res_autopilot.push_back(before.apply(v[i].value).norm() - t);
-            pd.directions.push_back(s.calibration.apply(raw).normalized());
-          }
-        }
-        if (s.detection) {
-          for (const StaticInterval& iv : s.detection->intervals)
-            pd.still_s.emplace_back(static_cast<double>(iv.t_begin_us - t_first) * 1e-6, static_cast<double>(iv.t_end_us - t_first) * 1e-6);
-        }
-        pd.t0_us = t_first;  // the report puts the feature points on this axis
-      }
-      if (id.kind == SensorKind::kAccel && !s.points.empty()) {
-        // The analysis experiment: the same points with target 1.
-        std::vector<FeaturePoint> pts;
-        for (const PointReport& p : s.points) pts.push_back(p.point);
-        AccelTaskOptions g1 = opt.accel;
-        g1.gravity_mps2 = 1.0;
-        g1.decalibrate.reset();
-        g1.target_source.clear();
-        if (auto r1 = calibrate_accel_points(registry, pts, g1)) {
-          for (const PointReport& p : r1->points) {
-            pd.pitch_g1_deg.push_back(p.pitch_deg);
-            pd.roll_g1_deg.push_back(p.roll_deg);
-          }
-        }
-      }
-      s.plot = std::move(pd);
-    }
-    // A sensor that failed: its raw stream, holds found and refused, and directions, to see why.
-    for (SensorFailure& f : r.failures) {
-      const auto it = by_id.find({static_cast<int>(f.sensor.kind), f.sensor.instance});
-      if (it == by_id.end() || it->second.size() < 2 || f.sensor.kind == SensorKind::kGyro) continue;
-      const std::optional<FirmwareCalibration> fc = decal_of(f.sensor);
-      f.plot = failure_plot(it->second, fc ? &*fc : nullptr, f.sensor.kind, f.detection ? &*f.detection : nullptr);
-    }
-  }
+  if (options.plots) add_plots(r, by_id, registry, opt.accel, decal_of);
   attach_devices(&r, buf);
   // Firmware parameter files.
   for (const std::string& e : options.exports) {
