@@ -25,6 +25,7 @@ add_library(imucal_objects OBJECT
   src/decalibrate.cpp
   src/input.cpp
   src/calibrate.cpp
+  src/dip.cpp
   src/result_text.cpp
   src/result_json.cpp
   src/atomic_write.cpp
@@ -100,8 +101,22 @@ if(PROJECT_IS_TOP_LEVEL OR IMUCAL_INSTALL)
                                    VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/imucalConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/imucalConfigVersion.cmake
           DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/imucal)
-  configure_file(cmake/imucal.pc.in ${CMAKE_CURRENT_BINARY_DIR}/imucal.pc @ONLY)
-  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/imucal.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+  # pkg-config files find the prefix from their own place (${pcfiledir}): "../.." for
+  # lib/pkgconfig, one more ".." per level of a deeper libdir (lib/x86_64-linux-gnu).
+  if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
+    set(IMUCAL_PC_TO_PREFIX "")
+    file(RELATIVE_PATH IMUCAL_PC_TO_PREFIX "${CMAKE_INSTALL_LIBDIR}/pkgconfig" "${CMAKE_INSTALL_PREFIX}")
+  else()
+    set(IMUCAL_PC_TO_PREFIX "..")
+    string(REPLACE "/" ";" _imucal_libdir_parts "${CMAKE_INSTALL_LIBDIR}")
+    foreach(_part IN LISTS _imucal_libdir_parts)
+      string(APPEND IMUCAL_PC_TO_PREFIX "/..")
+    endforeach()
+  endif()
+  foreach(pc imucal imucal++)
+    configure_file(cmake/${pc}.pc.in ${CMAKE_CURRENT_BINARY_DIR}/${pc}.pc @ONLY)
+    install(FILES ${CMAKE_CURRENT_BINARY_DIR}/${pc}.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+  endforeach()
 endif()
 
 add_library(imucal_testing STATIC)

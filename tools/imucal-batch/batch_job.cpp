@@ -298,6 +298,30 @@ std::string failure_line(const SensorFailure& f) {
   return fmt::format("  {}: FAILED: {}\n", label, msg);
 }
 
+// The report's diagnostic figures of a sensor that could not be calibrated: the raw stream
+// (subsampled), the holds found and refused, and where the readings point (about the centroid
+// for a magnetometer, whose offset is not known; as read for an accelerometer).
+PlotData failure_plot(const std::vector<Sample>& v, const FirmwareCalibration* fc, SensorKind kind, const StaticDetection* det) {
+  PlotData pd;
+  pd.t0_us = v.front().t_us;
+  const std::size_t stride = v.size() / 3000 + 1;
+  Vec3 centre = Vec3::Zero();
+  for (const Sample& x : v) centre += (fc ? fc->to_raw(x.value) : x.value) / static_cast<double>(v.size());
+  for (std::size_t i = 0; i < v.size(); i += stride) {
+    const Vec3 raw = fc ? fc->to_raw(v[i].value) : v[i].value;
+    pd.t_s.push_back(static_cast<double>(v[i].t_us - pd.t0_us) * 1e-6);
+    pd.raw.push_back(raw);
+    const Vec3 d = kind == SensorKind::kMag ? Vec3(raw - centre) : raw;
+    if (d.norm() > 0) pd.directions.push_back(d.normalized());
+  }
+  auto sec = [&](std::int64_t us) { return static_cast<double>(us - pd.t0_us) * 1e-6; };
+  if (det != nullptr) {
+    for (const StaticInterval& iv : det->intervals) pd.still_s.emplace_back(sec(iv.t_begin_us), sec(iv.t_end_us));
+    for (const RejectedHold& h : det->rejected) pd.rejected_s.emplace_back(sec(h.t_begin_us), sec(h.t_end_us));
+  }
+  return pd;
+}
+
 // The table of one input: field, each calibration with its judgement, dip, files, failures,
 // warnings; -v adds solver details, feature points and holds.
 std::string result_text(const InputResult& r, const JobResult& jr, const JobOptions& options,
@@ -326,8 +350,11 @@ std::string result_text(const InputResult& r, const JobResult& jr, const JobOpti
         t += fmt::format("    coverage: gaps {:.1f} %, variance {:.2f} %, wobble {:.2f} %, {} of 100 cells, {} of 80 sections\n",
                          q.sphere->gaps_pct, q.sphere->variance_pct, q.sphere->wobble_pct, q.sphere->occupied,
                          q.sphere->geodesic_hit);
-      t += fmt::format("    uncertainty: worst-case heading error {:.3g} deg (1 sigma) at inclination {:.1f} deg\n",
-                       q.heading_error_deg, q.inclination_deg);
+      const char* from = q.inclination_source == "wmm"        ? "WMM"
+                         : q.inclination_source == "measured" ? "measured dip, no position"
+                                                              : "assumed: no position and no dip measured; the error is larger where the field dips";
+      t += fmt::format("    uncertainty: worst-case heading error {:.3g} deg (1 sigma) at inclination {:.1f} deg ({})\n",
+                       q.heading_error_deg, q.inclination_deg, from);
     }
     t += "    verdict: " + q.verdict + "\n";
     for (const auto& a : q.advice) t += "    advice: " + a + "\n";
@@ -367,6 +394,66 @@ std::string result_text(const InputResult& r, const JobResult& jr, const JobOpti
   }
   return t;
 }
+// Figures for the HTML report: subsampled streams, holds, residuals, the g = 1 refit, and the
+// diagnostic figures of each sensor that failed.
+void add_plots(InputResult& r, std::map<std::pair<int, int>, std::vector<Sample>>& by_id, const Registry& registry,
+               const AccelTaskOptions& accel_options, const std::function<std::optional<FirmwareCalibration>(SensorId)>& decal_of) {
+  for (SensorResult& s : r.calibrations) {
+    PlotData pd;
+    const SensorId id = s.calibration.sensor;
+    const auto it = by_id.find({static_cast<int>(id.kind), id.instance});
+    const std::optional<FirmwareCalibration> fc = decal_of(id);
+    if (it != by_id.end() && !it->second.empty()) {
+      const auto& v = it->second;
+      const std::int64_t t_first = v.front().t_us;
+      const std::size_t stride = v.size() / 3000 + 1;
+      Affine before;
+      if (s.calibration.normalized) before.M /= s.calibration.normalization;
+      const double t = s.target.value;
+      for (std::size_t i = 0; i < v.size(); i += stride) {
+        const Vec3 raw = fc ? fc->to_raw(v[i].value) : v[i].value;
+        pd.t_s.push_back(static_cast<double>(v[i].t_us - t_first) * 1e-6);
+        pd.raw.push_back(raw);
+        if (id.kind == SensorKind::kMag) {
+          pd.res_t_s.push_back(pd.t_s.back());
+          pd.res_before.push_back(before.apply(raw).norm() - t);
+          pd.res_after.push_back(s.calibration.apply(raw).norm() - t);
+          if (fc) pd.res_autopilot.push_back(before.apply(v[i].value).norm() - t);
+          pd.directions.push_back(s.calibration.apply(raw).normalized());
+        }
+      }
+      if (s.detection) {
+        for (const StaticInterval& iv : s.detection->intervals)
+          pd.still_s.emplace_back(static_cast<double>(iv.t_begin_us - t_first) * 1e-6, static_cast<double>(iv.t_end_us - t_first) * 1e-6);
+      }
+      pd.t0_us = t_first;  // the report puts the feature points on this axis
+    }
+    if (id.kind == SensorKind::kAccel && !s.points.empty()) {
+      // The analysis experiment: the same points with target 1.
+      std::vector<FeaturePoint> pts;
+      for (const PointReport& p : s.points) pts.push_back(p.point);
+      AccelTaskOptions g1 = accel_options;
+      g1.gravity_mps2 = 1.0;
+      g1.decalibrate.reset();
+      g1.target_source.clear();
+      if (auto r1 = calibrate_accel_points(registry, pts, g1)) {
+        for (const PointReport& p : r1->points) {
+          pd.pitch_g1_deg.push_back(p.pitch_deg);
+          pd.roll_g1_deg.push_back(p.roll_deg);
+        }
+      }
+    }
+    s.plot = std::move(pd);
+  }
+  // A sensor that failed: its raw stream, holds found and refused, and directions, to see why.
+  for (SensorFailure& f : r.failures) {
+    const auto it = by_id.find({static_cast<int>(f.sensor.kind), f.sensor.instance});
+    if (it == by_id.end() || it->second.size() < 2 || f.sensor.kind == SensorKind::kGyro) continue;
+    const std::optional<FirmwareCalibration> fc = decal_of(f.sensor);
+    f.plot = failure_plot(it->second, fc ? &*fc : nullptr, f.sensor.kind, f.detection ? &*f.detection : nullptr);
+  }
+}
+
 }  // namespace
 
 JobResult run_job(const Registry& registry, const std::string& path, const JobOptions& options,
@@ -689,103 +776,38 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
                                                 (have.empty() ? std::string() : " (found" + have + ")")}});
   }
 
+  // Dip: the angle between calibrated gravity and field in each still pose (the first
+  // accelerometer and magnetometer calibrated); it gives the inclination when no position does.
+  const SensorResult* acc_res = nullptr;
+  const SensorResult* mag_res = nullptr;
+  for (const SensorResult& s : r.calibrations) {
+    if (s.calibration.sensor.kind == SensorKind::kAccel && acc_res == nullptr) acc_res = &s;
+    if (s.calibration.sensor.kind == SensorKind::kMag && mag_res == nullptr) mag_res = &s;
+  }
+  if (acc_res != nullptr && mag_res != nullptr) {
+    const SensorId mid = mag_res->calibration.sensor;
+    const std::optional<FirmwareCalibration> undo = decal_of(mid);
+    r.dip = measure_dip(*acc_res, *mag_res, by_id[{static_cast<int>(SensorKind::kMag), mid.instance}], undo ? &*undo : nullptr);
+    if (r.dip && r.field) r.dip->expected_deg = 90 + r.field->I_deg;
+  }
   // Judge each result: coverage, firmware checks, uncertainty in degrees, advice.
   QualityContext qc;
   qc.field = r.field;
   qc.registry = &registry;
-  const SensorResult* acc_res = nullptr;
-  const SensorResult* mag_res = nullptr;
+  if (r.dip) qc.measured_inclination_deg = r.dip->mean_deg - 90;
   for (SensorResult& s : r.calibrations) {
     std::vector<Vec3> raw;
     if (s.calibration.sensor.kind == SensorKind::kAccel) {
       for (const PointReport& p : s.points) raw.push_back(p.point.mean);
-      if (s.calibration.sensor.instance == 0) acc_res = &s;
     } else {
       const auto& v = by_id[{static_cast<int>(s.calibration.sensor.kind), s.calibration.sensor.instance}];
       const std::optional<FirmwareCalibration> fc = decal_of(s.calibration.sensor);
       raw.reserve(v.size());
       for (const Sample& x : v) raw.push_back(fc ? fc->to_raw(x.value) : x.value);
-      if (s.calibration.sensor.instance == 0) mag_res = &s;
     }
     s.quality = assess(s, raw, qc);
   }
-  // Figures for the HTML report: subsampled streams, holds, residuals, the g = 1 refit.
-  if (options.plots) {
-    for (SensorResult& s : r.calibrations) {
-      PlotData pd;
-      const SensorId id = s.calibration.sensor;
-      const auto it = by_id.find({static_cast<int>(id.kind), id.instance});
-      const std::optional<FirmwareCalibration> fc = decal_of(id);
-      if (it != by_id.end() && !it->second.empty()) {
-        const auto& v = it->second;
-        const std::int64_t t_first = v.front().t_us;
-        const std::size_t stride = v.size() / 3000 + 1;
-        Affine before;
-        if (s.calibration.normalized) before.M /= s.calibration.normalization;
-        const double t = s.target.value;
-        for (std::size_t i = 0; i < v.size(); i += stride) {
-          const Vec3 raw = fc ? fc->to_raw(v[i].value) : v[i].value;
-          pd.t_s.push_back(static_cast<double>(v[i].t_us - t_first) * 1e-6);
-          pd.raw.push_back(raw);
-          if (id.kind == SensorKind::kMag) {
-            pd.res_t_s.push_back(pd.t_s.back());
-            pd.res_before.push_back(before.apply(raw).norm() - t);
-            pd.res_after.push_back(s.calibration.apply(raw).norm() - t);
-            if (fc) pd.res_autopilot.push_back(before.apply(v[i].value).norm() - t);
-            pd.directions.push_back(s.calibration.apply(raw).normalized());
-          }
-        }
-        if (s.detection) {
-          for (const StaticInterval& iv : s.detection->intervals)
-            pd.still_s.emplace_back(static_cast<double>(iv.t_begin_us - t_first) * 1e-6, static_cast<double>(iv.t_end_us - t_first) * 1e-6);
-        }
-        // Feature points on the same time axis as the stream.
-        for (PointReport& p : s.points) p.point.t_begin_us -= t_first, p.point.t_end_us -= t_first;
-      }
-      if (id.kind == SensorKind::kAccel && !s.points.empty()) {
-        // The analysis experiment: the same points with target 1.
-        std::vector<FeaturePoint> pts;
-        for (const PointReport& p : s.points) pts.push_back(p.point);
-        AccelTaskOptions g1 = opt.accel;
-        g1.gravity_mps2 = 1.0;
-        g1.decalibrate.reset();
-        g1.target_source.clear();
-        if (auto r1 = calibrate_accel_points(registry, pts, g1)) {
-          for (const PointReport& p : r1->points) {
-            pd.pitch_g1_deg.push_back(p.pitch_deg);
-            pd.roll_g1_deg.push_back(p.roll_deg);
-          }
-        }
-      }
-      s.plot = std::move(pd);
-    }
-  }
-  // Dip consistency: the angle between calibrated gravity and field in each still pose.
-  if (acc_res != nullptr && mag_res != nullptr) {
-    const auto& mv = by_id[{static_cast<int>(SensorKind::kMag), 0}];
-    const std::optional<FirmwareCalibration> fc = decal_of(SensorId{SensorKind::kMag, 0});
-    std::vector<double> ang;
-    for (const PointReport& p : acc_res->points) {
-      if (p.point.t_end_us <= p.point.t_begin_us) continue;
-      Vec3 sum = Vec3::Zero();
-      std::size_t n = 0;
-      auto it = std::lower_bound(mv.begin(), mv.end(), p.point.t_begin_us,
-                                 [](const Sample& s, std::int64_t t) { return s.t_us < t; });
-      for (; it != mv.end() && it->t_us <= p.point.t_end_us; ++it, ++n) sum += fc ? fc->to_raw(it->value) : it->value;
-      if (n < 3) continue;
-      const Vec3 m = mag_res->calibration.apply(sum / static_cast<double>(n));
-      ang.push_back(std::acos(std::clamp(m.normalized().dot(p.calibrated.normalized()), -1.0, 1.0)) * 180 / M_PI);
-    }
-    if (ang.size() >= 3) {
-      DipReport d;
-      d.poses = ang.size();
-      for (double a : ang) d.mean_deg += a / static_cast<double>(ang.size());
-      for (double a : ang) d.spread_deg += (a - d.mean_deg) * (a - d.mean_deg) / static_cast<double>(ang.size() - 1);
-      d.spread_deg = std::sqrt(d.spread_deg);
-      if (r.field) d.expected_deg = 90 + r.field->I_deg;
-      r.dip = d;
-    }
-  }
+  if (options.plots) add_plots(r, by_id, registry, opt.accel, decal_of);
   attach_devices(&r, buf);
   // Firmware parameter files.
   for (const std::string& e : options.exports) {

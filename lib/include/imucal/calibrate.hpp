@@ -89,12 +89,15 @@ struct PointReport {
 
 /// What the report's figures draw (subsampled; filled by the batch tool when a report is asked).
 struct PlotData {
+  std::int64_t t0_us = 0;                           ///< the time t_s counts from (the stream's first), µs
   std::vector<double> t_s;                          ///< time of each plotted raw sample, s
   std::vector<Vec3> raw;                            ///< raw (decalibrated) readings
   std::vector<std::pair<double, double>> still_s;   ///< detected holds, s
+  std::vector<std::pair<double, double>> rejected_s;  ///< runs refused as holds, s (same order as detection.rejected)
   std::vector<double> res_t_s, res_before, res_after, res_autopilot;  ///< mag: |c| − target per sample
   std::vector<double> pitch_g1_deg, roll_g1_deg;    ///< accel: the same points fitted with g = 1
-  std::vector<Vec3> directions;                     ///< mag: calibrated unit directions (subsampled)
+  std::vector<Vec3> directions;                     ///< mag: calibrated unit directions (subsampled); a failed
+                                                    ///< sensor's: raw directions about the centroid (mag) or raw (accel)
 };
 
 /// One sensor's calibration and everything needed to judge it.
@@ -145,6 +148,8 @@ struct SensorFailure {
   /// Accelerometer from a recording: the holds found and refused, to see why it failed
   /// (filled by imucal-batch for -v and --report).
   std::optional<StaticDetection> detection = std::nullopt;
+  /// The raw stream, holds and directions for the report's diagnostic page (--report).
+  std::optional<PlotData> plot = std::nullopt;
 };
 
 /// Angle between calibrated gravity and calibrated field over still poses (dip consistency).
@@ -163,6 +168,13 @@ struct DecalReport {
   std::map<std::string, double> values;          ///< name → value, every parameter read
   std::map<std::string, std::size_t> lines;      ///< name → line in the file
 };
+
+/// The dip from a recording: in each still pose of `accel` (its points' spans), the angle
+/// between calibrated gravity and the calibrated field averaged over the same span of `mag`
+/// (samples as logged; `undo` is the firmware calibration to take off first, may be null).
+/// The mean is 90° + the inclination. Nothing with fewer than 3 poses holding 3 samples each.
+IMUCAL_EXPORT std::optional<DipReport> measure_dip(const SensorResult& accel, const SensorResult& mag,
+                                                   std::span<const Sample> mag_logged, const FirmwareCalibration* undo);
 
 /// Everything imucal-batch produces for one input file.
 struct InputResult {
@@ -184,6 +196,10 @@ IMUCAL_EXPORT std::string field_to_json(const ExpectedField& f, const GeoPositio
 
 /// The JSON document of docs/json-schema.md (keys stable, numbers at full precision).
 IMUCAL_EXPORT std::string to_json(const InputResult& result, int indent = 2);
+/// A result document back from its JSON (to_json's output, or a Python result dict dumped):
+/// per calibration the sensor, model, M, b, units, normalisation, target, parameters ± 1σ and
+/// device, which is what the exporters and brief() need. Errors name the key that is wrong.
+IMUCAL_EXPORT Expected<InputResult> result_from_json(std::string_view json);
 /// Text from an input that is not valid UTF-8 (a warning quoting a damaged file, a log's
 /// stream name) is replaced by U+FFFD, and the document's warnings say so. `utf8_replaced`
 /// (may be null) is set when that happened, so that the caller can warn too.
