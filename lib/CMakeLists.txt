@@ -26,6 +26,19 @@ add_library(imucal_objects OBJECT
   src/input.cpp
   src/calibrate.cpp
   src/dip.cpp
+  src/pipeline/stage_read.cpp
+  src/pipeline/stage_position.cpp
+  src/pipeline/stage_streams.cpp
+  src/pipeline/stage_decalibrate.cpp
+  src/pipeline/stage_features.cpp
+  src/pipeline/stage_fit.cpp
+  src/pipeline/stage_dip.cpp
+  src/pipeline/stage_judge.cpp
+  src/pipeline/stage_plots.cpp
+  src/pipeline/stage_result.cpp
+  src/pipeline/calibrate_input.cpp
+  src/pipeline/judged_result.cpp
+  src/pipeline/options_json.cpp
   src/result_text.cpp
   src/result_json.cpp
   src/atomic_write.cpp

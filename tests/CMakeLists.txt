@@ -30,6 +30,11 @@ imucal_test(unit_test unit/static_detector_test.cpp unit/firmware_params_test.cp
             unit/c_api_test.cpp unit/output_file_test.cpp unit/session_safety_test.cpp unit/rejected_readings_test.cpp
             unit/result_text_test.cpp unit/mat_reader_test.cpp)
 imucal_test(real_data_test real/xsens_test.cpp)
+imucal_test(pipeline_test pipeline/read_stage_test.cpp pipeline/position_stage_test.cpp pipeline/streams_stage_test.cpp
+            pipeline/decalibrate_stage_test.cpp pipeline/features_stage_test.cpp pipeline/fit_stage_test.cpp
+            pipeline/dip_stage_test.cpp pipeline/judge_stage_test.cpp pipeline/plots_stage_test.cpp
+            pipeline/result_stage_test.cpp pipeline/calibrate_input_test.cpp)
+add_dependencies(pipeline_test imucal-batch)
 if(TARGET imucal-tui)
   imucal_test(tui_layout_test tui/screen_layout_test.cpp ${PROJECT_SOURCE_DIR}/tools/imucal-tui/screen_layout.cpp)
   target_include_directories(tui_layout_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/imucal-tui)

@@ -39,18 +39,7 @@ std::vector<Vec3> vectors(const py::array_t<double, py::array::c_style | py::arr
 // checks, tilt or heading error, advice) on the raw vectors it used.
 py::object document(Expected<SensorResult> r, const char* input, std::span<const Vec3> raw_mag = {}) {
   if (!r) raise(r.error());
-  std::vector<Vec3> raw(raw_mag.begin(), raw_mag.end());
-  if (r->calibration.sensor.kind == SensorKind::kAccel)
-    for (const PointReport& p : r->points) raw.push_back(p.point.mean);
-  QualityContext qc;
-  qc.registry = &registry();
-  r->quality = assess(*r, raw, qc);
-  InputResult doc;
-  doc.imucal_version = std::string(version());
-  doc.input = input;
-  doc.format = "python";
-  doc.calibrations.push_back(std::move(*r));
-  return from_json(to_json(doc));
+  return from_json(to_json(judged_result(registry(), std::move(*r), raw_mag, input, "python")));
 }
 
 // Gauss per unit of a magnetometer reading, as imucal-batch --mag-unit takes it.
@@ -204,6 +193,21 @@ py::object expected_field_py(double lat, double lon, double alt_m, std::optional
   return from_json(field_to_json(*f, p));
 }
 
+// imucal-batch's whole pipeline on one file; options by name as the C API takes them. The GIL
+// is released while it runs, so threads calibrate files in parallel.
+py::object calibrate_file_py(const std::string& path, const py::kwargs& options) {
+  const std::string json = py::module_::import("json").attr("dumps")(options).cast<std::string>();
+  auto o = pipeline_options_from_json(json);
+  if (!o) raise(o.error());
+  Expected<InputResult> r = make_error(ErrorCode::kInvalidArgument, "");
+  {
+    py::gil_scoped_release unlocked;
+    r = calibrate_input(registry(), path, *o);
+  }
+  if (!r) raise(r.error());
+  return from_json(to_json(*r));
+}
+
 // The session, holding its registry and the last result.
 class PySession {
  public:
@@ -307,6 +311,9 @@ PYBIND11_MODULE(_imucal, m) {
         "Accelerometer from a recording: t_us integer microseconds (float seconds are refused), accel (N, 3) m/s^2, "
         "gyro (N, 3) rad/s at the same times (helps find the holds). Still holds are detected, then fitted; the "
         "result has quality.");
+  m.def("calibrate_file", &calibrate_file_py, py::arg("path"),
+        "Calibrates a recorded file as imucal-batch does; the result document (dict) of docs/json-schema.md. Options by name: "
+        "sensors=['accel', 'mag'], format, accel_model, mag_model, lat_deg and lon_deg, alt_m, date, gravity_mps2, field_gauss.");
   m.def("read_log", &read_log_py, py::arg("path"), py::arg("format") = "",
         "Reads any log imucal-batch reads: {format, streams: [{sensor, instance, source, calibrated, t_us, values}], params, info, fixes, warnings}.");
   m.def("expected_field", &expected_field_py, py::arg("lat_deg"), py::arg("lon_deg"), py::arg("alt_m") = 0.0, py::arg("date") = py::none(),

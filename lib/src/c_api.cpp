@@ -3,10 +3,12 @@
 
 #include <cstdlib>
 #include <cstring>
+#include <span>
 #include <string>
 
 #include "detail/c_api_support.hpp"
 #include "imucal/calibrate.hpp"
+#include "imucal/pipeline.hpp"
 
 struct imucal_result {
   imucal::InputResult doc;  // one calibration, in the document shape for JSON
@@ -18,12 +20,11 @@ using imucal::detail::c_fail;
 using imucal::detail::c_registry;
 using imucal::detail::c_string;
 
-int deliver(imucal::Expected<imucal::SensorResult> r, imucal_result** out, char** error) {
+// The fit judged by the pipeline's judge stage, as imucal-batch and Python judge it.
+int deliver(imucal::Expected<imucal::SensorResult> r, imucal_result** out, char** error, std::span<const imucal::Vec3> raw_mag = {}) {
   if (!r) return c_fail(r.error(), error);
   auto* res = new imucal_result;
-  res->doc.imucal_version = std::string(imucal::version());
-  res->doc.input = "(C API)";
-  res->doc.calibrations.push_back(std::move(*r));
+  res->doc = imucal::judged_result(c_registry(), std::move(*r), raw_mag, "(C API)", "c");
   *out = res;
   return 0;
 }
@@ -40,7 +41,7 @@ int imucal_calibrate_mag(const double* xyz, size_t n, double field_gauss, const 
   imucal::MagTaskOptions o;
   if (model != nullptr) o.model = model;
   if (field_gauss > 0) o.field_gauss = field_gauss;
-  return deliver(imucal::calibrate_mag_vectors(c_registry(), v, o), out, error);
+  return deliver(imucal::calibrate_mag_vectors(c_registry(), v, o), out, error, v);
 }
 
 int imucal_calibrate_accel_points(const double* xyz, size_t n, double gravity, const char* model, imucal_result** out,
@@ -52,6 +53,16 @@ int imucal_calibrate_accel_points(const double* xyz, size_t n, double gravity, c
   if (model != nullptr) o.model = model;
   if (gravity > 0) o.gravity_mps2 = gravity;
   return deliver(imucal::calibrate_accel_points(c_registry(), pts, o), out, error);
+}
+
+int imucal_calibrate_file(const char* path, const char* options_json, char** result_json, char** error) {
+  if (path == nullptr || result_json == nullptr) return c_fail({imucal::ErrorCode::kInvalidArgument, "null pointer"}, error);
+  auto o = imucal::pipeline_options_from_json(options_json == nullptr ? "" : options_json);
+  if (!o) return c_fail(o.error(), error);
+  auto r = imucal::calibrate_input(c_registry(), path, *o);
+  if (!r) return c_fail(r.error(), error);
+  *result_json = c_string(imucal::to_json(*r));
+  return 0;
 }
 
 void imucal_result_affine(const imucal_result* r, double M[9], double b[3]) {

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fmt/format.h>
 #include <sstream>
 
 #include "detail/algebraic_fit.hpp"
@@ -417,6 +418,40 @@ Error with_rejected(Error e, const std::vector<RejectedReadings>& rejected) {
 
 }  // namespace
 
+Expected<AccelFeatures> accel_features(std::span<const Sample> accel, std::span<const Sample> gyro, const StaticOptions& options) {
+  if (accel.empty()) return make_error(ErrorCode::kInsufficientData, "no accelerometer samples");
+  {
+    std::vector<Vec3> v;
+    v.reserve(accel.size());
+    for (const Sample& s : accel) v.push_back(s.value);
+    std::vector<std::string> ignore;
+    if (auto fz = check_frozen(v, "accelerometer", &ignore); !fz) return fz.error();
+  }
+  AccelFeatures f;
+  f.detection = detect_static(accel, gyro, options);
+  const StaticDetection& det = f.detection;
+  if (det.intervals.empty()) {
+    return make_error(ErrorCode::kInsufficientData,
+                      fmt::format("no still periods found in {} accelerometer samples ({} too short, {} rotating, {} turning by "
+                                  "gyro); hold the board still for at least {} s in each pose",
+                                  accel.size(), det.rejected_short, det.rejected_drift, det.rejected_gyro, options.min_hold_s));
+  }
+  f.points = make_feature_points(accel, det.intervals);
+  return f;
+}
+
+Expected<SensorResult> fit_accel_features(const Registry& registry, AccelFeatures features, const AccelTaskOptions& options) {
+  const std::size_t holds = features.detection.intervals.size();
+  auto res = calibrate_accel_points(registry, std::move(features.points), options);
+  if (!res) {
+    Error e = res.error();
+    e.message += " (" + std::to_string(holds) + " still periods detected)";
+    return e;
+  }
+  res->detection = std::move(features.detection);
+  return res;
+}
+
 Expected<SensorResult> calibrate_accel(const Registry& registry, std::span<const Sample> accel_in,
                                        std::span<const Sample> gyro_in, const AccelTaskOptions& options) {
   std::string why;
@@ -426,31 +461,10 @@ Expected<SensorResult> calibrate_accel(const Registry& registry, std::span<const
   std::vector<Sample> accel_store, gyro_store;
   const std::span<const Sample> accel = without_impossible(accel_in, SensorKind::kAccel, options.raw_unit, &accel_store, &rejected);
   const std::span<const Sample> gyro = without_impossible(gyro_in, SensorKind::kGyro, options.gyro_unit, &gyro_store, &rejected);
-  if (accel.empty()) return with_rejected(Error{ErrorCode::kInsufficientData, "no accelerometer samples"}, rejected);
-  {
-    std::vector<Vec3> v;
-    v.reserve(accel.size());
-    for (const Sample& s : accel) v.push_back(s.value);
-    std::vector<std::string> ignore;
-    if (auto fz = check_frozen(v, "accelerometer", &ignore); !fz) return with_rejected(fz.error(), rejected);
-  }
-  StaticDetection det = detect_static(accel, gyro, options.static_options);
-  if (det.intervals.empty()) {
-    std::ostringstream os;
-    os << "no still periods found in " << accel.size() << " accelerometer samples ("
-       << det.rejected_short << " too short, " << det.rejected_drift << " rotating, "
-       << det.rejected_gyro << " turning by gyro); hold the board still for at least "
-       << options.static_options.min_hold_s << " s in each pose";
-    return with_rejected(Error{ErrorCode::kInsufficientData, os.str()}, rejected);
-  }
-  std::vector<FeaturePoint> fps = make_feature_points(accel, det.intervals);
-  auto res = calibrate_accel_points(registry, std::move(fps), options);
-  if (!res) {
-    Error e = res.error();
-    e.message += " (" + std::to_string(det.intervals.size()) + " still periods detected)";
-    return with_rejected(e, rejected);
-  }
-  res->detection = std::move(det);
+  auto features = accel_features(accel, gyro, options.static_options);
+  if (!features) return with_rejected(features.error(), rejected);
+  auto res = fit_accel_features(registry, std::move(*features), options);
+  if (!res) return with_rejected(res.error(), rejected);
   for (const RejectedReadings& r : rejected) res->warnings.push_back(r.message());
   res->rejected = std::move(rejected);
   return res;

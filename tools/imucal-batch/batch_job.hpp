@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "imucal/imucal.hpp"
+#include "imucal/pipeline.hpp"
 
 namespace imucal::batch {
 

@@ -9,10 +9,11 @@
 #include <vector>
 
 #include "imucal/imucal.hpp"
+#include "imucal/pipeline.hpp"
 
 namespace imucal::batch {
 
-using StreamKey = std::pair<int, int>;  // (SensorKind, instance)
+
 
 struct SampleExportOptions {
   std::string path;                        ///< FILE.csv: instance 0 there, instance n in FILE.n.csv

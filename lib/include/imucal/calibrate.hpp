@@ -127,6 +127,17 @@ struct SensorResult {
 IMUCAL_EXPORT Expected<SensorResult> calibrate_accel_points(const Registry& registry,
                                                             std::vector<FeaturePoint> points,
                                                             const AccelTaskOptions& options);
+/// The holds of an accelerometer recording (helped by gyro samples if any) and a feature point
+/// per hold: what calibrate_accel() fits. An error says why there are none.
+struct AccelFeatures {
+  StaticDetection detection;
+  std::vector<FeaturePoint> points;
+};
+IMUCAL_EXPORT Expected<AccelFeatures> accel_features(std::span<const Sample> accel, std::span<const Sample> gyro,
+                                                     const StaticOptions& options);
+/// The fit of accel_features()' points; the result keeps the detection.
+IMUCAL_EXPORT Expected<SensorResult> fit_accel_features(const Registry& registry, AccelFeatures features,
+                                                        const AccelTaskOptions& options);
 /// Accelerometer from a recording: detects holds (helped by gyro samples if any), then fits.
 IMUCAL_EXPORT Expected<SensorResult> calibrate_accel(const Registry& registry,
                                                      std::span<const Sample> accel,
@@ -188,6 +199,7 @@ struct InputResult {
   std::optional<ExpectedField> field;   ///< WMM and normal gravity there
   std::optional<DipReport> dip;
   std::optional<DecalReport> decal_params;  ///< when a parameter file undid a calibration
+  std::vector<std::pair<std::string, double>> timings_ms;  ///< where the time went (stage or sensor, ms)
 };
 
 /// The expected field as JSON (imucal-batch --field): F_nT, H_nT, X_nT, Y_nT, Z_nT, I_deg,

@@ -41,6 +41,12 @@ IMUCAL_EXPORT int imucal_calibrate_mag(const double* xyz, size_t n, double field
  * `gravity` (<= 0: 9.80665); `model` NULL = "diag_k". */
 IMUCAL_EXPORT int imucal_calibrate_accel_points(const double* xyz, size_t n, double gravity, const char* model,
                                                 imucal_result** out, char** error);
+/** Calibrates a recorded file the way imucal-batch does (every stage of imucal/pipeline.hpp):
+ * `options_json` (NULL or "" for the defaults) names options as pipeline_options_from_json()
+ * takes them, e.g. {"sensors": ["mag"], "lat_deg": -35.3, "lon_deg": 149.1, "date": "2015-06-01"}.
+ * On success `*result_json` is the result document of docs/json-schema.md (caller frees with
+ * imucal_string_free); sensors that failed are in its "failures", as in imucal-batch --json. */
+IMUCAL_EXPORT int imucal_calibrate_file(const char* path, const char* options_json, char** result_json, char** error);
 /** calibrated = M·(raw + b): M row-major (9 doubles), b (3 doubles). */
 IMUCAL_EXPORT void imucal_result_affine(const imucal_result* r, double M[9], double b[3]);
 /** Residual RMS of |calibrated| − target before and after, target units. */

@@ -14,6 +14,7 @@
 #include "imucal/mavlink.hpp"
 #include "imucal/mavlink_messages.hpp"
 #include "imucal/orientation.hpp"
+#include "imucal/pipeline.hpp"
 #include "imucal/output_file.hpp"
 #include "imucal/projection.hpp"
 #include "imucal/quality.hpp"

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "imucal/orientation.hpp"
+#include "imucal/pipeline.hpp"
 #include "session/session_impl.hpp"
 
 namespace imucal {
@@ -171,10 +172,16 @@ void Session::discard_last_point() {
   s.fit_accel();
 }
 
+// The same stages as imucal-batch from fit on: the session's points and samples are its
+// feature points and recording.
 InputResult Session::finish() {
   Impl& s = *impl_;
   s.phase = SessionPhase::kFinished;
-  InputResult r;
+  PipelineRun run;
+  run.registry = &s.registry;
+  run.options.accel = s.accel_options();
+  run.options.mag = s.mag_options();
+  InputResult& r = run.result;
   r.imucal_version = std::string(version());
   r.input = s.opt.talk ? "mavlink" : "replay";
   r.format = "mavlink";
@@ -196,17 +203,9 @@ InputResult Session::finish() {
                                                                           : std::string("no still pose was held")}});
   } else {
     decal_warnings(s.accel, "accel0");
-    std::vector<FeaturePoint> fps;
-    std::vector<Vec3> raw;
-    for (const Impl::Point& p : s.points) fps.push_back(p.fp), raw.push_back(p.raw);
-    auto res = calibrate_accel_points(s.registry, fps, s.accel_options());
-    if (res) {
-      res->calibration.sensor = acc_id;
-      s.judge(*res, raw, nullptr);
-      r.calibrations.push_back(std::move(*res));
-    } else {
-      r.failures.push_back({acc_id, res.error()});
-    }
+    SensorPlan plan{acc_id, s.accel.decal, true};
+    for (const Impl::Point& p : s.points) plan.points.push_back(p.fp);
+    run.plans.push_back(std::move(plan));
   }
   if (!s.mag_refusal.empty()) {
     r.failures.push_back({mag_id, Error{ErrorCode::kUnsupported, s.mag_refusal}});
@@ -215,26 +214,17 @@ InputResult Session::finish() {
                                         fmt::format("{} magnetometer samples: tumble the vehicle longer", s.mag.logged.size())}});
   } else {
     decal_warnings(s.mag, "mag0");
-    auto res = calibrate_mag(s.registry, s.mag.logged, s.mag_options());
-    if (res) {
-      res->calibration.sensor = mag_id;
-      std::vector<Vec3> raw;
-      raw.reserve(s.mag.logged.size());
-      for (const Sample& x : s.mag.logged) raw.push_back(s.to_raw(s.mag, x.value));
-      s.judge(*res, raw, nullptr);
-      r.calibrations.push_back(std::move(*res));
-    } else {
-      r.failures.push_back({mag_id, res.error()});
-    }
+    run.plans.push_back(SensorPlan{mag_id, s.mag.decal});
+    run.recording.streams[stream_key(mag_id)] = s.mag.logged;
   }
-  if (r.calibrations.size() == 2 && r.calibrations[0].calibration.sensor.kind == SensorKind::kAccel) {
-    r.dip = measure_dip(r.calibrations[0], r.calibrations[1], s.mag.logged, s.mag.decal ? &*s.mag.decal : nullptr);
-    if (r.dip && s.field) r.dip->expected_deg = 90 + s.field->I_deg;
-  }
+  stages::fit(run);
+  stages::dip(run);
+  stages::judge(run);
+  InputResult out = stages::result(run);
   if (s.firmware == "px4")
-    r.warnings.push_back("PX4: SCALED_IMU is taken to be the sensors of calibration slot 0 (CAL_ACC0, CAL_MAG0)");
-  s.event(fmt::format("finished: {} calibrated, {} failed", r.calibrations.size(), r.failures.size()));
-  return r;
+    out.warnings.push_back("PX4: SCALED_IMU is taken to be the sensors of calibration slot 0 (CAL_ACC0, CAL_MAG0)");
+  s.event(fmt::format("finished: {} calibrated, {} failed", out.calibrations.size(), out.failures.size()));
+  return out;
 }
 
 Expected<ParamSet> Session::parameters_for(const InputResult& result) const {

@@ -1,0 +1,163 @@
+#pragma once
+/// @file pipeline.hpp
+/// One input file to its result, the way imucal-batch does it, as a short sequence of named
+/// stages (Ceres' Solver::Solve shape). calibrate_input() runs them all; each stage is public so
+/// that a host (the live Session, a ground station) can run the ones it needs on its own data.
+///
+///   read → position_and_date → select_streams → decalibrate → feature_points → fit → judge
+///   → dip → plot_data → result
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <span>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "imucal/calibrate.hpp"
+#include "imucal/firmware_params.hpp"
+#include "imucal/input.hpp"
+#include "imucal/registry.hpp"
+#include "imucal/sample_sink.hpp"
+
+namespace imucal {
+
+/// (SensorKind, instance): one stream of an input.
+using StreamKey = std::pair<int, int>;
+inline StreamKey stream_key(SensorId id) { return {static_cast<int>(id.kind), id.instance}; }
+
+/// What to calibrate and with which targets (imucal-batch's options without the output ones).
+struct PipelineOptions {
+  std::vector<SensorKind> sensors;          ///< empty: every accelerometer and magnetometer found
+  AccelTaskOptions accel;
+  MagTaskOptions mag;
+  ReaderOptions reader;
+  std::string format;                       ///< forced reader name; empty: detect
+  std::string gyro_file;                    ///< imu_tk: the gyro samples of the same recording
+  std::optional<DecalParams> decal_params;  ///< a checked parameter file to undo the calibration with
+  int decal_instance = 0;                   ///< its sensor slot
+  std::optional<GeoPosition> position;      ///< the WMM target and local gravity; nullopt: the log's GPS
+  double position_year = 0;                 ///< date for a position from the log's GPS (0: today)
+  bool gravity_given = false;               ///< accel.gravity_mps2 wins over local gravity
+  bool field_given = false;                 ///< mag.field_gauss wins over the WMM
+  bool keep_samples = true;                 ///< false: only running statistics per stream (listing)
+  bool diagnostics = false;                 ///< a failed accelerometer keeps the holds found and refused
+  bool plots = false;                       ///< fill SensorResult::plot and SensorFailure::plot
+  std::function<void(const std::string&)> status;  ///< hears each stage start ("calibrating mag0")
+};
+
+/// Running statistics of one stream (what a listing shows without keeping samples).
+struct StreamSummary {
+  std::size_t count = 0;
+  std::int64_t first_us = 0, last_us = 0;
+  Vec3 ref = Vec3::Zero(), sum = Vec3::Zero(), sq = Vec3::Zero();  ///< about the first reading
+  IMUCAL_EXPORT void add(const Sample& s);
+  IMUCAL_EXPORT Vec3 mean() const;
+  IMUCAL_EXPORT Vec3 sd() const;  ///< sample standard deviation per axis
+  double rate_hz() const {
+    const double span_s = count > 1 ? static_cast<double>(last_us - first_us) * 1e-6 : 0.0;
+    return span_s > 0 ? static_cast<double>(count - 1) / span_s : 0.0;
+  }
+};
+
+/// Everything one input holds (stage read's output).
+struct Recording {
+  std::string path;
+  std::string format;                                     ///< the reader that read it
+  std::map<StreamKey, std::vector<Sample>> streams;       ///< samples per stream (keep_samples)
+  std::map<StreamKey, StreamSummary> summaries;           ///< per stream when samples are not kept
+  std::map<StreamKey, StreamInfo> info;                   ///< what each stream is, where the reader said
+  std::vector<StreamInfo> stream_list;                    ///< the same, in the reader's order
+  std::vector<GivenFeature> features;                     ///< poses the source averaged already
+  std::vector<GeoFix> fixes;
+  ParamSet params;                                        ///< the log's parameters
+  std::map<std::string, std::string> log_info;            ///< firmware, version, board, ...
+  std::size_t sample_count = 0;
+  std::string firmware() const {
+    auto it = log_info.find("firmware");
+    return it == log_info.end() ? std::string() : it->second;
+  }
+  const std::vector<Sample>& stream(SensorId id) const {
+    static const std::vector<Sample> kNone;
+    auto it = streams.find(stream_key(id));
+    return it == streams.end() ? kNone : it->second;
+  }
+};
+
+/// One sensor on its way through the stages.
+struct SensorPlan {
+  SensorId id;
+  std::optional<FirmwareCalibration> decal = std::nullopt;  ///< the firmware calibration undone first (stage decalibrate)
+  bool given_points = false;                 ///< the source averaged the poses (PSP, AccRaw.mat)
+  std::vector<FeaturePoint> points = {};     ///< accelerometer feature points (stage feature_points)
+  std::optional<StaticDetection> detection = std::nullopt;  ///< the holds they came from
+  bool failed = false;                       ///< a stage recorded a SensorFailure for it
+};
+
+/// The state the stages pass along: options (targets filled in by position_and_date), the
+/// recording, one plan per sensor, and the result being built.
+struct PipelineRun {
+  const Registry* registry = nullptr;
+  PipelineOptions options;
+  Recording recording;
+  std::vector<SensorPlan> plans;
+  std::map<StreamKey, RejectedReadings> impossible;  ///< readings removed per stream (select_streams)
+  InputResult result;
+  std::vector<std::pair<std::string, double>> timings_ms;  ///< stage or sensor → wall time
+  IMUCAL_EXPORT bool wanted(SensorKind k) const;  ///< asked for by options.sensors
+  /// The firmware calibration undone for a sensor's data (null: none).
+  IMUCAL_EXPORT const FirmwareCalibration* decal_of(SensorId id) const;
+};
+
+/// The stages, in order. Each reads what the ones before it left in the run; a sensor that
+/// cannot go on gets a SensorFailure in run.result and is skipped by the later stages.
+namespace stages {
+/// Reads the input (and options.gyro_file). Fails only when nothing could be read.
+IMUCAL_EXPORT Expected<void> read(PipelineRun& run, const std::string& path);
+/// Where and when: options.position or the median GPS fix; the WMM field and local gravity
+/// there become the targets unless given.
+IMUCAL_EXPORT Expected<void> position_and_date(PipelineRun& run);
+/// Which streams are calibrated: raw units detected, impossible readings removed, thin streams
+/// refused with a reason, calibrated streams only where no raw one exists.
+IMUCAL_EXPORT void select_streams(PipelineRun& run);
+/// The firmware calibration to undo per sensor: --decal-params, else the log's own parameters.
+IMUCAL_EXPORT void decalibrate(PipelineRun& run);
+/// Accelerometer holds and their feature points (or the source's given points).
+IMUCAL_EXPORT void feature_points(PipelineRun& run);
+/// The fits: accelerometer from its points, magnetometer from every sample.
+IMUCAL_EXPORT void fit(PipelineRun& run);
+/// Coverage, firmware checks, uncertainty in degrees and advice for each calibration.
+IMUCAL_EXPORT void judge(PipelineRun& run);
+/// The dip between the first calibrated accelerometer and magnetometer.
+IMUCAL_EXPORT void dip(PipelineRun& run);
+/// The report's figures (options.plots).
+IMUCAL_EXPORT void plot_data(PipelineRun& run);
+/// Device ids and slots from the log, and the result.
+IMUCAL_EXPORT InputResult result(PipelineRun& run);
+}  // namespace stages
+
+/// Options by name, for hosts that are not C++ (the C API, Python): a JSON object with any of
+/// sensors (["accel", "mag"]), format, accel_model, mag_model, lat_deg and lon_deg (together),
+/// alt_m, date ("2025-06-01" or a decimal year), gravity_mps2, field_gauss. Errors name the key.
+IMUCAL_EXPORT Expected<PipelineOptions> pipeline_options_from_json(std::string_view json);
+
+/// The calibration slot whose parameters the firmware applied to a calibrated stream.
+IMUCAL_EXPORT int log_slot(const Recording& recording, const StreamInfo& stream);
+
+/// Every stage on one input: what imucal-batch prints and writes, as a result.
+IMUCAL_EXPORT Expected<InputResult> calibrate_input(const Registry& registry, const std::string& path,
+                                                    const PipelineOptions& options);
+
+/// One fit a host made from its own data (vectors, feature points), judged and returned as a
+/// result document by the judge and result stages. `raw_mag`: a magnetometer's raw readings the
+/// fit used (the judge's coverage and residuals); an accelerometer's points are in the fit.
+IMUCAL_EXPORT InputResult judged_result(const Registry& registry, SensorResult fit, std::span<const Vec3> raw_mag,
+                                        const std::string& input, const std::string& format);
+
+/// "accel0", "mag1".
+IMUCAL_EXPORT std::string sensor_name(SensorId id);
+
+}  // namespace imucal

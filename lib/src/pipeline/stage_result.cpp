@@ -1,0 +1,43 @@
+// Stage result: each calibrated sensor's firmware slot and device id from the log, and a
+// reason when there was nothing to calibrate at all.
+
+#include <fmt/format.h>
+
+#include "imucal/device_slot.hpp"
+#include "imucal/pipeline.hpp"
+
+namespace imucal::stages {
+
+namespace {
+
+// PX4 and ArduPilot match a slot to a sensor by device id.
+void attach_devices(const Recording& rec, InputResult* r) {
+  const std::string fw_name = rec.firmware();
+  if (fw_name != "px4" && fw_name != "ardupilot") return;
+  const Firmware fw = fw_name == "px4" ? Firmware::kPx4 : Firmware::kArduPilot;
+  for (SensorResult& s : r->calibrations) {
+    for (const StreamInfo& si : rec.stream_list) {
+      if (!(si.id == s.calibration.sensor)) continue;
+      s.device = find_device_slot(rec.params, fw, si.id.kind, si.device_id, si.calibrated ? log_slot(rec, si) : -1);
+      if (s.device) s.device->source = si.source + (si.source_instance ? " #" + std::to_string(si.source_instance) : "") + ": " + s.device->source;
+    }
+  }
+}
+
+}  // namespace
+
+InputResult result(PipelineRun& run) {
+  InputResult& r = run.result;
+  if (r.calibrations.empty() && r.failures.empty()) {
+    std::string have;
+    for (const auto& [k, v] : run.recording.streams)
+      have += fmt::format(" {}{}({} samples)", to_string(static_cast<SensorKind>(k.first)), k.second, v.size());
+    r.failures.push_back({SensorId{}, Error{ErrorCode::kInsufficientData,
+                                            "nothing to calibrate: no accelerometer or magnetometer data" +
+                                                (have.empty() ? std::string() : " (found" + have + ")")}});
+  }
+  attach_devices(run.recording, &r);
+  return std::move(r);
+}
+
+}  // namespace imucal::stages
