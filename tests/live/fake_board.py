@@ -262,6 +262,7 @@ class Board:
             p["AHRS_ORIENTATION"] = (0, 2)
             p["INS_TCAL1_ENABLE"] = (1 if self.a.thermal else 0, 2)
             p["COMPASS_DEV_ID"] = (97539, 6)
+            p["INS_ACC_ID"] = (2753028, 6)
             p["FRAME_CLASS"] = (1, 2)
         for i in range(40):  # filler, so that the list takes a while and loses some frames
             p[f"ZZ_FILL_{i:02d}"] = (float(i), 9)

@@ -70,6 +70,10 @@ def test_auto_recovers_known_errors_and_writes_them(board, tmp_path, firmware, m
         parts = line.replace(",", "\t").split("\t")
         name, value = (parts[2], parts[3]) if firmware == "px4" else (parts[0], parts[1])
         written[name] = float(value)
+    # Each slot's device id, from the board's parameters, is in the file but never written.
+    ids = {"CAL_ACC0_ID": 2818058, "CAL_MAG0_ID": 396809} if firmware == "px4" else {"INS_ACC_ID": 2753028, "COMPASS_DEV_ID": 97539}
+    for name, value in ids.items():
+        assert written.pop(name) == value, name
     assert len(written) == 15 if firmware == "px4" else len(written) >= 15
     assert "all read back equal" in p.stderr
     if restored is not None:

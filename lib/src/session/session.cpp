@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fmt/format.h>
 
+#include "imucal/device_slot.hpp"
 #include "imucal/orientation.hpp"
 #include "imucal/pipeline.hpp"
 #include "session/session_impl.hpp"
@@ -217,6 +218,12 @@ InputResult Session::finish() {
     run.plans.push_back(SensorPlan{mag_id, s.mag.decal});
     run.recording.streams[stream_key(mag_id)] = s.mag.logged;
   }
+  // The vehicle's parameters give each sensor's device id (PX4 and ArduPilot match a slot to a
+  // sensor by it): the session calibrates slot 0.
+  run.recording.log_info["firmware"] = s.firmware;
+  run.recording.params = s.replay_params;
+  for (const auto& [name, p] : s.params_view) run.recording.params[name] = p.value;
+  run.recording.stream_list = {StreamInfo{acc_id, s.accel.source, 0, 0, true}, StreamInfo{mag_id, s.mag.source, 0, 0, true}};
   stages::fit(run);
   stages::dip(run);
   stages::judge(run);
@@ -234,7 +241,12 @@ Expected<ParamSet> Session::parameters_for(const InputResult& result) const {
   if (!ex) return ex.error();
   auto text = (*ex)->render(result, ExportOptions{true});
   if (!text) return text.error();
-  return parse_param_text(*text, s.firmware + " export");
+  auto params = parse_param_text(*text, s.firmware + " export");
+  if (!params) return params;
+  // A device id names the sensor a slot belongs to: the file keeps it, the vehicle already has it.
+  for (const SensorResult& c : result.calibrations)
+    if (c.device && c.device->slot >= 0) params->erase(device_id_param(c.device->firmware, c.calibration.sensor.kind, c.device->slot));
+  return params;
 }
 
 namespace {
