@@ -60,11 +60,10 @@ add_library(imucal_objects OBJECT
   src/c_api_session.cpp
   src/svg_plot.cpp
   src/report_html.cpp
-  src/detail/algebraic_fit.cpp
-  src/detail/weighted_problem.cpp
+  src/plugin_support/algebraic_fit.cpp
+  src/plugin_support/weighted_problem.cpp
   src/detail/rotations.cpp
-  src/detail/text_parse.cpp
-  src/detail/stream_checks.cpp
+  src/plugin_support/stream_checks.cpp
 )
 target_include_directories(imucal_objects PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

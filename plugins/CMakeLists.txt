@@ -6,3 +6,4 @@ foreach(p models/diag_k models/misalign models/ellipsoid models/gyro_misalign
           exporters/json exporters/px4_params exporters/ardupilot_params)
   add_subdirectory(${p})
 endforeach()
+target_sources(imucal_objects PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/builtins.cpp)

@@ -25,7 +25,7 @@ imucal_test(contract_test contract/model_contract_test.cpp contract/solver_contr
 imucal_test(recovery_test recovery/recovery_test.cpp recovery/efficiency_test.cpp recovery/hand_session_test.cpp recovery/gyro_test.cpp)
 imucal_test(course_test course/course_test.cpp)
 imucal_test(unit_test unit/static_detector_test.cpp unit/firmware_params_test.cpp unit/readers_test.cpp
-            unit/algebraic_fit_test.cpp unit/orientation_test.cpp
+            unit/algebraic_fit_test.cpp unit/dual_test.cpp unit/orientation_test.cpp
             unit/field_test.cpp unit/export_test.cpp unit/quality_test.cpp unit/log_readers_test.cpp unit/live_link_test.cpp
             unit/c_api_test.cpp unit/output_file_test.cpp unit/session_safety_test.cpp unit/rejected_readings_test.cpp
             unit/result_text_test.cpp unit/mat_reader_test.cpp)

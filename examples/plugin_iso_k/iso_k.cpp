@@ -1,7 +1,9 @@
 // An out-of-tree model plugin: `iso_k`, one scale and three biases,
 //   c = (1 + s)·(raw + b),   parameters s, bx, by, bz.
+// Written like the built-in models: the equation once, Jacobians by plugin::ModelAdapter.
 // Built against an installed imucal (CMakeLists.txt beside this file) and loaded with
 // `imucal-batch --plugin libimucal_iso_k.so --mag-model iso_k ...`.
+#include <imucal/plugin/model_adapter.hpp>
 #include <imucal/plugin_abi.h>
 #include <imucal/registry.hpp>
 
@@ -9,26 +11,20 @@
 
 namespace {
 
-class IsoK final : public imucal::SensorModel {
+struct IsoK {
+  template <class T>
+  static void affine(const T* p, Eigen::Matrix<T, 3, 3>& M, Eigen::Matrix<T, 3, 1>& b) {
+    M = Eigen::Matrix<T, 3, 3>::Identity() * (T(1.0) + p[0]);
+    b << p[1], p[2], p[3];
+  }
+};
+
+class IsoKModel final : public imucal::plugin::ModelAdapter<IsoK, 4> {
  public:
   std::string name() const override { return "iso_k"; }
   std::string equation() const override { return "c = (1 + s) * (raw + b); params s bx by bz"; }
   std::string observability() const override { return "all 4 parameters observable with >= 4 distinct directions"; }
-  int num_params() const override { return 4; }
   std::vector<std::string> param_names() const override { return {"s", "bx", "by", "bz"}; }
-  imucal::Affine affine(const double* p) const override {
-    imucal::Affine a;
-    a.M = imucal::Mat3::Identity() * (1 + p[0]);
-    a.b = imucal::Vec3(p[1], p[2], p[3]);
-    return a;
-  }
-  imucal::Affine affine_jacobian(const double* p, imucal::AffineJacobian* jac) const override {
-    jac->dM.assign(4, imucal::Mat3::Zero());
-    jac->db.assign(4, imucal::Vec3::Zero());
-    jac->dM[0] = imucal::Mat3::Identity();
-    for (int i = 0; i < 3; ++i) jac->db[1 + i](i) = 1;
-    return affine(p);
-  }
   std::vector<double> from_affine(const imucal::Affine& a) const override {
     return {std::cbrt(std::abs(a.M.determinant())) - 1, a.b(0), a.b(1), a.b(2)};
   }
@@ -48,6 +44,6 @@ extern "C" __attribute__((visibility("default"))) uint32_t imucal_plugin_abi(voi
 
 extern "C" __attribute__((visibility("default"))) int imucal_plugin_register(imucal_registry* r, uint32_t abi) {
   if (abi != IMUCAL_PLUGIN_ABI_VERSION) return 1;
-  reinterpret_cast<imucal::Registry*>(r)->add_model(std::make_unique<IsoK>());
+  reinterpret_cast<imucal::Registry*>(r)->add_model(std::make_unique<IsoKModel>());
   return 0;
 }

@@ -7,9 +7,9 @@
 #include <fmt/format.h>
 #include <sstream>
 
-#include "detail/algebraic_fit.hpp"
+#include "imucal/plugin/algebraic_fit.hpp"
 #include "detail/parallel.hpp"
-#include "detail/weighted_problem.hpp"
+#include "imucal/plugin/weighted_problem.hpp"
 #include "imucal/orientation.hpp"
 
 namespace imucal {
@@ -95,11 +95,11 @@ std::vector<double> initial_guess(const SensorModel& model, std::span<const Vec3
     notes->push_back("initial guess: the course's p_init (k = 1, b = " + std::to_string(course_bias) + ")");
     return p;
   }
-  using detail::QuadricFamily;
+  using plugin::QuadricFamily;
   const QuadricFamily first = np <= 6 ? QuadricFamily::kAxisAligned : QuadricFamily::kGeneral;
   for (QuadricFamily f : {first, QuadricFamily::kAxisAligned, QuadricFamily::kSphere}) {
-    if (static_cast<int>(pts.size()) < detail::min_points(f)) continue;
-    auto a = detail::fit_quadric(pts, f, target);
+    if (static_cast<int>(pts.size()) < plugin::min_points(f)) continue;
+    auto a = plugin::fit_quadric(pts, f, target);
     if (a) {
       std::vector<double> p = model.from_affine(*a);
       std::string why;

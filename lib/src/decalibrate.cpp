@@ -2,7 +2,7 @@
 // undoing them is Affine::invert.
 #include <cmath>
 
-#include "detail/numeric.hpp"
+#include "imucal/plugin/numeric.hpp"
 #include "imucal/firmware_params.hpp"
 
 namespace imucal {
@@ -49,8 +49,8 @@ Expected<FirmwareCalibration> px4(const ParamSet& params, SensorId id) {
   } else if (L.get("TC_A_ENABLE", 0) != 0) {
     fc.warnings.push_back("TC_A_ENABLE is set: the thermal offset is not undone");
   }
-  const int r = detail::saturate<int>(L.get(pre + "ROT", -1));
-  auto R = rot(r < 0 ? detail::saturate<int>(L.get("SENS_BOARD_ROT", 0)) : r);
+  const int r = plugin::saturate<int>(L.get(pre + "ROT", -1));
+  auto R = rot(r < 0 ? plugin::saturate<int>(L.get("SENS_BOARD_ROT", 0)) : r);
   if (!R) return R.error();
   const Mat3 board = euler_deg(L.get("SENS_BOARD_X_OFF", 0), L.get("SENS_BOARD_Y_OFF", 0), L.get("SENS_BOARD_Z_OFF", 0));
   // logged = R·S·(raw − off)  (accel: S diagonal, i.e. (raw − off) ⊙ k).
@@ -79,7 +79,7 @@ Expected<FirmwareCalibration> ardupilot(const ParamSet& params, SensorId id) {
     }
     if (L.get("INS_TCAL1_ENABLE", 0) != 0)
       fc.warnings.push_back("INS_TCAL1_ENABLE is set: the temperature correction is not undone");
-    auto R = rot(detail::saturate<int>(L.get("AHRS_ORIENTATION", 0)));
+    auto R = rot(plugin::saturate<int>(L.get("AHRS_ORIENTATION", 0)));
     if (!R) return R.error();
     // logged = Rot(AHRS_ORIENTATION)·((raw − OFFS) ⊙ SCAL).
     fc.forward.M = *R * k.asDiagonal();
@@ -105,7 +105,7 @@ Expected<FirmwareCalibration> ardupilot(const ParamSet& params, SensorId id) {
   const std::string ext = id.instance == 0 ? "COMPASS_EXTERNAL" : "COMPASS_EXTERN" + n;
   const std::string ori = id.instance == 0 ? "COMPASS_ORIENT" : "COMPASS_ORIENT" + n;
   const bool external = L.get(ext, 0) != 0;
-  auto R = rot(detail::saturate<int>(external ? L.get(ori, 0) : L.get("AHRS_ORIENTATION", 0)));
+  auto R = rot(plugin::saturate<int>(external ? L.get(ori, 0) : L.get("AHRS_ORIENTATION", 0)));
   if (!R) return R.error();
   // logged_mG = M·(s·(R·raw_mG + OFS)); in gauss: (s·M·R)·(raw + Rᵀ·OFS/1000).
   fc.forward.M = s * M * *R;

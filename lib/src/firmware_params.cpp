@@ -8,7 +8,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "detail/text_parse.hpp"
+#include "imucal/plugin/text_parse.hpp"
 
 namespace imucal {
 
@@ -108,7 +108,7 @@ std::string parse_line(std::string_view line, ParamEntry* e) {
 Expected<ParamFile> parse_param_file(std::string_view text, std::string_view origin) {
   ParamFile out;
   out.origin = std::string(origin);
-  text = detail::strip_bom(text);
+  text = plugin::strip_bom(text);
   std::size_t line_no = 0, pos = 0;
   while (pos <= text.size()) {
     std::size_t nl = text.find('\n', pos);

@@ -9,7 +9,6 @@
 
 #include "imucal/plugin_abi.h"
 
-#include "detail/builtins.hpp"
 
 namespace imucal {
 
@@ -27,29 +26,6 @@ Registry::Registry() : impl_(std::make_unique<Impl>()) {}
 Registry::~Registry() = default;
 Registry::Registry(Registry&&) noexcept = default;
 Registry& Registry::operator=(Registry&&) noexcept = default;
-
-Registry Registry::with_builtins() {
-  Registry r;
-  register_diag_k(r);
-  register_misalign(r);
-  register_ellipsoid(r);
-  register_gyro_misalign(r);
-  register_ceres_lm(r);
-  register_ellipsoid_lsq(r);
-  register_course_lm(r);
-  // Readers are probed in this order; the text formats come last since they are the loosest.
-  register_psp(r);
-  register_ulog(r);
-  register_dataflash(r);
-  register_tlog(r);
-  register_mat(r);
-  register_csv(r);
-  register_imutk_text(r);
-  register_json(r);
-  register_px4_params(r);
-  register_ardupilot_params(r);
-  return r;
-}
 
 void Registry::add_model(std::unique_ptr<SensorModel> m) { impl_->models.push_back(std::move(m)); }
 void Registry::add_solver(std::unique_ptr<Solver> s) { impl_->solvers.push_back(std::move(s)); }

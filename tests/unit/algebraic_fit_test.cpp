@@ -2,10 +2,10 @@
 
 #include <random>
 
-#include "detail/algebraic_fit.hpp"
+#include "imucal/plugin/algebraic_fit.hpp"
 #include "simulate.hpp"
 
-namespace imucal::detail {
+namespace imucal::plugin {
 namespace {
 
 TEST(AlgebraicFit, RecoversAnEllipsoidExactlyWithoutNoise) {
@@ -40,4 +40,4 @@ TEST(AlgebraicFit, RefusesDegenerateInput) {
 }
 
 }  // namespace
-}  // namespace imucal::detail
+}  // namespace imucal::plugin

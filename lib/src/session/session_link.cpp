@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <cstring>
 
-#include "detail/mavlink_int16.hpp"
+#include "imucal/plugin/mavlink_int16.hpp"
 #include "session/session_impl.hpp"
 
 namespace imucal {
@@ -14,7 +14,7 @@ namespace {
 using mavlink::get;
 constexpr double kG = 9.80665;
 
-using detail::untruncate;
+using plugin::untruncate;
 
 }  // namespace
 

@@ -2,7 +2,7 @@
 
 #include <memory>
 
-#include "detail/model_adapter.hpp"
+#include "imucal/plugin/model_adapter.hpp"
 #include "imucal/registry.hpp"
 
 namespace imucal {
@@ -19,7 +19,7 @@ struct DiagK {
   }
 };
 
-class DiagKModel final : public detail::ModelAdapter<DiagK, 6> {
+class DiagKModel final : public plugin::ModelAdapter<DiagK, 6> {
  public:
   std::string name() const override { return "diag_k"; }
   std::string equation() const override {

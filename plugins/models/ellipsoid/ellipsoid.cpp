@@ -3,7 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <memory>
 
-#include "detail/model_adapter.hpp"
+#include "imucal/plugin/model_adapter.hpp"
 #include "imucal/registry.hpp"
 
 namespace imucal {
@@ -19,7 +19,7 @@ struct Ellipsoid {
   }
 };
 
-class EllipsoidModel final : public detail::ModelAdapter<Ellipsoid, 9> {
+class EllipsoidModel final : public plugin::ModelAdapter<Ellipsoid, 9> {
  public:
   std::string name() const override { return "ellipsoid"; }
   std::string equation() const override {

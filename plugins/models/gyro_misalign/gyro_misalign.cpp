@@ -2,7 +2,7 @@
 
 #include <memory>
 
-#include "detail/model_adapter.hpp"
+#include "imucal/plugin/model_adapter.hpp"
 #include "imucal/registry.hpp"
 
 namespace imucal {
@@ -20,7 +20,7 @@ struct GyroMisalign {
   }
 };
 
-class GyroMisalignModel final : public detail::ModelAdapter<GyroMisalign, 12> {
+class GyroMisalignModel final : public plugin::ModelAdapter<GyroMisalign, 12> {
  public:
   std::string name() const override { return "gyro_misalign"; }
   std::string equation() const override {

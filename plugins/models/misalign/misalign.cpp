@@ -3,7 +3,7 @@
 #include <Eigen/Cholesky>
 #include <memory>
 
-#include "detail/model_adapter.hpp"
+#include "imucal/plugin/model_adapter.hpp"
 #include "imucal/registry.hpp"
 
 namespace imucal {
@@ -21,7 +21,7 @@ struct Misalign {
   }
 };
 
-class MisalignModel final : public detail::ModelAdapter<Misalign, 9> {
+class MisalignModel final : public plugin::ModelAdapter<Misalign, 9> {
  public:
   std::string name() const override { return "misalign"; }
   std::string equation() const override {

@@ -6,8 +6,8 @@
 #include <cstring>
 #include <thread>
 
-#include "detail/stream_checks.hpp"
-#include "detail/text_parse.hpp"
+#include "imucal/plugin/stream_checks.hpp"
+#include "imucal/plugin/text_parse.hpp"
 #include "imucal/registry.hpp"
 
 namespace imucal {
@@ -26,7 +26,7 @@ bool parse_header(std::string_view line, ColumnMap* map, int* n_cols) {
   while (pos <= line.size()) {
     std::size_t c = line.find(',', pos);
     if (c == std::string_view::npos) c = line.size();
-    std::string f(detail::trim(line.substr(pos, c - pos)));
+    std::string f(plugin::trim(line.substr(pos, c - pos)));
     std::transform(f.begin(), f.end(), f.begin(), [](unsigned char ch) { return std::tolower(ch); });
     if (f.size() >= 2 && f.front() == '"' && f.back() == '"') f = f.substr(1, f.size() - 2);
     for (int k = 0; k < 10; ++k) {
@@ -67,7 +67,7 @@ class CsvReader final : public Reader {
 
   void feed(std::span<const std::byte> bytes) override {
     if (failed_) return;
-    std::string_view text = detail::as_text(bytes);
+    std::string_view text = plugin::as_text(bytes);
     if (!pending_.empty()) {
       // Complete the line left over from the previous chunk.
       const auto nl = text.find('\n');
@@ -117,7 +117,7 @@ class CsvReader final : public Reader {
   void process(std::string_view text, bool last_unterminated) {
     if (!header_done_) {
       const auto nl = text.find('\n');
-      const std::string_view line = detail::trim(detail::strip_bom(text.substr(0, nl)));
+      const std::string_view line = plugin::trim(plugin::strip_bom(text.substr(0, nl)));
       ++line_;
       if (!parse_header(line, &map_, &n_cols_)) {
         fail("line 1: the header names none of ax,ay,az,gx,gy,gz,mx,my,mz (got \"" +
@@ -239,7 +239,7 @@ class CsvReader final : public Reader {
     std::int64_t t_us = out->rows;
     if (r.has_t) {
       long long us = 0;
-      if (!detail::seconds_to_us(r.t, &us)) {
+      if (!plugin::seconds_to_us(r.t, &us)) {
         out->problems.emplace_back(r.line, "time out of range; row dropped");
         return;
       }
@@ -272,7 +272,7 @@ class CsvReader final : public Reader {
       ++out->lines;
       if (!row.empty() && row.back() == '\r') row.remove_suffix(1);
       if (fast_row(row, this_line, out)) continue;
-      if (detail::trim(row).empty()) continue;
+      if (plugin::trim(row).empty()) continue;
       int nf = 0;
       std::size_t fp = 0;
       while (nf < 64) {
@@ -290,7 +290,7 @@ class CsvReader final : public Reader {
       ParsedRow r;
       r.line = this_line;
       if (map_[0] != kNoColumn) {
-        if (!detail::parse_number(fields[map_[0]], &r.t) || !std::isfinite(r.t)) {
+        if (!plugin::parse_number(fields[map_[0]], &r.t) || !std::isfinite(r.t)) {
           out->problems.emplace_back(this_line, "time field \"" + std::string(fields[map_[0]].substr(0, 24)) +
                                                     "\" is not a finite number; row dropped");
           continue;
@@ -305,14 +305,14 @@ class CsvReader final : public Reader {
         std::string bad;
         for (int a = 0; a < 3; ++a) {
           const std::string_view f = fields[map_[1 + 3 * g + a]];
-          if (detail::trim(f).empty()) {
+          if (plugin::trim(f).empty()) {
             ++empty;
             continue;
           }
           double v = 0;
-          if (!detail::parse_number(f, &v) || !std::isfinite(v)) {
+          if (!plugin::parse_number(f, &v) || !std::isfinite(v)) {
             ok = false;
-            bad = std::string(kNames[1 + 3 * g + a]) + " = \"" + std::string(detail::trim(f).substr(0, 24)) + "\"";
+            bad = std::string(kNames[1 + 3 * g + a]) + " = \"" + std::string(plugin::trim(f).substr(0, 24)) + "\"";
           }
           r.v[g](a) = v;
         }
@@ -360,7 +360,7 @@ class CsvReader final : public Reader {
   }
 
   SampleSink& sink_;
-  detail::StreamChecks checks_;  // time order per stream, as every reader checks it
+  plugin::StreamChecks checks_;  // time order per stream, as every reader checks it
   ReaderOptions opt_;
   std::string pending_;
   bool header_done_ = false;
@@ -374,7 +374,7 @@ class CsvReader final : public Reader {
 };
 
 bool probe(std::span<const std::byte> head) {
-  const std::string_view line = detail::first_line(detail::as_text(head));
+  const std::string_view line = plugin::first_line(plugin::as_text(head));
   if (line.find(',') == std::string_view::npos) return false;
   ColumnMap m;
   int n = 0;

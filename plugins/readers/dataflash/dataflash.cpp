@@ -6,9 +6,9 @@
 #include <map>
 #include <string>
 
-#include "detail/numeric.hpp"
-#include "detail/stream_checks.hpp"
-#include "detail/stream_ids.hpp"
+#include "imucal/plugin/numeric.hpp"
+#include "imucal/plugin/stream_checks.hpp"
+#include "imucal/plugin/stream_ids.hpp"
 #include "imucal/registry.hpp"
 
 namespace imucal {
@@ -215,15 +215,15 @@ class DataflashReader final : public Reader {
 
   std::int64_t time_us(const Fmt& f, const std::uint8_t* p) const {
     const int us = f.col("TimeUS");
-    if (us >= 0) return detail::saturate<std::int64_t>(num(f, p, us));
+    if (us >= 0) return plugin::saturate<std::int64_t>(num(f, p, us));
     const int ms = f.col("TimeMS");
-    return ms >= 0 ? detail::saturate<std::int64_t>(num(f, p, ms) * 1000) : 0;
+    return ms >= 0 ? plugin::saturate<std::int64_t>(num(f, p, ms) * 1000) : 0;
   }
 
   // Instance: the I column, else the digit in IMU2/MAG3.
   int instance(const Fmt& f, const std::uint8_t* p, const std::string& base) const {
     const int i = f.col("I");
-    if (i >= 0) return detail::saturate<int>(num(f, p, i));
+    if (i >= 0) return plugin::saturate<int>(num(f, p, i));
     if (f.name.size() > base.size()) return std::atoi(f.name.c_str() + base.size()) - 1;
     return 0;
   }
@@ -275,7 +275,7 @@ class DataflashReader final : public Reader {
     if (n == "ACC" || n == "GYR") {
       const int inst = instance(f, p, n);
       const int su = f.col("SampleUS");
-      const std::int64_t t = su >= 0 ? detail::saturate<std::int64_t>(num(f, p, su)) : time_us(f, p);
+      const std::int64_t t = su >= 0 ? plugin::saturate<std::int64_t>(num(f, p, su)) : time_us(f, p);
       const std::string pre = n == "ACC" ? "Acc" : "Gyr";
       const Vec3 v(num(f, p, f.col(pre + "X")), num(f, p, f.col(pre + "Y")), num(f, p, f.col(pre + "Z")));
       if (f.col(pre + "X") >= 0) sink_.on_sample(Sample{t, stream(n, inst, n == "ACC" ? SensorKind::kAccel : SensorKind::kGyro, true), v});
@@ -313,14 +313,14 @@ class DataflashReader final : public Reader {
       g.lon_deg = num(f, p, f.col("Lng"));
       g.alt_m = num(f, p, f.col("Alt"));
       const int st = f.col("Status");
-      g.fix_type = st >= 0 ? detail::saturate<int>(num(f, p, st)) : 0;
+      g.fix_type = st >= 0 ? plugin::saturate<int>(num(f, p, st)) : 0;
       g.source = n;
       if (std::isfinite(g.lat_deg) && std::isfinite(g.lon_deg) && (g.lat_deg != 0 || g.lon_deg != 0)) sink_.on_fix(g);
       return;
     }
   }
 
-  detail::StreamChecks checks_;  // between the reader and the caller's sink
+  plugin::StreamChecks checks_;  // between the reader and the caller's sink
   SampleSink& sink_;
   ReaderOptions opt_;
   std::vector<std::uint8_t> buf_;
@@ -328,7 +328,7 @@ class DataflashReader final : public Reader {
   std::uint64_t base_ = 0;
   std::map<int, Fmt> formats_{{128, Fmt{"FMT", 89, {}}}};
   std::map<std::string, double> params_;
-  detail::StreamIds<std::tuple<std::string, int, int>> streams_;
+  plugin::StreamIds<std::tuple<std::string, int, int>> streams_;
   std::uint64_t resyncs_ = 0, skipped_ = 0, first_bad_ = 0;
   bool in_bad_ = false, mag_seen_ = false, fw_said_ = false, at_end_ = false;
 };

@@ -2,8 +2,8 @@
 
 #include <string>
 
-#include "detail/stream_checks.hpp"
-#include "detail/text_parse.hpp"
+#include "imucal/plugin/stream_checks.hpp"
+#include "imucal/plugin/text_parse.hpp"
 #include "imucal/registry.hpp"
 
 namespace imucal {
@@ -15,7 +15,7 @@ class ImutkReader final : public Reader {
       : sink_(sink), checks_(sink, "line"), kind_(o.sensor.value_or(SensorKind::kAccel)), scale_(kind_ == SensorKind::kMag ? o.mag_to_gauss : 1.0) {}
 
   void feed(std::span<const std::byte> bytes) override {
-    std::string_view text = detail::as_text(bytes);
+    std::string_view text = plugin::as_text(bytes);
     while (!text.empty()) {
       const auto nl = text.find('\n');
       if (nl == std::string_view::npos) {
@@ -43,20 +43,20 @@ class ImutkReader final : public Reader {
  private:
   void line(std::string_view l, bool unterminated) {
     ++line_;
-    l = detail::trim(line_ == 1 ? detail::strip_bom(l) : l);
+    l = plugin::trim(line_ == 1 ? plugin::strip_bom(l) : l);
     if (l.empty() || l.front() == '#' || l.front() == '%') return;
-    const auto f = detail::split_ws(l);
+    const auto f = plugin::split_ws(l);
     auto warn = [&](const std::string& m) {
       sink_.on_error("line " + std::to_string(line_) + ": " + (unterminated ? "truncated last line: " : "") + m, true);
     };
     if (f.size() != 4) return warn("expected 4 numbers (t x y z), got " + std::to_string(f.size()) + "; dropped");
     double v[4];
     for (int k = 0; k < 4; ++k) {
-      if (!detail::parse_number(f[k], &v[k]) || !std::isfinite(v[k]))
+      if (!plugin::parse_number(f[k], &v[k]) || !std::isfinite(v[k]))
         return warn("\"" + std::string(f[k].substr(0, 24)) + "\" is not a finite number; dropped");
     }
     long long t_us = 0;
-    if (!detail::seconds_to_us(v[0], &t_us)) return warn("time out of range; dropped");
+    if (!plugin::seconds_to_us(v[0], &t_us)) return warn("time out of range; dropped");
     const Sample s{t_us, SensorId{kind_, 0}, Vec3(v[1], v[2], v[3]) * scale_};
     checks_.at(static_cast<std::uint64_t>(line_));
     if (!checks_.admit(s)) return;  // time repeats or goes backwards: reported there
@@ -66,7 +66,7 @@ class ImutkReader final : public Reader {
   }
 
   SampleSink& sink_;
-  detail::StreamChecks checks_;  // time order, as every reader checks it
+  plugin::StreamChecks checks_;  // time order, as every reader checks it
   SensorKind kind_;
   double scale_;
   std::string pending_;
@@ -75,12 +75,12 @@ class ImutkReader final : public Reader {
 };
 
 bool probe(std::span<const std::byte> head) {
-  const std::string_view l = detail::first_line(detail::as_text(head));
-  const auto f = detail::split_ws(l);
+  const std::string_view l = plugin::first_line(plugin::as_text(head));
+  const auto f = plugin::split_ws(l);
   if (f.size() != 4) return false;
   double v = 0;
   for (const auto& x : f)
-    if (!detail::parse_number(x, &v)) return false;
+    if (!plugin::parse_number(x, &v)) return false;
   return true;
 }
 

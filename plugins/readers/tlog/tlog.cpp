@@ -7,9 +7,9 @@
 #include <map>
 #include <string>
 
-#include "detail/mavlink_int16.hpp"
-#include "detail/stream_checks.hpp"
-#include "detail/stream_ids.hpp"
+#include "imucal/plugin/mavlink_int16.hpp"
+#include "imucal/plugin/stream_checks.hpp"
+#include "imucal/plugin/stream_ids.hpp"
 #include "imucal/mavlink.hpp"
 #include "imucal/registry.hpp"
 
@@ -202,9 +202,9 @@ class TlogReader final : public Reader {
         Vec3 a, g, m;
         for (int k = 0; k < 3; ++k) {
           // mG, mrad/s, mgauss, each the midpoint of the firmware's truncation interval
-          a(k) = detail::untruncate(get<std::int16_t>(p, o + 2 * k)) * 1e-3 * kG;
-          g(k) = detail::untruncate(get<std::int16_t>(p, o + 6 + 2 * k)) * 1e-3;
-          m(k) = detail::untruncate(get<std::int16_t>(p, o + 12 + 2 * k)) * 1e-3;
+          a(k) = plugin::untruncate(get<std::int16_t>(p, o + 2 * k)) * 1e-3 * kG;
+          g(k) = plugin::untruncate(get<std::int16_t>(p, o + 6 + 2 * k)) * 1e-3;
+          m(k) = plugin::untruncate(get<std::int16_t>(p, o + 12 + 2 * k)) * 1e-3;
         }
         // ArduPilot corrects everything it streams; PX4's SCALED_IMU* mag is the driver's raw.
         const bool ag_cal = true, mag_cal = ardupilot_ || raw;
@@ -245,14 +245,14 @@ class TlogReader final : public Reader {
 
   std::vector<std::pair<mavlink::Frame, std::int64_t>> pending_;
   std::vector<std::uint64_t> pending_at_;  // file offset of each pending record
-  detail::StreamChecks checks_;  // between the reader and the caller's sink
+  plugin::StreamChecks checks_;  // between the reader and the caller's sink
   SampleSink& sink_;
   ReaderOptions opt_;
   std::vector<std::uint8_t> buf_;
   std::size_t offset_ = 0, first_bad_ = 0;
   std::uint64_t frames_ = 0, bad_crc_ = 0, filtered_ = 0;
   bool fw_said_ = false, ardupilot_ = false;
-  detail::StreamIds<std::tuple<std::uint8_t, std::uint8_t, std::string, int>> streams_;
+  plugin::StreamIds<std::tuple<std::uint8_t, std::uint8_t, std::string, int>> streams_;
   std::map<std::tuple<std::uint8_t, std::uint32_t, int, std::uint8_t>, SensorId> stream_msg_;  // (sys, msgid, kind, comp)
   std::map<std::pair<std::uint8_t, std::uint32_t>, std::int32_t> intervals_us_;            // (sys, msgid) → interval
 };

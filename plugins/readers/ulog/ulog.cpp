@@ -6,10 +6,10 @@
 #include <optional>
 #include <string>
 
-#include "detail/chunk_feeder.hpp"
-#include "detail/numeric.hpp"
-#include "detail/stream_checks.hpp"
-#include "detail/stream_ids.hpp"
+#include "imucal/plugin/chunk_feeder.hpp"
+#include "imucal/plugin/numeric.hpp"
+#include "imucal/plugin/stream_checks.hpp"
+#include "imucal/plugin/stream_ids.hpp"
 #include "imucal/registry.hpp"
 
 namespace imucal {
@@ -383,29 +383,29 @@ class UlogReader final : public Reader {
     const double ts = get(d, dn, t.t);
     if (!std::isfinite(ts)) return;
     const double tss = t.t_sample.ok() ? get(d, dn, t.t_sample) : ts;
-    const std::int64_t t_us = detail::saturate<std::int64_t>(std::isfinite(tss) && tss > 0 ? tss : ts);
+    const std::int64_t t_us = plugin::saturate<std::int64_t>(std::isfinite(tss) && tss > 0 ? tss : ts);
     // Non-finite readings and time out of order are counted and dropped by checks_.
     auto emit = [&](SensorId id, std::int64_t tt, const Vec3& v) { sink_.on_sample(Sample{tt, id, v}); };
     switch (t.kind) {
       case Topic::kSensor: {
         const double dev = t.device_id.ok() ? get(d, dn, t.device_id) : 0;
-        const SensorId id = stream(t, 0, t.sensor, std::isfinite(dev) ? detail::saturate<std::uint32_t>(dev) : 0);
+        const SensorId id = stream(t, 0, t.sensor, std::isfinite(dev) ? plugin::saturate<std::uint32_t>(dev) : 0);
         emit(id, t_us, Vec3(get(d, dn, t.x), get(d, dn, t.y), get(d, dn, t.z)));
         break;
       }
       case Topic::kCombined: {
-        const std::int64_t tg = detail::saturate<std::int64_t>(ts);
+        const std::int64_t tg = plugin::saturate<std::int64_t>(ts);
         if (t.gyr.ok())
           emit(stream(t, 1, SensorKind::kGyro, 0), tg, Vec3(get(d, dn, t.gyr, 0), get(d, dn, t.gyr, 1), get(d, dn, t.gyr, 2)));
         if (t.acc.ok()) {
           const double rel = t.acc_rel.ok() ? get(d, dn, t.acc_rel) : 0;
-          emit(stream(t, 0, SensorKind::kAccel, 0), tg + detail::saturate<std::int64_t>(std::isfinite(rel) ? rel : 0),
+          emit(stream(t, 0, SensorKind::kAccel, 0), tg + plugin::saturate<std::int64_t>(std::isfinite(rel) ? rel : 0),
                Vec3(get(d, dn, t.acc, 0), get(d, dn, t.acc, 1), get(d, dn, t.acc, 2)));
         }
         if (t.mag.ok()) {
           // Old layout: the mag is repeated between updates; keep it only when it is new.
           const double rel = t.mag_rel.ok() ? get(d, dn, t.mag_rel) : 0;
-          const std::int64_t tm = tg + detail::saturate<std::int64_t>(std::isfinite(rel) ? rel : 0);
+          const std::int64_t tm = tg + plugin::saturate<std::int64_t>(std::isfinite(rel) ? rel : 0);
           if (tm != last_combined_mag_t_) {
             last_combined_mag_t_ = tm;
             emit(stream(t, 2, SensorKind::kMag, 0), tm, Vec3(get(d, dn, t.mag, 0), get(d, dn, t.mag, 1), get(d, dn, t.mag, 2)));
@@ -415,13 +415,13 @@ class UlogReader final : public Reader {
       }
       case Topic::kVehicleMag: {
         const double dev = t.device_id.ok() ? get(d, dn, t.device_id) : 0;
-        emit(stream(t, 2, SensorKind::kMag, std::isfinite(dev) ? detail::saturate<std::uint32_t>(dev) : 0), t_us,
+        emit(stream(t, 2, SensorKind::kMag, std::isfinite(dev) ? plugin::saturate<std::uint32_t>(dev) : 0), t_us,
              Vec3(get(d, dn, t.mag, 0), get(d, dn, t.mag, 1), get(d, dn, t.mag, 2)));
         break;
       }
       case Topic::kGps: {
         GeoFix g;
-        g.t_us = detail::saturate<std::int64_t>(ts);
+        g.t_us = plugin::saturate<std::int64_t>(ts);
         g.source = t.name;
         if (t.lat_deg.ok()) {
           g.lat_deg = get(d, dn, t.lat_deg);
@@ -432,7 +432,7 @@ class UlogReader final : public Reader {
           g.lon_deg = get(d, dn, t.lon) * 1e-7;
           g.alt_m = get(d, dn, t.alt) * 1e-3;
         }
-        g.fix_type = detail::saturate<int>(get(d, dn, t.fix));
+        g.fix_type = plugin::saturate<int>(get(d, dn, t.fix));
         if (std::isfinite(g.lat_deg) && std::isfinite(g.lon_deg)) sink_.on_fix(g);
         break;
       }
@@ -465,7 +465,7 @@ class UlogReader final : public Reader {
       char b[40];
       if (name == "ver_sw_release") {
         // 0xMMmmpptt: major, minor, patch, type.
-        const auto rel = static_cast<unsigned long long>(detail::saturate<std::uint32_t>(x));  // a damaged file may hold any number
+        const auto rel = static_cast<unsigned long long>(plugin::saturate<std::uint32_t>(x));  // a damaged file may hold any number
         std::snprintf(b, sizeof b, "%llu.%llu.%llu", (rel >> 24) & 0xFF, (rel >> 16) & 0xFF, (rel >> 8) & 0xFF);
         sink_.on_info("version", b);
       } else {
@@ -527,10 +527,10 @@ class UlogReader final : public Reader {
     }
   }
 
-  detail::StreamChecks checks_;  // between the reader and the caller's sink
+  plugin::StreamChecks checks_;  // between the reader and the caller's sink
   SampleSink& sink_;
   ReaderOptions opt_;
-  detail::ChunkFeeder feeder_;
+  plugin::ChunkFeeder feeder_;
   std::uint64_t skip_to_ = 0;
   bool header_done_ = false, failed_ = false;
   int version_ = 0;
@@ -540,7 +540,7 @@ class UlogReader final : public Reader {
   std::map<int, Topic> topics_;
   int last_topic_id_ = -1;
   Topic* last_topic_ = nullptr;
-  detail::StreamIds<std::tuple<std::string, int, int>> streams_;
+  plugin::StreamIds<std::tuple<std::string, int, int>> streams_;
   std::int64_t last_combined_mag_t_ = -1;
   std::uint64_t dropouts_ = 0, dropout_ms_ = 0, unknown_ids_ = 0;
 };

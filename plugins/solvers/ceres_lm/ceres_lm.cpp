@@ -6,7 +6,7 @@
 
 #include <memory>
 
-#include "detail/weighted_problem.hpp"
+#include "imucal/plugin/weighted_problem.hpp"
 #include "imucal/registry.hpp"
 
 namespace imucal {
@@ -29,7 +29,7 @@ class ChunkCost final : public ceres::CostFunction {
     for (std::size_t i = lo_; i < hi_; ++i) {
       const std::size_t j = i - lo_;
       const double w = problem_.weights.empty() ? 1.0 : problem_.weights[i];
-      detail::residual_row(a, jac, problem_.points[i], problem_.target, w, residuals + j,
+      plugin::residual_row(a, jac, problem_.points[i], problem_.target, w, residuals + j,
                            J != nullptr ? J + j * np : nullptr);
     }
     return true;
@@ -52,17 +52,17 @@ class CompressedCost final : public ceres::CostFunction {
     mutable_parameter_block_sizes()->push_back(np_);
   }
   bool Evaluate(double const* const* params, double* residuals, double** jacobians) const override {
-    const detail::RobustSpec none;
+    const plugin::RobustSpec none;
     const bool want_jac = jacobians != nullptr && jacobians[0] != nullptr;
     if (!want_jac) {
       // Trial points: Ceres uses only the cost ½|residuals|², so one cheap pass suffices.
-      const double c = detail::evaluate_cost(problem_, params[0], none, threads_);
+      const double c = plugin::evaluate_cost(problem_, params[0], none, threads_);
       if (!std::isfinite(c)) return false;
       residuals[0] = std::sqrt(c);
       for (int k = 1; k <= np_; ++k) residuals[k] = 0;
       return true;
     }
-    const detail::Normal n = detail::evaluate_normal(problem_, params[0], none, true, threads_);
+    const plugin::Normal n = plugin::evaluate_normal(problem_, params[0], none, true, threads_);
     if (!n.finite) return false;
     // R from the eigen decomposition, so that a singular JᵀJ still gives a valid factor.
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(n.H);
@@ -98,12 +98,12 @@ class CeresLm final : public Solver {
 
   Expected<SolveSummary> solve(const MagnitudeProblem& problem,
                                const SolverOptions& options) const override {
-    if (auto ok = detail::check_problem(problem); !ok) return ok.error();
+    if (auto ok = plugin::check_problem(problem); !ok) return ok.error();
     std::string why;
     if (!options.is_valid(&why)) return make_error(ErrorCode::kInvalidArgument, why);
     SolveSummary s;
     s.params = problem.initial;
-    const detail::RobustSpec robust = detail::resolve_robust(problem, options, s.params.data());
+    const plugin::RobustSpec robust = plugin::resolve_robust(problem, options, s.params.data());
 
     ceres::Problem::Options popt;
     popt.cost_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -146,7 +146,7 @@ class CeresLm final : public Solver {
         s.termination = Termination::kFailed;
         return make_error(ErrorCode::kNoConvergence, "ceres_lm failed: " + cs.message);
     }
-    if (auto fin = detail::finish_summary(problem, options, robust, &s); !fin) return fin.error();
+    if (auto fin = plugin::finish_summary(problem, options, robust, &s); !fin) return fin.error();
     return s;
   }
 };

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <memory>
 
-#include "detail/weighted_problem.hpp"
+#include "imucal/plugin/weighted_problem.hpp"
 #include "imucal/registry.hpp"
 
 namespace imucal {
@@ -26,7 +26,7 @@ class CourseLm final : public Solver {
 
   Expected<SolveSummary> solve(const MagnitudeProblem& problem,
                                const SolverOptions& options) const override {
-    if (auto ok = detail::check_problem(problem); !ok) return ok.error();
+    if (auto ok = plugin::check_problem(problem); !ok) return ok.error();
     const SensorModel& model = *problem.model;
     const int np = model.num_params();
     const std::size_t m = problem.points.size();
@@ -137,8 +137,8 @@ class CourseLm final : public Solver {
     }
     s.params.resize(np);
     for (int k = 0; k < np; ++k) s.params[k] = q(k) - offset[k];
-    detail::RobustSpec none;
-    if (auto fin = detail::finish_summary(problem, options, none, &s); !fin) return fin.error();
+    plugin::RobustSpec none;
+    if (auto fin = plugin::finish_summary(problem, options, none, &s); !fin) return fin.error();
     for (int k = 0; k < np; ++k) {
       if (std::find(free.begin(), free.end(), k) == free.end()) {
         s.message += "; " + model.param_names()[k] + " frozen at its initial 0 (course behaviour)";

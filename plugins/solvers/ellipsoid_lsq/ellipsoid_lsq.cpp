@@ -2,8 +2,8 @@
 
 #include <memory>
 
-#include "detail/algebraic_fit.hpp"
-#include "detail/weighted_problem.hpp"
+#include "imucal/plugin/algebraic_fit.hpp"
+#include "imucal/plugin/weighted_problem.hpp"
 #include "imucal/registry.hpp"
 
 namespace imucal {
@@ -17,18 +17,18 @@ class EllipsoidLsq final : public Solver {
   }
   Expected<SolveSummary> solve(const MagnitudeProblem& problem,
                                const SolverOptions& options) const override {
-    if (auto ok = detail::check_problem(problem); !ok) return ok.error();
-    const auto family = problem.model->num_params() <= 6 ? detail::QuadricFamily::kAxisAligned
-                                                         : detail::QuadricFamily::kGeneral;
-    auto fit = detail::fit_quadric(problem.points, family, problem.target);
+    if (auto ok = plugin::check_problem(problem); !ok) return ok.error();
+    const auto family = problem.model->num_params() <= 6 ? plugin::QuadricFamily::kAxisAligned
+                                                         : plugin::QuadricFamily::kGeneral;
+    auto fit = plugin::fit_quadric(problem.points, family, problem.target);
     if (!fit) return make_error(fit.error().code, "ellipsoid_lsq: " + fit.error().message);
     SolveSummary s;
     s.params = problem.model->from_affine(*fit);
     s.termination = Termination::kClosedForm;
     s.message = "closed-form algebraic fit";
     s.iterations = 0;
-    detail::RobustSpec none;
-    if (auto fin = detail::finish_summary(problem, options, none, &s); !fin) return fin.error();
+    plugin::RobustSpec none;
+    if (auto fin = plugin::finish_summary(problem, options, none, &s); !fin) return fin.error();
     s.cost_history = {s.final_cost};
     return s;
   }

@@ -12,11 +12,12 @@
 #include <string_view>
 #include <vector>
 
+#include "imucal/export.hpp"
 #include "imucal/sample_sink.hpp"
 
-namespace imucal::detail {
+namespace imucal::plugin {
 
-class StreamChecks final : public SampleSink {
+class IMUCAL_EXPORT StreamChecks final : public SampleSink {
  public:
   /// `position_unit` names what at() counts in messages: "byte" (binary logs) or "line".
   explicit StreamChecks(SampleSink& out, const char* position_unit = "byte") : out_(out), unit_(position_unit) {}
@@ -69,4 +70,4 @@ class StreamChecks final : public SampleSink {
   std::vector<Stream> streams_[3];  // by kind, then instance
 };
 
-}  // namespace imucal::detail
+}  // namespace imucal::plugin

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <limits>
 
-namespace imucal::detail {
+namespace imucal::plugin {
 
 template <class I>
 I saturate(double v) {
@@ -17,4 +17,4 @@ I saturate(double v) {
   return static_cast<I>(v);
 }
 
-}  // namespace imucal::detail
+}  // namespace imucal::plugin

@@ -6,8 +6,8 @@
 
 #include <cstdint>
 
-namespace imucal::detail {
+namespace imucal::plugin {
 
 inline double untruncate(std::int16_t v) { return v > 0 ? v + 0.5 : v < 0 ? v - 0.5 : 0.0; }
 
-}  // namespace imucal::detail
+}  // namespace imucal::plugin

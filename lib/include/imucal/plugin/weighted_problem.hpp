@@ -6,9 +6,10 @@
 #include <vector>
 
 #include "imucal/expected.hpp"
+#include "imucal/export.hpp"
 #include "imucal/solver.hpp"
 
-namespace imucal::detail {
+namespace imucal::plugin {
 
 /// The robust loss actually used (scale resolved).
 struct RobustSpec {
@@ -16,11 +17,11 @@ struct RobustSpec {
   double scale = 1.0;  ///< in weighted-residual units
 };
 /// rho(s) with s = squared weighted residual (rho(s) = s without a loss).
-double robust_rho(const RobustSpec& spec, double s);
+IMUCAL_EXPORT double robust_rho(const RobustSpec& spec, double s);
 /// rho'(s): the IRLS weight of a point.
-double robust_weight(const RobustSpec& spec, double s);
+IMUCAL_EXPORT double robust_weight(const RobustSpec& spec, double s);
 /// Resolves options.robust_scale = 0 into a scale from the residuals at p.
-RobustSpec resolve_robust(const MagnitudeProblem& problem, const SolverOptions& options,
+IMUCAL_EXPORT RobustSpec resolve_robust(const MagnitudeProblem& problem, const SolverOptions& options,
                           const double* p);
 
 /// Cost F (the documented definition), gradient g = Σ ρ' w² r ∂r/∂p and Gauss-Newton
@@ -33,27 +34,27 @@ struct Normal {
   Eigen::MatrixXd H;
   bool finite = true;
 };
-Normal evaluate_normal(const MagnitudeProblem& problem, const double* p, const RobustSpec& robust,
+IMUCAL_EXPORT Normal evaluate_normal(const MagnitudeProblem& problem, const double* p, const RobustSpec& robust,
                        bool with_derivatives, unsigned threads);
 
 /// Only the cost F at p.
-double evaluate_cost(const MagnitudeProblem& problem, const double* p, const RobustSpec& robust,
+IMUCAL_EXPORT double evaluate_cost(const MagnitudeProblem& problem, const double* p, const RobustSpec& robust,
                      unsigned threads);
 
 /// Unweighted magnitude residuals |M(x+b)| − target of every point.
-std::vector<double> magnitude_residuals(const MagnitudeProblem& problem, const double* p);
+IMUCAL_EXPORT std::vector<double> magnitude_residuals(const MagnitudeProblem& problem, const double* p);
 
 /// Weighted residual r_i·w_i and Jacobian row of point i (N values) at p, given the affine
 /// form and its derivatives at p.
-void residual_row(const Affine& a, const AffineJacobian& jac, const Vec3& x, double target,
+IMUCAL_EXPORT void residual_row(const Affine& a, const AffineJacobian& jac, const Vec3& x, double target,
                   double w, double* r, double* row);
 
 /// Fills covariance, sigma, residual_sigma, condition and down_weighted of `s` at s->params.
 /// Errors (kInsufficientData) when the information matrix is rank-deficient.
-Expected<void> finish_summary(const MagnitudeProblem& problem, const SolverOptions& options,
+IMUCAL_EXPORT Expected<void> finish_summary(const MagnitudeProblem& problem, const SolverOptions& options,
                               const RobustSpec& robust, SolveSummary* s);
 
 /// Problems checked the same way for every solver.
-Expected<void> check_problem(const MagnitudeProblem& problem);
+IMUCAL_EXPORT Expected<void> check_problem(const MagnitudeProblem& problem);
 
-}  // namespace imucal::detail
+}  // namespace imucal::plugin

@@ -5,7 +5,7 @@
 
 #include "imucal/sample_sink.hpp"
 
-namespace imucal::detail {
+namespace imucal::plugin {
 
 template <class Key>
 class StreamIds {
@@ -26,4 +26,4 @@ class StreamIds {
   int next_[3] = {0, 0, 0};
 };
 
-}  // namespace imucal::detail
+}  // namespace imucal::plugin

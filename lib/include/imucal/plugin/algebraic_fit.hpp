@@ -4,9 +4,10 @@
 #include <span>
 
 #include "imucal/expected.hpp"
+#include "imucal/export.hpp"
 #include "imucal/sensor_model.hpp"
 
-namespace imucal::detail {
+namespace imucal::plugin {
 
 enum class QuadricFamily {
   kSphere,       ///< centre + radius (4 unknowns)
@@ -18,9 +19,9 @@ enum class QuadricFamily {
 /// after centring and scaling), and returns the affine map that sends it onto the sphere of
 /// radius `target`: symmetric positive definite M, b = −centre. Errors when the fitted
 /// quadric is not an ellipsoid or too few points are given.
-Expected<Affine> fit_quadric(std::span<const Vec3> points, QuadricFamily family, double target);
+IMUCAL_EXPORT Expected<Affine> fit_quadric(std::span<const Vec3> points, QuadricFamily family, double target);
 
 /// Minimum number of points the family needs.
-int min_points(QuadricFamily family);
+IMUCAL_EXPORT int min_points(QuadricFamily family);
 
-}  // namespace imucal::detail
+}  // namespace imucal::plugin

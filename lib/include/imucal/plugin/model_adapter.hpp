@@ -1,12 +1,22 @@
 #pragma once
-// Turns a small templated functor into a SensorModel with autodiff Jacobians (Ceres Jet),
-// so a model is written once, as its equation.
+/// @file plugin/model_adapter.hpp
+/// Turns a small templated functor into a SensorModel with exact Jacobians (automatic
+/// differentiation through plugin::Dual), so a model, built in or outside, is written once, as
+/// its equation:
+///
+///     struct IsoK {
+///       template <class T>
+///       static void affine(const T* p, Eigen::Matrix<T, 3, 3>& M, Eigen::Matrix<T, 3, 1>& b) {
+///         M = Eigen::Matrix<T, 3, 3>::Identity() * (T(1.0) + p[0]);
+///         b << p[1], p[2], p[3];
+///       }
+///     };
+///     class IsoKModel final : public imucal::plugin::ModelAdapter<IsoK, 4> { ... names ... };
 
-#include <ceres/jet.h>
-
+#include "imucal/plugin/dual.hpp"
 #include "imucal/sensor_model.hpp"
 
-namespace imucal::detail {
+namespace imucal::plugin {
 
 /// F provides `template <class T> static void affine(const T* p, Eigen::Matrix<T,3,3>& M,
 /// Eigen::Matrix<T,3,1>& b)` for its N native parameters.
@@ -23,12 +33,12 @@ class ModelAdapter : public SensorModel {
   }
 
   Affine affine_jacobian(const double* p, AffineJacobian* jac) const override {
-    using J = ceres::Jet<double, N>;
-    J pj[N];
-    for (int k = 0; k < N; ++k) pj[k] = J(p[k], k);
-    Eigen::Matrix<J, 3, 3> M;
-    Eigen::Matrix<J, 3, 1> b;
-    F::affine(pj, M, b);
+    using D = Dual<N>;
+    D pd[N];
+    for (int k = 0; k < N; ++k) pd[k] = D(p[k], k);
+    Eigen::Matrix<D, 3, 3> M;
+    Eigen::Matrix<D, 3, 1> b;
+    F::affine(pd, M, b);
     Affine a;
     jac->dM.assign(N, Mat3::Zero());
     jac->db.assign(N, Vec3::Zero());
@@ -44,4 +54,4 @@ class ModelAdapter : public SensorModel {
   }
 };
 
-}  // namespace imucal::detail
+}  // namespace imucal::plugin

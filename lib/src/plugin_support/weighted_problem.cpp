@@ -1,4 +1,4 @@
-#include "detail/weighted_problem.hpp"
+#include "imucal/plugin/weighted_problem.hpp"
 
 #include "detail/parallel.hpp"
 
@@ -8,7 +8,7 @@
 #include <sstream>
 #include <thread>
 
-namespace imucal::detail {
+namespace imucal::plugin {
 
 double robust_rho(const RobustSpec& spec, double s) {
   const double c2 = spec.scale * spec.scale;
@@ -116,7 +116,7 @@ Normal evaluate_normal(const MagnitudeProblem& problem, const double* p, const R
   const bool plain = robust.loss == RobustLoss::kNone;
   if (plain) {
     const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> Mr = M;
-    parallel_chunks(problem.points.size(), nt, [&](unsigned th, std::size_t lo, std::size_t hi) {
+    detail::parallel_chunks(problem.points.size(), nt, [&](unsigned th, std::size_t lo, std::size_t hi) {
       PlainSums ps;
       plain_sums(problem.points.data(), problem.weights.empty() ? nullptr : problem.weights.data(), lo, hi,
                  Mr.data(), b.data(), t, with_derivatives, &ps);
@@ -130,7 +130,7 @@ Normal evaluate_normal(const MagnitudeProblem& problem, const double* p, const R
       part[th] = q;
     });
   } else
-  parallel_chunks(problem.points.size(), nt, [&](unsigned th, std::size_t lo, std::size_t hi) {
+  detail::parallel_chunks(problem.points.size(), nt, [&](unsigned th, std::size_t lo, std::size_t hi) {
     Part q;
     double z[9];
     for (std::size_t i = lo; i < hi; ++i) {
@@ -349,4 +349,4 @@ Expected<void> finish_summary(const MagnitudeProblem& problem, const SolverOptio
   return {};
 }
 
-}  // namespace imucal::detail
+}  // namespace imucal::plugin

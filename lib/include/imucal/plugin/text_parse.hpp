@@ -9,7 +9,7 @@
 #include <string_view>
 #include <vector>
 
-namespace imucal::detail {
+namespace imucal::plugin {
 
 inline std::string_view as_text(std::span<const std::byte> b) {
   return {reinterpret_cast<const char*>(b.data()), b.size()};
@@ -66,4 +66,4 @@ inline bool seconds_to_us(double t_s, long long* t_us) {
   return true;
 }
 
-}  // namespace imucal::detail
+}  // namespace imucal::plugin

@@ -1,10 +1,10 @@
-#include "detail/algebraic_fit.hpp"
+#include "imucal/plugin/algebraic_fit.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <string>
 
-namespace imucal::detail {
+namespace imucal::plugin {
 
 int min_points(QuadricFamily family) {
   switch (family) {
@@ -136,4 +136,4 @@ Expected<Affine> fit_quadric(std::span<const Vec3> points, QuadricFamily family,
   return out;
 }
 
-}  // namespace imucal::detail
+}  // namespace imucal::plugin

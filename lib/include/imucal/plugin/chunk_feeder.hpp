@@ -7,7 +7,7 @@
 #include <span>
 #include <vector>
 
-namespace imucal::detail {
+namespace imucal::plugin {
 
 class ChunkFeeder {
  public:
@@ -58,4 +58,4 @@ class ChunkFeeder {
   std::uint64_t abs_ = 0;
 };
 
-}  // namespace imucal::detail
+}  // namespace imucal::plugin

@@ -1,10 +1,10 @@
-#include "detail/stream_checks.hpp"
+#include "imucal/plugin/stream_checks.hpp"
 
 #include <fmt/format.h>
 
 #include <algorithm>
 
-namespace imucal::detail {
+namespace imucal::plugin {
 namespace {
 
 // Drops reported one by one per stream; the rest are counted in the summary.
@@ -127,4 +127,4 @@ void StreamChecks::finish() {
   }
 }
 
-}  // namespace imucal::detail
+}  // namespace imucal::plugin

@@ -1,1 +1,0 @@
-#include "detail/text_parse.hpp"
