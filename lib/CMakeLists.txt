@@ -5,27 +5,27 @@ include(GNUInstallDirs)
 # shared `imucal` and the static `imucal_testing` (which lets tests reach imucal::detail
 # despite hidden visibility) are both made from it.
 add_library(imucal_objects OBJECT
-  src/types.cpp
-  src/expected.cpp
-  src/sample_sink.cpp
-  src/rejected_readings.cpp
-  src/static_detector.cpp
-  src/gyro_calibrate.cpp
-  src/hold_tracker.cpp
-  src/hold_tracker_parts.cpp
-  src/hold_judge.cpp
-  src/orientation.cpp
-  src/feature_point.cpp
-  src/sensor_model.cpp
-  src/solver.cpp
-  src/registry.cpp
-  src/firmware_params.cpp
-  src/decal_params.cpp
-  src/device_slot.cpp
-  src/decalibrate.cpp
-  src/input.cpp
-  src/calibrate.cpp
-  src/dip.cpp
+  src/fit/types.cpp
+  src/fit/expected.cpp
+  src/io/sample_sink.cpp
+  src/detect/rejected_readings.cpp
+  src/detect/static_detector.cpp
+  src/fit/gyro_calibrate.cpp
+  src/detect/hold_tracker.cpp
+  src/detect/hold_tracker_parts.cpp
+  src/detect/hold_judge.cpp
+  src/judge/orientation.cpp
+  src/fit/feature_point.cpp
+  src/fit/sensor_model.cpp
+  src/fit/solver.cpp
+  src/fit/registry.cpp
+  src/firmware/firmware_params.cpp
+  src/firmware/decal_params.cpp
+  src/firmware/device_slot.cpp
+  src/firmware/decalibrate.cpp
+  src/io/input.cpp
+  src/fit/calibrate.cpp
+  src/judge/dip.cpp
   src/pipeline/stage_read.cpp
   src/pipeline/stage_position.cpp
   src/pipeline/stage_streams.cpp
@@ -39,27 +39,27 @@ add_library(imucal_objects OBJECT
   src/pipeline/calibrate_input.cpp
   src/pipeline/judged_result.cpp
   src/pipeline/options_json.cpp
-  src/result_text.cpp
-  src/result_json.cpp
-  src/atomic_write.cpp
-  src/output_paths.cpp
-  src/field_model.cpp
-  src/quality.cpp
-  src/projection.cpp
-  src/mavlink.cpp
-  src/mavlink_messages.cpp
-  src/session/session.cpp
+  src/report/result_text.cpp
+  src/report/result_json.cpp
+  src/io/atomic_write.cpp
+  src/io/output_paths.cpp
+  src/judge/field_model.cpp
+  src/judge/quality.cpp
+  src/judge/projection.cpp
+  src/mavlink/mavlink.cpp
+  src/mavlink/mavlink_messages.cpp
+  src/live/session.cpp
   src/link/serial_link.cpp
   src/link/udp_link.cpp
   src/link/usb_boards.cpp
-  src/session/session_link.cpp
-  src/session/session_params.cpp
-  src/session/session_collect.cpp
-  src/session/snapshot_json.cpp
-  src/c_api.cpp
-  src/c_api_session.cpp
-  src/svg_plot.cpp
-  src/report_html.cpp
+  src/live/session_link.cpp
+  src/live/session_params.cpp
+  src/live/session_collect.cpp
+  src/live/snapshot_json.cpp
+  src/capi/c_api.cpp
+  src/capi/c_api_session.cpp
+  src/report/svg_plot.cpp
+  src/report/report_html.cpp
   src/plugin_support/algebraic_fit.cpp
   src/plugin_support/weighted_problem.cpp
   src/detail/rotations.cpp

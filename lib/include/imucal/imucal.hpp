@@ -2,6 +2,13 @@
 /// @file imucal.hpp
 /// Umbrella header: the whole public C++ API of libimucal.
 #include "imucal/calibrate.hpp"
+#include "imucal/dip.hpp"
+#include "imucal/input_result.hpp"
+#include "imucal/report_html.hpp"
+#include "imucal/result_json.hpp"
+#include "imucal/sensor_result.hpp"
+#include "imucal/task_options.hpp"
+#include "imucal/version.hpp"
 #include "imucal/gyro_calibrate.hpp"
 #include "imucal/calibration.hpp"
 #include "imucal/device_slot.hpp"

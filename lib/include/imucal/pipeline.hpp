@@ -18,6 +18,9 @@
 #include <vector>
 
 #include "imucal/calibrate.hpp"
+#include "imucal/dip.hpp"
+#include "imucal/input_result.hpp"
+#include "imucal/version.hpp"
 #include "imucal/firmware_params.hpp"
 #include "imucal/input.hpp"
 #include "imucal/registry.hpp"

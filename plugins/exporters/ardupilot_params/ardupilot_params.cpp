@@ -2,6 +2,7 @@
 
 #include <memory>
 
+#include "imucal/input_result.hpp"
 #include "imucal/registry.hpp"
 #include "plugins/exporters/param_common.hpp"
 

@@ -2,6 +2,7 @@
 
 #include <memory>
 
+#include "imucal/result_json.hpp"
 #include "imucal/calibrate.hpp"
 #include "imucal/registry.hpp"
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <fmt/format.h>
 
-#include "session/session_impl.hpp"
+#include "live/session_impl.hpp"
 
 namespace imucal {
 namespace {

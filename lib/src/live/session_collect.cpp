@@ -5,8 +5,9 @@
 #include <cmath>
 #include <fmt/format.h>
 
+#include "imucal/dip.hpp"
 #include "imucal/orientation.hpp"
-#include "session/session_impl.hpp"
+#include "live/session_impl.hpp"
 
 namespace imucal {
 namespace {

@@ -9,7 +9,7 @@
 #include "imucal/device_slot.hpp"
 #include "imucal/orientation.hpp"
 #include "imucal/pipeline.hpp"
-#include "session/session_impl.hpp"
+#include "live/session_impl.hpp"
 
 namespace imucal {
 

@@ -2,7 +2,9 @@
 #include <optional>
 #include <string>
 
-#include "detail/c_api_support.hpp"
+#include "capi/c_api_support.hpp"
+#include "imucal/result_json.hpp"
+#include "imucal/input_result.hpp"
 #include "imucal/imucal.h"
 #include "imucal/orientation.hpp"
 #include "imucal/session.hpp"

@@ -1,5 +1,8 @@
 #include <nlohmann/json.hpp>
 
+#include "imucal/version.hpp"
+#include "imucal/result_json.hpp"
+#include "imucal/input_result.hpp"
 #include "imucal/calibrate.hpp"
 
 namespace imucal {

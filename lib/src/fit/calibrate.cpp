@@ -1,4 +1,5 @@
 #include "imucal/calibrate.hpp"
+#include "imucal/version.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>

@@ -1,4 +1,5 @@
 // The C API (include/imucal/imucal.h) over the C++ library.
+#include "imucal/result_json.hpp"
 #include "imucal/imucal.h"
 
 #include <cstdlib>
@@ -6,7 +7,7 @@
 #include <span>
 #include <string>
 
-#include "detail/c_api_support.hpp"
+#include "capi/c_api_support.hpp"
 #include "imucal/calibrate.hpp"
 #include "imucal/pipeline.hpp"
 

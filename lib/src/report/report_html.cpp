@@ -3,10 +3,12 @@
 #include <cstdio>
 #include <map>
 
+#include "imucal/input_result.hpp"
+#include "imucal/report_html.hpp"
 #include "imucal/calibrate.hpp"
 #include "imucal/orientation.hpp"
 #include "imucal/registry.hpp"
-#include "imucal/svg_plot.hpp"
+#include "report/svg_plot.hpp"
 
 namespace imucal {
 

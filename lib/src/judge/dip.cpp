@@ -1,6 +1,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "imucal/dip.hpp"
+
 #include "imucal/calibrate.hpp"
 
 namespace imucal {

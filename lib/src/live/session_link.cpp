@@ -6,7 +6,7 @@
 #include <cstring>
 
 #include "imucal/plugin/mavlink_int16.hpp"
-#include "session/session_impl.hpp"
+#include "live/session_impl.hpp"
 
 namespace imucal {
 namespace {

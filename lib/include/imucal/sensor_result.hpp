@@ -1,0 +1,96 @@
+#pragma once
+/// @file sensor_result.hpp
+/// One sensor's calibration and what judges it, or why it failed.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "imucal/calibration.hpp"
+#include "imucal/device_slot.hpp"
+#include "imucal/expected.hpp"
+#include "imucal/export.hpp"
+#include "imucal/feature_point.hpp"
+#include "imucal/quality.hpp"
+#include "imucal/rejected_readings.hpp"
+#include "imucal/solver.hpp"
+#include "imucal/static_detector.hpp"
+
+namespace imucal {
+
+/// RMS and largest |residual| of |calibrated| − target.
+struct Residuals {
+  double rms = 0;
+  double max = 0;
+  std::size_t n = 0;
+};
+
+/// What the calibration was fitted to.
+struct Target {
+  double value = 0;
+  std::string unit;    ///< "m/s^2", "gauss", "normalized"
+  std::string source;  ///< "default", "user", "normalized"
+  double mean_norm = 0;  ///< normalized targets: the raw mean norm divided out (raw units)
+};
+
+/// One feature point as the report shows it.
+struct PointReport {
+  FeaturePoint point;                ///< raw (decalibrated) mean, covariance, span
+  Vec3 calibrated = Vec3::Zero();    ///< after the new calibration
+  double residual_before = 0;        ///< |raw| − target (raw data, no calibration)
+  double residual_after = 0;         ///< |calibrated| − target
+  double residual_autopilot = 0;     ///< |logged| − target, where the data was decalibrated
+  double pitch_deg = 0, roll_deg = 0;  ///< from the calibrated reading
+  double weight = 1;                 ///< robust weight at the solution
+};
+
+/// What the report's figures draw (subsampled; filled by the batch tool when a report is asked).
+struct PlotData {
+  std::int64_t t0_us = 0;                           ///< the time t_s counts from (the stream's first), µs
+  std::vector<double> t_s;                          ///< time of each plotted raw sample, s
+  std::vector<Vec3> raw;                            ///< raw (decalibrated) readings
+  std::vector<std::pair<double, double>> still_s;   ///< detected holds, s
+  std::vector<std::pair<double, double>> rejected_s;  ///< runs refused as holds, s (same order as detection.rejected)
+  std::vector<double> res_t_s, res_before, res_after, res_autopilot;  ///< mag: |c| − target per sample
+  std::vector<double> pitch_g1_deg, roll_g1_deg;    ///< accel: the same points fitted with g = 1
+  std::vector<Vec3> directions;                     ///< mag: calibrated unit directions (subsampled); a failed
+                                                    ///< sensor's: raw directions about the centroid (mag) or raw (accel)
+};
+
+/// One sensor's calibration and everything needed to judge it.
+struct SensorResult {
+  Calibration calibration;
+  SolveSummary summary;
+  Target target;
+  Residuals before, after;
+  std::optional<Residuals> autopilot;  ///< with the autopilot's calibration (decalibrated data)
+  std::vector<PointReport> points;     ///< accelerometer feature points (empty for mag)
+  int distinct_orientations = 0;
+  std::vector<std::string> poses_covered;  ///< course poses seen (accel)
+  std::optional<StaticDetection> detection;
+  std::size_t samples_used = 0;
+  /// Impossible readings removed before detection and fit (accel: its stream and the gyro's).
+  std::vector<RejectedReadings> rejected;
+  std::vector<std::string> warnings;
+  std::optional<Quality> quality;      ///< coverage, checks, uncertainty in degrees, advice
+  std::optional<PlotData> plot;        ///< for the HTML report
+  /// The firmware's device id and calibration slot of the sensor (from a log), for exports.
+  std::optional<DeviceSlot> device;
+  /// One paragraph: model, parameters ± 1σ, residuals before → after.
+  IMUCAL_EXPORT std::string brief() const;
+};
+
+/// A sensor that could not be calibrated, and why.
+struct SensorFailure {
+  SensorId sensor;
+  Error error;
+  /// Accelerometer from a recording: the holds found and refused, to see why it failed
+  /// (filled by imucal-batch for -v and --report).
+  std::optional<StaticDetection> detection = std::nullopt;
+  /// The raw stream, holds and directions for the report's diagnostic page (--report).
+  std::optional<PlotData> plot = std::nullopt;
+};
+
+}  // namespace imucal
