@@ -36,9 +36,11 @@ struct Rule {
 };
 
 // What a calibration parameter can hold, far wider than any calibration produces (absurd
-// beyond): offsets of 10 g, 10 rad/s, 20 G; scales 0.1..10; off-diagonals ±5; board angles ±360°.
+// beyond): accelerometer offsets of 2 g (an accelerometer further off is broken, and PX4 and
+// ArduPilot refuse offsets of more than 1 g), 10 rad/s, 20 G; scales 0.1..10; off-diagonals ±5; board angles ±360°.
+constexpr double kAccelOffsetMax_mps2 = 2 * 9.80665;
 const Rule kRules[] = {
-    {"CAL_ACC#_@OFF", Kind::kRange, -100, 100, "an accelerometer offset, m/s^2"},
+    {"CAL_ACC#_@OFF", Kind::kRange, -kAccelOffsetMax_mps2, kAccelOffsetMax_mps2, "an accelerometer offset, m/s^2"},
     {"CAL_GYRO#_@OFF", Kind::kRange, -10, 10, "a gyro offset, rad/s"},
     {"CAL_MAG#_@OFF", Kind::kRange, -20, 20, "a magnetometer offset, gauss"},
     {"CAL_ACC#_@SCALE", Kind::kRange, 0.1, 10, "a scale"},
@@ -54,7 +56,7 @@ const Rule kRules[] = {
     {"CAL_MAG#_ID", Kind::kWhole},
     {"CAL_MAG_COMP_TYP", Kind::kWhole},
     {"TC_A_ENABLE", Kind::kWhole},
-    {"INS_ACC?OFFS_@", Kind::kRange, -100, 100, "an accelerometer offset, m/s^2"},
+    {"INS_ACC?OFFS_@", Kind::kRange, -kAccelOffsetMax_mps2, kAccelOffsetMax_mps2, "an accelerometer offset, m/s^2"},
     {"INS_GYR?OFFS_@", Kind::kRange, -10, 10, "a gyro offset, rad/s"},
     {"INS_ACC?SCAL_@", Kind::kScale, 0.1, 10, "a scale"},
     {"COMPASS_OFS?_@", Kind::kRange, -20000, 20000, "a compass offset, mGauss"},

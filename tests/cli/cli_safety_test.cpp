@@ -199,6 +199,12 @@ TEST(CliSafety, EveryOptionIsCheckedNotIgnored) {
       {"--field-gauss nan", "--field-gauss nan is out of range"},
       {"--gravity 1e308", "--gravity 1e+308 is out of range"},
       {"--gravity -9.8", "--gravity -9.8 is out of range"},
+      // Physical ranges, not merely positive: 1e6 gave an RMS of 1066 m/s^2 that "PX4 would accept".
+      {"--gravity 1e6", "--gravity 1000000 is out of range: must be >= 1 and <= 30 m/s^2"},
+      {"--gravity 0.5", "--gravity 0.5 is out of range"},
+      {"--field-gauss 1e6", "--field-gauss 1000000 is out of range: must be >= 0.1 and <= 1 gauss"},
+      {"--field-gauss 0.01", "--field-gauss 0.01 is out of range"},
+      {"--window 1e-9", "--window 1e-09 is out of range: must be >= 0.05"},
       {"--decal-instance -1 --decal-params " + in, "--decal-instance -1 is out of range"},
       {"--decal-instance 1", "--decal-instance goes with --decal-params"},
       {"--alt-m 500", "--alt-m goes with --lat and --lon"},

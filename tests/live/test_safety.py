@@ -213,6 +213,9 @@ def test_fifo_source_is_refused_at_once(tmp_path):
     (["--hold-s", "nan"], "--hold-s nan is out of range"),
     (["--timeout", "0"], "--timeout 0 is out of range"),
     (["--imu-rate", "-5"], "--imu-rate -5 is out of range"),
+    # Sensible minimums, as imucal-batch's --window (1e-9 was accepted and failed later).
+    (["--hold-s", "1e-9"], "--hold-s 1e-09 is out of range: must be >= 0.5"),
+    (["--imu-rate", "1e-9"], "--imu-rate 1e-09 is out of range: must be >= 1"),
     (["--gaps-goal", "150"], "--gaps-goal 150 is out of range"),
     (["--target-sysid", "0"], "--target-sysid 0 is out of range"),
     (["--baud", "-9600"], "--baud -9600 is out of range"),

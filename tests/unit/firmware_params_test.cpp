@@ -200,6 +200,9 @@ TEST(DecalParams, RotationCodesMustBeWholeAndValuesPlausible) {
       {"AHRS_ORIENTATION 1000\n", "r.param:1: AHRS_ORIENTATION = 1000 is not a rotation code"},
       {"CAL_ACC0_XSCALE 1e9\n", "r.param:1: CAL_ACC0_XSCALE = 1e+09 is absurd for a scale"},
       {"CAL_MAG1_YOFF -400\n", "r.param:1: CAL_MAG1_YOFF = -400 is absurd for a magnetometer offset, gauss"},
+      // 5 g: no firmware holds an accelerometer offset beyond 2 g (the bound was once 100 m/s^2).
+      {"CAL_ACC0_XOFF 50\n", "r.param:1: CAL_ACC0_XOFF = 50 is absurd for an accelerometer offset, m/s^2 (expected -19.6133 .. 19.6133)"},
+      {"INS_ACCOFFS_Y -25\n", "r.param:1: INS_ACCOFFS_Y = -25 is absurd for an accelerometer offset"},
       {"INS_ACC2SCAL_Z -1\n", "r.param:1: INS_ACC2SCAL_Z = -1 is absurd for a scale"},
       {"COMPASS_OFS3_X 1e7\n", "r.param:1: COMPASS_OFS3_X = 1e+07 is absurd for a compass offset, mGauss"},
       {"COMPASS_ODI_Y 9\n", "r.param:1: COMPASS_ODI_Y = 9 is absurd for an off-diagonal term"},

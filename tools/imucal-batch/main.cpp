@@ -223,12 +223,14 @@ int main(int argc, char** argv) {
   }
   if (inputs.empty()) return usage_error("no input files given");
   const std::string range = cli::first_out_of_range({
-      {"--gravity", gravity, 0, 1e6, true},  // 1e308 leaked Ceres' "invalid value"
-      {"--field-gauss", field_gauss, 0, 1e6, true, app.count("--field-gauss") > 0},
+      // Targets a sensor on Earth can have: 1 is the course's analysis experiment (K/9.8), Earth's
+      // gravity is 9.78-9.83 m/s^2 and its field 0.2-0.7 gauss (1e6 gave an RMS of 1066 m/s^2 "PX4 would accept").
+      {"--gravity", gravity, 1, 30, false, true, " m/s^2 (1 for the course's analysis experiment, Earth's is 9.78-9.83)"},
+      {"--field-gauss", field_gauss, 0.1, 1, false, app.count("--field-gauss") > 0, " gauss (Earth's field is 0.2-0.7)"},
       {"--robust-scale", robust_scale, 0, 1e6},
       {"--period", period_s, 0, 3600},
       {"--min-hold", min_hold_s, 0, 3600},
-      {"--window", window_s, 0, 3600, true},
+      {"--window", window_s, 0.05, 3600, false, true, " s (a variance needs several samples)"},
       {"--max-iterations", static_cast<double>(max_iter), 1, 1e6},
       {"--jobs", static_cast<double>(jobs), 1, 1024},
       {"--decal-instance", static_cast<double>(decal_instance), 0, 9, false, true, " (the sensor slot, e.g. CAL_ACC0_*)"},

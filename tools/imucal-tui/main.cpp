@@ -290,8 +290,9 @@ std::string check_options(const CLI::App& app, const RunOptions& ro, double spee
       {"--heading-goal", goals.heading_deg, 0, 180, true},
       {"--speed", speed, 0, 1e6, false, true, " (0 = as fast as possible)"},
       {"--timeout", ro.timeout_s, 0, 1e7, true},
-      {"--hold-s", hold_s, 0, 3600, true},
-      {"--imu-rate", rate_hz, 0, 10000, true},
+      // As imucal-batch's --window: a hold of 1e-9 s or a rate of 1e-9 Hz is accepted and fails later.
+      {"--hold-s", hold_s, 0.5, 3600, false, true, " s (a shorter hold averages too few samples)"},
+      {"--imu-rate", rate_hz, 1, 10000, false, true, " Hz"},
       {"--gaps-goal", gaps_goal, 0, 100, true},
       {"--baud", static_cast<double>(baud), 0, 2e7, true},
   });
