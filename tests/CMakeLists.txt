@@ -36,7 +36,8 @@ imucal_test(pipeline_test pipeline/read_stage_test.cpp pipeline/position_stage_t
             pipeline/result_stage_test.cpp pipeline/calibrate_input_test.cpp)
 add_dependencies(pipeline_test imucal-batch)
 if(TARGET imucal-tui)
-  imucal_test(tui_layout_test tui/screen_layout_test.cpp ${PROJECT_SOURCE_DIR}/tools/imucal-tui/screen_layout.cpp)
+  imucal_test(tui_layout_test tui/screen_layout_test.cpp tui/progress_text_test.cpp ${PROJECT_SOURCE_DIR}/tools/imucal-tui/screen_layout.cpp
+              ${PROJECT_SOURCE_DIR}/tools/imucal-tui/progress_text.cpp)
   target_include_directories(tui_layout_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/imucal-tui)
   target_link_libraries(tui_layout_test PRIVATE fmt::fmt)
 endif()

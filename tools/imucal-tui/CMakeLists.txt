@@ -1,5 +1,5 @@
 find_package(Curses REQUIRED)
-add_executable(imucal-tui main.cpp sources.cpp screen.cpp screen_layout.cpp outputs.cpp vehicle_write.cpp)
+add_executable(imucal-tui main.cpp sources.cpp screen.cpp screen_layout.cpp progress_text.cpp outputs.cpp vehicle_write.cpp)
 target_include_directories(imucal-tui PRIVATE ${CURSES_INCLUDE_DIRS})
 target_link_libraries(imucal-tui PRIVATE imucal::imucal CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json ${CURSES_LIBRARIES} imucal_warnings)
 install(TARGETS imucal-tui RUNTIME DESTINATION bin)

@@ -12,6 +12,7 @@
 #include "../common/option_range.hpp"
 #include "imucal/usb_boards.hpp"
 #include "outputs.hpp"
+#include "progress_text.hpp"
 #include "screen.hpp"
 #include "sources.hpp"
 #include "vehicle_write.hpp"
@@ -117,25 +118,6 @@ bool wait_params(Session& session, Source& src, double timeout_s) {
   return false;
 }
 
-std::string missing_reason(const SessionSnapshot& s) {
-  switch (s.phase) {
-    case SessionPhase::kConnecting: return "no heartbeat from a vehicle (wrong port or baud, or the board is still booting)";
-    case SessionPhase::kParameters: return fmt::format("the parameter list did not complete ({} of {})", s.params_received, s.params_total);
-    case SessionPhase::kAccel: {
-      std::string miss;
-      for (const PoseCheck& p : s.poses)
-        if (!p.done) miss += (miss.empty() ? "" : ", ") + p.name;
-      return fmt::format("accelerometer phase not complete: {} points; {}{}", s.accel_points, s.accel_progress,
-                         miss.empty() ? "" : " (course poses not held: " + miss + ")");
-    }
-    case SessionPhase::kMag:
-      return s.mag_progress.empty() ? fmt::format("magnetometer goals met with {} samples", s.mag_samples)
-                                    : fmt::format("magnetometer phase not complete: {} samples; {}", s.mag_samples, s.mag_progress);
-    case SessionPhase::kFinished: return "finished";
-  }
-  return "?";
-}
-
 // How collection ended: finished (or the log ended), or the reason it stopped short.
 struct Collected {
   bool ended = false;          // the replayed log ran out
@@ -156,9 +138,9 @@ Collected collect(Session& session, Source& src, const RunOptions& ro) {
     if (s.phase == SessionPhase::kFinished) return {};
     if (!more) return {true, ""};
     if (static_cast<double>(wall_us() - t0) * 1e-6 > ro.timeout_s)
-      return {false, fmt::format("timed out after {:.0f} s: {}", ro.timeout_s, missing_reason(s))};
+      return {false, fmt::format("timed out after {:.0f} s: {}", ro.timeout_s, missing_reason(s, !src.live()))};
   }
-  return {false, "interrupted: " + missing_reason(session.snapshot())};
+  return {false, "interrupted: " + missing_reason(session.snapshot(), !src.live())};
 }
 
 // A session cut short: the recording and the partial result (marked so) are kept; exit 1.
@@ -183,7 +165,7 @@ int run_auto(Session& session, Source& src, const Registry& registry, const RunO
   if (!c.partial_reason.empty()) return save_partial(session, registry, ro, c.partial_reason);
   const SessionSnapshot before = session.snapshot();
   if (c.ended && before.phase != SessionPhase::kFinished && !ro.quiet)
-    std::cerr << "imucal-tui: the log ended in the " << to_string(before.phase) << " phase: " << missing_reason(before) << "; fitting what there is\n";
+    std::cerr << "imucal-tui: " << log_end_note(before) << "\n";
   const OutputPaths paths = OutputPaths::from_out(ro.out, before.firmware);
   Saved saved = save_session(session, registry, paths);
   std::cout << saved.summary;
@@ -474,7 +456,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     if (!wait_params(session, *src, ro.timeout_s)) {
-      std::cerr << "imucal-tui: " << missing_reason(session.snapshot()) << "\n";
+      std::cerr << "imucal-tui: " << missing_reason(session.snapshot(), false) << "\n";
       return 1;
     }
     return run_restore(session, *src, RestoreOptions{ro.restore, ro.restore_backup, ro.all_parameters, 60}, g_stop);
