@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "detail/algebraic_fit.hpp"
+#include "detail/fit_needs.hpp"
 #include "detail/parallel.hpp"
 #include "detail/weighted_problem.hpp"
 #include "imucal/orientation.hpp"
@@ -200,13 +201,11 @@ Expected<FitOutput> fit(const Registry& registry, const FitInput& in) {
     for (const Vec3& x : in.points) dirs.push_back(a0.apply(x));
     // Directions after the initial guess (raw counts far off zero), or the raw ones when a
     // guess from few points collapses them: the larger count, so that poses held never count less.
-    out.distinct = a0.M.allFinite() ? count_distinct_directions(dirs, 15.0) : 0;
-    out.distinct = std::max(out.distinct, count_distinct_directions(in.points, 15.0));
-    if (out.distinct < m.min_orientations()) {
+    out.distinct = a0.M.allFinite() ? count_distinct_directions(dirs, detail::kDistinctPose_deg) : 0;
+    out.distinct = std::max(out.distinct, count_distinct_directions(in.points, detail::kDistinctPose_deg));
+    if (std::string unmet = detail::unmet_fit_needs(m, in.points.size(), out.distinct); !unmet.empty()) {
       return make_error(ErrorCode::kInsufficientData,
-                        m.name() + " needs >= " + std::to_string(m.min_orientations()) +
-                            " distinct orientations, got " + std::to_string(out.distinct) +
-                            " (poses closer than 15 deg count once); hold the board in more poses" +
+                        unmet + "; hold the board in more poses" +
                             (m.name() != "diag_k" && out.distinct >= 6 ? " or use --accel-model diag_k" : ""));
     }
   }

@@ -174,7 +174,17 @@ TEST(Cli, TooFewOrientationsAndFrozenSensorsAreRefusedWithTheReason) {
   test::write_text(few, csv_of(sim::simulate_recording(sim::example_truth(), four, o), false));
   std::string out;
   EXPECT_EQ(batch(few, &out), 1);
-  EXPECT_NE(out.find("diag_k needs >= 6 distinct orientations, got 4"), std::string::npos) << out;
+  EXPECT_NE(out.find("diag_k needs at least 7 points in at least 6 distinct orientations, got 4 points in 4"), std::string::npos)
+      << out;
+  // Six poses: the same one requirement (it once said "diag_k has 6 parameters and needs more
+  // than that many points, got 6" here and "needs >= 6 distinct orientations" with five).
+  std::vector<Vec3> six = sim::course_directions();
+  six.resize(6);
+  test::write_text(few, csv_of(sim::simulate_recording(sim::example_truth(), six, o), false));
+  EXPECT_EQ(batch(few, &out), 1);
+  EXPECT_NE(out.find("diag_k needs at least 7 points in at least 6 distinct orientations, got 6 points in 6"), std::string::npos)
+      << out;
+  EXPECT_EQ(out.find("needs more than that many points"), std::string::npos) << out;
   const std::string frozen = test::tmp_path("frozen.csv");
   std::string s = "t,ax,ay,az\n";
   for (int i = 0; i < 500; ++i) s += std::to_string(i * 0.01) + ",0.1,0.2,-9.7\n";

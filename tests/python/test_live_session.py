@@ -55,8 +55,13 @@ def test_accelerometer_progress_counts_the_poses_held(tmp_path):
         if snap["phase"] == "magnetometer":
             break
         err = snap["accel_fit"]["error"]
-        if "poses held" in err:
-            held = int(err.split()[0])
+        if "distinct orientations, got" in err:
+            # The library's own requirement: "diag_k needs at least 7 points in at least 6
+            # distinct orientations, got 4 points in 4 (...)".
+            assert "needs at least 7 points in at least 6 distinct orientations" in err, err
+            got = err.split(", got ")[1].split()
+            held, distinct = int(got[0]), int(got[3])
             assert held == snap["accel_points"], (err, snap["accel_points"])
+            assert distinct <= held, err
             seen.add(held)
     assert {1, 4, 6} <= seen, seen

@@ -73,13 +73,13 @@ TEST(ScreenLayout, MagnetometerPhaseFitsEightyColumns) {
 TEST(ScreenLayout, AccelerometerPhaseShowsPosesAndItsParameters) {
   SessionSnapshot s = mag_phase_snapshot();
   s.phase = SessionPhase::kAccel;
-  s.accel_progress = "4 of at least 7 distinct poses held";
+  s.accel_progress = "diag_k needs at least 7 points in at least 6 distinct orientations, got 4 points in 4";
   s.advice = s.accel_progress;
   const std::vector<Row> rows = layout(s, "udp:14550", "", 80, 24);
   const std::string t = all_text(rows);
   for (const std::string& n : s.accel_fit.names) EXPECT_NE(t.find(" " + n + "="), std::string::npos) << n << "\n" << t;
   EXPECT_NE(t.find("45_backward"), std::string::npos) << t;
-  EXPECT_EQ(t.find(" next: 4 of at least"), std::string::npos) << t;  // said once, not twice
+  EXPECT_EQ(t.find(" next: diag_k needs"), std::string::npos) << t;  // said once, not twice
 }
 
 TEST(ScreenLayout, WrapBreaksAtSpacesAndMarksWhatIsLeft) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fmt/format.h>
 
+#include "detail/fit_needs.hpp"
 #include "imucal/orientation.hpp"
 #include "session/session_impl.hpp"
 
@@ -281,13 +282,11 @@ void Session::Impl::fit_accel() {
   std::vector<FeaturePoint> fps;
   std::vector<Vec3> raw;
   for (const Point& p : points) fps.push_back(p.fp), raw.push_back(p.raw);
-  // One count for the screen: distinct poses held against what the model needs (its
-  // orientations, and one point more than it has parameters), never the solver's own words.
+  // What the model needs in the library's words (points and distinct orientations), never the solver's.
   if (auto m = registry.model(ao.model)) {
-    const int need = std::max((*m)->min_orientations(), (*m)->num_params() + 1);
-    const int have = count_distinct_directions(raw, 15.0);
-    if (have < need) {
-      accel_fit.error = fmt::format("{} of at least {} distinct poses held", have, need);
+    if (std::string unmet = detail::unmet_fit_needs(**m, raw.size(), count_distinct_directions(raw, detail::kDistinctPose_deg));
+        !unmet.empty()) {
+      accel_fit.error = unmet;
       return;
     }
   }
