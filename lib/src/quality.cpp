@@ -225,6 +225,14 @@ std::vector<Vec3> candidates() {
   return c;
 }
 
+// A pose within 15 deg of a point already held (it would count as the same orientation).
+bool held_already(const std::vector<PointReport>& points, const Vec3& u) {
+  for (const PointReport& p : points)
+    if (p.calibrated.norm() > 0 && std::acos(std::clamp(p.calibrated.normalized().dot(u.normalized()), -1.0, 1.0)) * kDeg < 15.0)
+      return true;
+  return false;
+}
+
 // Information J_uᵀJ_u of one more still point along u (∂|c|/∂p), at p.
 Eigen::MatrixXd point_information(const SensorModel& m, const std::vector<double>& p, const Vec3& u, double target) {
   const int n = m.num_params();
@@ -328,6 +336,7 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
         double best = -1;
         Vec3 best_u = Vec3::UnitZ();
         for (const Vec3& u : candidates()) {
+          if (held_already(r.points, u)) continue;  // the live screen refuses a repeat; "next pose: left side down" confused
           const double w = weakest(H + point_information(*model, p_fit, u, t_fit) / sig2);
           if (w > best) best = w, best_u = u;
         }
@@ -335,7 +344,7 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
         const Eigen::MatrixXd Cn = Hn.inverse();
         const double tilt_after = worst_direction_error_deg(*model, p_fit, Cn, sphere, t_fit);
         // Only worth saying when one more pose helps noticeably.
-        if (tilt_after < 0.9 * q.tilt_error_deg) {
+        if (best >= 0 && tilt_after < 0.9 * q.tilt_error_deg) {
           q.advice.push_back("next pose: " + describe_direction(best_u) + " (worst-case tilt error " +
                              fmt("%.3g", q.tilt_error_deg) + " -> " + fmt("%.3g", tilt_after) + " deg)");
         }
@@ -351,10 +360,11 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
             double best = -1;
             Vec3 best_u = Vec3::UnitZ();
             for (const Vec3& u : candidates()) {
+              if (held_already(r.points, u)) continue;  // "add a pose left side down" with it held
               const double w = weakest(H + point_information(mis, pm, u, g));
               if (w > best) best = w, best_u = u;
             }
-            q.advice.push_back("these poses leave the axis misalignment poorly observed (the full model "
+            if (best >= 0) q.advice.push_back("these poses leave the axis misalignment poorly observed (the full model "
                                "'misalign' would be rank-deficient, chiefly txy between x and y): add a pose " +
                                describe_direction(best_u));
           }

@@ -90,5 +90,27 @@ TEST(ScreenLayout, WrapBreaksAtSpacesAndMarksWhatIsLeft) {
   EXPECT_EQ(wrap("short", 80, "", 3), std::vector<std::string>{"short"});
 }
 
+// Status and event lines wrap as the others do (they were cut at 80 columns), and the advisor's
+// "next pose: ..." is not labelled "next:" again.
+TEST(ScreenLayout, StatusAndEventsWrapAndNextIsSaidOnce) {
+  SessionSnapshot s = mag_phase_snapshot();
+  s.phase = SessionPhase::kAccel;
+  s.status = "hold refused: same orientation as point 3 (tilted 45 deg from nose down toward right side down); turn to a new pose";
+  s.events = {s.status, "GPS fix 47.39770, 8.54560: WMM F 48512 nT, I 63.4 deg, g 9.80742 m/s^2; the field and gravity targets follow it"};
+  s.advice = "next pose: left side down (worst-case tilt error 0.12 -> 0.06 deg)";
+  const std::vector<Row> rows = layout(s, "/dev/ttyACM0", "", 80, 40);
+  std::string flat;
+  for (const Row& r : rows) {
+    EXPECT_LT(static_cast<int>(r.text().size()), 80) << r.text();
+    std::string x = r.text();
+    x.erase(0, x.find_first_not_of(' '));
+    flat += x + " ";
+  }
+  EXPECT_NE(flat.find("status: " + s.status), std::string::npos) << flat;
+  EXPECT_NE(flat.find("- " + s.events[1]), std::string::npos) << flat;
+  EXPECT_NE(flat.find("next pose: left side down (worst-case"), std::string::npos) << flat;
+  EXPECT_EQ(flat.find("next: next pose"), std::string::npos) << flat;
+}
+
 }  // namespace
 }  // namespace imucal::tui

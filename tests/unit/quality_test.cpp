@@ -82,6 +82,43 @@ TEST(Quality, TiltAndHeadingErrorsShrinkWithMoreData) {
   }
 }
 
+// The advisors never name a pose already held: the live screen refuses a repeat, and "next pose:
+// left side down" (or "add a pose left side down") beside a left side already held confused.
+TEST(Quality, NextPoseIsNeverOneAlreadyHeld) {
+  const Registry reg = Registry::with_builtins();
+  QualityContext qc;
+  qc.registry = &reg;
+  int advised = 0;
+  // Poses crowded on the nose-up side with nose down held once: one more nose down would help
+  // most, but it is held already.
+  const double h = std::sqrt(0.5);
+  const std::vector<Vec3> crowded = {Vec3(1, 0, 0), Vec3(h, h, 0), Vec3(h, -h, 0), Vec3(h, 0, h), Vec3(h, 0, -h), Vec3(0, 1, 0),
+                                     Vec3(0, -1, 0), Vec3(0, 0, 1), Vec3(0, 0, -1), Vec3(-1, 0, 0)};
+  for (std::size_t n : {0, 7, 8, 9}) {
+    std::mt19937_64 rng(n);
+    std::vector<Vec3> dirs = sim::course_directions();
+    dirs.resize(n);
+    if (n == 0) dirs = crowded;
+    const auto fps = sim::simulate_feature_points(sim::example_truth().accel, dirs, 9.80665, 0.02, 200, rng);
+    auto r = calibrate_accel_points(reg, fps, AccelTaskOptions{});
+    ASSERT_TRUE(r) << r.error().message;
+    std::vector<Vec3> raw;
+    for (const FeaturePoint& f : fps) raw.push_back(f.mean);
+    std::vector<std::string> held;
+    for (const PointReport& p : r->points) held.push_back(describe_direction(p.calibrated));
+    for (const std::string& a : assess(*r, raw, qc).advice) {
+      // "next pose: WORDS (worst-case ...)" and the misalignment hint's "... add a pose WORDS".
+      std::string words;
+      if (a.rfind("next pose: ", 0) == 0) words = a.substr(11, a.find(" (worst-case") - 11);
+      else if (a.find("add a pose ") != std::string::npos) words = a.substr(a.find("add a pose ") + 11);
+      else continue;
+      ++advised;
+      for (const std::string& w : held) EXPECT_NE(words, w) << n << " poses: " << a;
+    }
+  }
+  EXPECT_GT(advised, 0);
+}
+
 TEST(Quality, DescribesPosesInWords) {
   EXPECT_EQ(describe_direction(Vec3(0, 0, -1)), "level");
   EXPECT_EQ(describe_direction(Vec3(-1, -1, 0)), "tilted 45 deg from nose down toward right side down");

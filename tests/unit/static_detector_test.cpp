@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include "detail/hold_words.hpp"
 #include "imucal/imucal.hpp"
 #include "simulate.hpp"
 
@@ -76,6 +77,12 @@ TEST(StaticOptions, InvalidOptionsExplainThemselves) {
   std::string why;
   EXPECT_FALSE(o.is_valid(&why));
   EXPECT_NE(why.find("window_s"), std::string::npos);
+}
+
+// A hold refused as short never reads as long enough: 1.46 s of 1.5 s once said "1.5 s of 1.5 s".
+TEST(HoldWords, ShortHoldIsRoundedDown) {
+  EXPECT_EQ(detail::short_hold_event(1.46, 1.5), "hold too short: still for 1.4 s of 1.5 s; hold each pose longer");
+  EXPECT_EQ(detail::short_hold_event(0.999, 1.25), "hold too short: still for 0.9 s of 1.25 s; hold each pose longer");
 }
 
 }  // namespace

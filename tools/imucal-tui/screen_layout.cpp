@@ -75,7 +75,7 @@ void header_rows(const SessionSnapshot& s, const std::string& where, Builder& b)
   b.add(fmt::format("{} | {} MAVLink{} |{} | {} | {}", s.link_up ? "LINK UP" : "LINK DOWN", fw, s.mavlink_version, rates(s), gps, wmm),
         0, Style::kBar);
   b.add(fmt::format("port {} | frames {} bad CRC {} lost {}", where, s.frames, s.bad_crc, s.lost_frames), 4);
-  b.wrapped("status: " + s.status, 1, s.link_up ? Style::kNormal : Style::kBad, "        ", 2);
+  b.wrapped("status: " + s.status, 1, s.link_up ? Style::kNormal : Style::kBad, "        ", 3);
   const auto tab = [&](SessionPhase p, const char* n) { return s.phase == p ? fmt::format("[{}]", n) : fmt::format(" {} ", n); };
   b.add(fmt::format("phase: {} {} {} {} {}   params {}/{}   elapsed {:.0f} s", tab(SessionPhase::kConnecting, "connect"),
                     tab(SessionPhase::kParameters, "params"), tab(SessionPhase::kAccel, "ACCEL"), tab(SessionPhase::kMag, "MAG"),
@@ -132,14 +132,14 @@ void fit_rows(const SessionSnapshot& s, Builder& b) {
     for (const std::string& r : params_rows(s.mag_fit, b.width - 1)) b.add(r, in_mag || done ? 2 : 5);
   const std::string& verdict = in_accel ? s.accel_fit.verdict : s.mag_fit.verdict;
   if (!verdict.empty()) b.wrapped(" verdict: " + verdict, 3, Style::kNormal, "   ", 2);
-  if (!s.advice.empty() && s.advice != s.accel_progress && s.advice != s.mag_progress)
-    b.wrapped(" next: " + s.advice, 1, Style::kWarn, "   ", 4);
+  if (!s.advice.empty() && s.advice != s.accel_progress && s.advice != s.mag_progress)  // "next: next pose: ..." said it twice
+    b.wrapped(s.advice.rfind("next ", 0) == 0 ? " " + s.advice : " next: " + s.advice, 1, Style::kWarn, "   ", 4);
   if (s.write.state != WriteProgress::State::kIdle)
     b.add(fmt::format(" write: {}/{} written, {}/{} read back  {}", s.write.written, s.write.total, s.write.verified, s.write.total,
                       s.write.message),
           0, s.write.state == WriteProgress::State::kFailed ? Style::kBad : Style::kNormal);
   for (std::size_t i = s.events.size() > 3 ? s.events.size() - 3 : 0; i < s.events.size(); ++i)
-    b.add(" - " + s.events[i], 7 + static_cast<int>(s.events.size() - i));
+    b.wrapped(" - " + s.events[i], 7 + static_cast<int>(s.events.size() - i), Style::kNormal, "   ", 3);  // not cut at 80 columns
 }
 
 }  // namespace

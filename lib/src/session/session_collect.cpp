@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "detail/fit_needs.hpp"
+#include "detail/hold_words.hpp"
 #include "imucal/orientation.hpp"
 #include "session/session_impl.hpp"
 
@@ -173,7 +174,7 @@ void Session::Impl::detect(bool force) {
     const RejectedHold& r = d.rejected[rejected_seen];
     const double held_s = static_cast<double>(r.t_end_us - r.t_begin_us) * 1e-6;
     if (r.reason == HoldRejection::kShort && held_s >= 0.5)
-      event(fmt::format("hold too short: still for {:.1f} s of {:.1f} s; hold each pose longer", held_s, opt.hold_s));
+      event(detail::short_hold_event(held_s, opt.hold_s));
     else if (r.reason != HoldRejection::kShort)
       event("hold refused: " + r.why);
   }
@@ -199,7 +200,7 @@ void Session::Impl::consider_hold(const StaticInterval& iv, bool closed) {
     if (iv.t_begin_us <= u.t_end_us && iv.t_end_us >= u.t_begin_us) used = &u;
   if (held_s + 1e-9 < opt.hold_s) {
     if (closed && used == nullptr && held_s >= 0.5)
-      event(fmt::format("hold too short: still for {:.1f} s of {:.1f} s; hold each pose longer", held_s, opt.hold_s));
+      event(detail::short_hold_event(held_s, opt.hold_s));
     return;
   }
   const std::vector<StaticInterval> one{iv};
