@@ -35,6 +35,17 @@ def test_ulog_has_calibration_motion(tmp_path):
         assert np.allclose(res[kind]["b"], want[kind]["b"], atol=tol), (kind, res[kind]["b"], want[kind]["b"])
 
 
+def test_ulog_too_small_for_a_pass_says_so(tmp_path):
+    """--ulog-mb 2 once said "1 pass of the recording (109 s each)" with only 15 s of it."""
+    r = subprocess.run([SIM, "--ulog-mb", "2", "-o", str(tmp_path / "s.ulg")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "rows, only the first 1" in r.stderr and "s of the 1" in r.stderr and "1 pass" not in r.stderr, r.stderr
+    assert "--ulog-mb 2 is too small for one whole pass" in r.stderr, r.stderr
+    need = float(r.stderr.split("; --ulog-mb ")[1].split()[0])
+    r = subprocess.run([SIM, "--ulog-mb", str(need), "-o", str(tmp_path / "w.ulg")], capture_output=True, text=True)
+    assert " 1 whole pass of the recording" in r.stderr and "too small" not in r.stderr, r.stderr
+
+
 @pytest.mark.parametrize("bad", [["--rate", "0"], ["--rows", "-1"], ["--ulog-mb", "-1"], ["--rate", "nan"]])
 def test_bad_sizes_refused(bad, tmp_path):
     r = subprocess.run([SIM, *bad, "-o", str(tmp_path / "x.csv")], capture_output=True, text=True)

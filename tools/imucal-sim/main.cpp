@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <optional>
@@ -44,6 +45,7 @@ int write_ulog(const std::string& path, double mb, const std::vector<Sample>& re
   if (n == 0) return 1;
   const std::size_t target = static_cast<std::size_t>(mb * 1e6);
   s.reserve(target + 1024);
+  const std::size_t header_bytes = s.size();
   const std::int64_t pass_us = rec[n - 1].t_us - rec[0].t_us + 1000000;
   std::size_t passes = 0, rows = 0;
   for (std::int64_t shift = 1000000 - rec[0].t_us; s.size() < target; shift += pass_us, ++passes) {
@@ -68,9 +70,22 @@ int write_ulog(const std::string& path, double mb, const std::vector<Sample>& re
     std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());
     return 1;
   }
-  std::fprintf(stderr, "imucal-sim: wrote %.1f MB of ULog to %s: %zu rows, %zu pass%s of the recording (%.0f s each)\n",
-               static_cast<double>(s.size()) / 1e6, path.c_str(), rows, passes, passes == 1 ? "" : "es",
-               static_cast<double>(pass_us) * 1e-6);
+  // Whole passes and the part of the last one: "1 pass" of a 109 s recording once meant 15 s of it.
+  const std::size_t whole = rows / n, part = rows % n;
+  const double part_s = part == 0 ? 0 : static_cast<double>(rec[part - 1].t_us - rec[0].t_us) * 1e-6;
+  const double pass_s = static_cast<double>(pass_us) * 1e-6;
+  const std::string passes_text =
+      whole == 0 ? fmt::format("only the first {:.0f} s of the {:.0f} s recording", part_s, pass_s)
+                 : fmt::format("{} whole pass{} of the recording ({:.0f} s each){}", whole, whole == 1 ? "" : "es", pass_s,
+                               part == 0 ? "" : fmt::format(" and the first {:.0f} s of another", part_s));
+  std::fprintf(stderr, "imucal-sim: wrote %.1f MB of ULog to %s: %zu rows, %s\n", static_cast<double>(s.size()) / 1e6, path.c_str(),
+               rows, passes_text.c_str());
+  if (whole == 0) {
+    const double row_bytes = rows == 0 ? 3 * 45.0 : static_cast<double>(s.size() - header_bytes) / static_cast<double>(rows);
+    const double need_mb = std::ceil((static_cast<double>(header_bytes) + row_bytes * static_cast<double>(n)) / 1e5) / 10;
+    std::fprintf(stderr, "imucal-sim: warning: --ulog-mb %g is too small for one whole pass (poses, then the tumble); "
+                 "--ulog-mb %.1f or more holds a whole pass\n", mb, need_mb);
+  }
   return 0;
 }
 
