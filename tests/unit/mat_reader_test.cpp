@@ -88,5 +88,29 @@ TEST(MatReader, Matlab73ThreeColumnsAndBadTimeColumns) {
   EXPECT_NE(m.fatal().find("not a rising time"), std::string::npos) << m.fatal();
 }
 
+// An N x 3 stream without time is read as N averaged poses, as the course's files are, but said
+// so: 10787 rows once became 10787 feature points without a word.
+TEST(MatReader, ManyVectorsWithoutTimeAreWarnedAbout) {
+  const Registry reg = Registry::with_builtins();
+  const std::string p = test::tmp_path("acc_stream.mat");
+  const std::size_t n = 1000;
+  std::vector<double> d(n * 3);
+  for (std::size_t i = 0; i < n; ++i) d[2 * n + i] = -9.8;  // N x 3, column-major: z column
+  ASSERT_TRUE(write_mat(p, MAT_FT_MAT5, "acc", n, 3, d));
+  SampleBuffer a;
+  ASSERT_TRUE(read_file(reg, p, a));
+  ASSERT_EQ(a.features().size(), n) << a.fatal();
+  std::string w;
+  for (const std::string& x : a.warnings()) w += x + "\n";
+  EXPECT_NE(w.find("variable 'acc' (1000 x 3) has no time column: its 1000 vectors are taken as averaged still poses"), std::string::npos)
+      << w;
+  EXPECT_NE(w.find("[t x y z]"), std::string::npos) << w;
+  // The course's few poses are not warned about.
+  ASSERT_TRUE(write_mat(p, MAT_FT_MAT5, "AccRaw", 3, 4, {0, 0, -9.8, 9.8, 0, 0, 0, 9.8, 0, 0, -9.8, 0}));
+  SampleBuffer c;
+  ASSERT_TRUE(read_file(reg, p, c));
+  EXPECT_TRUE(c.warnings().empty()) << c.warnings().front();
+}
+
 }  // namespace
 }  // namespace imucal

@@ -1,5 +1,6 @@
 #include "plugins/readers/mat/mat.hpp"
 
+#include <fmt/format.h>
 #include <matio.h>
 #include <sys/mman.h>
 #include <unistd.h>
@@ -30,6 +31,9 @@ bool numeric(const matvar_t* v) {
   return v != nullptr && v->rank == 2 && v->isComplex == 0 && v->class_type != MAT_C_CELL && v->class_type != MAT_C_STRUCT &&
          v->class_type != MAT_C_CHAR && v->class_type != MAT_C_SPARSE;
 }
+
+// More averaged poses than anyone holds by hand (the course's files have a few dozen): a stream.
+constexpr std::size_t kMaxHandPoses = 200;
 
 // A matrix of vectors: 3xN or Nx3, or 4xN / Nx4 with time first ([t x y z], seconds).
 bool is_3xn(const matvar_t* v) {
@@ -159,6 +163,12 @@ class MatReader final : public Reader {
       Mat_VarFree(var);
       return fail("variable '" + name + "' is empty");
     }
+    if (!timed && kind == SensorKind::kAccel && n > kMaxHandPoses)
+      // 10787 rows of a stream read silently as 10787 poses: say what was assumed and the way out.
+      sink_.on_error(fmt::format("variable '{}' ({} x {}) has no time column: its {} vectors are taken as averaged still poses (the "
+                                 "course's layout); give a recording as [t x y z], t in s (an Nx4 or 4xN matrix)",
+                                 name, rows, cols, n),
+                     true);
     if (timed) {
       // Time first: it must rise (else the 4 numbers are not [t x y z]).
       for (std::size_t k = 1; k < n; ++k)
