@@ -55,12 +55,32 @@ TEST(CliMessages, ListSaysListedAndShowsItsWarnings) {
   std::string out;
   EXPECT_EQ(batch("--list " + in + " " + in, &out), 0) << out;
   EXPECT_NE(out.find("2 of 2 inputs listed"), std::string::npos) << out;
+  EXPECT_NE(out.find("[csv], firmware none\n"), std::string::npos) << out;  // not "firmware unknown unknown"
   EXPECT_EQ(out.find("calibrated\n"), std::string::npos) << out;
   EXPECT_NE(out.find("7 warnings:"), std::string::npos) << out;
   EXPECT_EQ(count(out, "is not a finite number"), 2u * 5u) << out;  // five each, then "... 2 more"
   EXPECT_NE(out.find("... 2 more (-v shows all"), std::string::npos) << out;
   EXPECT_EQ(batch("-v --list " + in, &out), 0) << out;
   EXPECT_EQ(count(out, "is not a finite number"), 7u) << out;
+}
+
+// Rows recorded twice: the summary per stream is shown before the per-reading lines (five of
+// which once hid it unless -v).
+TEST(CliMessages, ListShowsTheSummaryOfDroppedReadingsFirst) {
+  const std::string in = test::tmp_path("msg_repeat.csv");
+  std::string csv = recording_csv(10, 5);
+  const std::size_t body = csv.find('\n') + 1;
+  std::size_t end = body;
+  for (int i = 0; i < 20; ++i) end = csv.find('\n', end) + 1;
+  csv += csv.substr(body, end - body);  // 20 rows again at the end: time goes backwards
+  test::write_text(in, csv);
+  std::string out;
+  EXPECT_EQ(batch("--list " + in, &out), 0) << out;
+  const std::size_t head = out.find("warnings:\n");
+  ASSERT_NE(head, std::string::npos) << out;
+  const std::string first = out.substr(head + 10, out.find('\n', head + 10) - head - 10);
+  EXPECT_NE(first.find("dropped in all"), std::string::npos) << out;
+  EXPECT_LT(out.find("dropped in all"), out.find("reading dropped")) << out;
 }
 
 TEST(CliMessages, HelpAndFormatNameEveryReader) {

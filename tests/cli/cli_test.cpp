@@ -483,6 +483,14 @@ TEST(Cli, ExportWritesBothFirmwareFilesBesideTheJson) {
   auto p = parse_param_text(test::read_text((dir / "exp.params").string()), "exp.params");
   ASSERT_TRUE(p) << p.error().message;
   EXPECT_TRUE(p->count("CAL_ACC0_XOFF") && p->count("CAL_MAG0_ZODIAG"));
+  // A comma list, as --help shows it ("--export TEXT ..." suggested "--export px4 ardupilot",
+  // which reads ardupilot as an input file).
+  fs::remove_all(dir);
+  ASSERT_EQ(batch("--out " + dir.string() + " --export px4,ardupilot " + in, &out), 0) << out;
+  EXPECT_TRUE(fs::exists(dir / "exp.params") && fs::exists(dir / "exp.param"));
+  ASSERT_EQ(batch("--help", &out), 0);
+  EXPECT_NE(out.find("--export FIRMWARE[,FIRMWARE]"), std::string::npos) << out;
+  EXPECT_EQ(out.find("--export TEXT ..."), std::string::npos) << out;
 }
 
 }  // namespace

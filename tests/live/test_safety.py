@@ -221,6 +221,7 @@ def test_fifo_source_is_refused_at_once(tmp_path):
     (["--baud", "-9600"], "--baud -9600 is out of range"),
     (["--all-parameters"], "--all-parameters goes with --restore"),
     (["--write"], "--write goes with --auto"),
+    (["--poses", "foo"], "imucal-tui: --poses: foo not in"),  # CLI11's words, with the tool's name
 ])
 def test_every_option_is_checked(tmp_path, args, says):
     auto = [] if "--write" in args else ["--auto"]

@@ -40,6 +40,8 @@ def test_export_samples_undoes_the_calibration_per_instance(tmp_path):
     r = subprocess.run([BATCH, "--export-samples", str(out), path], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "FAILED" not in r.stdout + r.stderr and "1 of 1 input exported" in r.stderr
+    # gyro0 is sensor_combined's calibrated gyro, written as logged: said so, not passed off as raw.
+    assert "gyro0 (sensor_combined, as logged: calibrated by the firmware" in r.stdout + r.stderr, r.stdout + r.stderr
     u = ULog(path)
     p = u.initial_parameters
     d = {(x.name, x.multi_id): x.data for x in u.data_list}

@@ -48,6 +48,18 @@ std::string all_text(const std::vector<Row>& rows) {
   return t;
 }
 
+// A CSV replay has no firmware and no MAVLink: said as "firmware none", not "firmware ?" and "MAVLink0".
+TEST(ScreenLayout, ReplayWithoutMavlinkShowsNoVersionZero) {
+  SessionSnapshot s = mag_phase_snapshot();
+  s.firmware.clear();
+  s.have_accel = true;
+  const std::string head = layout(s, "rec.csv", "", 80, 24).front().text();
+  EXPECT_NE(head.find("firmware none"), std::string::npos) << head;
+  EXPECT_EQ(head.find("MAVLink"), std::string::npos) << head;
+  s.frames = 10, s.mavlink_version = 2, s.firmware = "px4";
+  EXPECT_NE(layout(s, "/dev/ttyACM0", "", 80, 24).front().text().find("px4 MAVLink2"), std::string::npos);
+}
+
 TEST(ScreenLayout, MagnetometerPhaseFitsEightyColumns) {
   const SessionSnapshot s = mag_phase_snapshot();
   for (const auto& [w, h] : {std::pair{80, 24}, std::pair{100, 30}, std::pair{160, 50}}) {

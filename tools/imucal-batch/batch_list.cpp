@@ -21,7 +21,10 @@ void list_streams(const Recording& rec, const InputResult& r, const JobOptions& 
   nlohmann::ordered_json streams = nlohmann::ordered_json::array();
   std::string& t = jr->text;
   j["version"] = rec.log_info.count("version") ? rec.log_info.at("version") : "unknown";
-  t += fmt::format("{} [{}], firmware {} {}\n", r.input, r.format, j["firmware"].get<std::string>(), j["version"].get<std::string>());
+  // A CSV names no firmware: "firmware none", not "firmware unknown unknown".
+  const std::string fw = rec.log_info.count("firmware") ? rec.log_info.at("firmware") : "none";
+  const std::string fw_version = rec.log_info.count("version") ? " " + rec.log_info.at("version") : "";
+  t += fmt::format("{} [{}], firmware {}{}\n", r.input, r.format, fw, fw_version);
   std::map<StreamKey, StreamSummary> all = rec.summaries;
   for (const auto& [key, v] : rec.streams) {
     StreamSummary st;

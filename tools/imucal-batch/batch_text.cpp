@@ -43,9 +43,13 @@ std::string failure_line(const SensorFailure& f) {
 
 }  // namespace
 
-// Warnings after a table: the first five, all with -v.
-std::string warnings_text(const std::string& path, const std::vector<std::string>& w, bool verbose) {
-  if (w.empty()) return {};
+// Warnings after a table: the first five, all with -v; summaries ("... dropped in all") before
+// the per-reading lines ("...; reading dropped"), which once hid them.
+std::string warnings_text(const std::string& path, const std::vector<std::string>& warnings, bool verbose) {
+  if (warnings.empty()) return {};
+  std::vector<std::string> w = warnings;
+  const auto per_reading = [](const std::string& x) { return x.size() >= 7 && x.compare(x.size() - 7, 7, "dropped") == 0; };
+  std::stable_partition(w.begin(), w.end(), [&](const std::string& x) { return !per_reading(x); });
   std::string t = fmt::format("  {} warning{}:\n", w.size(), w.size() == 1 ? "" : "s");
   const std::size_t show = verbose ? w.size() : std::min<std::size_t>(w.size(), 5);
   for (std::size_t i = 0; i < show; ++i) t += "    " + path + ": " + w[i] + "\n";

@@ -146,8 +146,12 @@ int main(int argc, char** argv) {
   app.add_option("--alt-m", alt_m, "height above the WGS84 ellipsoid, m (default 0)");
   app.add_option("--date", date, "date of the recording, YYYY-MM-DD (default today)");
   app.add_option("--field", field_query, "print the expected field and gravity at LAT,LON[,ALT_M[,DATE]] and exit");
-  app.add_option("--export", exports, "also write firmware parameters: px4 (<stem>.params), ardupilot (<stem>.param)")
-      ->allow_extra_args(false);
+  // One value per --export, or a comma list: "--export px4 ardupilot" read ardupilot as an input.
+  app.add_option("--export", exports,
+                 "also write firmware parameters: px4 (<stem>.params), ardupilot (<stem>.param); both: --export px4,ardupilot")
+      ->allow_extra_args(false)
+      ->delimiter(',')
+      ->type_name("FIRMWARE[,FIRMWARE]");
   bool list = false;
   std::vector<std::string> plugins;
   app.add_option("--plugin", plugins, "load a plugin module (models, solvers, readers, exporters); also $IMUCAL_PLUGIN_PATH")

@@ -77,13 +77,16 @@ SampleExportResult export_samples(const std::map<StreamKey, std::vector<Sample>>
     }
     std::vector<Row>& r = rows[k.second];
     for (const Sample& s : v) r.push_back({s.t_us, k.first, *undo ? (*undo)->to_raw(s.value) : s.value});
+    // How each stream was written; a calibrated stream written as logged says so (gyro0 from
+    // PX4's sensor_combined was once listed as if raw).
+    std::string how;
+    if (*undo) how = "decalibrated: " + std::string(to_string((*undo)->firmware));
+    else if (si && si->calibrated && !o.logged && static_cast<SensorKind>(k.first) == SensorKind::kGyro)
+      how = "as logged: calibrated by the firmware, imucal does not undo gyro calibrations";
+    else if (si && si->calibrated) how = "as logged, calibrated";
     std::string what = name_of(k);
-    if (!src.empty() || *undo)
-      what += " (" + src + (src.empty() || !*undo ? "" : ", ") +
-              (*undo ? "decalibrated: " + std::string(to_string((*undo)->firmware)) : std::string()) + ")";
-    else if (si && si->calibrated)
-      what += " (as logged, calibrated)";
-    said[k.second] += (said[k.second].empty() ? "" : ", ") + what;
+    if (!src.empty() || !how.empty()) what += " (" + src + (src.empty() || how.empty() ? "" : ", ") + how + ")";
+    said[k.second] += (said[k.second].empty() ? "" : "; ") + what;
   }
   if (o.path == "-" && rows.size() > 1) {
     out.errors.push_back(fmt::format("--export-samples -: the input has {} sensor instances, which go to one file each; give a file name",

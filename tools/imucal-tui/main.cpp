@@ -352,7 +352,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    // CLI11's own words, with the tool's name as every other message has it.
+    std::cerr << "imucal-tui: " << e.what() << "\n(see imucal-tui --help)\n";
+    return 2;
   }
   if (list) return list_boards();
   if (!ro.restore.empty()) ro.restore_backup = restore_backup_path(ro.restore);

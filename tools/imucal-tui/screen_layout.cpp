@@ -69,10 +69,14 @@ struct Builder {
 };
 
 void header_rows(const SessionSnapshot& s, const std::string& where, Builder& b) {
-  const std::string fw = s.firmware.empty() ? "firmware ?" : s.firmware + (s.firmware_version.empty() ? "" : " " + s.firmware_version);
+  // A log without MAVLink or firmware (CSV) shows "firmware none", not "?" and "MAVLink0".
+  const std::string fw = !s.firmware.empty() ? s.firmware + (s.firmware_version.empty() ? "" : " " + s.firmware_version)
+                         : s.frames == 0 && (s.have_accel || s.have_mag) ? "firmware none"
+                                                                          : "firmware ?";
+  const std::string link = s.mavlink_version > 0 ? fmt::format(" MAVLink{}", s.mavlink_version) : "";
   const std::string gps = s.gps ? fmt::format("GPS fix {}", s.gps->fix_type) : "no GPS";
   const std::string wmm = s.field ? fmt::format("WMM F {:.0f} nT I {:.1f} deg", s.field->F_nT, s.field->I_deg) : "no WMM";
-  b.add(fmt::format("{} | {} MAVLink{} |{} | {} | {}", s.link_up ? "LINK UP" : "LINK DOWN", fw, s.mavlink_version, rates(s), gps, wmm),
+  b.add(fmt::format("{} | {}{} |{} | {} | {}", s.link_up ? "LINK UP" : "LINK DOWN", fw, link, rates(s), gps, wmm),
         0, Style::kBar);
   b.add(fmt::format("port {} | frames {} bad CRC {} lost {}", where, s.frames, s.bad_crc, s.lost_frames), 4);
   b.wrapped("status: " + s.status, 1, s.link_up ? Style::kNormal : Style::kBad, "        ", 3);
