@@ -28,7 +28,7 @@ imucal_test(unit_test unit/static_detector_test.cpp unit/firmware_params_test.cp
             unit/algebraic_fit_test.cpp unit/orientation_test.cpp
             unit/field_test.cpp unit/export_test.cpp unit/quality_test.cpp unit/log_readers_test.cpp unit/live_link_test.cpp
             unit/c_api_test.cpp unit/output_file_test.cpp unit/session_safety_test.cpp unit/rejected_readings_test.cpp
-            unit/result_text_test.cpp unit/mat_reader_test.cpp)
+            unit/result_text_test.cpp unit/mat_reader_test.cpp unit/svg_plot_test.cpp)
 imucal_test(real_data_test real/xsens_test.cpp)
 imucal_test(pipeline_test pipeline/read_stage_test.cpp pipeline/position_stage_test.cpp pipeline/streams_stage_test.cpp
             pipeline/decalibrate_stage_test.cpp pipeline/features_stage_test.cpp pipeline/fit_stage_test.cpp

@@ -271,17 +271,23 @@ std::string failure_section(const SensorFailure& fl, int* fig) {
   if (fl.detection) {
     const std::int64_t t0 = fl.plot ? fl.plot->t0_us : 0;
     auto sec = [&](std::int64_t us) { return f("%.3f", static_cast<double>(us - t0) * 1e-6); };
-    o += "<h3>Holds found</h3><table><tr><th>from (s)</th><th>to (s)</th><th>length (s)</th><th class=\"l\">start</th><th class=\"l\">end</th></tr>\n";
+    // An empty table showed only its header: "none" instead.
+    o += "<h3>Holds found</h3>";
+    if (fl.detection->intervals.empty()) o += "<p class=\"none\">none</p>\n";
+    else o += "<table><tr><th>from (s)</th><th>to (s)</th><th>length (s)</th><th class=\"l\">start</th><th class=\"l\">end</th></tr>\n";
     for (const StaticInterval& h : fl.detection->intervals)
       o += "<tr class=\"hold\"><td>" + sec(h.t_begin_us) + "</td><td>" + sec(h.t_end_us) + "</td><td>" +
            f("%.2f", static_cast<double>(h.t_end_us - h.t_begin_us) * 1e-6) + "</td><td class=\"l\">" +
            xml_escape(std::string(to_string(h.begin_cut))) + "</td><td class=\"l\">" + xml_escape(std::string(to_string(h.end_cut))) +
            "</td></tr>\n";
-    o += "</table>\n<h3>Refused as holds</h3><table><tr><th>from (s)</th><th>to (s)</th><th class=\"l\">reason</th><th class=\"l\">why</th></tr>\n";
+    if (!fl.detection->intervals.empty()) o += "</table>\n";
+    o += "<h3>Refused as holds</h3>";
+    if (fl.detection->rejected.empty()) o += "<p class=\"none\">none</p>\n";
+    else o += "<table><tr><th>from (s)</th><th>to (s)</th><th class=\"l\">reason</th><th class=\"l\">why</th></tr>\n";
     for (const RejectedHold& h : fl.detection->rejected)
       o += "<tr class=\"rejected\"><td>" + sec(h.t_begin_us) + "</td><td>" + sec(h.t_end_us) + "</td><td class=\"l\">" +
            xml_escape(std::string(to_string(h.reason))) + "</td><td class=\"l\">" + xml_escape(h.why) + "</td></tr>\n";
-    o += "</table>\n";
+    if (!fl.detection->rejected.empty()) o += "</table>\n";
   }
   return o;
 }

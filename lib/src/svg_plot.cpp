@@ -63,6 +63,22 @@ std::string tick_label(double v) {
   std::snprintf(b, sizeof b, "%g", v);
   return b;
 }
+
+// The title in lines that fit `width_px` (13 px bold: about 7.5 px a character); one long line
+// was cut off at the plot's edge.
+std::vector<std::string> title_lines(const std::string& title, double width_px) {
+  const std::size_t room = static_cast<std::size_t>(std::max(20.0, width_px / 7.5));
+  std::vector<std::string> lines;
+  std::string rest = title;
+  while (rest.size() > room) {
+    std::size_t cut = rest.rfind(' ', room);
+    if (cut == std::string::npos || cut == 0) cut = room;
+    lines.push_back(rest.substr(0, cut));
+    rest = rest.substr(cut + (rest[cut] == ' ' ? 1 : 0));
+  }
+  lines.push_back(rest);
+  return lines;
+}
 }  // namespace
 
 std::string SvgPlot::render(const std::string& id) const {
@@ -106,14 +122,18 @@ std::string SvgPlot::render(const std::string& id) const {
     }
   }
   const int legend_rows = keys.empty() ? 0 : keys.back().row + 1;
-  const double L = 84, R = 20, T = 34 + 16.0 * legend_rows, B = 48;  // margins, px
+  const std::vector<std::string> title = title_lines(title_, w_ - 84.0 - 20.0);
+  const double title_extra = 16.0 * static_cast<double>(title.size() - 1);  // lines below the first
+  const double L = 84, R = 20, T = 34 + title_extra + 16.0 * legend_rows, B = 48;  // margins, px
   const double pw = w_ - L - R, ph = h_ - T - B;
   auto X = [&](double v) { return L + (v - x0) / (x1 - x0) * pw; };
   auto Y = [&](double v) { return T + (1 - (ty(v) - y0) / (y1 - y0)) * ph; };
   std::string s = "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"plot\" data-figure=\"" + xml_escape(id) +
                   "\" viewBox=\"0 0 " + std::to_string(w_) + " " + std::to_string(h_) + "\" width=\"100%\" role=\"img\">\n";
   s += "<title>" + xml_escape(title_) + "</title>\n";
-  s += "<text x=\"" + num(L) + "\" y=\"20\" class=\"plot-title\">" + xml_escape(title_) + "</text>\n";
+  for (std::size_t i = 0; i < title.size(); ++i)
+    s += "<text x=\"" + num(L) + "\" y=\"" + num(20 + 16.0 * static_cast<double>(i)) + "\" class=\"plot-title\">" + xml_escape(title[i]) +
+         "</text>\n";
   s += "<rect x=\"" + num(L) + "\" y=\"" + num(T) + "\" width=\"" + num(pw) + "\" height=\"" + num(ph) + "\" class=\"frame\"/>\n";
   // Bands first, under everything.
   for (const Series& se : series_) {
@@ -135,7 +155,14 @@ std::string SvgPlot::render(const std::string& id) const {
     s += "<line class=\"grid\" x1=\"" + num(X(v)) + "\" x2=\"" + num(X(v)) + "\" y1=\"" + num(T) + "\" y2=\"" + num(T + ph) + "\"/>";
     s += "<text class=\"tick\" x=\"" + num(X(v)) + "\" y=\"" + num(T + ph + 16) + "\" text-anchor=\"middle\">" + tick_label(v) + "</text>\n";
   }
-  for (double v : nice_ticks(y0, y1)) {
+  std::vector<double> yt = nice_ticks(y0, y1);
+  if (y_log_) {
+    // Whole decades (1, 0.1, 0.01, 1e-05): a half-decade step read 0.0316228.
+    const double step = std::max(1.0, yt.size() > 1 ? std::round(yt[1] - yt[0]) : 1.0);
+    yt.clear();
+    for (double v = std::ceil(y0); v <= y1 + 1e-9; v += step) yt.push_back(v);
+  }
+  for (double v : yt) {
     const double yv = y_log_ ? std::pow(10.0, v) : v;
     s += "<line class=\"grid\" x1=\"" + num(L) + "\" x2=\"" + num(L + pw) + "\" y1=\"" + num(Y(yv)) + "\" y2=\"" + num(Y(yv)) + "\"/>";
     s += "<text class=\"tick\" x=\"" + num(L - 6) + "\" y=\"" + num(Y(yv) + 4) + "\" text-anchor=\"end\">" + tick_label(yv) + "</text>\n";
@@ -160,7 +187,7 @@ std::string SvgPlot::render(const std::string& id) const {
   }
   // Legend, above the frame.
   for (const Key& k : keys) {
-    const double ky = 26 + 16.0 * k.row;
+    const double ky = 26 + title_extra + 16.0 * k.row;
     s += "<rect class=\"legend-key\" x=\"" + num(k.x) + "\" y=\"" + num(ky) + "\" width=\"10\" height=\"10\" fill=\"" + k.s->color + "\"/>";
     s += "<text class=\"legend\" x=\"" + num(k.x + 14) + "\" y=\"" + num(ky + 9) + "\">" + xml_escape(k.s->label) + "</text>\n";
   }
