@@ -1,4 +1,4 @@
-// The firmwares' calibration formulas (shared/docs/firmware.md §b) as affine maps, so that
+// The firmwares' calibration formulas (docs/models.md, "Undoing the autopilot's calibration") as affine maps, so that
 // undoing them is Affine::invert.
 #include <cmath>
 

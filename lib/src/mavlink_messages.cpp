@@ -12,7 +12,7 @@ void put(std::vector<std::uint8_t>& p, std::size_t off, T v) {
   std::memcpy(p.data() + off, &v, sizeof(T));
 }
 void put_name(std::vector<std::uint8_t>& p, std::size_t off, std::string_view name) {
-  // char[16]: NUL-terminated when shorter, not when exactly 16 (mavlink.md §2 field notes).
+  // char[16]: NUL-terminated when shorter, not when exactly 16 (common.xml, PARAM_VALUE.param_id).
   std::memcpy(p.data() + off, name.data(), std::min<std::size_t>(name.size(), 16));
 }
 

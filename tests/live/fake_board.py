@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """A simulated Pixhawk on a pseudo-terminal, written with pymavlink (an implementation of
-MAVLink independent of imucal's). It behaves like PX4 or ArduPilot as shared/docs/mavlink.md
+MAVLink independent of imucal's). It behaves like PX4 or ArduPilot as docs/live.md
 describes them: what each streams and whether it is calibrated, how streams are requested, the
 parameter protocol with each firmware's value encoding, and it moves through the course's ten
 still poses and then a tumble, with known accelerometer and magnetometer errors.

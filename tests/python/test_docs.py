@@ -66,3 +66,24 @@ def test_readme_cmake_is_the_consumer_the_tests_build():
     assert len(lines) == words[m.group(1)], (m.group(1), lines)
     consumer = open(os.path.join(ROOT, "tests", "install", "consumer", "CMakeLists.txt")).read()
     assert m.group(2).strip() == consumer.strip()
+
+
+def test_sources_cite_only_what_the_repository_has():
+    """The installed headers and every source, test and script cite docs of this repository or
+    public upstream sources, never the engineers' notes (mavlink.md §3, formats.md §6, ...)."""
+    names = repo_files()
+    this = os.path.abspath(__file__)
+    cited = 0
+    for top in ("lib", "plugins", "tools", "tests", "examples", "bench", "scripts"):
+        for base, dirs, files in os.walk(os.path.join(ROOT, top)):
+            dirs[:] = [d for d in dirs if d not in ("regressions", "__pycache__")]
+            for f in files:
+                path = os.path.join(base, f)
+                if not f.endswith((".hpp", ".h", ".cpp", ".c", ".py", ".sh", ".txt", ".in")) or os.path.abspath(path) == this:
+                    continue
+                text = open(path, errors="replace").read()
+                assert "shared/docs" not in text and "§" not in text, path
+                for md in re.findall(r"([A-Za-z0-9_.-]+\.md)\b", text):
+                    cited += 1
+                    assert os.path.basename(md) in names, f"{path} cites {md}, which is not in the repository"
+    assert cited > 5  # the walk saw the sources (docs/live.md, docs/models.md, ...)

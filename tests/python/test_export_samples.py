@@ -1,5 +1,5 @@
 """--export-samples writes raw samples: the firmware's calibration undone (checked against
-PX4's formulas of shared/docs/firmware.md §b.1-b.2, written here with numpy, on pyulog's
+PX4's formulas of docs/models.md ("Undoing the autopilot's calibration"), written here with numpy, on pyulog's
 decode), one file per sensor instance that imucal reads back without losing a row, exit 0."""
 import json
 import subprocess

@@ -114,7 +114,7 @@ def test_tlog_matches_pymavlink(name, tmp_path):
             assert [g[0] for g in got] == t
             for m, g in zip(ms, got):
                 # The firmware truncated toward zero: each integer n stands for the midpoint of
-                # its interval, n + 0.5 sign(n) (mavlink.md 3.1), in imucal's units.
+                # its interval, n + 0.5 sign(n) (docs/readers.md, tlog), in imucal's units.
                 mid = [(v + 0.5 if v > 0 else v - 0.5 if v < 0 else 0.0) for v in (getattr(m, f) for f in fields)]
                 assert list(g[1:]) == pytest.approx([x * scale for x in mid], rel=1e-15, abs=1e-300)
 

@@ -32,7 +32,7 @@ InputResult calibrated(const std::string& accel_model, bool normalized_mag) {
   return r;
 }
 
-// What PX4 would apply (shared/docs/firmware.md §b.1, §b.2), with R = I.
+// What PX4 would apply (docs/models.md, "Undoing the autopilot's calibration"), with R = I.
 Vec3 px4_accel(const ParamSet& p, const Vec3& raw) {
   const Vec3 off(p.at("CAL_ACC0_XOFF"), p.at("CAL_ACC0_YOFF"), p.at("CAL_ACC0_ZOFF"));
   const Vec3 k(p.at("CAL_ACC0_XSCALE"), p.at("CAL_ACC0_YSCALE"), p.at("CAL_ACC0_ZSCALE"));
@@ -44,7 +44,7 @@ Vec3 px4_mag(const ParamSet& p, const Vec3& raw) {
       p.at("CAL_MAG1_YSCALE"), p.at("CAL_MAG1_ZODIAG"), p.at("CAL_MAG1_YODIAG"), p.at("CAL_MAG1_ZODIAG"), p.at("CAL_MAG1_ZSCALE");
   return S * (raw - Vec3(p.at("CAL_MAG1_XOFF"), p.at("CAL_MAG1_YOFF"), p.at("CAL_MAG1_ZOFF")));
 }
-// What ArduPilot would apply (§b.3, §b.4), R = I, compass in mGauss.
+// What ArduPilot would apply (docs/models.md, the ArduPilot rows), R = I, compass in mGauss.
 Vec3 ap_accel(const ParamSet& p, const Vec3& raw) {
   return (raw - Vec3(p.at("INS_ACCOFFS_X"), p.at("INS_ACCOFFS_Y"), p.at("INS_ACCOFFS_Z")))
       .cwiseProduct(Vec3(p.at("INS_ACCSCAL_X"), p.at("INS_ACCSCAL_Y"), p.at("INS_ACCSCAL_Z")));

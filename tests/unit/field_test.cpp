@@ -16,7 +16,7 @@ TEST(Wmm, ConverterReproducesTheCommittedFiles) {
   if (!std::filesystem::exists(cof)) GTEST_SKIP() << cof << " is absent: the conversion test needs ../shared/data";
   std::string wmm, bin;
   ASSERT_TRUE(convert_wmm_cof(test::read_text(cof), "wmm2025", &wmm, &bin));
-  EXPECT_EQ(bin.size(), 2728u);  // 8 + 2·(8 + 8·(91 + 78)), formats.md §6
+  EXPECT_EQ(bin.size(), 2728u);  // 8 + 2·(8 + 8·(91 + 78)), GeographicLib's .cof layout
   EXPECT_EQ(bin, test::read_text(std::string(IMUCAL_SOURCE_DIR) + "/data/magnetic/wmm2025.wmm.cof"));
   EXPECT_EQ(wmm, test::read_text(std::string(IMUCAL_SOURCE_DIR) + "/data/magnetic/wmm2025.wmm"));
   EXPECT_EQ(bin.substr(0, 8), "WMM2025A");

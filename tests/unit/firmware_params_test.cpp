@@ -1,5 +1,5 @@
 // Undoing the autopilot's calibration, tested against independent implementations of each
-// firmware's forward formula (shared/docs/firmware.md §b), written here in the firmware's
+// firmware's forward formula (docs/models.md, "Undoing the autopilot's calibration"), written here in the firmware's
 // own notation.
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
-// The live link's pieces that need no vehicle: parameter value encoding (mavlink.md §4), link
-// specs, USB board discovery on a fake sysfs tree (mavlink.md §5), and a session fed a scripted
+// The live link's pieces that need no vehicle: parameter value encoding (docs/live.md step 3), link
+// specs, USB board discovery on a fake sysfs tree (docs/live.md, "Boards on USB"), and a session fed a scripted
 // vehicle byte stream.
 #include <gtest/gtest.h>
 

@@ -1,6 +1,6 @@
 // Log readers, write-then-read: small ULog, DataFlash and tlog files made here (appended data,
 // dropouts, nested types, bad CRCs), truncation at every byte, hostile formats; and the
-// MAVLink codec against the frames pymavlink writes (mavlink.md §1.6 test vectors).
+// MAVLink codec against the frames pymavlink writes (test vectors from pymavlink).
 #include <gtest/gtest.h>
 
 #include <cstring>

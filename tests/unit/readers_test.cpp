@@ -1,5 +1,5 @@
 // Readers: any chunking gives the same samples; values parse to the last bit; every kind of
-// bad row is dropped and reported with its line; files written here per formats.md.
+// bad row is dropped and reported with its line; files written here per docs/readers.md.
 #include <gtest/gtest.h>
 
 #include <cstring>

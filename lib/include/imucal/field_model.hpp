@@ -47,7 +47,8 @@ IMUCAL_EXPORT std::string default_magnetic_dir();
 IMUCAL_EXPORT Expected<ExpectedField> expected_field(const GeoPosition& where, const std::string& dir = {},
                                                      const std::string& name = "wmm2025");
 
-/// Converts NOAA's WMM.COF text into GeographicLib's pair of files (formats.md §6):
+/// Converts NOAA's WMM.COF text into GeographicLib's pair of files (its MagneticModel format,
+/// https://geographiclib.sourceforge.io/C++/doc/magnetic.html):
 /// `wmm` receives NAME.wmm (text), `cof` receives NAME.wmm.cof (binary).
 IMUCAL_EXPORT Expected<void> convert_wmm_cof(const std::string& cof_text, const std::string& name,
                                              std::string* wmm, std::string* cof);

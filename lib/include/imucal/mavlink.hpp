@@ -1,6 +1,7 @@
 #pragma once
 /// @file mavlink.hpp
-/// A small MAVLink 1/2 codec: the messages imucal needs (shared/docs/mavlink.md §1–2), a push
+/// A small MAVLink 1/2 codec: the messages imucal needs (as MAVLink's
+/// message_definitions/v1.0/common.xml defines them), a push
 /// frame parser that resynchronises byte by byte, and an encoder. The tlog reader and the live
 /// link use the same code.
 
@@ -26,7 +27,7 @@ struct MessageInfo {
   std::uint8_t len_v2;
 };
 
-/// The table of mavlink.md §2; nullptr for an unknown id.
+/// Id, CRC extra and lengths of each message imucal knows (from common.xml); nullptr for an unknown id.
 IMUCAL_EXPORT const MessageInfo* message_info(std::uint32_t id);
 IMUCAL_EXPORT const std::vector<MessageInfo>& messages();
 

@@ -1,6 +1,7 @@
 #pragma once
 /// @file mavlink_messages.hpp
-/// The messages imucal sends (payload builders, wire order of shared/docs/mavlink.md §2) and a
+/// The messages imucal sends (payload builders, in the wire order MAVLink's common.xml gives:
+/// fields sorted by size, extensions last) and a
 /// sender that frames them with its own sequence counter.
 
 #include <cstdint>
@@ -69,7 +70,7 @@ IMUCAL_EXPORT std::vector<std::uint8_t> request_data_stream_payload(std::uint8_t
 class IMUCAL_EXPORT Sender {
  public:
   Sender(std::uint8_t sysid, std::uint8_t compid) : sysid_(sysid), compid_(compid) {}
-  /// MAVLink version to send (2 once the vehicle has sent v2, mavlink.md §1.6).
+  /// MAVLink version to send (2 once the vehicle has sent v2, docs/live.md step 2).
   void set_version(std::uint8_t v) { version_ = v; }
   std::uint8_t version() const { return version_; }
   /// The framed message (v1 or v2 per set_version; v2 payloads trimmed), sequence incremented.

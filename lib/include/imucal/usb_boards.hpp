@@ -1,6 +1,6 @@
 #pragma once
 /// @file usb_boards.hpp
-/// Finding Pixhawk-class boards on USB (shared/docs/mavlink.md §5): libusb lists the devices
+/// Finding Pixhawk-class boards on USB (docs/live.md, "Boards on USB"): libusb lists the devices
 /// (no permission needed, nothing is claimed: cdc_acm keeps the interface), sysfs gives the
 /// USB strings and the /dev/ttyACMn of the MAVLink interface, udev's by-id links a stable name.
 

@@ -1,6 +1,6 @@
 #pragma once
 // PX4 and ArduPilot fill the int16 fields of SCALED_IMU*/RAW_IMU with a C cast, which truncates
-// toward zero (shared/docs/mavlink.md §3.1): a reading n stands for (n, n+1) when n > 0 and for
+// toward zero (docs/readers.md, the tlog row): a reading n stands for (n, n+1) when n > 0 and for
 // (n−1, n) when n < 0. Taking the interval's midpoint removes the half-LSB bias that would
 // otherwise move every averaged offset; 0 stands for (−1, 1), whose midpoint is 0.
 

@@ -1,4 +1,4 @@
-// USB discovery: libusb for the device list, sysfs for strings and ttys (mavlink.md §5.2).
+// USB discovery: libusb for the device list, sysfs for strings and ttys (docs/live.md, "Boards on USB").
 
 #include "imucal/usb_boards.hpp"
 
@@ -20,7 +20,7 @@ struct IdEntry {
   const char* name;
 };
 
-// mavlink.md §5.1 (flight controllers only; radios and GPS units are left out on purpose).
+// The autopilot ids of QGroundControl's src/comm/USBBoardInfo.json (flight controllers only; radios and GPS units are left out on purpose).
 constexpr IdEntry kIds[] = {
     {0x26AC, 0x0010, "PX4 FMU v1"},         {0x26AC, 0x0011, "PX4 FMU v2 / Pixhawk 1"},
     {0x26AC, 0x0012, "PX4 FMU v4 (Pixracer)"}, {0x26AC, 0x0013, "PX4 FMU v4 PRO"},

@@ -69,7 +69,7 @@ void Session::Impl::build_decal() {
   for (const auto& [k, v] : params_view) ps[k] = v.value;
   if (opt.decal_params) ps = *opt.decal_params;
   const bool ap = firmware == "ardupilot";
-  // What each firmware streams (mavlink.md §3): the accel is always calibrated; the mag on
+  // What each firmware streams (docs/live.md, step 2): the accel is always calibrated; the mag on
   // ArduPilot only. Replayed streams say it themselves.
   if (sample_replay) {
     auto cal = [&](SensorKind k) {

@@ -1,5 +1,5 @@
 // The MAVLink side of a session: heartbeats, firmware detection, stream requests, link
-// health, and turning IMU/GPS messages into samples (shared/docs/mavlink.md §3).
+// health, and turning IMU/GPS messages into samples (docs/live.md, step 2).
 
 #include <cmath>
 #include <cstdio>
@@ -124,7 +124,7 @@ void Session::Impl::handle_frame(const mavlink::Frame& f) {
     }
     case 26: case 27: {
       const bool ap = firmware == "ardupilot";
-      // The message that carries usable data per firmware (mavlink.md §3.3).
+      // The message that carries usable data per firmware (docs/live.md, step 2).
       if ((ap && f.msgid != 27) || (!ap && f.msgid != 26)) break;
       const bool raw_imu = f.msgid == 27;
       const std::int64_t t = raw_imu ? static_cast<std::int64_t>(get<std::uint64_t>(p, 0))

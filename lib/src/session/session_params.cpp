@@ -1,4 +1,5 @@
-// The parameter protocol (shared/docs/mavlink.md §4): reading the whole list with retries,
+// MAVLink's parameter protocol (common.xml PARAM_REQUEST_LIST, PARAM_REQUEST_READ, PARAM_VALUE,
+// PARAM_SET; docs/live.md, step 3): reading the whole list with retries,
 // and writing calibration values with echo, retries and a final read-back.
 
 #include <cmath>

@@ -1,6 +1,7 @@
 #pragma once
 /// @file dataflash.hpp
-/// Reader `dataflash`: ArduPilot DataFlash .bin logs (shared/docs/formats.md §3), decoded from
+/// Reader `dataflash`: ArduPilot DataFlash .bin logs (ArduPilot's libraries/AP_Logger/LogStructure.h;
+/// docs/readers.md), decoded from
 /// their FMT messages with message ids resolved by name. Old (TimeMS, IMU2/MAG2 names) and new
 /// (TimeUS, instance column) layouts; legacy scaled types; PARM (the first value of each
 /// parameter is kept, changes are counted); IMU, ACC, GYR, MAG, GPS. IMU/ACC/GYR values are

@@ -1,6 +1,7 @@
 #pragma once
 /// @file ulog.hpp
-/// Reader `ulog`: PX4 ULog (shared/docs/formats.md §2). Header versions 0 and 1; flag bits
+/// Reader `ulog`: PX4 ULog (PX4's "ULog File Format",
+/// https://docs.px4.io/main/en/dev_log/ulog_file_format.html). Header versions 0 and 1; flag bits
 /// (unknown incompat bits refused; appended data followed, restarting at each offset);
 /// formats with nested types and arrays; trailing padding not written; multi-instance topics
 /// keyed by (topic, multi_id) with their device_id; dropouts reported; parameters at start

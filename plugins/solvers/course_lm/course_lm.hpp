@@ -1,7 +1,7 @@
 #pragma once
 /// @file course_lm.hpp
 /// Solver `course_lm`: the course's own `lm.m`, reimplemented from its description
-/// (shared/docs/course.md), so course users see the slides' numbers and iteration counts.
+/// (lesson 7 of the course; docs/models.md, "Solvers"), so course users see the slides' numbers and iteration counts.
 ///
 /// It works on the course's parameter vector q = p + model.course_offset() (k = 1 + s):
 /// relative central-difference Jacobian with step dp·q_j (dp = 0.001; a q_j that starts at 0
