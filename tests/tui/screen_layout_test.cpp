@@ -48,6 +48,18 @@ std::string all_text(const std::vector<Row>& rows) {
   return t;
 }
 
+// A CSV replay has no firmware and no MAVLink: said as "firmware none", not "firmware ?" and "MAVLink0".
+TEST(ScreenLayout, ReplayWithoutMavlinkShowsNoVersionZero) {
+  SessionSnapshot s = mag_phase_snapshot();
+  s.firmware.clear();
+  s.have_accel = true;
+  const std::string head = layout(s, "rec.csv", "", 80, 24).front().text();
+  EXPECT_NE(head.find("firmware none"), std::string::npos) << head;
+  EXPECT_EQ(head.find("MAVLink"), std::string::npos) << head;
+  s.frames = 10, s.mavlink_version = 2, s.firmware = "px4";
+  EXPECT_NE(layout(s, "/dev/ttyACM0", "", 80, 24).front().text().find("px4 MAVLink2"), std::string::npos);
+}
+
 TEST(ScreenLayout, MagnetometerPhaseFitsEightyColumns) {
   const SessionSnapshot s = mag_phase_snapshot();
   for (const auto& [w, h] : {std::pair{80, 24}, std::pair{100, 30}, std::pair{160, 50}}) {
@@ -73,13 +85,13 @@ TEST(ScreenLayout, MagnetometerPhaseFitsEightyColumns) {
 TEST(ScreenLayout, AccelerometerPhaseShowsPosesAndItsParameters) {
   SessionSnapshot s = mag_phase_snapshot();
   s.phase = SessionPhase::kAccel;
-  s.accel_progress = "4 of at least 7 distinct poses held";
+  s.accel_progress = "diag_k needs at least 7 points in at least 6 distinct orientations, got 4 points in 4";
   s.advice = s.accel_progress;
   const std::vector<Row> rows = layout(s, "udp:14550", "", 80, 24);
   const std::string t = all_text(rows);
   for (const std::string& n : s.accel_fit.names) EXPECT_NE(t.find(" " + n + "="), std::string::npos) << n << "\n" << t;
   EXPECT_NE(t.find("45_backward"), std::string::npos) << t;
-  EXPECT_EQ(t.find(" next: 4 of at least"), std::string::npos) << t;  // said once, not twice
+  EXPECT_EQ(t.find(" next: diag_k needs"), std::string::npos) << t;  // said once, not twice
 }
 
 TEST(ScreenLayout, WrapBreaksAtSpacesAndMarksWhatIsLeft) {
@@ -88,6 +100,28 @@ TEST(ScreenLayout, WrapBreaksAtSpacesAndMarksWhatIsLeft) {
   EXPECT_EQ(w[0], "aaa bbb");
   EXPECT_NE(w[1].find("..."), std::string::npos);
   EXPECT_EQ(wrap("short", 80, "", 3), std::vector<std::string>{"short"});
+}
+
+// Status and event lines wrap as the others do (they were cut at 80 columns), and the advisor's
+// "next pose: ..." is not labelled "next:" again.
+TEST(ScreenLayout, StatusAndEventsWrapAndNextIsSaidOnce) {
+  SessionSnapshot s = mag_phase_snapshot();
+  s.phase = SessionPhase::kAccel;
+  s.status = "hold refused: same orientation as point 3 (tilted 45 deg from nose down toward right side down); turn to a new pose";
+  s.events = {s.status, "GPS fix 47.39770, 8.54560: WMM F 48512 nT, I 63.4 deg, g 9.80742 m/s^2; the field and gravity targets follow it"};
+  s.advice = "next pose: left side down (worst-case tilt error 0.12 -> 0.06 deg)";
+  const std::vector<Row> rows = layout(s, "/dev/ttyACM0", "", 80, 40);
+  std::string flat;
+  for (const Row& r : rows) {
+    EXPECT_LT(static_cast<int>(r.text().size()), 80) << r.text();
+    std::string x = r.text();
+    x.erase(0, x.find_first_not_of(' '));
+    flat += x + " ";
+  }
+  EXPECT_NE(flat.find("status: " + s.status), std::string::npos) << flat;
+  EXPECT_NE(flat.find("- " + s.events[1]), std::string::npos) << flat;
+  EXPECT_NE(flat.find("next pose: left side down (worst-case"), std::string::npos) << flat;
+  EXPECT_EQ(flat.find("next: next pose"), std::string::npos) << flat;
 }
 
 }  // namespace

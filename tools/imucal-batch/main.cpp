@@ -146,8 +146,12 @@ int main(int argc, char** argv) {
   app.add_option("--alt-m", alt_m, "height above the WGS84 ellipsoid, m (default 0)");
   app.add_option("--date", date, "date of the recording, YYYY-MM-DD (default today)");
   app.add_option("--field", field_query, "print the expected field and gravity at LAT,LON[,ALT_M[,DATE]] and exit");
-  app.add_option("--export", exports, "also write firmware parameters: px4 (<stem>.params), ardupilot (<stem>.param)")
-      ->allow_extra_args(false);
+  // One value per --export, or a comma list: "--export px4 ardupilot" read ardupilot as an input.
+  app.add_option("--export", exports,
+                 "also write firmware parameters: px4 (<stem>.params), ardupilot (<stem>.param); both: --export px4,ardupilot")
+      ->allow_extra_args(false)
+      ->delimiter(',')
+      ->type_name("FIRMWARE[,FIRMWARE]");
   bool list = false;
   std::vector<std::string> plugins;
   app.add_option("--plugin", plugins, "load a plugin module (models, solvers, readers, exporters); also $IMUCAL_PLUGIN_PATH")
@@ -223,12 +227,14 @@ int main(int argc, char** argv) {
   }
   if (inputs.empty()) return usage_error("no input files given");
   const std::string range = cli::first_out_of_range({
-      {"--gravity", gravity, 0, 1e6, true},  // 1e308 leaked Ceres' "invalid value"
-      {"--field-gauss", field_gauss, 0, 1e6, true, app.count("--field-gauss") > 0},
+      // Targets a sensor on Earth can have: 1 is the course's analysis experiment (K/9.8), Earth's
+      // gravity is 9.78-9.83 m/s^2 and its field 0.2-0.7 gauss (1e6 gave an RMS of 1066 m/s^2 "PX4 would accept").
+      {"--gravity", gravity, 1, 30, false, true, " m/s^2 (1 for the course's analysis experiment, Earth's is 9.78-9.83)"},
+      {"--field-gauss", field_gauss, 0.1, 1, false, app.count("--field-gauss") > 0, " gauss (Earth's field is 0.2-0.7)"},
       {"--robust-scale", robust_scale, 0, 1e6},
       {"--period", period_s, 0, 3600},
       {"--min-hold", min_hold_s, 0, 3600},
-      {"--window", window_s, 0, 3600, true},
+      {"--window", window_s, 0.05, 3600, false, true, " s (a variance needs several samples)"},
       {"--max-iterations", static_cast<double>(max_iter), 1, 1e6},
       {"--jobs", static_cast<double>(jobs), 1, 1024},
       {"--decal-instance", static_cast<double>(decal_instance), 0, 9, false, true, " (the sensor slot, e.g. CAL_ACC0_*)"},

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <fmt/format.h>
 
+#include "detail/fit_needs.hpp"
+#include "detail/hold_words.hpp"
 #include "imucal/dip.hpp"
 #include "imucal/orientation.hpp"
 #include "live/session_impl.hpp"
@@ -68,7 +70,7 @@ void Session::Impl::build_decal() {
   for (const auto& [k, v] : params_view) ps[k] = v.value;
   if (opt.decal_params) ps = *opt.decal_params;
   const bool ap = firmware == "ardupilot";
-  // What each firmware streams (mavlink.md §3): the accel is always calibrated; the mag on
+  // What each firmware streams (docs/live.md, step 2): the accel is always calibrated; the mag on
   // ArduPilot only. Replayed streams say it themselves.
   if (sample_replay) {
     auto cal = [&](SensorKind k) {
@@ -173,7 +175,7 @@ void Session::Impl::detect(bool force) {
     const RejectedHold& r = d.rejected[rejected_seen];
     const double held_s = static_cast<double>(r.t_end_us - r.t_begin_us) * 1e-6;
     if (r.reason == HoldRejection::kShort && held_s >= 0.5)
-      event(fmt::format("hold too short: still for {:.1f} s of {:.1f} s; hold each pose longer", held_s, opt.hold_s));
+      event(detail::short_hold_event(held_s, opt.hold_s));
     else if (r.reason != HoldRejection::kShort)
       event("hold refused: " + r.why);
   }
@@ -199,7 +201,7 @@ void Session::Impl::consider_hold(const StaticInterval& iv, bool closed) {
     if (iv.t_begin_us <= u.t_end_us && iv.t_end_us >= u.t_begin_us) used = &u;
   if (held_s + 1e-9 < opt.hold_s) {
     if (closed && used == nullptr && held_s >= 0.5)
-      event(fmt::format("hold too short: still for {:.1f} s of {:.1f} s; hold each pose longer", held_s, opt.hold_s));
+      event(detail::short_hold_event(held_s, opt.hold_s));
     return;
   }
   const std::vector<StaticInterval> one{iv};
@@ -282,13 +284,11 @@ void Session::Impl::fit_accel() {
   std::vector<FeaturePoint> fps;
   std::vector<Vec3> raw;
   for (const Point& p : points) fps.push_back(p.fp), raw.push_back(p.raw);
-  // One count for the screen: distinct poses held against what the model needs (its
-  // orientations, and one point more than it has parameters), never the solver's own words.
+  // What the model needs in the library's words (points and distinct orientations), never the solver's.
   if (auto m = registry.model(ao.model)) {
-    const int need = std::max((*m)->min_orientations(), (*m)->num_params() + 1);
-    const int have = count_distinct_directions(raw, 15.0);
-    if (have < need) {
-      accel_fit.error = fmt::format("{} of at least {} distinct poses held", have, need);
+    if (std::string unmet = detail::unmet_fit_needs(**m, raw.size(), count_distinct_directions(raw, detail::kDistinctPose_deg));
+        !unmet.empty()) {
+      accel_fit.error = unmet;
       return;
     }
   }
