@@ -24,16 +24,22 @@ file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/tmp)
 imucal_test(contract_test contract/model_contract_test.cpp contract/solver_contract_test.cpp)
 imucal_test(recovery_test recovery/recovery_test.cpp recovery/efficiency_test.cpp recovery/hand_session_test.cpp recovery/gyro_test.cpp)
 imucal_test(course_test course/course_test.cpp)
-imucal_test(unit_test unit/static_detector_test.cpp unit/firmware_params_test.cpp unit/readers_test.cpp
-            unit/algebraic_fit_test.cpp unit/dual_test.cpp unit/orientation_test.cpp
-            unit/field_test.cpp unit/export_test.cpp unit/quality_test.cpp unit/log_readers_test.cpp unit/live_link_test.cpp
-            unit/c_api_test.cpp unit/output_file_test.cpp unit/session_safety_test.cpp unit/rejected_readings_test.cpp
-            unit/result_text_test.cpp unit/mat_reader_test.cpp unit/svg_plot_test.cpp)
+# One test program per area of lib/src (and of plugins/: readers, exporters).
+imucal_test(detect_test detect/static_detector_test.cpp detect/rejected_readings_test.cpp)
+imucal_test(plugin_support_test plugin_support/algebraic_fit_test.cpp plugin_support/dual_test.cpp)
+imucal_test(judge_test judge/orientation_test.cpp judge/field_test.cpp judge/quality_test.cpp)
+imucal_test(firmware_test firmware/firmware_params_test.cpp)
+imucal_test(io_test io/output_file_test.cpp)
+imucal_test(readers_test readers/readers_test.cpp readers/log_readers_test.cpp readers/mat_reader_test.cpp)
+imucal_test(exporters_test exporters/export_test.cpp)
+imucal_test(report_test report/result_text_test.cpp report/svg_plot_test.cpp)
+imucal_test(live_unit_test live/live_link_test.cpp live/session_safety_test.cpp)
+imucal_test(capi_test capi/c_api_test.cpp)
 imucal_test(real_data_test real/xsens_test.cpp)
 imucal_test(pipeline_test pipeline/read_stage_test.cpp pipeline/position_stage_test.cpp pipeline/streams_stage_test.cpp
             pipeline/decalibrate_stage_test.cpp pipeline/features_stage_test.cpp pipeline/fit_stage_test.cpp
             pipeline/dip_stage_test.cpp pipeline/judge_stage_test.cpp pipeline/plots_stage_test.cpp
-            pipeline/result_stage_test.cpp pipeline/calibrate_input_test.cpp)
+            pipeline/result_stage_test.cpp pipeline/calibrate_input_test.cpp pipeline/gyro_stage_test.cpp)
 add_dependencies(pipeline_test imucal-batch)
 if(TARGET imucal-tui)
   imucal_test(tui_layout_test tui/screen_layout_test.cpp tui/progress_text_test.cpp ${PROJECT_SOURCE_DIR}/tools/imucal-tui/screen_layout.cpp

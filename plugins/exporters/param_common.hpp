@@ -77,4 +77,24 @@ inline Expected<Projection> firmware_form(const SensorResult& s, const ExportOpt
   return p;
 }
 
+/// A gyroscope's offsets as the firmwares store them (rad/s, subtracted: corrected = raw − off),
+/// or why it cannot: both firmwares store no gyro scale or misalignment, so a result with them
+/// needs --project, which keeps the offsets and says what was dropped in `dropped`.
+inline Expected<Vec3> gyro_offsets(const SensorResult& s, const ExportOptions& o, const std::string& firmware, std::string* dropped) {
+  const Calibration& c = s.calibration;
+  const std::string who = "gyro" + std::to_string(c.sensor.instance);
+  if (c.raw_unit != "rad/s")
+    return make_error(ErrorCode::kUnsupported, who + ": raw data in " + c.raw_unit + " cannot become " + firmware +
+                                                   " parameters (they act on rad/s)");
+  const double off_identity = (c.affine.M - Mat3::Identity()).cwiseAbs().maxCoeff();
+  if (off_identity > 1e-6) {
+    const std::string what = "scale and misalignment (largest |M - I| = " + num(off_identity) + ")";
+    if (!o.allow_projection)
+      return make_error(ErrorCode::kUnsupported, who + ": " + firmware + " stores only gyro offsets; this " + c.model +
+                                                     " result has " + what + ". Use --project to write the offsets alone");
+    *dropped = what + " dropped";
+  }
+  return Vec3(-c.affine.b);
+}
+
 }  // namespace imucal::detail

@@ -3,6 +3,7 @@
 #include "batch_text.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include <fmt/format.h>
 
@@ -41,6 +42,27 @@ std::string failure_line(const SensorFailure& f) {
   return fmt::format("  {}: FAILED: {}\n", label, msg);
 }
 
+// The gyroscope's rotations: how well the calibration carries gravity from hold to hold, and
+// what the rotations determine.
+std::string gyro_text(const GyroReport& g) {
+  double before = 0, after = 0;
+  for (const GyroTransition& x : g.transitions) {
+    before += x.error_before_deg * x.error_before_deg;
+    after += x.error_after_deg * x.error_after_deg;
+  }
+  const double n = std::max<double>(1, static_cast<double>(g.transitions.size()));
+  const Vec3& r = g.observability.rotation_deg_per_axis;
+  std::string t = fmt::format("    rotations: {} between holds; gravity direction carried from hold to hold with RMS error {:.3g} -> {:.3g} deg "
+                              "(before -> after); turned {:.0f}, {:.0f}, {:.0f} deg about x, y, z\n",
+                              g.transitions.size(), std::sqrt(before / n), std::sqrt(after / n), r.x(), r.y(), r.z());
+  if (!g.observability.undetermined.empty()) {
+    std::string names;
+    for (const auto& u : g.observability.undetermined) names += (names.empty() ? "" : ", ") + u;
+    t += "    not determined by these rotations (held at the guess): " + names + "\n";
+  }
+  return t;
+}
+
 }  // namespace
 
 // Warnings after a table: the first five, all with -v; summaries ("... dropped in all") before
@@ -73,6 +95,7 @@ std::string result_text(const InputResult& r, const JobResult& jr, const JobOpti
   }
   for (const SensorResult& s : r.calibrations) {
     t += s.brief();
+    if (s.gyro) t += gyro_text(*s.gyro);
     if (s.device && s.device->slot >= 0)
       t += fmt::format("    {} slot {} ({} = {}; {})\n", to_string(s.device->firmware), s.device->slot,
                        device_id_param(s.device->firmware, s.calibration.sensor.kind, s.device->slot), s.device->device_id,

@@ -89,123 +89,122 @@ int write_ulog(const std::string& path, double mb, const std::vector<Sample>& re
   return 0;
 }
 
-}  // namespace
 
-int main(int argc, char** argv) {
-  CLI::App app{"imucal-sim: synthetic IMU recording (poses + tumble) with known truth, as CSV"};
+
+// Every option as given.
+struct SimArgs {
   std::string out, truth_out;
   int poses = 10;
   double rows = 0, tumble_s = 60, rate = 100, accel_noise = 0.02, mag_noise = 0.002;
   unsigned seed = 1;
-  app.add_option("-o,--out", out, "CSV file to write")->required();
-  app.add_option("--poses", poses, "still poses: 10 = the course's, other n = spread over the sphere");
-  app.add_option("--tumble", tumble_s, "tumble duration after the poses, s");
-  app.add_option("--rows", rows, "make the recording this many rows long (extends the tumble)");
-  app.add_option("--rate", rate, "sample rate, Hz");
-  app.add_option("--accel-noise", accel_noise, "accelerometer noise, m/s^2 per axis");
-  app.add_option("--mag-noise", mag_noise, "magnetometer noise, gauss per axis");
-  app.add_option("--seed", seed, "random seed");
-  app.add_option("--truth", truth_out, "write the true calibration as JSON here");
   double ulog_mb = 0;
   bool tlog = false;
   std::optional<double> lat, lon;
   double alt_m = 0;
-  app.add_flag("--tlog", tlog, "instead of CSV, write a PX4-style MAVLink tlog (SCALED_IMU, parameters, GPS) as imucal-tui records");
-  app.add_option("--lat", lat, "--tlog: also stream GPS_RAW_INT at this latitude, degrees (the WMM then sets the field)");
-  app.add_option("--lon", lon, "--tlog: GPS longitude, degrees");
-  app.add_option("--ulog-mb", ulog_mb,
-                 "instead of CSV, write a PX4 ULog of about this many MB: the recording (poses, then the tumble) as "
-                 "sensor_accel/gyro/mag at 1 kHz (or --rate), repeated to reach the size");
   std::string motion = "hand", imu = "icm42688p", mag = "ist8310", support = "hand";
   std::vector<double> hold_range{1.5, 5.0}, move_range{0.8, 2.5};
   bool vibration = false;
   double gyro_bias_max = 0.05, drop_prob = 0.002;
-  app.add_option("--motion", motion, "hand: a person's minimum-jerk moves and holds of 1.5-5 s; legacy: constant-rate turns, 4 s holds")
+};
+
+void declare_options(CLI::App& app, SimArgs& a) {
+  app.add_option("-o,--out", a.out, "CSV file to write")->required();
+  app.add_option("--poses", a.poses, "still poses: 10 = the course's, other n = spread over the sphere");
+  app.add_option("--tumble", a.tumble_s, "tumble duration after the poses, s");
+  app.add_option("--rows", a.rows, "make the recording this many rows long (extends the tumble)");
+  app.add_option("--rate", a.rate, "sample rate, Hz");
+  app.add_option("--accel-noise", a.accel_noise, "accelerometer noise, m/s^2 per axis");
+  app.add_option("--mag-noise", a.mag_noise, "magnetometer noise, gauss per axis");
+  app.add_option("--seed", a.seed, "random seed");
+  app.add_option("--truth", a.truth_out, "write the true calibration as JSON here");
+  app.add_flag("--tlog", a.tlog, "instead of CSV, write a PX4-style MAVLink tlog (SCALED_IMU, parameters, GPS) as imucal-tui records");
+  app.add_option("--lat", a.lat, "--tlog: also stream GPS_RAW_INT at this latitude, degrees (the WMM then sets the field)");
+  app.add_option("--lon", a.lon, "--tlog: GPS longitude, degrees");
+  app.add_option("--ulog-mb", a.ulog_mb,
+                 "instead of CSV, write a PX4 ULog of about this many MB: the recording (poses, then the tumble) as "
+                 "sensor_accel/gyro/mag at 1 kHz (or --rate), repeated to reach the size");
+  app.add_option("--motion", a.motion, "hand: a person's minimum-jerk moves and holds of 1.5-5 s; legacy: constant-rate turns, 4 s holds")
       ->check(CLI::IsMember({"hand", "legacy"}))->capture_default_str();
-  app.add_option("--imu", imu, "hand: accel/gyro noise from this datasheet")
+  app.add_option("--imu", a.imu, "hand: accel/gyro noise from this datasheet")
       ->check(CLI::IsMember({"icm42688p", "bmi088", "icm20602"}))->capture_default_str();
-  app.add_option("--mag", mag, "hand: magnetometer noise from this datasheet")
+  app.add_option("--mag", a.mag, "hand: magnetometer noise from this datasheet")
       ->check(CLI::IsMember({"ist8310", "rm3100", "lis3mdl"}))->capture_default_str();
-  app.add_option("--support", support, "hand: held by hand (tremor, sway) or resting on a table")
+  app.add_option("--support", a.support, "hand: held by hand (tremor, sway) or resting on a table")
       ->check(CLI::IsMember({"hand", "table"}))->capture_default_str();
-  app.add_option("--hold-range", hold_range, "hand: each hold lasts between LO and HI s")->expected(2)->capture_default_str();
-  app.add_option("--move-range", move_range, "hand: each move lasts between LO and HI s")->expected(2)->capture_default_str();
-  app.add_option("--gyro-bias", gyro_bias_max, "hand: gyro bias up to this, rad/s per axis (drifts slowly)")->capture_default_str();
-  app.add_option("--drop", drop_prob, "hand: probability that a sample is lost")->capture_default_str();
-  app.add_flag("--vibration", vibration, "hand: add motor-like vibration (80-200 Hz)");
-  CLI11_PARSE(app, argc, argv);
-  auto bad = [](const std::string& m) {
-    std::fprintf(stderr, "imucal-sim: %s\n", m.c_str());
-    return 2;
+  app.add_option("--hold-range", a.hold_range, "hand: each hold lasts between LO and HI s")->expected(2)->capture_default_str();
+  app.add_option("--move-range", a.move_range, "hand: each move lasts between LO and HI s")->expected(2)->capture_default_str();
+  app.add_option("--gyro-bias", a.gyro_bias_max, "hand: gyro bias up to this, rad/s per axis (drifts slowly)")->capture_default_str();
+  app.add_option("--drop", a.drop_prob, "hand: probability that a sample is lost")->capture_default_str();
+  app.add_flag("--vibration", a.vibration, "hand: add motor-like vibration (80-200 Hz)");
+}
+
+// The first option out of range, or "".
+std::string out_of_range(const SimArgs& a) {
+  if (!(a.rate > 0 && a.rate <= 100000)) return "--rate must be in (0, 100000] Hz";
+  if (!(a.rows >= 0)) return "--rows must not be negative";
+  if (!(a.ulog_mb >= 0 && a.ulog_mb <= 100000)) return "--ulog-mb must be in [0, 100000]";
+  if (!(a.tumble_s >= 0 && a.tumble_s <= 1e6)) return "--tumble must be in [0, 1e6] s";
+  if (a.poses < 0 || a.poses > 10000) return "--poses must be in [0, 10000]";
+  if (!(a.accel_noise >= 0) || !(a.mag_noise >= 0)) return "noise must not be negative";
+  if (!(a.hold_range[0] > 0 && a.hold_range[1] >= a.hold_range[0])) return "--hold-range needs 0 < LO <= HI";
+  if (!(a.move_range[0] > 0 && a.move_range[1] >= a.move_range[0])) return "--move-range needs 0 < LO <= HI";
+  if (!(a.gyro_bias_max >= 0) || !(a.drop_prob >= 0 && a.drop_prob < 1)) return "--gyro-bias >= 0 and --drop in [0, 1)";
+  return {};
+}
+
+struct Simulated {
+  std::vector<Sample> samples;
+  std::string holds_json = "[]";  // the hand profile's exact hold spans
+};
+
+// The recording of the options' motion profile (rows > 0 stretches the tumble to that length).
+Simulated simulate(const SimArgs& a, const sim::Truth& truth, sim::RecordingOptions o) {
+  const auto dirs = a.poses == 10 ? sim::course_directions() : sim::sphere_directions(a.poses);
+  Simulated out;
+  if (a.motion == "legacy") {
+    if (a.rows > 0) o.tumble_s = std::max(0.0, a.rows / a.rate - (a.poses * o.hold_s + (a.poses - 1) * o.move_s));
+    out.samples = sim::simulate_recording(truth, dirs, o);
+    return out;
+  }
+  sim::HandOptions h;
+  h.rate_hz = a.rate, h.tumble_s = o.tumble_s, h.seed = a.seed, h.imu = a.imu, h.mag = a.mag;
+  h.on_table = a.support == "table";
+  h.hold_min_s = a.hold_range[0], h.hold_max_s = a.hold_range[1];
+  h.move_min_s = a.move_range[0], h.move_max_s = a.move_range[1];
+  h.gyro_bias_max_rps = a.gyro_bias_max, h.drop_prob = a.drop_prob, h.vibration = a.vibration;
+  if (a.rows > 0) {
+    const double pose_s = a.poses * (h.hold_min_s + h.hold_max_s) / 2 + (a.poses - 1) * (h.move_min_s + h.move_max_s) / 2;
+    h.tumble_s = std::max(0.0, a.rows / a.rate - pose_s);
+  }
+  sim::HandRecording r = sim::simulate_hand_recording(truth, dirs, h);
+  out.samples = std::move(r.samples);
+  out.holds_json = "[";
+  for (std::size_t i = 0; i < r.holds.size(); ++i)
+    out.holds_json += fmt::format("{}{{\"t_begin_s\": {:.6f}, \"t_end_s\": {:.6f}}}", i ? ", " : "", r.holds[i].t_begin_s,
+                                  r.holds[i].t_end_s);
+  out.holds_json += "]";
+  return out;
+}
+
+int write_or_say(const std::string& path, const std::string& text) {
+  if (auto w = write_file_atomic(path, text); !w) {
+    std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());
+    return 1;
+  }
+  return 0;
+}
+
+std::string truth_json(const sim::Truth& truth, const sim::RecordingOptions& o, const std::string& holds_json) {
+  auto aff = [](const Affine& a) {
+    return fmt::format("{{\"M\": [[{},{},{}],[{},{},{}],[{},{},{}]], \"b\": [{},{},{}]}}", a.M(0, 0), a.M(0, 1), a.M(0, 2), a.M(1, 0),
+                       a.M(1, 1), a.M(1, 2), a.M(2, 0), a.M(2, 1), a.M(2, 2), a.b(0), a.b(1), a.b(2));
   };
-  if (!(rate > 0 && rate <= 100000)) return bad("--rate must be in (0, 100000] Hz");
-  if (!(rows >= 0)) return bad("--rows must not be negative");
-  if (!(ulog_mb >= 0 && ulog_mb <= 100000)) return bad("--ulog-mb must be in [0, 100000]");
-  if (!(tumble_s >= 0 && tumble_s <= 1e6)) return bad("--tumble must be in [0, 1e6] s");
-  if (poses < 0 || poses > 10000) return bad("--poses must be in [0, 10000]");
-  if (!(accel_noise >= 0) || !(mag_noise >= 0)) return bad("noise must not be negative");
-  if (!(hold_range[0] > 0 && hold_range[1] >= hold_range[0])) return bad("--hold-range needs 0 < LO <= HI");
-  if (!(move_range[0] > 0 && move_range[1] >= move_range[0])) return bad("--move-range needs 0 < LO <= HI");
-  if (!(gyro_bias_max >= 0) || !(drop_prob >= 0 && drop_prob < 1)) return bad("--gyro-bias >= 0 and --drop in [0, 1)");
-  if (ulog_mb > 0 && app.count("--rate") == 0) rate = 1000;  // what PX4 logs at full rate
-  sim::RecordingOptions o;
-  o.rate_hz = rate;
-  o.tumble_s = tumble_s;
-  o.accel_noise = accel_noise;
-  o.mag_noise = mag_noise;
-  o.seed = seed;
-  const auto dirs = poses == 10 ? sim::course_directions() : sim::sphere_directions(poses);
-  if (rows > 0) {
-    const double pose_s = poses * o.hold_s + (poses - 1) * o.move_s;
-    o.tumble_s = std::max(0.0, rows / rate - pose_s);
-  }
-  const sim::Truth truth = sim::example_truth();
-  std::vector<Sample> s;
-  std::string holds_json = "[]";
-  if (motion == "legacy") {
-    s = sim::simulate_recording(truth, dirs, o);
-  } else {
-    sim::HandOptions h;
-    h.rate_hz = rate, h.tumble_s = o.tumble_s, h.seed = seed, h.imu = imu, h.mag = mag;
-    h.on_table = support == "table";
-    h.hold_min_s = hold_range[0], h.hold_max_s = hold_range[1];
-    h.move_min_s = move_range[0], h.move_max_s = move_range[1];
-    h.gyro_bias_max_rps = gyro_bias_max, h.drop_prob = drop_prob, h.vibration = vibration;
-    if (rows > 0) {
-      const double pose_s = poses * (h.hold_min_s + h.hold_max_s) / 2 + (poses - 1) * (h.move_min_s + h.move_max_s) / 2;
-      h.tumble_s = std::max(0.0, rows / rate - pose_s);
-    }
-    sim::HandRecording r = sim::simulate_hand_recording(truth, dirs, h);
-    s = std::move(r.samples);
-    holds_json = "[";
-    for (std::size_t i = 0; i < r.holds.size(); ++i)
-      holds_json += fmt::format("{}{{\"t_begin_s\": {:.6f}, \"t_end_s\": {:.6f}}}", i ? ", " : "", r.holds[i].t_begin_s,
-                                r.holds[i].t_end_s);
-    holds_json += "]";
-  }
-  if (!truth_out.empty()) {
-    auto aff = [](const Affine& a) {
-      return fmt::format("{{\"M\": [[{},{},{}],[{},{},{}],[{},{},{}]], \"b\": [{},{},{}]}}", a.M(0, 0), a.M(0, 1),
-                         a.M(0, 2), a.M(1, 0), a.M(1, 1), a.M(1, 2), a.M(2, 0), a.M(2, 1), a.M(2, 2), a.b(0), a.b(1),
-                         a.b(2));
-    };
-    const std::string j = fmt::format("{{\"accel\": {}, \"mag\": {}, \"field_gauss\": {}, \"holds\": {}}}\n",
-                                      aff(truth.accel), aff(truth.mag), o.field_world_gauss.norm(), holds_json);
-    if (auto w = write_file_atomic(truth_out, j); !w) {
-      std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());
-      return 1;
-    }
-  }
+  return fmt::format("{{\"accel\": {}, \"mag\": {}, \"field_gauss\": {}, \"holds\": {}}}\n", aff(truth.accel), aff(truth.mag),
+                     o.field_world_gauss.norm(), holds_json);
+}
+
+std::string csv_text(const std::vector<Sample>& s) {
   const std::size_t n = s.size() / 3;
-  if (ulog_mb > 0) return write_ulog(out, ulog_mb, s);
-  if (tlog) {
-    if (auto w = write_file_atomic(out, sim::tlog_of(s, lat && lon ? std::optional<std::array<double, 3>>(std::array<double, 3>{*lat, *lon, alt_m}) : std::nullopt)); !w) {
-      std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());
-      return 1;
-    }
-    std::fprintf(stderr, "imucal-sim: wrote %zu SCALED_IMU frames to %s\n", n, out.c_str());
-    return 0;
-  }
   std::string text = "t,ax,ay,az,gx,gy,gz,mx,my,mz\n";
   text.reserve(n * 100);
   for (std::size_t i = 0; i < n; ++i) {
@@ -213,10 +212,41 @@ int main(int argc, char** argv) {
     fmt::format_to(std::back_inserter(text), "{:.6f},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g},{:.7g}\n",
                    static_cast<double>(s[i].t_us) * 1e-6, a.x(), a.y(), a.z(), g.x(), g.y(), g.z(), m.x(), m.y(), m.z());
   }
-  if (auto w = write_file_atomic(out, text); !w) {
-    std::fprintf(stderr, "imucal-sim: %s\n", w.error().message.c_str());
-    return 1;
+  return text;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"imucal-sim: synthetic IMU recording (poses + tumble) with known truth, as CSV"};
+  SimArgs a;
+  declare_options(app, a);
+  CLI11_PARSE(app, argc, argv);
+  if (std::string why = out_of_range(a); !why.empty()) {
+    std::fprintf(stderr, "imucal-sim: %s\n", why.c_str());
+    return 2;
   }
-  std::fprintf(stderr, "imucal-sim: wrote %zu rows to %s\n", n, out.c_str());
+  if (a.ulog_mb > 0 && app.count("--rate") == 0) a.rate = 1000;  // what PX4 logs at full rate
+  sim::RecordingOptions o;
+  o.rate_hz = a.rate;
+  o.tumble_s = a.tumble_s;
+  o.accel_noise = a.accel_noise;
+  o.mag_noise = a.mag_noise;
+  o.seed = a.seed;
+  const sim::Truth truth = sim::example_truth();
+  const Simulated sim_rec = simulate(a, truth, o);
+  const std::vector<Sample>& s = sim_rec.samples;
+  if (!a.truth_out.empty())
+    if (int rc = write_or_say(a.truth_out, truth_json(truth, o, sim_rec.holds_json)); rc != 0) return rc;
+  const std::size_t n = s.size() / 3;
+  if (a.ulog_mb > 0) return write_ulog(a.out, a.ulog_mb, s);
+  if (a.tlog) {
+    const auto gps = a.lat && a.lon ? std::optional<std::array<double, 3>>(std::array<double, 3>{*a.lat, *a.lon, a.alt_m}) : std::nullopt;
+    if (int rc = write_or_say(a.out, sim::tlog_of(s, gps)); rc != 0) return rc;
+    std::fprintf(stderr, "imucal-sim: wrote %zu SCALED_IMU frames to %s\n", n, a.out.c_str());
+    return 0;
+  }
+  if (int rc = write_or_say(a.out, csv_text(s)); rc != 0) return rc;
+  std::fprintf(stderr, "imucal-sim: wrote %zu rows to %s\n", n, a.out.c_str());
   return 0;
 }

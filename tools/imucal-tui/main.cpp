@@ -308,12 +308,10 @@ int check_files(const RunOptions& ro, const std::string& log_file) {
   return 0;
 }
 
-}  // namespace
 
-int main(int argc, char** argv) {
-  CLI::App app{"imucal-tui: calibrate a Pixhawk's accelerometer and magnetometer live over MAVLink\n"
-               "(USB serial or UDP), or replay a recorded log through the same session"};
-  app.footer(kExamples);
+
+// Every option as given.
+struct TuiArgs {
   std::string source, accel_model = "diag_k", mag_model = "ellipsoid";
   RunOptions ro;
   bool list = false;
@@ -322,33 +320,104 @@ int main(int argc, char** argv) {
   std::string poses = "guide";
   std::optional<double> lat, lon;
   double alt_m = 0;
-  app.add_option("SOURCE", source, "serial port, udp:PORT, udpout:HOST:PORT, or a log file to replay (default: the only board on USB)");
-  app.add_flag("--list", list, "list Pixhawk-family boards on USB and exit");
-  app.add_option("--baud", baud, "serial baud rate (USB ignores it; radios: 57600)")->capture_default_str();
+};
+
+void declare_options(CLI::App& app, TuiArgs& t) {
+  RunOptions& ro = t.ro;
+  app.add_option("SOURCE", t.source, "serial port, udp:PORT, udpout:HOST:PORT, or a log file to replay (default: the only board on USB)");
+  app.add_flag("--list", t.list, "list Pixhawk-family boards on USB and exit");
+  app.add_option("--baud", t.baud, "serial baud rate (USB ignores it; radios: 57600)")->capture_default_str();
   app.add_flag("--auto", ro.automatic, "no screen or keys: run the phases, save, exit 0 or 1");
   app.add_option("--out", ro.out, "result JSON; the .params/.param, .tlog and backup files go next to it")->capture_default_str();
   app.add_option("--timeout", ro.timeout_s, "--auto: give up after this many seconds")->capture_default_str();
-  app.add_option("--speed", speed, "replay speed factor (0 = as fast as possible)")->capture_default_str();
+  app.add_option("--speed", t.speed, "replay speed factor (0 = as fast as possible)")->capture_default_str();
   app.add_flag("--write", ro.write, "--auto: write the result to the vehicle (backup first, then read back)");
   app.add_option("--restore", ro.restore, "write this backup file's calibration values to its vehicle (backup first), read them back, exit");
   app.add_flag("--all-parameters", ro.all_parameters, "--restore: every parameter in the file, not only calibration ones");
-  app.add_option("--lat", lat, "latitude, degrees (WMM field and local gravity; else the vehicle's GPS)");
-  app.add_option("--lon", lon, "longitude, degrees");
-  app.add_option("--alt-m", alt_m, "height above the ellipsoid, m");
-  app.add_option("--accel-model", accel_model, "diag_k (default) or misalign");
-  app.add_option("--mag-model", mag_model, "ellipsoid (default), diag_k, misalign");
-  app.add_option("--hold-s", hold_s, "seconds of stillness (from when it began) that make a feature point")
+  app.add_option("--lat", t.lat, "latitude, degrees (WMM field and local gravity; else the vehicle's GPS)");
+  app.add_option("--lon", t.lon, "longitude, degrees");
+  app.add_option("--alt-m", t.alt_m, "height above the ellipsoid, m");
+  app.add_option("--accel-model", t.accel_model, "diag_k (default) or misalign");
+  app.add_option("--mag-model", t.mag_model, "ellipsoid (default), diag_k, misalign");
+  app.add_option("--hold-s", t.hold_s, "seconds of stillness (from when it began) that make a feature point")
       ->capture_default_str();
-  app.add_option("--imu-rate", rate_hz, "IMU message rate to request, Hz")->capture_default_str();
-  app.add_option("--tilt-goal", tilt_goal, "the accelerometer phase ends at this worst-case 1-sigma tilt error, deg")
+  app.add_option("--imu-rate", t.rate_hz, "IMU message rate to request, Hz")->capture_default_str();
+  app.add_option("--tilt-goal", t.tilt_goal, "the accelerometer phase ends at this worst-case 1-sigma tilt error, deg")
       ->capture_default_str();
-  app.add_option("--heading-goal", heading_goal, "the magnetometer phase also needs this worst-case 1-sigma heading error, deg")
+  app.add_option("--heading-goal", t.heading_goal, "the magnetometer phase also needs this worst-case 1-sigma heading error, deg")
       ->capture_default_str();
-  app.add_option("--poses", poses, "guide: the course's poses are shown as guidance; course: all ten are required")
+  app.add_option("--poses", t.poses, "guide: the course's poses are shown as guidance; course: all ten are required")
       ->check(CLI::IsMember({"guide", "course"}))->capture_default_str();
-  app.add_option("--gaps-goal", gaps_goal, "magnetometer coverage goal: MotionCal gaps at most this, %")->capture_default_str();
-  app.add_option("--target-sysid", target, "talk to this MAVLink system id (default: the first autopilot heard)");
+  app.add_option("--gaps-goal", t.gaps_goal, "magnetometer coverage goal: MotionCal gaps at most this, %")->capture_default_str();
+  app.add_option("--target-sysid", t.target, "talk to this MAVLink system id (default: the first autopilot heard)");
   app.add_flag("-q,--quiet", ro.quiet, "--auto: no progress lines");
+}
+
+Error usage(const std::string& why) { return Error{ErrorCode::kInvalidArgument, why}; }
+
+// The session's options from checked arguments (a bad position or model is a usage error).
+Expected<SessionOptions> session_options(const CLI::App& app, const TuiArgs& t, const Registry& registry) {
+  SessionOptions so;
+  so.accel.model = t.accel_model;
+  so.mag.model = t.mag_model;
+  so.hold_s = t.hold_s;
+  so.tilt_goal_deg = t.tilt_goal;
+  so.heading_goal_deg = t.heading_goal;
+  so.require_course_poses = t.poses == "course";
+  so.imu_rate_hz = t.rate_hz;
+  so.mag_gaps_goal_pct = t.gaps_goal;
+  so.target_sysid = t.target;
+  if (t.lat) {
+    GeoPosition p;
+    p.lat_deg = *t.lat, p.lon_deg = *t.lon, p.alt_m = t.alt_m, p.source = "user";
+    if (auto ef = expected_field(p); !ef) return usage("--lat/--lon/--alt-m: " + ef.error().message);  // --lat 95 was ignored silently
+    so.position = p;
+  } else if (app.count("--alt-m") > 0) {
+    return usage("--alt-m goes with --lat and --lon (else the vehicle's GPS gives the height)");
+  }
+  std::string why;
+  if (!so.accel.is_valid(&why) || !so.mag.is_valid(&why)) return usage(why);
+  for (const std::string& m : {t.accel_model, t.mag_model})
+    if (auto x = registry.model(m); !x) return usage(x.error().message);
+  return so;
+}
+
+// The vehicle's link: the port or address given, else the only board on USB. Errors are
+// runtime failures (exit 1) unless the code says a usage error.
+Expected<std::unique_ptr<Source>> open_link(std::string source, int baud, bool automatic, SessionOptions* so) {
+  std::string usb_serial;
+  if (source.empty()) {
+    auto b = pick_board(!automatic && ::isatty(0));
+    if (!b) return Error{ErrorCode::kIo, b.error().message};
+    source = b->first, usb_serial = b->second;
+  }
+  if (source.rfind("/dev/", 0) != 0 && source.rfind("udp", 0) != 0 && !std::filesystem::exists(source))
+    return make_error(ErrorCode::kIo, source + ": no such log file or serial port (ports are /dev/ttyACM0, udp:14550, ...)");
+  auto spec = parse_link_spec(source, baud);
+  if (!spec) return usage(spec.error().message);
+  if (usb_serial.empty() && spec->kind == LinkSpec::Kind::kSerial) usb_serial = serial_of(spec->path);
+  so->connect_hint = connect_hint(*spec);
+  std::vector<std::string> warnings;
+  auto l = open_live(*spec, usb_serial, &warnings);
+  if (!l) return Error{ErrorCode::kIo, l.error().message};
+  for (const auto& w : warnings) std::cerr << "imucal-tui: warning: " << w << "\n";
+  return std::unique_ptr<Source>(std::move(*l));
+}
+
+int fail(const Error& e) {
+  std::cerr << "imucal-tui: " << e.message << "\n";
+  return e.code == ErrorCode::kInvalidArgument ? 2 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"imucal-tui: calibrate a Pixhawk's accelerometer and magnetometer live over MAVLink\n"
+               "(USB serial or UDP), or replay a recorded log through the same session"};
+  app.footer(kExamples);
+  TuiArgs t;
+  declare_options(app, t);
+  RunOptions& ro = t.ro;
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -357,13 +426,14 @@ int main(int argc, char** argv) {
     std::cerr << "imucal-tui: " << e.what() << "\n(see imucal-tui --help)\n";
     return 2;
   }
-  if (list) return list_boards();
+  if (t.list) return list_boards();
   if (!ro.restore.empty()) ro.restore_backup = restore_backup_path(ro.restore);
-  if (lat.has_value() != lon.has_value()) {
+  if (t.lat.has_value() != t.lon.has_value()) {
     std::cerr << "imucal-tui: --lat and --lon go together\n";
     return 2;
   }
-  if (std::string why = check_options(app, ro, speed, hold_s, rate_hz, gaps_goal, Goals{tilt_goal, heading_goal}, baud, target); !why.empty()) {
+  if (std::string why = check_options(app, ro, t.speed, t.hold_s, t.rate_hz, t.gaps_goal, Goals{t.tilt_goal, t.heading_goal}, t.baud, t.target);
+      !why.empty()) {
     std::cerr << "imucal-tui: " << why << "\n(see imucal-tui --help)\n";
     return 2;
   }
@@ -371,103 +441,32 @@ int main(int argc, char** argv) {
   std::signal(SIGTERM, on_signal);
   std::signal(SIGPIPE, SIG_IGN);
   Registry registry = Registry::with_builtins();
-  if (auto p = registry.load_plugins_from_env(); !p) {
-    std::cerr << "imucal-tui: " << p.error().message << "\n";
-    return 2;
-  }
-  SessionOptions so;
-  so.accel.model = accel_model;
-  so.mag.model = mag_model;
-  so.hold_s = hold_s;
-  so.tilt_goal_deg = tilt_goal;
-  so.heading_goal_deg = heading_goal;
-  so.require_course_poses = poses == "course";
-  so.imu_rate_hz = rate_hz;
-  so.mag_gaps_goal_pct = gaps_goal;
-  so.target_sysid = target;
-  if (lat) {
-    GeoPosition p;
-    p.lat_deg = *lat, p.lon_deg = *lon, p.alt_m = alt_m, p.source = "user";
-    if (auto ef = expected_field(p); !ef) {  // --lat 95 was ignored silently
-      std::cerr << "imucal-tui: --lat/--lon/--alt-m: " << ef.error().message << "\n";
-      return 2;
-    }
-    so.position = p;
-  } else if (app.count("--alt-m") > 0) {
-    std::cerr << "imucal-tui: --alt-m goes with --lat and --lon (else the vehicle's GPS gives the height)\n";
-    return 2;
-  }
-  std::string why;
-  if (!so.accel.is_valid(&why) || !so.mag.is_valid(&why)) {
-    std::cerr << "imucal-tui: " << why << "\n";
-    return 2;
-  }
-  for (const std::string& m : {accel_model, mag_model})
-    if (auto x = registry.model(m); !x) {
-      std::cerr << "imucal-tui: " << x.error().message << "\n";
-      return 2;
-    }
-  std::unique_ptr<Source> src;
-  std::string usb_serial;
+  if (auto p = registry.load_plugins_from_env(); !p) return fail(usage(p.error().message));
+  auto so = session_options(app, t, registry);
+  if (!so) return fail(so.error());
+  const std::string& source = t.source;
   const bool is_file = !source.empty() && std::filesystem::is_regular_file(source);
-  if (!is_file && !source.empty() && std::filesystem::exists(source) && !std::filesystem::is_character_file(source)) {
-    std::cerr << "imucal-tui: " << source << ": not a log file or a serial port (a FIFO, directory or socket)\n";
-    return 2;
-  }
+  if (!is_file && !source.empty() && std::filesystem::exists(source) && !std::filesystem::is_character_file(source))
+    return fail(usage(source + ": not a log file or a serial port (a FIFO, directory or socket)"));
   if (int rc = check_files(ro, is_file ? source : ""); rc != 0) return rc;
+  std::unique_ptr<Source> src;
   if (is_file) {
-    auto r = open_replay(registry, source, speed);
-    if (!r) {
-      std::cerr << "imucal-tui: " << r.error().message << "\n";
-      return 1;
-    }
+    auto r = open_replay(registry, source, t.speed);
+    if (!r) return fail(Error{ErrorCode::kIo, r.error().message});
     src = std::move(*r);
-    so.talk = false;
+    so->talk = false;
   } else {
-    if (source.empty()) {
-      auto b = pick_board(!ro.automatic && ::isatty(0));
-      if (!b) {
-        std::cerr << "imucal-tui: " << b.error().message << "\n";
-        return 1;
-      }
-      source = b->first, usb_serial = b->second;
-    }
-    if (source.rfind("/dev/", 0) != 0 && source.rfind("udp", 0) != 0 && !std::filesystem::exists(source)) {
-      std::cerr << "imucal-tui: " << source << ": no such log file or serial port (ports are /dev/ttyACM0, udp:14550, ...)\n";
-      return 1;
-    }
-    auto spec = parse_link_spec(source, baud);
-    if (!spec) {
-      std::cerr << "imucal-tui: " << spec.error().message << "\n";
-      return 2;
-    }
-    if (usb_serial.empty() && spec->kind == LinkSpec::Kind::kSerial) usb_serial = serial_of(spec->path);
-    so.connect_hint = connect_hint(*spec);
-    std::vector<std::string> warnings;
-    auto l = open_live(*spec, usb_serial, &warnings);
-    if (!l) {
-      std::cerr << "imucal-tui: " << l.error().message << "\n";
-      return 1;
-    }
-    for (const auto& w : warnings) std::cerr << "imucal-tui: warning: " << w << "\n";
+    auto l = open_link(source, t.baud, ro.automatic, &*so);
+    if (!l) return fail(l.error());
     src = std::move(*l);
   }
-  Session session(registry, so);
+  Session session(registry, *so);
   if (!ro.restore.empty()) {
-    if (!src->live()) {
-      std::cerr << "imucal-tui: --restore needs a vehicle, not a log file\n";
-      return 2;
-    }
-    if (!wait_params(session, *src, ro.timeout_s)) {
-      std::cerr << "imucal-tui: " << missing_reason(session.snapshot(), false) << "\n";
-      return 1;
-    }
+    if (!src->live()) return fail(usage("--restore needs a vehicle, not a log file"));
+    if (!wait_params(session, *src, ro.timeout_s)) return fail(Error{ErrorCode::kIo, missing_reason(session.snapshot(), false)});
     return run_restore(session, *src, RestoreOptions{ro.restore, ro.restore_backup, ro.all_parameters, 60}, g_stop);
   }
   if (ro.automatic) return run_auto(session, *src, registry, ro);
-  if (!::isatty(1)) {
-    std::cerr << "imucal-tui: the screen needs a terminal; use --auto for scripts\n";
-    return 2;
-  }
+  if (!::isatty(1)) return fail(usage("the screen needs a terminal; use --auto for scripts"));
   return run_screen(session, *src, registry, ro);
 }

@@ -22,6 +22,7 @@
 #include "imucal/input_result.hpp"
 #include "imucal/version.hpp"
 #include "imucal/firmware_params.hpp"
+#include "imucal/gyro_calibrate.hpp"
 #include "imucal/input.hpp"
 #include "imucal/registry.hpp"
 #include "imucal/sample_sink.hpp"
@@ -34,9 +35,10 @@ inline StreamKey stream_key(SensorId id) { return {static_cast<int>(id.kind), id
 
 /// What to calibrate and with which targets (imucal-batch's options without the output ones).
 struct PipelineOptions {
-  std::vector<SensorKind> sensors;          ///< empty: every accelerometer and magnetometer found
+  std::vector<SensorKind> sensors;          ///< empty: every accelerometer and magnetometer found (the gyro only when named)
   AccelTaskOptions accel;
   MagTaskOptions mag;
+  GyroTaskOptions gyro;                     ///< when sensors names the gyro (never by default)
   ReaderOptions reader;
   std::string format;                       ///< forced reader name; empty: detect
   std::string gyro_file;                    ///< imu_tk: the gyro samples of the same recording
@@ -97,7 +99,10 @@ struct SensorPlan {
   bool given_points = false;                 ///< the source averaged the poses (PSP, AccRaw.mat)
   std::vector<FeaturePoint> points = {};     ///< accelerometer feature points (stage feature_points)
   std::optional<StaticDetection> detection = std::nullopt;  ///< the holds they came from
-  bool failed = false;                       ///< a stage recorded a SensorFailure for it
+  bool failed = false;                       ///< a stage could not go on with it
+  bool reported = true;                      ///< false: fitted only for another sensor (the gyro needs the accelerometer's)
+  std::string failure = {};                  ///< why it failed, when not reported
+  std::optional<Affine> fitted = std::nullopt;  ///< its fit, when not reported
 };
 
 /// The state the stages pass along: options (targets filled in by position_and_date), the
@@ -111,6 +116,8 @@ struct PipelineRun {
   InputResult result;
   std::vector<std::pair<std::string, double>> timings_ms;  ///< stage or sensor → wall time
   IMUCAL_EXPORT bool wanted(SensorKind k) const;  ///< asked for by options.sensors
+  /// Marks a plan failed: a SensorFailure in the result, or its message kept when not reported.
+  IMUCAL_EXPORT void fail(SensorPlan& plan, SensorFailure failure);
   /// The firmware calibration undone for a sensor's data (null: none).
   IMUCAL_EXPORT const FirmwareCalibration* decal_of(SensorId id) const;
 };

@@ -13,6 +13,7 @@
 #include "imucal/expected.hpp"
 #include "imucal/export.hpp"
 #include "imucal/feature_point.hpp"
+#include "imucal/gyro_report.hpp"
 #include "imucal/quality.hpp"
 #include "imucal/rejected_readings.hpp"
 #include "imucal/solver.hpp"
@@ -75,6 +76,7 @@ struct SensorResult {
   std::vector<RejectedReadings> rejected;
   std::vector<std::string> warnings;
   std::optional<Quality> quality;      ///< coverage, checks, uncertainty in degrees, advice
+  std::optional<GyroReport> gyro;      ///< gyroscope: each rotation between holds, what they determine
   std::optional<PlotData> plot;        ///< for the HTML report
   /// The firmware's device id and calibration slot of the sensor (from a log), for exports.
   std::optional<DeviceSlot> device;

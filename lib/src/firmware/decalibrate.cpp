@@ -30,7 +30,8 @@ Expected<FirmwareCalibration> px4(const ParamSet& params, SensorId id) {
   fc.firmware = Firmware::kPx4;
   fc.sensor = id;
   Lookup L{params, &fc.used};
-  const std::string pre = (id.kind == SensorKind::kAccel ? "CAL_ACC" : "CAL_MAG") + std::to_string(id.instance) + "_";
+  const char* kind = id.kind == SensorKind::kAccel ? "CAL_ACC" : id.kind == SensorKind::kGyro ? "CAL_GYRO" : "CAL_MAG";
+  const std::string pre = kind + std::to_string(id.instance) + "_";
   if (!L.has(pre + "XOFF") && !L.has(pre + "XSCALE")) {
     return make_error(ErrorCode::kNotFound, "no " + pre + "XOFF/" + pre + "XSCALE parameters for " +
                                                 std::string(to_string(id.kind)) + std::to_string(id.instance));
@@ -46,8 +47,10 @@ Expected<FirmwareCalibration> px4(const ParamSet& params, SensorId id) {
     S(1, 2) = S(2, 1) = L.get(pre + "ZODIAG", 0);
     if (L.get("CAL_MAG_COMP_TYP", 0) != 0)
       fc.warnings.push_back("CAL_MAG_COMP_TYP is set: power compensation (CAL_MAGn_*COMP) is not undone");
-  } else if (L.get("TC_A_ENABLE", 0) != 0) {
+  } else if (id.kind == SensorKind::kAccel && L.get("TC_A_ENABLE", 0) != 0) {
     fc.warnings.push_back("TC_A_ENABLE is set: the thermal offset is not undone");
+  } else if (id.kind == SensorKind::kGyro && L.get("TC_G_ENABLE", 0) != 0) {
+    fc.warnings.push_back("TC_G_ENABLE is set: the thermal offset is not undone");
   }
   const int r = plugin::saturate<int>(L.get(pre + "ROT", -1));
   auto R = rot(r < 0 ? plugin::saturate<int>(L.get("SENS_BOARD_ROT", 0)) : r);
@@ -67,6 +70,16 @@ Expected<FirmwareCalibration> ardupilot(const ParamSet& params, SensorId id) {
   if (id.instance < 0 || id.instance > 2)
     return make_error(ErrorCode::kUnsupported, "ArduPilot parameters cover instances 0..2 only");
   const std::string n = id.instance == 0 ? "" : std::to_string(id.instance + 1);
+  if (id.kind == SensorKind::kGyro) {
+    // logged = Rot(AHRS_ORIENTATION)·(raw − GYROFFS); the gyro has no stored scale.
+    const std::string o = id.instance == 0 ? "INS_GYROFFS_" : "INS_GYR" + n + "OFFS_";
+    if (!L.has(o + "X")) return make_error(ErrorCode::kNotFound, "no " + o + "X parameters for gyro" + std::to_string(id.instance));
+    auto R = rot(plugin::saturate<int>(L.get("AHRS_ORIENTATION", 0)));
+    if (!R) return R.error();
+    fc.forward.M = *R;
+    fc.forward.b = -Vec3(L.get(o + "X", 0), L.get(o + "Y", 0), L.get(o + "Z", 0));
+    return fc;
+  }
   if (id.kind == SensorKind::kAccel) {
     const std::string o = "INS_ACC" + n + "OFFS_", s = "INS_ACC" + n + "SCAL_";
     if (!L.has(o + "X") && !L.has(s + "X"))
@@ -116,13 +129,11 @@ Expected<FirmwareCalibration> ardupilot(const ParamSet& params, SensorId id) {
 }  // namespace
 
 Expected<FirmwareCalibration> firmware_calibration(const ParamSet& params, SensorId sensor) {
-  if (sensor.kind == SensorKind::kGyro)
-    return make_error(ErrorCode::kUnsupported, "undoing gyro calibration is not supported");
   bool has_px4 = false, has_ap = false;
   for (const auto& [k, v] : params) {
     (void)v;
-    has_px4 = has_px4 || k.rfind("CAL_ACC", 0) == 0 || k.rfind("CAL_MAG", 0) == 0;
-    has_ap = has_ap || k.rfind("INS_ACC", 0) == 0 || k.rfind("COMPASS_", 0) == 0;
+    has_px4 = has_px4 || k.rfind("CAL_ACC", 0) == 0 || k.rfind("CAL_MAG", 0) == 0 || k.rfind("CAL_GYRO", 0) == 0;
+    has_ap = has_ap || k.rfind("INS_ACC", 0) == 0 || k.rfind("COMPASS_", 0) == 0 || k.rfind("INS_GYR", 0) == 0;
   }
   if (has_px4) {
     auto r = px4(params, sensor);

@@ -450,6 +450,7 @@ Expected<SensorResult> assemble_gyro_result(const SensorModel& m, const std::vec
     r.warnings.push_back("the rotations do not determine " + names +
                          ": held at the isotropic guess (turn about every axis between holds to determine them)");
   }
+  r.gyro = rep;
   if (report) *report = std::move(rep);
   return r;
 }

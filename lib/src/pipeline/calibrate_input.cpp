@@ -26,6 +26,12 @@ Vec3 StreamSummary::sd() const {
 
 std::string sensor_name(SensorId id) { return std::string(to_string(id.kind)) + std::to_string(id.instance); }
 
+void PipelineRun::fail(SensorPlan& plan, SensorFailure failure) {
+  plan.failed = true;
+  if (plan.reported) result.failures.push_back(std::move(failure));
+  else plan.failure = failure.error.message;
+}
+
 bool PipelineRun::wanted(SensorKind k) const {
   if (options.sensors.empty()) return k != SensorKind::kGyro;
   return std::find(options.sensors.begin(), options.sensors.end(), k) != options.sensors.end();

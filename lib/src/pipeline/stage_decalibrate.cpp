@@ -38,8 +38,7 @@ void from_file(PipelineRun& run, SensorPlan& plan) {
   const PipelineOptions& o = run.options;
   auto fc = decal_from_file(*o.decal_params, SensorId{plan.id.kind, o.decal_instance}, run.recording.firmware(), &run.result);
   if (!fc) {
-    run.result.failures.push_back({plan.id, Error{fc.error().code, "--decal-params: " + fc.error().message}});
-    plan.failed = true;
+    run.fail(plan, {plan.id, Error{fc.error().code, "--decal-params: " + fc.error().message}});
     return;
   }
   for (const auto& w : fc->warnings) run.result.warnings.push_back(sensor_name(plan.id) + ": " + w);
@@ -54,9 +53,8 @@ void from_log(PipelineRun& run, SensorPlan& plan) {
   const std::string name = sensor_name(plan.id) + " (" + si.source + (si.source_instance ? " #" + std::to_string(si.source_instance) : "") + ")";
   auto fc = firmware_calibration(rec.params, SensorId{plan.id.kind, log_slot(rec, si)});
   if (!fc) {
-    run.result.failures.push_back({plan.id, Error{fc.error().code, name + " was calibrated by the firmware and the log's parameters "
-                                                                          "cannot undo it: " + fc.error().message}});
-    plan.failed = true;
+    run.fail(plan, {plan.id, Error{fc.error().code, name + " was calibrated by the firmware and the log's parameters "
+                                                            "cannot undo it: " + fc.error().message}});
     return;
   }
   run.result.warnings.push_back(name + ": calibrated by the firmware; decalibrated with the log's own parameters (" +

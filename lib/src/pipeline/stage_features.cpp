@@ -22,8 +22,7 @@ void feature_points(PipelineRun& run) {
       SensorFailure f{plan.id, features.error()};
       // The holds found and refused say why (-v, the report's diagnostic page).
       if (run.options.diagnostics || run.options.plots) f.detection = detect_static(accel, gyro, run.options.accel.static_options);
-      run.result.failures.push_back(std::move(f));
-      plan.failed = true;
+      run.fail(plan, std::move(f));
       continue;
     }
     plan.points = std::move(features->points);

@@ -37,12 +37,13 @@ bool about_unwanted_sensor(const std::string& w, const PipelineRun& run) {
 // Decode only what is asked for (the gyro helps hold detection, so it comes with accel).
 ReaderOptions reader_options(const PipelineOptions& o) {
   ReaderOptions ro = o.reader;
-  if (!ro.sensor && o.sensors.size() == 1) ro.sensor = o.sensors[0];
+  if (!ro.sensor && o.sensors.size() == 1 && o.sensors[0] != SensorKind::kGyro) ro.sensor = o.sensors[0];
   if (!o.sensors.empty()) {
     ro.sensors = 0;
     for (SensorKind k : o.sensors) {
       ro.sensors |= 1u << static_cast<unsigned>(k);
       if (k == SensorKind::kAccel) ro.sensors |= 1u << static_cast<unsigned>(SensorKind::kGyro);
+      if (k == SensorKind::kGyro) ro.sensors |= 1u << static_cast<unsigned>(SensorKind::kAccel);  // its holds
     }
   }
   return ro;

@@ -89,10 +89,14 @@ bool usable(PipelineRun& run, SensorId id, const std::vector<Sample>& v) {
 void select_streams(PipelineRun& run) {
   detect_units(run);
   reject_impossible(run);
-  std::vector<SensorPlan> accel, mag;
+  std::vector<SensorPlan> accel, mag, gyro;
   for (const auto& [k, v] : run.recording.streams) {
     const SensorId id{static_cast<SensorKind>(k.first), k.second};
-    if (id.kind == SensorKind::kGyro || !usable(run, id, v)) continue;
+    if (id.kind == SensorKind::kGyro) {
+      if (run.wanted(SensorKind::kGyro) && usable(run, id, v)) gyro.push_back(SensorPlan{id});
+      continue;
+    }
+    if (!usable(run, id, v)) continue;
     (id.kind == SensorKind::kAccel ? accel : mag).push_back(SensorPlan{id});
   }
   // Poses the source averaged already (PSP channels 4–6, AccRaw.mat) replace the samples.
@@ -103,8 +107,12 @@ void select_streams(PipelineRun& run) {
     it->given_points = true;
   }
   run.plans.clear();
-  if (run.wanted(SensorKind::kAccel)) run.plans.insert(run.plans.end(), accel.begin(), accel.end());
+  // The gyro needs its accelerometer's holds and fit: fitted, not reported, when not asked for.
+  if (!run.wanted(SensorKind::kAccel) && !gyro.empty())
+    for (SensorPlan& p : accel) p.reported = false;
+  if (run.wanted(SensorKind::kAccel) || !gyro.empty()) run.plans.insert(run.plans.end(), accel.begin(), accel.end());
   if (run.wanted(SensorKind::kMag)) run.plans.insert(run.plans.end(), mag.begin(), mag.end());
+  run.plans.insert(run.plans.end(), gyro.begin(), gyro.end());
 }
 
 }  // namespace imucal::stages

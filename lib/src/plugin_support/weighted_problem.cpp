@@ -89,6 +89,31 @@ void plain_sums(const Vec3* pts, const double* weights, std::size_t lo, std::siz
   *out = q;
 }
 
+// H and g in the model's parameters from the sums in z (see evaluate_normal): through L, which
+// maps z to the derivative by the 12 affine coordinates, and A, their derivative by the parameters.
+void chain_to_params(const Mat3& M, const AffineJacobian& jac, const Eigen::Matrix<double, 9, 9>& Z,
+                     const Eigen::Matrix<double, 9, 1>& gamma, Normal* out) {
+  const int np = static_cast<int>(jac.dM.size());
+  // Pair index of (k, j), k <= j, in z.
+  static constexpr int kPair[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
+  Eigen::Matrix<double, 12, 9> L = Eigen::Matrix<double, 12, 9>::Zero();
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k) L(3 * i + j, kPair[k][j]) += M(i, k);
+  L.block<3, 3>(9, 6) = M.transpose() * M;
+  Eigen::MatrixXd A(12, np);
+  for (int k = 0; k < np; ++k) {
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) A(3 * r + c, k) = jac.dM[k](r, c);
+      A(9 + r, k) = jac.db[k](r);
+    }
+  }
+  const Eigen::MatrixXd LA = L.transpose() * A;  // 9 x np
+  out->H = LA.transpose() * Z * LA;
+  out->H = 0.5 * (out->H + out->H.transpose());
+  out->g = LA.transpose() * gamma;
+}
+
 }  // namespace
 
 Normal evaluate_normal(const MagnitudeProblem& problem, const double* p, const RobustSpec& robust,
@@ -189,24 +214,7 @@ Normal evaluate_normal(const MagnitudeProblem& problem, const double* p, const R
   out.chi2 = sum.chi2;
   out.irls_ss = sum.irls_ss;
   if (with_derivatives) {
-    // L maps z to ∂r/∂a (see above); pair index of (k, j), k ≤ j, in z.
-    static constexpr int kPair[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
-    Eigen::Matrix<double, 12, 9> L = Eigen::Matrix<double, 12, 9>::Zero();
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j)
-        for (int k = 0; k < 3; ++k) L(3 * i + j, kPair[k][j]) += M(i, k);
-    L.block<3, 3>(9, 6) = M.transpose() * M;
-    Eigen::MatrixXd A(12, np);
-    for (int k = 0; k < np; ++k) {
-      for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 3; ++c) A(3 * r + c, k) = jac.dM[k](r, c);
-        A(9 + r, k) = jac.db[k](r);
-      }
-    }
-    const Eigen::MatrixXd LA = L.transpose() * A;  // 9 × np
-    out.H = LA.transpose() * sum.Z * LA;
-    out.H = 0.5 * (out.H + out.H.transpose());
-    out.g = LA.transpose() * sum.gamma;
+    chain_to_params(M, jac, sum.Z, sum.gamma, &out);
   } else {
     out.H = Eigen::MatrixXd::Zero(np, np);
     out.g = Eigen::VectorXd::Zero(np);

@@ -323,6 +323,38 @@ std::string checks_table(const Quality& q) {
 
 }  // namespace
 
+// The gyroscope: for each rotation between holds, how far from the gravity direction measured
+// in the next hold the integrated gyro puts the one measured in the first, before and after.
+std::string gyro_figure(const GyroReport& g, const std::string& id) {
+  SvgPlot plot("Gravity direction carried from hold to hold by the integrated gyro: angle to the one measured in the next hold",
+               "transition", "error (deg)");
+  std::vector<double> x, before, after;
+  for (std::size_t i = 0; i < g.transitions.size(); ++i) {
+    x.push_back(static_cast<double>(i + 1));
+    before.push_back(g.transitions[i].error_before_deg);
+    after.push_back(g.transitions[i].error_after_deg);
+  }
+  plot.points(x, before, "before (initial guess)", "#c0392b");
+  plot.points(x, after, "after calibration", "#2471a3");
+  plot.set_x_integer(true);
+  std::string o = "<figure>" + plot.render(id) + "</figure>\n";
+  auto v = [](const Vec3& d) { return "(" + f("%+.4f", d.x()) + ", " + f("%+.4f", d.y()) + ", " + f("%+.4f", d.z()) + ")"; };
+  o += "<table class=\"transitions\"><tr><th>#</th><th>turned (deg)</th><th>measured gravity direction</th>"
+       "<th>predicted, after</th><th>error before (deg)</th><th>error after (deg)</th></tr>\n";
+  for (std::size_t i = 0; i < g.transitions.size(); ++i) {
+    const GyroTransition& t = g.transitions[i];
+    o += "<tr><td>" + std::to_string(i + 1) + "</td><td>" + f("%.1f", t.rotation_deg) + "</td><td>" + v(t.measured) + "</td><td>" +
+         v(t.predicted_after) + "</td><td>" + f("%.3f", t.error_before_deg) + "</td><td>" + f("%.3f", t.error_after_deg) + "</td></tr>\n";
+  }
+  o += "</table>\n";
+  if (!g.observability.undetermined.empty()) {
+    std::string names;
+    for (const auto& n : g.observability.undetermined) names += (names.empty() ? "" : ", ") + n;
+    o += "<p>Not determined by these rotations (held at the guess): " + xml_escape(names) + ".</p>\n";
+  }
+  return o;
+}
+
 std::string html_report(const InputResult& r) {
   std::string o = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>imucal report: " + xml_escape(r.input) +
                   "</title>\n" + kStyle + "</head><body>\n<h1>imucal report</h1>\n<p>Input <code>" + xml_escape(r.input) +
@@ -344,7 +376,9 @@ std::string html_report(const InputResult& r) {
     if (s.plot) o += raw_stream_figure(*s.plot, s.calibration.sensor.kind, s.calibration.raw_unit, s.points, name + "-stream-" + std::to_string(++fig));
     if (s.plot || !s.points.empty()) o += residual_figure(s, name + "-residual-" + std::to_string(++fig));
     o += cost_figure(s, name + "-cost-" + std::to_string(++fig));
-    if (s.calibration.sensor.kind == SensorKind::kAccel) {
+    if (s.gyro) {
+      o += gyro_figure(*s.gyro, name + "-transitions-" + std::to_string(++fig));
+    } else if (s.calibration.sensor.kind == SensorKind::kAccel) {
       o += poses_figure(s, name + "-poses-" + std::to_string(++fig));
       o += pitch_figure(s, name + "-pitch-" + std::to_string(++fig));
     } else {

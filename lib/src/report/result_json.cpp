@@ -40,6 +40,30 @@ json detection_json(const StaticDetection& d) {
   return j;
 }
 
+// The gyroscope's rotations between holds and what they determine.
+json gyro_json(const GyroReport& g) {
+  json tr = json::array();
+  for (const GyroTransition& t : g.transitions) {
+    tr.push_back({{"t_from_us", t.t_from_us},
+                  {"t_to_us", t.t_to_us},
+                  {"rotation_deg", t.rotation_deg},
+                  {"axis", vec(t.axis)},
+                  {"measured", vec(t.measured)},
+                  {"predicted_before", vec(t.predicted_before)},
+                  {"predicted_after", vec(t.predicted_after)},
+                  {"error_before_deg", t.error_before_deg},
+                  {"error_after_deg", t.error_after_deg}});
+  }
+  const GyroObservability& o = g.observability;
+  return {{"transitions", tr},
+          {"observability",
+           {{"rotation_deg_per_axis", vec(o.rotation_deg_per_axis)},
+            {"determined", o.determined},
+            {"undetermined", o.undetermined},
+            {"condition", o.condition}}},
+          {"bias_spread", g.bias_spread}};
+}
+
 json sensor_json(const SensorResult& s) {
   const Calibration& c = s.calibration;
   json j;
@@ -118,6 +142,7 @@ json sensor_json(const SensorResult& s) {
       j["device"]["id_parameter"] = device_id_param(s.device->firmware, c.sensor.kind, s.device->slot);
   }
   j["warnings"] = s.warnings;
+  if (s.gyro) j["gyro"] = gyro_json(*s.gyro);
   if (s.quality) {
     const Quality& q = *s.quality;
     json checks = json::array();

@@ -9,6 +9,26 @@
 namespace imucal {
 namespace {
 
+// INS_GYROFFS_* / INS_GYRnOFFS_* (rad/s, subtracted) and INS_GYRn_ID.
+Expected<std::string> gyro_lines(const SensorResult& s, const ExportOptions& o, std::set<std::string>* slots) {
+  std::string dropped;
+  auto off = detail::gyro_offsets(s, o, "ArduPilot", &dropped);
+  if (!off) return off.error();
+  const detail::SlotChoice slot = detail::export_slot(s, Firmware::kArduPilot);
+  if (slot.slot < 0 || slot.slot > 2) return make_error(ErrorCode::kUnsupported, "ArduPilot parameters cover instances 0..2 only");
+  const std::string id_name = device_id_param(Firmware::kArduPilot, SensorKind::kGyro, slot.slot);
+  if (!slots->insert(id_name).second)
+    return make_error(ErrorCode::kUnsupported, "two calibrations for the same ArduPilot slot (" + id_name + "): export them one at a time");
+  const std::string pre = slot.slot == 0 ? "INS_GYROFFS_" : "INS_GYR" + std::to_string(slot.slot + 1) + "OFFS_";
+  std::string out;
+  if (!dropped.empty()) out += "# " + pre + "*: projected: " + dropped + "\n";
+  if (!slot.note.empty()) out += "# " + id_name + ": " + slot.note + "\n";
+  if (slot.device_id) out += id_name + "," + detail::id_text(*slot.device_id) + "\n";
+  const char* ax[3] = {"X", "Y", "Z"};
+  for (int i = 0; i < 3; ++i) out += pre + ax[i] + "," + detail::num((*off)(i)) + "\n";
+  return out;
+}
+
 class ArduPilotExporter final : public Exporter {
  public:
   std::string name() const override { return "ardupilot"; }
@@ -19,7 +39,13 @@ class ArduPilotExporter final : public Exporter {
     int written = 0;
     std::set<std::string> slots;
     for (const SensorResult& s : r.calibrations) {
-      if (s.calibration.sensor.kind == SensorKind::kGyro) continue;
+      if (s.calibration.sensor.kind == SensorKind::kGyro) {
+        auto g = gyro_lines(s, o, &slots);
+        if (!g) return g.error();
+        out += *g;
+        ++written;
+        continue;
+      }
       const detail::SlotChoice slot = detail::export_slot(s, Firmware::kArduPilot);
       const int inst = slot.slot;
       if (inst < 0 || inst > 2) return make_error(ErrorCode::kUnsupported, "ArduPilot parameters cover instances 0..2 only");
@@ -54,7 +80,7 @@ class ArduPilotExporter final : public Exporter {
       }
       ++written;
     }
-    if (written == 0) return make_error(ErrorCode::kInsufficientData, "no accelerometer or magnetometer calibration to export");
+    if (written == 0) return make_error(ErrorCode::kInsufficientData, "no accelerometer, magnetometer or gyroscope calibration to export");
     return out;
   }
 };

@@ -9,6 +9,25 @@
 namespace imucal {
 namespace {
 
+// CAL_GYROn_{X,Y,Z}OFF (rad/s, subtracted) and CAL_GYROn_ID.
+Expected<std::string> gyro_lines(const SensorResult& s, const ExportOptions& o, std::set<std::string>* slots) {
+  std::string dropped;
+  auto off = detail::gyro_offsets(s, o, "PX4", &dropped);
+  if (!off) return off.error();
+  const detail::SlotChoice slot = detail::export_slot(s, Firmware::kPx4);
+  if (slot.slot < 0 || slot.slot > 3) return make_error(ErrorCode::kUnsupported, "PX4 has calibration slots 0..3 only");
+  const std::string pre = "CAL_GYRO" + std::to_string(slot.slot) + "_";
+  if (!slots->insert(pre).second)
+    return make_error(ErrorCode::kUnsupported, "two calibrations for the same PX4 slot " + pre + "*: export them one at a time");
+  std::string out;
+  if (!dropped.empty()) out += "# " + pre + "*: projected: " + dropped + "\n";
+  if (!slot.note.empty()) out += "# " + pre + "ID: " + slot.note + "\n";
+  if (slot.device_id) out += "1\t1\t" + pre + "ID\t" + detail::id_text(*slot.device_id) + "\t6\n";
+  const char* ax[3] = {"X", "Y", "Z"};
+  for (int i = 0; i < 3; ++i) out += "1\t1\t" + pre + ax[i] + "OFF\t" + detail::num((*off)(i)) + "\t9\n";
+  return out;
+}
+
 class Px4Exporter final : public Exporter {
  public:
   std::string name() const override { return "px4"; }
@@ -20,7 +39,13 @@ class Px4Exporter final : public Exporter {
     int written = 0;
     std::set<std::string> slots;
     for (const SensorResult& s : r.calibrations) {
-      if (s.calibration.sensor.kind == SensorKind::kGyro) continue;
+      if (s.calibration.sensor.kind == SensorKind::kGyro) {
+        auto g = gyro_lines(s, o, &slots);
+        if (!g) return g.error();
+        out += *g;
+        ++written;
+        continue;
+      }
       auto p = detail::firmware_form(s, o, "PX4");
       if (!p) return p.error();
       const detail::SlotChoice slot = detail::export_slot(s, Firmware::kPx4);
@@ -45,7 +70,7 @@ class Px4Exporter final : public Exporter {
       }
       ++written;
     }
-    if (written == 0) return make_error(ErrorCode::kInsufficientData, "no accelerometer or magnetometer calibration to export");
+    if (written == 0) return make_error(ErrorCode::kInsufficientData, "no accelerometer, magnetometer or gyroscope calibration to export");
     return out;
   }
 };

@@ -17,6 +17,22 @@ constexpr double kEps2 = 1e-6;  // relative step
 constexpr double kEps4 = 1e-6;  // step acceptance
 constexpr double kLambda0 = 1e-5;
 
+// The course's step: (JᵀJ + λ diag(JᵀJ)) h = Jᵀr over the free parameters; frozen ones stay.
+Eigen::VectorXd damped_step(const Eigen::MatrixXd& JtJ, const Eigen::VectorXd& Jtr, double lambda, const std::vector<int>& free) {
+  const int nf = static_cast<int>(free.size());
+  Eigen::MatrixXd A(nf, nf);
+  Eigen::VectorXd rhs(nf);
+  for (int a = 0; a < nf; ++a) {
+    rhs(a) = Jtr(free[a]);
+    for (int c = 0; c < nf; ++c) A(a, c) = JtJ(free[a], free[c]);
+    A(a, a) += lambda * JtJ(free[a], free[a]);
+  }
+  const Eigen::VectorXd hf = A.ldlt().solve(rhs);
+  Eigen::VectorXd h = Eigen::VectorXd::Zero(JtJ.rows());
+  for (int a = 0; a < nf; ++a) h(free[a]) = hf(a);
+  return h;
+}
+
 class CourseLm final : public Solver {
  public:
   std::string name() const override { return "course_lm"; }
@@ -83,16 +99,7 @@ class CourseLm final : public Solver {
     long it = 0;
     while (!done && it < max_iter) {
       ++it;
-      Eigen::MatrixXd A(nf, nf);
-      Eigen::VectorXd rhs(nf);
-      for (int a = 0; a < nf; ++a) {
-        rhs(a) = Jtr(free[a]);
-        for (int c = 0; c < nf; ++c) A(a, c) = JtJ(free[a], free[c]);
-        A(a, a) += lambda * JtJ(free[a], free[a]);
-      }
-      const Eigen::VectorXd hf = A.ldlt().solve(rhs);
-      Eigen::VectorXd h = Eigen::VectorXd::Zero(np);
-      for (int a = 0; a < nf; ++a) h(free[a]) = hf(a);
+      const Eigen::VectorXd h = damped_step(JtJ, Jtr, lambda, free);
       const Eigen::VectorXd q_try = (q + h).cwiseMax(q_min).cwiseMin(q_max);
       const Eigen::VectorXd r_try = residuals(q_try);
       const double X2_try = r_try.squaredNorm();

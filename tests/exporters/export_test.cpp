@@ -3,7 +3,9 @@
 // unless projected, and the projection's error is reported.
 #include <gtest/gtest.h>
 
+#include <map>
 #include <random>
+#include <sstream>
 
 #include "imucal/imucal.hpp"
 #include "simulate.hpp"
@@ -158,6 +160,73 @@ TEST(Export, DeviceSlotChoosesTheSlotAndWritesTheId) {
   auto twice = (*reg.exporter("px4"))->render(r, {});
   ASSERT_FALSE(twice);
   EXPECT_NE(twice.error().message.find("same PX4 slot"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace imucal
+
+namespace imucal {
+namespace {
+
+// A gyroscope result as calibrate_gyro makes it (rad/s in and out).
+SensorResult gyro_result(const Mat3& M, const Vec3& b, int instance) {
+  SensorResult s;
+  s.calibration.sensor = SensorId{SensorKind::kGyro, instance};
+  s.calibration.model = "gyro_misalign";
+  s.calibration.raw_unit = s.calibration.calibrated_unit = "rad/s";
+  s.calibration.affine = Affine{M, b};
+  return s;
+}
+
+std::map<std::string, double> lines_of(const std::string& text, char sep) {
+  std::map<std::string, double> v;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) {
+    if (l.empty() || l[0] == '#') continue;
+    std::vector<std::string> f;
+    std::stringstream ls(l);
+    for (std::string x; std::getline(ls, x, sep);) f.push_back(x);
+    if (sep == '\t') v[f[2]] = std::stod(f[3]);
+    else v[f[0]] = std::stod(f[1]);
+  }
+  return v;
+}
+
+// PX4 (Gyroscope.hpp: corrected = raw - offset) and ArduPilot (raw - INS_GYROFFS) store offsets
+// alone: what they apply equals imucal's calibration when it has no scale; otherwise --project.
+TEST(Export, GyroOffsetsReproduceTheFirmwaresCorrection) {
+  const Registry reg = Registry::with_builtins();
+  InputResult r;
+  r.imucal_version = "test";
+  r.input = "synthetic";
+  r.calibrations = {gyro_result(Mat3::Identity(), Vec3(0.012, -0.02, 0.005), 0), gyro_result(Mat3::Identity(), Vec3(-0.003, 0.001, 0.04), 1)};
+  auto px4 = (*reg.exporter("px4"))->render(r, {});
+  auto ap = (*reg.exporter("ardupilot"))->render(r, {});
+  ASSERT_TRUE(px4 && ap) << (px4 ? ap.error().message : px4.error().message);
+  const auto p = lines_of(*px4, '\t');
+  const auto a = lines_of(*ap, ',');
+  const Vec3 raw(0.3, -0.1, 0.02);
+  for (int inst = 0; inst < 2; ++inst) {
+    const std::string pp = "CAL_GYRO" + std::to_string(inst) + "_", ap_pre = inst == 0 ? "INS_GYROFFS_" : "INS_GYR2OFFS_";
+    const Vec3 px4_off(p.at(pp + "XOFF"), p.at(pp + "YOFF"), p.at(pp + "ZOFF"));
+    const Vec3 ap_off(a.at(ap_pre + "X"), a.at(ap_pre + "Y"), a.at(ap_pre + "Z"));
+    const Vec3 want = r.calibrations[inst].calibration.apply(raw);
+    EXPECT_LT((raw - px4_off - want).norm(), 1e-9) << inst;
+    EXPECT_LT((raw - ap_off - want).norm(), 1e-9) << inst;
+  }
+  Mat3 M = Mat3::Identity();
+  M(0, 1) = 0.004;
+  M(2, 2) = 1.02;
+  r.calibrations = {gyro_result(M, Vec3(0.01, 0, 0), 0)};
+  auto refused = (*reg.exporter("px4"))->render(r, {});
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message.find("stores only gyro offsets"), std::string::npos) << refused.error().message;
+  ExportOptions o;
+  o.allow_projection = true;
+  auto projected = (*reg.exporter("ardupilot"))->render(r, o);
+  ASSERT_TRUE(projected) << projected.error().message;
+  EXPECT_NE(projected->find("projected: scale and misalignment (largest |M - I| = 0.02) dropped"), std::string::npos) << *projected;
+  EXPECT_NEAR(lines_of(*projected, ',').at("INS_GYROFFS_X"), -0.01, 1e-12);
 }
 
 }  // namespace
