@@ -6,6 +6,8 @@
 #include <cmath>
 #include <optional>
 
+#include "detail/robust_stats.hpp"
+
 namespace imucal {
 
 double impossible_limit(SensorKind kind, std::string_view unit) {
@@ -23,13 +25,12 @@ std::string effective_unit_of(std::span<const T> v, SensorKind kind, std::string
   const bool si = unit == "m/s^2" || unit == "rad/s" || unit == "gauss";
   if (!si || v.empty()) return std::string(unit);
   std::vector<double> n;
-  for (std::size_t i = 0; i < v.size(); i += v.size() / 1000 + 1) {
+  for (std::size_t i = 0; i < v.size(); i += detail::subsample_stride(v.size(), 1000)) {
     const double x = value(v[i]).norm();
     if (std::isfinite(x)) n.push_back(x);
   }
   if (n.empty()) return std::string(unit);
-  std::nth_element(n.begin(), n.begin() + static_cast<std::ptrdiff_t>(n.size() / 2), n.end());
-  return n[n.size() / 2] > si_max ? "counts" : std::string(unit);
+  return detail::median_inplace(n) > si_max ? "counts" : std::string(unit);
 }
 
 const Vec3& value_of(const Sample& s) { return s.value; }

@@ -9,8 +9,10 @@
 #include <sstream>
 
 #include "detail/fit_needs.hpp"
+#include "detail/numeric_jacobian.hpp"
 #include "imucal/plugin/algebraic_fit.hpp"
 #include "detail/parallel.hpp"
+#include "detail/robust_stats.hpp"
 #include "imucal/plugin/weighted_problem.hpp"
 #include "imucal/orientation.hpp"
 
@@ -74,7 +76,7 @@ std::vector<double> initial_guess(const SensorModel& model, std::span<const Vec3
   // A strided subsample is plenty for a starting point (the solver uses every point).
   std::vector<Vec3> sub;
   if (pts.size() > 50000) {
-    const std::size_t stride = pts.size() / 50000 + 1;
+    const std::size_t stride = detail::subsample_stride(pts.size(), 50000);
     for (std::size_t i = 0; i < pts.size(); i += stride) sub.push_back(pts[i]);
     pts = sub;
   }
@@ -82,8 +84,7 @@ std::vector<double> initial_guess(const SensorModel& model, std::span<const Vec3
     // The course's p_init only makes sense for data already near the target units.
     std::vector<double> norms;
     for (const Vec3& x : pts) norms.push_back(x.norm());
-    std::nth_element(norms.begin(), norms.begin() + static_cast<std::ptrdiff_t>(norms.size() / 2), norms.end());
-    const double med = norms[norms.size() / 2];
+    const double med = detail::median_inplace(norms);
     // SI-like: the data's own magnitude is near what the sensor reads in SI units (the
     // course starts from k = 1 even when its target is g = 1).
     const bool si_like = med > 0.5 * si_reference && med < 2 * si_reference;
@@ -260,15 +261,12 @@ Expected<FitOutput> fit(const Registry& registry, const FitInput& in) {
       };
       const std::vector<double> p_fit = out.summary.params;
       const int np = m.num_params();
-      Eigen::MatrixXd T(np, np);
-      for (int k = 0; k < np; ++k) {
-        std::vector<double> pp = p_fit, pm = p_fit;
-        const double h = 1e-7 * std::max(1.0, std::abs(p_fit[k]));
-        pp[k] += h;
-        pm[k] -= h;
-        const std::vector<double> fp = scaled(pp), fm = scaled(pm);
-        for (int r = 0; r < np; ++r) T(r, k) = (fp[r] - fm[r]) / (2 * h);
-      }
+      const Eigen::MatrixXd T = detail::numeric_jacobian(
+          [&](const std::vector<double>& p) {
+            const std::vector<double> f = scaled(p);
+            return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(f.data(), static_cast<Eigen::Index>(f.size())));
+          },
+          p_fit);
       out.summary.params = scaled(p_fit);
       out.summary.covariance = T * out.summary.covariance * T.transpose();
       for (int k = 0; k < np; ++k) out.summary.sigma[k] = std::sqrt(std::max(0.0, out.summary.covariance(k, k)));
@@ -550,7 +548,7 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   // of at most 100000 directions measures the spread as well as all of them.)
   Mat3 S = Mat3::Zero();
   Vec3 mean_dir = Vec3::Zero();
-  const std::size_t stride = raw.size() / 100000 + 1;
+  const std::size_t stride = detail::subsample_stride(raw.size(), 100000);
   std::size_t used = 0;
   for (std::size_t i = 0; i < raw.size(); i += stride, ++used) {
     const Vec3 u = a.apply(raw[i]).normalized();

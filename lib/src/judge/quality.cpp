@@ -9,6 +9,9 @@
 #include "imucal/calibrate.hpp"
 #include "imucal/registry.hpp"
 
+#include "detail/numeric_jacobian.hpp"
+#include "detail/robust_stats.hpp"
+
 namespace imucal {
 
 namespace {
@@ -201,14 +204,8 @@ double worst_direction_error_deg(const SensorModel& m, const std::vector<double>
   for (const Vec3& d : dirs) {
     const Vec3 u = d.normalized();
     const Vec3 x = a.invert(target * u);
-    Eigen::MatrixXd J(3, n);
-    for (int k = 0; k < n; ++k) {
-      std::vector<double> pp = p, pm = p;
-      const double h = 1e-7 * std::max(1.0, std::abs(p[k]));
-      pp[k] += h;
-      pm[k] -= h;
-      J.col(k) = (m.apply(pp.data(), x).normalized() - m.apply(pm.data(), x).normalized()) / (2 * h);
-    }
+    const Eigen::MatrixXd J = detail::numeric_jacobian(
+        [&](const std::vector<double>& q) { return Eigen::VectorXd(m.apply(q.data(), x).normalized()); }, p);
     const Mat3 P = Mat3::Identity() - u * u.transpose();
     const Mat3 S = P * (J * cov * J.transpose()) * P;
     worst = std::max(worst, std::sqrt(std::max(0.0, Eigen::SelfAdjointEigenSolver<Mat3>(S).eigenvalues().maxCoeff())));
@@ -235,17 +232,10 @@ bool held_already(const std::vector<PointReport>& points, const Vec3& u) {
 
 // Information J_uᵀJ_u of one more still point along u (∂|c|/∂p), at p.
 Eigen::MatrixXd point_information(const SensorModel& m, const std::vector<double>& p, const Vec3& u, double target) {
-  const int n = m.num_params();
   const Vec3 x = m.affine(p.data()).invert(target * u.normalized());
-  Eigen::VectorXd J(n);
-  for (int k = 0; k < n; ++k) {
-    std::vector<double> pp = p, pm = p;
-    const double h = 1e-7 * std::max(1.0, std::abs(p[k]));
-    pp[k] += h;
-    pm[k] -= h;
-    J(k) = (m.apply(pp.data(), x).norm() - m.apply(pm.data(), x).norm()) / (2 * h);
-  }
-  return J * J.transpose();
+  const Eigen::MatrixXd J = detail::numeric_jacobian(
+      [&](const std::vector<double>& q) { return Eigen::VectorXd::Constant(1, m.apply(q.data(), x).norm()); }, p);
+  return J.transpose() * J;  // J is 1 x n: the row of ∂|c|/∂p
 }
 
 // Smallest eigenvalue of the Jacobi-scaled information: how well the worst combination is seen.
@@ -373,7 +363,7 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
     }
   } else if (cal.sensor.kind == SensorKind::kMag) {
     std::vector<Vec3> c;
-    const std::size_t stride = raw.size() / 200000 + 1;
+    const std::size_t stride = detail::subsample_stride(raw.size(), 200000);
     for (std::size_t i = 0; i < raw.size(); i += stride) c.push_back(a.apply(raw[i]));
     q.sphere = sphere_coverage(c);
     // Fit error: the residual of |c| against the target, relative (MotionCal's own number is

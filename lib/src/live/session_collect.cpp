@@ -7,6 +7,7 @@
 
 #include "detail/fit_needs.hpp"
 #include "detail/hold_words.hpp"
+#include "detail/robust_stats.hpp"
 #include "imucal/dip.hpp"
 #include "imucal/orientation.hpp"
 #include "live/session_impl.hpp"
@@ -310,7 +311,7 @@ void Session::Impl::fit_mag() {
   mag_fit_samples = mag.logged.size();
   // A live fit on at most 3000 evenly spread samples keeps each update in milliseconds; the
   // final fit in finish() uses every sample.
-  const std::size_t stride = mag.logged.size() / 3000 + 1;
+  const std::size_t stride = detail::subsample_stride(mag.logged.size(), 3000);
   std::vector<Sample> sub;
   for (std::size_t i = 0; i < mag.logged.size(); i += stride) sub.push_back(mag.logged[i]);
   MagTaskOptions mo = mag_options();
@@ -335,7 +336,7 @@ void Session::Impl::fit_mag() {
 
 void Session::Impl::update_coverage() {
   // Directions after the live fit, or about the raw centroid before there is one.
-  const std::size_t stride = mag.logged.size() / 20000 + 1;
+  const std::size_t stride = detail::subsample_stride(mag.logged.size(), 20000);
   Vec3 centre = Vec3::Zero();
   if (!mag_result) {
     for (const Sample& s : mag.logged) centre += to_raw(mag, s.value);

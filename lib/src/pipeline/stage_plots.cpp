@@ -3,6 +3,7 @@
 // sensor that failed.
 
 #include "imucal/pipeline.hpp"
+#include "detail/robust_stats.hpp"
 
 namespace imucal::stages {
 
@@ -12,7 +13,7 @@ constexpr std::size_t kPlotPoints = 3000;
 
 void stream_figures(const std::vector<Sample>& v, const FirmwareCalibration* fc, const SensorResult& s, PlotData* pd) {
   const std::int64_t t_first = v.front().t_us;
-  const std::size_t stride = v.size() / kPlotPoints + 1;
+  const std::size_t stride = detail::subsample_stride(v.size(), kPlotPoints);
   Affine before;
   if (s.calibration.normalized) before.M /= s.calibration.normalization;
   const double target = s.target.value;
@@ -55,7 +56,7 @@ void g1_refit(const Registry& registry, const SensorResult& s, AccelTaskOptions 
 PlotData failure_plot(const std::vector<Sample>& v, const FirmwareCalibration* fc, SensorKind kind, const StaticDetection* det) {
   PlotData pd;
   pd.t0_us = v.front().t_us;
-  const std::size_t stride = v.size() / kPlotPoints + 1;
+  const std::size_t stride = detail::subsample_stride(v.size(), kPlotPoints);
   Vec3 centre = Vec3::Zero();
   for (const Sample& x : v) centre += (fc ? fc->to_raw(x.value) : x.value) / static_cast<double>(v.size());
   for (std::size_t i = 0; i < v.size(); i += stride) {

@@ -19,7 +19,7 @@ constexpr std::size_t kMinSamples = 100;
 void detect_units(PipelineRun& run) {
   auto median_norm = [](const std::vector<Sample>& v) {
     std::vector<double> n;
-    for (std::size_t i = 0; i < v.size(); i += v.size() / 1000 + 1) n.push_back(v[i].value.norm());
+    for (std::size_t i = 0; i < v.size(); i += detail::subsample_stride(v.size(), 1000)) n.push_back(v[i].value.norm());
     return n.empty() ? 0.0 : detail::median_inplace(n);
   };
   for (const auto& [k, v] : run.recording.streams) {

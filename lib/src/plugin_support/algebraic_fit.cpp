@@ -4,6 +4,8 @@
 #include <cmath>
 #include <string>
 
+#include "detail/robust_stats.hpp"
+
 namespace imucal::plugin {
 
 int min_points(QuadricFamily family) {
@@ -70,7 +72,7 @@ Expected<Affine> fit_quadric(std::span<const Vec3> points, QuadricFamily family,
   }
   // Centre and scale so that the design matrix is well conditioned whatever the units
   // (raw counts near 33000 as well as gauss); a strided subsample gives both well enough.
-  const std::size_t stride = points.size() / 20000 + 1;
+  const std::size_t stride = detail::subsample_stride(points.size(), 20000);
   Vec3 mean = Vec3::Zero();
   std::size_t ns = 0;
   for (std::size_t i = 0; i < points.size(); i += stride, ++ns) mean += points[i];
