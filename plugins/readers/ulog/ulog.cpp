@@ -1,10 +1,12 @@
 #include "plugins/readers/ulog/ulog.hpp"
 
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include "imucal/plugin/chunk_feeder.hpp"
 #include "imucal/plugin/numeric.hpp"
@@ -17,14 +19,6 @@ namespace {
 
 constexpr std::uint8_t kMagic[7] = {0x55, 0x4C, 0x6F, 0x67, 0x01, 0x12, 0x35};
 
-int basic_size(const std::string& t) {
-  if (t == "int8_t" || t == "uint8_t" || t == "bool" || t == "char") return 1;
-  if (t == "int16_t" || t == "uint16_t") return 2;
-  if (t == "int32_t" || t == "uint32_t" || t == "float") return 4;
-  if (t == "int64_t" || t == "uint64_t" || t == "double") return 8;
-  return 0;
-}
-
 struct Field {
   std::string type, name;
   int count = 1;    // array length (1 for scalars)
@@ -36,32 +30,36 @@ struct Format {
   int size = -1;    // resolved later; -2 while resolving (cycle guard)
 };
 
-// A top-level numeric field of a topic.
-enum class T : std::uint8_t { kNone, kF32, kF64, kI8, kU8, kI16, kU16, kI32, kU32, kI64, kU64 };
+// ULog's basic field types, once: the name in a format, how it is decoded, its size in bytes.
+enum class T : std::uint8_t { kNone, kF32, kF64, kI8, kU8, kI16, kU16, kI32, kU32, kI64, kU64, kCount };
 
-T type_code(const std::string& t) {
-  if (t == "float") return T::kF32;
-  if (t == "double") return T::kF64;
-  if (t == "int8_t") return T::kI8;
-  if (t == "uint8_t" || t == "bool" || t == "char") return T::kU8;
-  if (t == "int16_t") return T::kI16;
-  if (t == "uint16_t") return T::kU16;
-  if (t == "int32_t") return T::kI32;
-  if (t == "uint32_t") return T::kU32;
-  if (t == "int64_t") return T::kI64;
-  if (t == "uint64_t") return T::kU64;
+struct BasicType {
+  std::string_view name;
+  T code;
+  int size;
+};
+constexpr BasicType kBasicTypes[] = {
+    {"float", T::kF32, 4},     {"double", T::kF64, 8},    {"int8_t", T::kI8, 1},   {"uint8_t", T::kU8, 1},
+    {"bool", T::kU8, 1},       {"char", T::kU8, 1},       {"int16_t", T::kI16, 2}, {"uint16_t", T::kU16, 2},
+    {"int32_t", T::kI32, 4},   {"uint32_t", T::kU32, 4},  {"int64_t", T::kI64, 8}, {"uint64_t", T::kU64, 8}};
+
+T type_code(std::string_view t) {
+  for (const BasicType& b : kBasicTypes)
+    if (b.name == t) return b.code;
   return T::kNone;
 }
 
-int code_size(T t) {
-  switch (t) {
-    case T::kI8: case T::kU8: return 1;
-    case T::kI16: case T::kU16: return 2;
-    case T::kF32: case T::kI32: case T::kU32: return 4;
-    case T::kF64: case T::kI64: case T::kU64: return 8;
-    default: return 0;
-  }
-}
+// Sizes by code (0 for kNone), from the table; get() looks one up for every field it reads.
+constexpr auto kCodeSize = [] {
+  std::array<int, static_cast<std::size_t>(T::kCount)> s{};
+  for (const BasicType& b : kBasicTypes) s[static_cast<std::size_t>(b.code)] = b.size;
+  return s;
+}();
+
+int code_size(T t) { return t < T::kCount ? kCodeSize[static_cast<std::size_t>(t)] : 0; }
+
+// 0 for a type that is not basic (a nested format).
+int basic_size(std::string_view t) { return code_size(type_code(t)); }
 
 // Decoding without string compares: this runs for every field of every sample.
 double read_code(const std::uint8_t* p, T t) {
@@ -91,23 +89,7 @@ struct Slot {
   bool ok() const { return offset >= 0; }
 };
 
-double read_num(const std::uint8_t* p, const std::string& t) {
-  auto rd = [&](auto v) {
-    std::memcpy(&v, p, sizeof v);
-    return static_cast<double>(v);
-  };
-  if (t == "float") return rd(float{});
-  if (t == "double") return rd(double{});
-  if (t == "int8_t") return rd(std::int8_t{});
-  if (t == "uint8_t" || t == "bool" || t == "char") return rd(std::uint8_t{});
-  if (t == "int16_t") return rd(std::int16_t{});
-  if (t == "uint16_t") return rd(std::uint16_t{});
-  if (t == "int32_t") return rd(std::int32_t{});
-  if (t == "uint32_t") return rd(std::uint32_t{});
-  if (t == "int64_t") return rd(std::int64_t{});
-  if (t == "uint64_t") return rd(std::uint64_t{});
-  return NAN;
-}
+double read_num(const std::uint8_t* p, std::string_view t) { return read_code(p, type_code(t)); }
 
 // What to take from a subscribed topic.
 struct Topic {
