@@ -23,6 +23,12 @@ enum class ErrorCode {
   kUnsupported,      ///< valid input that imucal cannot handle (yet)
 };
 
+/// What a failure hinges on, where a caller acts on it rather than only showing the message.
+enum class ErrorCause {
+  kUnspecified,
+  kRankDeficient,  ///< the data cannot determine every parameter (kInsufficientData)
+};
+
 /// "invalid_argument", "io", ... (stable names for JSON and logs).
 IMUCAL_EXPORT std::string_view to_string(ErrorCode code);
 
@@ -30,6 +36,7 @@ IMUCAL_EXPORT std::string_view to_string(ErrorCode code);
 struct Error {
   ErrorCode code = ErrorCode::kInvalidArgument;
   std::string message;
+  ErrorCause cause = ErrorCause::kUnspecified;  ///< not in the JSON or the C API: the code and message are
 };
 
 /// Either a value or an Error (a small stand-in for C++23 std::expected).
@@ -69,6 +76,8 @@ class Expected<void> {
 };
 
 /// Shorthand to build an Error.
-inline Error make_error(ErrorCode code, std::string message) { return Error{code, std::move(message)}; }
+inline Error make_error(ErrorCode code, std::string message, ErrorCause cause = ErrorCause::kUnspecified) {
+  return Error{code, std::move(message), cause};
+}
 
 }  // namespace imucal

@@ -517,7 +517,7 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   in.noise_bias_correction = true;
   auto f = fit(registry, in);
   if (!f) {
-    if (f.error().code == ErrorCode::kInsufficientData && f.error().message.find("rank-deficient") != std::string::npos) {
+    if (f.error().cause == ErrorCause::kRankDeficient) {
       return make_error(ErrorCode::kInsufficientData,
                         "magnetometer samples cover only part of the sphere, so the fit is not determined (" +
                             f.error().message + "); tumble the board through all orientations");

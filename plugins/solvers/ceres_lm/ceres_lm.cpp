@@ -146,7 +146,7 @@ class CeresLm final : public Solver {
         s.termination = Termination::kFailed;
         return make_error(ErrorCode::kNoConvergence, "ceres_lm failed: " + cs.message);
     }
-    if (auto fin = plugin::finish_summary(problem, options, robust, &s); !fin) return fin.error();
+    if (auto fin = plugin::finish_summary(problem, options, robust, &s); !fin) return plugin::refusal(fin.error(), s);
     return s;
   }
 };

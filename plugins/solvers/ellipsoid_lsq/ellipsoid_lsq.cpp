@@ -28,7 +28,7 @@ class EllipsoidLsq final : public Solver {
     s.message = "closed-form algebraic fit";
     s.iterations = 0;
     plugin::RobustSpec none;
-    if (auto fin = plugin::finish_summary(problem, options, none, &s); !fin) return fin.error();
+    if (auto fin = plugin::finish_summary(problem, options, none, &s); !fin) return plugin::refusal(fin.error(), s);
     s.cost_history = {s.final_cost};
     return s;
   }

@@ -54,6 +54,13 @@ IMUCAL_EXPORT void residual_row(const Affine& a, const AffineJacobian& jac, cons
 IMUCAL_EXPORT Expected<void> finish_summary(const MagnitudeProblem& problem, const SolverOptions& options,
                               const RobustSpec& robust, SolveSummary* s);
 
+/// The refusal of finish_summary with its cause: kRankDeficient when it ended `s` so
+/// (s.termination), which calibrate_mag turns into advice on coverage.
+inline Error refusal(Error e, const SolveSummary& s) {
+  if (s.termination == Termination::kRankDeficient) e.cause = ErrorCause::kRankDeficient;
+  return e;
+}
+
 /// Problems checked the same way for every solver.
 IMUCAL_EXPORT Expected<void> check_problem(const MagnitudeProblem& problem);
 
