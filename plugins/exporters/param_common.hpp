@@ -51,7 +51,7 @@ inline std::string num(double v) {
 inline Expected<Projection> firmware_form(const SensorResult& s, const ExportOptions& o, const std::string& firmware) {
   const Calibration& c = s.calibration;
   const std::string who = std::string(to_string(c.sensor.kind)) + std::to_string(c.sensor.instance);
-  if (c.raw_unit != "m/s^2" && c.raw_unit != "gauss") {
+  if (c.raw_unit_kind() != Unit::kMps2 && c.raw_unit_kind() != Unit::kGauss) {
     return make_error(ErrorCode::kUnsupported, who + ": raw data in " + c.raw_unit + " cannot become " + firmware +
                                                    " parameters (they act on m/s^2 / gauss)");
   }

@@ -42,7 +42,7 @@ void write_samples(const Recording& rec, const std::string& path, const JobOptio
   eo.logged = options.export_logged;
   eo.decal_params = options.decal_params ? &options.decal_params->params : nullptr;
   eo.decal_instance = options.decal_instance;
-  eo.firmware = rec.firmware() == "px4" ? Firmware::kPx4 : Firmware::kArduPilot;
+  eo.firmware = rec.firmware_kind().value_or(Firmware::kArduPilot);
   eo.inputs = {path};
   SampleExportResult ex = export_samples(rec.streams, rec.info, rec.params, eo);
   for (const std::string& w : ex.written) jr->text += "  wrote " + w + "\n";

@@ -12,7 +12,7 @@ OutputPaths OutputPaths::from_out(const std::string& out, const std::string& fir
   const std::string stem = (p.parent_path() / p.stem()).string();
   OutputPaths o;
   o.json = out;
-  o.params = stem + (firmware == "ardupilot" ? ".param" : ".params");
+  o.params = stem + (firmware_from_string(firmware) == Firmware::kArduPilot ? ".param" : ".params");
   o.tlog = stem + ".tlog";
   o.backup = stem + ".backup.params";
   return o;
@@ -79,8 +79,8 @@ Saved save_session(Session& session, const Registry& registry, const OutputPaths
   bool replaced = false;
   put(paths.json, result_json(s.result, partial_reason, &replaced));
   if (replaced) s.summary += std::string("  warning: ") + kUtf8ReplacedWarning + " (" + paths.json + ")\n";
-  if (partial_reason.empty() && !snap.firmware.empty() && !s.result.calibrations.empty()) {
-    auto ex = registry.exporter(snap.firmware == "ardupilot" ? "ardupilot" : "px4");
+  if (partial_reason.empty() && snap.firmware_kind() && !s.result.calibrations.empty()) {
+    auto ex = registry.exporter(to_string(*snap.firmware_kind()));
     if (ex) {
       auto text = (*ex)->render(s.result, ExportOptions{true});
       if (text) put(paths.params, *text);

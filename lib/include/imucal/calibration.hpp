@@ -29,6 +29,7 @@ struct Calibration {
   bool normalized = false;
   double normalization = 1.0;
 
+  Unit raw_unit_kind() const { return unit_from_string(raw_unit); }
   Vec3 apply(const Vec3& raw) const { return affine.apply(raw); }
   Vec3 invert(const Vec3& calibrated) const { return affine.invert(calibrated); }
 };

@@ -3,6 +3,7 @@
 /// Parameter files as ground stations save them, and undoing the autopilot's calibration.
 
 #include <map>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -46,7 +47,12 @@ IMUCAL_EXPORT Expected<ParamSet> parse_param_text(std::string_view text, std::st
 IMUCAL_EXPORT Expected<ParamSet> load_param_file(const std::string& path);
 
 enum class Firmware { kPx4, kArduPilot };
+/// "px4", "ardupilot" (the names in JSON, logs' firmware info and exporter names).
 IMUCAL_EXPORT std::string_view to_string(Firmware fw);
+/// Inverse of to_string(Firmware); std::nullopt for any other name ("" = unknown).
+IMUCAL_EXPORT std::optional<Firmware> firmware_from_string(std::string_view name);
+/// "PX4", "ArduPilot": the firmware's own spelling, for messages.
+IMUCAL_EXPORT std::string_view display_name(Firmware fw);
 
 /// A parameter file checked for undoing an autopilot's calibration (`--decal-params`).
 struct DecalParams {

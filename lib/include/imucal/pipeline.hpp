@@ -83,6 +83,8 @@ struct Recording {
     auto it = log_info.find("firmware");
     return it == log_info.end() ? std::string() : it->second;
   }
+  /// firmware() as the enum; std::nullopt when the log does not say (a CSV) or says another.
+  std::optional<Firmware> firmware_kind() const { return firmware_from_string(firmware()); }
   const std::vector<Sample>& stream(SensorId id) const {
     static const std::vector<Sample> kNone;
     auto it = streams.find(stream_key(id));

@@ -12,6 +12,7 @@
 #include "imucal/calibration.hpp"
 #include "imucal/export.hpp"
 #include "imucal/field_model.hpp"
+#include "imucal/firmware_params.hpp"
 #include "imucal/types.hpp"
 
 namespace imucal {
@@ -44,12 +45,13 @@ IMUCAL_EXPORT SphereCoverage sphere_coverage(std::span<const Vec3> calibrated);
 /// One check, with the value, the threshold and who applies it.
 struct Check {
   std::string name;       ///< "residual_rms", "radius", "offset_x", ...
-  std::string who;        ///< "px4", "ardupilot", "imucal"
+  std::string who;        ///< "px4", "ardupilot", "imucal": the text of `firmware` (JSON, reports)
   double value = 0;
   std::string unit;
   std::string threshold;  ///< "<= 16", "0.2 .. 0.7", ...
   bool pass = true;
   std::string message;    ///< "ArduPilot would fail: RMS 21.3 > 16 mGauss"
+  std::optional<Firmware> firmware = std::nullopt;  ///< whose check; std::nullopt: imucal's own
 };
 
 /// Everything the verdict and the advice are made of.

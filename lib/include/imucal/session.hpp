@@ -114,7 +114,7 @@ struct SessionSnapshot {
   std::string status;        ///< one line: link state, what happened last
   std::string instruction;   ///< one line for the user: "hold still: nose down"
   bool link_up = false;
-  std::string firmware;      ///< "px4", "ardupilot", "" (unknown)
+  std::string firmware;      ///< "px4", "ardupilot", "" (unknown): to_string of firmware_kind()
   std::string firmware_version;
   int mavlink_version = 0;
   int vehicle_sysid = -1;
@@ -146,6 +146,7 @@ struct SessionSnapshot {
   std::vector<std::string> events;                   ///< the last few things that happened
   std::uint64_t events_total = 0;                    ///< events so far (the newest is events.back())
   double elapsed_s = 0;
+  std::optional<Firmware> firmware_kind() const { return firmware_from_string(firmware); }
 };
 
 /// A parameter as the vehicle reported it.

@@ -35,6 +35,8 @@ struct AccelTaskOptions {
   std::string gyro_unit = "rad/s";
   std::string target_source;  ///< recorded as target.source; empty: "default" or "user"
   IMUCAL_EXPORT bool is_valid(std::string* why) const;
+  Unit raw_unit_kind() const { return unit_from_string(raw_unit); }
+  Unit gyro_unit_kind() const { return unit_from_string(gyro_unit); }
 };
 
 struct MagTaskOptions {
@@ -48,6 +50,7 @@ struct MagTaskOptions {
   std::string raw_unit = "gauss";
   std::string target_source;  ///< recorded as target.source; empty: "user" or "normalized"
   IMUCAL_EXPORT bool is_valid(std::string* why) const;
+  Unit raw_unit_kind() const { return unit_from_string(raw_unit); }
 };
 
 }  // namespace imucal

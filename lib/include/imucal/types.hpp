@@ -25,6 +25,17 @@ IMUCAL_EXPORT std::string_view to_string(SensorKind kind);
 /// Inverse of to_string(SensorKind); std::nullopt for an unknown name.
 IMUCAL_EXPORT std::optional<SensorKind> sensor_kind_from_string(std::string_view name);
 
+/// The units of raw readings imucal tells apart; kOther for any other text (no SI check
+/// applies to it). Options and results keep the text ("m/s^2", ...); compare these instead.
+enum class Unit : std::uint8_t { kOther, kMps2, kRadps, kGauss, kCounts };
+
+/// "m/s^2", "rad/s", "gauss", "counts"; "" for kOther.
+IMUCAL_EXPORT std::string_view to_string(Unit unit);
+/// Inverse of to_string(Unit); kOther for any other name.
+IMUCAL_EXPORT Unit unit_from_string(std::string_view name);
+/// m/s², rad/s or gauss: a unit the firmware checks and impossible-reading limits speak of.
+constexpr bool is_si(Unit u) { return u == Unit::kMps2 || u == Unit::kRadps || u == Unit::kGauss; }
+
 /// One physical sensor: its kind and the instance number the source gave it (0 first).
 struct SensorId {
   SensorKind kind = SensorKind::kAccel;

@@ -92,7 +92,8 @@ void imucal_session_snapshot(const imucal_session* s, imucal_snapshot* o) {
   *o = imucal_snapshot{};
   o->phase = static_cast<int>(v.phase);
   o->link_up = v.link_up;
-  o->firmware = v.firmware == "px4" ? 1 : v.firmware == "ardupilot" ? 2 : 0;
+  const std::optional<imucal::Firmware> fw = v.firmware_kind();
+  o->firmware = !fw ? 0 : *fw == imucal::Firmware::kPx4 ? 1 : 2;
   o->mavlink_version = v.mavlink_version;
   o->params_received = v.params_received;
   o->params_total = v.params_total;

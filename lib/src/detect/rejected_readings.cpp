@@ -11,9 +11,10 @@
 namespace imucal {
 
 double impossible_limit(SensorKind kind, std::string_view unit) {
-  if (kind == SensorKind::kAccel && unit == "m/s^2") return 1e4;
-  if (kind == SensorKind::kGyro && unit == "rad/s") return 1e3;
-  if (kind == SensorKind::kMag && unit == "gauss") return 1e2;
+  const Unit u = unit_from_string(unit);
+  if (kind == SensorKind::kAccel && u == Unit::kMps2) return 1e4;
+  if (kind == SensorKind::kGyro && u == Unit::kRadps) return 1e3;
+  if (kind == SensorKind::kMag && u == Unit::kGauss) return 1e2;
   return 2147483648.0;  // counts, or a unit imucal cannot judge
 }
 
@@ -22,15 +23,14 @@ namespace {
 template <class T, class Value>
 std::string effective_unit_of(std::span<const T> v, SensorKind kind, std::string_view unit, Value value) {
   const double si_max = kind == SensorKind::kAccel ? 50 : kind == SensorKind::kGyro ? 100 : 20;
-  const bool si = unit == "m/s^2" || unit == "rad/s" || unit == "gauss";
-  if (!si || v.empty()) return std::string(unit);
+  if (!is_si(unit_from_string(unit)) || v.empty()) return std::string(unit);
   std::vector<double> n;
   for (std::size_t i = 0; i < v.size(); i += detail::subsample_stride(v.size(), 1000)) {
     const double x = value(v[i]).norm();
     if (std::isfinite(x)) n.push_back(x);
   }
   if (n.empty()) return std::string(unit);
-  return detail::median_inplace(n) > si_max ? "counts" : std::string(unit);
+  return std::string(detail::median_inplace(n) > si_max ? to_string(Unit::kCounts) : unit);
 }
 
 const Vec3& value_of(const Sample& s) { return s.value; }

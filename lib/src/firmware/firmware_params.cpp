@@ -14,6 +14,14 @@ namespace imucal {
 
 std::string_view to_string(Firmware fw) { return fw == Firmware::kPx4 ? "px4" : "ardupilot"; }
 
+std::optional<Firmware> firmware_from_string(std::string_view name) {
+  for (Firmware fw : {Firmware::kPx4, Firmware::kArduPilot})
+    if (name == to_string(fw)) return fw;
+  return std::nullopt;
+}
+
+std::string_view display_name(Firmware fw) { return fw == Firmware::kPx4 ? "PX4" : "ArduPilot"; }
+
 namespace {
 
 std::string_view trim(std::string_view s) {

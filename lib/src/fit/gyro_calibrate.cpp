@@ -423,7 +423,7 @@ Expected<SensorResult> assemble_gyro_result(const SensorModel& m, const std::vec
   cal.param_names = m.param_names();
   native_params(m, M0, f, bias, &cal);
   // A scale far from 1 means the readings are not rad/s (raw counts).
-  cal.raw_unit = std::abs(std::log10(M0(0, 0))) > 1 ? "counts" : "rad/s";
+  cal.raw_unit = to_string(std::abs(std::log10(M0(0, 0))) > 1 ? Unit::kCounts : Unit::kRadps);
   cal.calibrated_unit = "rad/s";
   r.summary.params = cal.params;
   r.summary.covariance = cal.covariance;

@@ -18,4 +18,21 @@ std::optional<SensorKind> sensor_kind_from_string(std::string_view name) {
   return std::nullopt;
 }
 
+std::string_view to_string(Unit unit) {
+  switch (unit) {
+    case Unit::kMps2: return "m/s^2";
+    case Unit::kRadps: return "rad/s";
+    case Unit::kGauss: return "gauss";
+    case Unit::kCounts: return "counts";
+    case Unit::kOther: break;
+  }
+  return "";
+}
+
+Unit unit_from_string(std::string_view name) {
+  for (Unit u : {Unit::kMps2, Unit::kRadps, Unit::kGauss, Unit::kCounts})
+    if (name == to_string(u)) return u;
+  return Unit::kOther;
+}
+
 }  // namespace imucal

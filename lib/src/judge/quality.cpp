@@ -245,10 +245,14 @@ double weakest(const Eigen::MatrixXd& H) {
   return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(S).eigenvalues().minCoeff();
 }
 
-void add(Quality* q, const std::string& name, const std::string& who, double value, const std::string& unit,
+// Whose check: a firmware's, or imucal's own.
+using CheckedBy = std::optional<Firmware>;
+constexpr CheckedBy kImucal = std::nullopt;
+
+void add(Quality* q, const std::string& name, CheckedBy by, double value, const std::string& unit,
          const std::string& threshold, bool pass, const std::string& what) {
-  Check c{name, who, value, unit, threshold, pass, ""};
-  const std::string firm = who == "px4" ? "PX4" : who == "ardupilot" ? "ArduPilot" : "imucal";
+  Check c{name, by ? std::string(to_string(*by)) : "imucal", value, unit, threshold, pass, "", by};
+  const std::string firm = by ? std::string(display_name(*by)) : "imucal";
   c.message = firm + (pass ? " passes: " : " would fail: ") + what;
   q->checks.push_back(c);
 }
@@ -259,7 +263,7 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
   Quality q;
   const Calibration& cal = r.calibration;
   const Affine& a = cal.affine;
-  const bool si = cal.raw_unit == "m/s^2" || cal.raw_unit == "gauss";
+  const bool si = cal.raw_unit_kind() == Unit::kMps2 || cal.raw_unit_kind() == Unit::kGauss;
   const SensorModel* model = nullptr;
   if (ctx.registry != nullptr) {
     if (auto m = ctx.registry->model(cal.model)) model = *m;
@@ -292,28 +296,28 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
         }
       }
     }
-    add(&q, "faces", "imucal", static_cast<double>(q.faces_covered.size()), "of 6", ">= 6 for every axis both ways",
+    add(&q, "faces", kImucal, static_cast<double>(q.faces_covered.size()), "of 6", ">= 6 for every axis both ways",
         q.faces_covered.size() >= 6, std::to_string(q.faces_covered.size()) + " of the 6 faces held");
-    add(&q, "course_poses", "imucal", static_cast<double>(r.poses_covered.size()), "of 10", ">= 10 (the course)",
+    add(&q, "course_poses", kImucal, static_cast<double>(r.poses_covered.size()), "of 10", ">= 10 (the course)",
         r.poses_covered.size() >= 10, std::to_string(r.poses_covered.size()) + " of the course's 10 poses held");
-    add(&q, "condition", "imucal", r.summary.condition, "", "< 1e6", r.summary.condition < 1e6,
+    add(&q, "condition", kImucal, r.summary.condition, "", "< 1e6", r.summary.condition < 1e6,
         "information condition " + fmt("%.3g", r.summary.condition));
     if (si) {
       // ArduPilot: mean squared residual < 0.1 (m/s²)², |offset| <= g, scale 0.8 .. 1.2.
       const double ms = r.after.rms * r.after.rms;
-      add(&q, "residual_ms", "ardupilot", ms, "(m/s^2)^2", "< 0.1", ms < 0.1,
+      add(&q, "residual_ms", Firmware::kArduPilot, ms, "(m/s^2)^2", "< 0.1", ms < 0.1,
           "mean squared residual " + fmt("%.3g", ms) + (ms < 0.1 ? " < 0.1" : " >= 0.1") + " (m/s^2)^2");
       for (int i = 0; i < 3; ++i) {
         const char ax = static_cast<char>('x' + i);
         const double off = -a.b(i), k = a.M(i, i);
         const std::string xs(1, ax);
-        add(&q, "offset_" + xs, "ardupilot", off, "m/s^2", "|offset| <= " + fmt("%.5g", g), std::abs(off) <= g,
+        add(&q, "offset_" + xs, Firmware::kArduPilot, off, "m/s^2", "|offset| <= " + fmt("%.5g", g), std::abs(off) <= g,
             "INS_ACCOFFS_" + std::string(1, static_cast<char>(std::toupper(ax))) + " " + fmt("%.4g", off));
-        add(&q, "scale_" + xs, "ardupilot", k, "", "0.8 .. 1.2", k >= 0.8 && k <= 1.2,
+        add(&q, "scale_" + xs, Firmware::kArduPilot, k, "", "0.8 .. 1.2", k >= 0.8 && k <= 1.2,
             "INS_ACCSCAL_" + std::string(1, static_cast<char>(std::toupper(ax))) + " " + fmt("%.4g", k));
-        add(&q, "offset_" + xs, "px4", off, "m/s^2", "|offset| <= " + fmt("%.5g", g), std::abs(off) <= g,
+        add(&q, "offset_" + xs, Firmware::kPx4, off, "m/s^2", "|offset| <= " + fmt("%.5g", g), std::abs(off) <= g,
             "CAL_ACC0_" + std::string(1, static_cast<char>(std::toupper(ax))) + "OFF " + fmt("%.4g", off));
-        add(&q, "scale_" + xs, "px4", k, "", "> 0", k > 0,
+        add(&q, "scale_" + xs, Firmware::kPx4, k, "", "> 0", k > 0,
             "CAL_ACC0_" + std::string(1, static_cast<char>(std::toupper(ax))) + "SCALE " + fmt("%.4g", k));
       }
     }
@@ -370,12 +374,12 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
     // its solver's eigenvalue error, which this replaces).
     q.sphere->fit_error_pct = 100 * r.after.rms / t_fit;
     const SphereCoverage& s = *q.sphere;
-    add(&q, "gaps", "imucal", s.gaps_pct, "%", "< 15 (MotionCal's Send Cal)", s.gaps_pct < 15,
+    add(&q, "gaps", kImucal, s.gaps_pct, "%", "< 15 (MotionCal's Send Cal)", s.gaps_pct < 15,
         "gaps " + fmt("%.1f", s.gaps_pct) + " %");
-    add(&q, "variance", "imucal", s.variance_pct, "%", "< 4.5", s.variance_pct < 4.5, "variance " + fmt("%.2f", s.variance_pct) + " %");
-    add(&q, "wobble", "imucal", s.wobble_pct, "%", "< 4", s.wobble_pct < 4, "wobble " + fmt("%.2f", s.wobble_pct) + " %");
-    add(&q, "fit_error", "imucal", s.fit_error_pct, "%", "< 5", s.fit_error_pct < 5, "fit error " + fmt("%.2f", s.fit_error_pct) + " %");
-    add(&q, "geodesic", "ardupilot", s.geodesic_hit, "of 80", "display only", true,
+    add(&q, "variance", kImucal, s.variance_pct, "%", "< 4.5", s.variance_pct < 4.5, "variance " + fmt("%.2f", s.variance_pct) + " %");
+    add(&q, "wobble", kImucal, s.wobble_pct, "%", "< 4", s.wobble_pct < 4, "wobble " + fmt("%.2f", s.wobble_pct) + " %");
+    add(&q, "fit_error", kImucal, s.fit_error_pct, "%", "< 5", s.fit_error_pct < 5, "fit error " + fmt("%.2f", s.fit_error_pct) + " %");
+    add(&q, "geodesic", Firmware::kArduPilot, s.geodesic_hit, "of 80", "display only", true,
         std::to_string(s.geodesic_hit) + " of 80 sections hit");
     // Gauss from the calibrated unit (normalized results scale by the mean norm).
     const double to_gauss = cal.normalized ? r.target.mean_norm : 1.0;
@@ -383,15 +387,15 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
     const double radius = (cal.normalized ? 1.0 : r.target.value) / std::cbrt(a.M.determinant());
     if (si) {
       const double rms_mG = r.after.rms * to_gauss * 1000;
-      add(&q, "fitness", "ardupilot", rms_mG, "mGauss", "<= 16 (COMPASS_CAL_FIT default)", rms_mG <= 16,
+      add(&q, "fitness", Firmware::kArduPilot, rms_mG, "mGauss", "<= 16 (COMPASS_CAL_FIT default)", rms_mG <= 16,
           "RMS " + fmt("%.3g", rms_mG) + (rms_mG <= 16 ? " <= 16" : " > 16") + " mGauss");
-      add(&q, "radius", "px4", radius, "gauss", "0.2 .. 0.7", radius >= 0.2 && radius < 0.7,
+      add(&q, "radius", Firmware::kPx4, radius, "gauss", "0.2 .. 0.7", radius >= 0.2 && radius < 0.7,
           "radius " + fmt("%.3f", radius) + " G");
-      add(&q, "radius", "ardupilot", radius * 1000, "mGauss", "150 .. 950", radius * 1000 > 150 && radius * 1000 < 950,
+      add(&q, "radius", Firmware::kArduPilot, radius * 1000, "mGauss", "150 .. 950", radius * 1000 > 150 && radius * 1000 < 950,
           "radius " + fmt("%.0f", radius * 1000) + " mGauss");
       if (ctx.field) {
         const double ratio = ctx.field->F_gauss() / radius;
-        add(&q, "radius_vs_wmm", "ardupilot", ratio, "", "1/1.5 .. 1.5", ratio >= 1 / 1.5 && ratio <= 1.5,
+        add(&q, "radius_vs_wmm", Firmware::kArduPilot, ratio, "", "1/1.5 .. 1.5", ratio >= 1 / 1.5 && ratio <= 1.5,
             "WMM field / fitted radius " + fmt("%.3f", ratio) + " (expected " + fmt("%.0f", ctx.field->F_nT / 100) + " mGauss)");
         if (ratio < 0.2 || ratio > 5)
           q.advice.push_back("the field is " + fmt("%.2f", 1 / ratio) + " x the WMM value: wrong units (mG read as gauss?) or a strong magnet nearby");
@@ -399,9 +403,9 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
       for (int i = 0; i < 3; ++i) {
         const double ofs_mG = 1000 * a.b(i);
         const std::string X(1, static_cast<char>('X' + i));
-        add(&q, "offset_" + std::string(1, static_cast<char>('x' + i)), "ardupilot", ofs_mG, "mGauss", "|OFS| < 1800 (COMPASS_OFFS_MAX)",
+        add(&q, "offset_" + std::string(1, static_cast<char>('x' + i)), Firmware::kArduPilot, ofs_mG, "mGauss", "|OFS| < 1800 (COMPASS_OFFS_MAX)",
             std::abs(ofs_mG) < 1800, "COMPASS_OFS_" + X + " " + fmt("%.0f", ofs_mG) + " mGauss");
-        add(&q, "offset_" + std::string(1, static_cast<char>('x' + i)), "px4", -a.b(i), "gauss", "|OFF| < 1.3 (saturation warning)",
+        add(&q, "offset_" + std::string(1, static_cast<char>('x' + i)), Firmware::kPx4, -a.b(i), "gauss", "|OFF| < 1.3 (saturation warning)",
             std::abs(a.b(i)) < 1.3, "CAL_MAG0_" + X + "OFF " + fmt("%.3f", -a.b(i)) + " G");
       }
       // ArduPilot's DIA/ODI after the scalar scale is taken out.
@@ -411,8 +415,8 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
       bool diag_ok = true, odi_ok = true;
       for (int i = 0; i < 3; ++i) diag_ok = diag_ok && D(i, i) > 0.2 && D(i, i) < 5.0;
       odi_ok = std::abs(D(0, 1)) < 1 && std::abs(D(0, 2)) < 1 && std::abs(D(1, 2)) < 1;
-      add(&q, "diagonal", "ardupilot", D.diagonal().minCoeff(), "", "0.2 .. 5.0", diag_ok, "COMPASS_DIA in range");
-      add(&q, "off_diagonal", "ardupilot", std::max({std::abs(D(0, 1)), std::abs(D(0, 2)), std::abs(D(1, 2))}), "", "< 1.0",
+      add(&q, "diagonal", Firmware::kArduPilot, D.diagonal().minCoeff(), "", "0.2 .. 5.0", diag_ok, "COMPASS_DIA in range");
+      add(&q, "off_diagonal", Firmware::kArduPilot, std::max({std::abs(D(0, 1)), std::abs(D(0, 2)), std::abs(D(1, 2))}), "", "< 1.0",
           odi_ok, "COMPASS_ODI in range");
     }
     // The heading error grows with the inclination: the WMM's, else the dip the run measured.
@@ -443,7 +447,7 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
   std::string px4_fail, ap_fail, im_fail;
   for (const Check& c : q.checks) {
     if (c.pass) continue;
-    std::string& s = c.who == "px4" ? px4_fail : c.who == "ardupilot" ? ap_fail : im_fail;
+    std::string& s = c.firmware == Firmware::kPx4 ? px4_fail : c.firmware == Firmware::kArduPilot ? ap_fail : im_fail;
     const std::string m = c.message.substr(c.message.find(": ") + 2);
     s += (s.empty() ? "" : "; ") + m;
   }

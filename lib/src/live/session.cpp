@@ -48,7 +48,8 @@ class Session::Impl::SampleInput final : public SampleSink {
   void on_fix(const GeoFix& f) override { s_.on_fix(f); }
   void on_param(std::string_view name, double value) override { s_.replay_params[std::string(name)] = value; }
   void on_info(std::string_view key, std::string_view value) override {
-    if (key == "firmware" && (value == "px4" || value == "ardupilot")) s_.firmware = std::string(value);
+    if (key == "firmware")
+      if (const auto fw = firmware_from_string(value)) s_.firmware = *fw;
     if (key == "version") s_.firmware_version = std::string(value);
   }
 
@@ -220,7 +221,7 @@ InputResult Session::finish() {
   }
   // The vehicle's parameters give each sensor's device id (PX4 and ArduPilot match a slot to a
   // sensor by it): the session calibrates slot 0.
-  run.recording.log_info["firmware"] = s.firmware;
+  run.recording.log_info["firmware"] = s.firmware ? std::string(to_string(*s.firmware)) : std::string();
   run.recording.params = s.replay_params;
   for (const auto& [name, p] : s.params_view) run.recording.params[name] = p.value;
   run.recording.stream_list = {StreamInfo{acc_id, s.accel.source, 0, 0, true}, StreamInfo{mag_id, s.mag.source, 0, 0, true}};
@@ -228,7 +229,7 @@ InputResult Session::finish() {
   stages::dip(run);
   stages::judge(run);
   InputResult out = stages::result(run);
-  if (s.firmware == "px4")
+  if (s.firmware == Firmware::kPx4)
     out.warnings.push_back("PX4: SCALED_IMU is taken to be the sensors of calibration slot 0 (CAL_ACC0, CAL_MAG0)");
   s.event(fmt::format("finished: {} calibrated, {} failed", out.calibrations.size(), out.failures.size()));
   return out;
@@ -236,12 +237,13 @@ InputResult Session::finish() {
 
 Expected<ParamSet> Session::parameters_for(const InputResult& result) const {
   const Impl& s = *impl_;
-  if (s.firmware.empty()) return make_error(ErrorCode::kInvalidArgument, "the firmware is unknown: no parameters to write");
-  auto ex = s.registry.exporter(s.firmware == "ardupilot" ? "ardupilot" : "px4");
+  if (!s.firmware) return make_error(ErrorCode::kInvalidArgument, "the firmware is unknown: no parameters to write");
+  const std::string fw(to_string(*s.firmware));
+  auto ex = s.registry.exporter(fw);
   if (!ex) return ex.error();
   auto text = (*ex)->render(result, ExportOptions{true});
   if (!text) return text.error();
-  auto params = parse_param_text(*text, s.firmware + " export");
+  auto params = parse_param_text(*text, fw + " export");
   if (!params) return params;
   // A device id names the sensor a slot belongs to: the file keeps it, the vehicle already has it.
   for (const SensorResult& c : result.calibrations)
@@ -322,7 +324,7 @@ SessionSnapshot Session::snapshot() const {
   v.phase = s.phase;
   v.status = s.status;
   v.link_up = s.link_up || (!s.opt.talk && s.accel.any);
-  v.firmware = s.firmware;
+  v.firmware = s.firmware ? std::string(to_string(*s.firmware)) : std::string();
   v.firmware_version = s.firmware_version;
   v.mavlink_version = s.mavlink_version;
   v.vehicle_sysid = s.vehicle_sys;

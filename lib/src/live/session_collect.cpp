@@ -70,7 +70,7 @@ void Session::Impl::build_decal() {
   ParamSet ps = replay_params;
   for (const auto& [k, v] : params_view) ps[k] = v.value;
   if (opt.decal_params) ps = *opt.decal_params;
-  const bool ap = firmware == "ardupilot";
+  const bool ap = firmware == Firmware::kArduPilot;
   // What each firmware streams (docs/live.md, step 2): the accel is always calibrated; the mag on
   // ArduPilot only. Replayed streams say it themselves.
   if (sample_replay) {

@@ -29,7 +29,8 @@ struct Session::Impl {
   std::vector<std::uint8_t> out;        // bytes to send at the next poll
   std::vector<std::uint8_t> recording;  // tlog of every frame in and out
   int vehicle_sys = -1, vehicle_comp = -1;
-  std::string firmware, firmware_version;
+  std::optional<Firmware> firmware;  // from the heartbeat or the replayed log's info
+  std::string firmware_version;
   mavlink::ParamEncoding encoding = mavlink::ParamEncoding::kBytewise;
   int mavlink_version = 0;
   bool link_up = false, host_link_down = false;

@@ -39,7 +39,7 @@ void Session::Impl::request_streams() {
     send(76, mavlink::command_long_payload(ts, tc, mavlink::kCmdSetMessageInterval, p));
   };
   // PX4: SCALED_IMU (accel calibrated, mag raw); ArduPilot: RAW_IMU (all calibrated).
-  const bool ap = firmware == "ardupilot";
+  const bool ap = firmware == Firmware::kArduPilot;
   interval(ap ? 27.0f : 26.0f, opt.imu_rate_hz);
   interval(24.0f, opt.gps_rate_hz);
   if (ap) {
@@ -68,7 +68,7 @@ void Session::Impl::handle_frame(const mavlink::Frame& f) {
       vehicle_sys = f.sysid;
       vehicle_comp = f.compid;
       if (f.version == 2) sender.set_version(2);  // answer in the vehicle's MAVLink version
-      firmware = ap == 3 ? "ardupilot" : "px4";
+      firmware = ap == 3 ? Firmware::kArduPilot : Firmware::kPx4;
       encoding = ap == 3 ? mavlink::ParamEncoding::kCCast : mavlink::ParamEncoding::kBytewise;
       event("vehicle " + std::to_string(f.sysid) + "/" + std::to_string(f.compid) + ": " +
             (ap == 3 ? "ArduPilot" : "PX4") + ", MAVLink " + std::to_string(f.version));
@@ -123,7 +123,7 @@ void Session::Impl::handle_frame(const mavlink::Frame& f) {
       break;
     }
     case 26: case 27: {
-      const bool ap = firmware == "ardupilot";
+      const bool ap = firmware == Firmware::kArduPilot;
       // The message that carries usable data per firmware (docs/live.md, step 2).
       if ((ap && f.msgid != 27) || (!ap && f.msgid != 26)) break;
       const bool raw_imu = f.msgid == 27;
@@ -176,7 +176,7 @@ void Session::Impl::link_timers() {
   // A stream that does not appear is asked for again (the request or the ACK may be lost).
   if (opt.talk && link_up && vehicle_sys >= 0 && streams_requested_us >= 0 && stream_requests < 6 &&
       now_us - streams_requested_us > 2500000) {
-    const char* want = firmware == "ardupilot" ? "RAW_IMU" : "SCALED_IMU";
+    const char* want = firmware == Firmware::kArduPilot ? "RAW_IMU" : "SCALED_IMU";
     if (rates_hz[want] < 0.5 * opt.imu_rate_hz) request_streams();
     else stream_requests = 0;  // healthy: a later reboot gets a fresh set of retries
   }

@@ -11,21 +11,21 @@ namespace imucal::stages {
 
 namespace {
 
-const char* firmware_title(const std::string& fw) { return fw == "px4" ? "PX4" : "ArduPilot"; }
-
 // --decal-params for sensor slot `slot`: the firmware calibration, each value read recorded in
 // r->decal_params (file, vehicle, line), and a warning when the file is of another firmware than
 // the log.
 Expected<FirmwareCalibration> decal_from_file(const DecalParams& d, SensorId slot, const std::string& log_firmware, InputResult* r) {
   auto fc = firmware_calibration(d.params, slot);
   if (!fc) return fc;
-  const std::string fw(to_string(fc->firmware));
   if (!r->decal_params) {
-    r->decal_params = DecalReport{d.origin, d.vehicle, fw, {}, {}};
-    if (!log_firmware.empty() && log_firmware != fw)
+    r->decal_params = DecalReport{d.origin, d.vehicle, std::string(to_string(fc->firmware)), {}, {}};
+    const std::optional<Firmware> log_fw = firmware_from_string(log_firmware);
+    // A log of neither firmware is named ArduPilot, as the slot numbering takes it (log_slot).
+    if (!log_firmware.empty() && log_fw != fc->firmware)
       r->warnings.push_back(fmt::format("--decal-params {} holds {} parameters, but this log is from {}: its calibration is undone "
                                         "with the {} formulas as asked; check that the file belongs to this vehicle",
-                                        d.origin, firmware_title(fw), firmware_title(log_firmware), firmware_title(fw)));
+                                        d.origin, display_name(fc->firmware), display_name(log_fw.value_or(Firmware::kArduPilot)),
+                                        display_name(fc->firmware)));
   }
   for (const std::string& name : fc->used) {
     r->decal_params->values[name] = d.params.at(name);
@@ -71,7 +71,7 @@ void from_log(PipelineRun& run, SensorPlan& plan) {
 
 namespace imucal {
 int log_slot(const Recording& rec, const StreamInfo& si) {
-  const Firmware f = rec.firmware() == "px4" ? Firmware::kPx4 : Firmware::kArduPilot;
+  const Firmware f = rec.firmware_kind().value_or(Firmware::kArduPilot);
   return calibrated_slot(rec.params, f, si.id.kind, si.device_id, si.source_instance);
 }
 }  // namespace imucal

@@ -12,9 +12,9 @@ namespace {
 
 // PX4 and ArduPilot match a slot to a sensor by device id.
 void attach_devices(const Recording& rec, InputResult* r) {
-  const std::string fw_name = rec.firmware();
-  if (fw_name != "px4" && fw_name != "ardupilot") return;
-  const Firmware fw = fw_name == "px4" ? Firmware::kPx4 : Firmware::kArduPilot;
+  const std::optional<Firmware> known = rec.firmware_kind();
+  if (!known) return;
+  const Firmware fw = *known;
   for (SensorResult& s : r->calibrations) {
     for (const StreamInfo& si : rec.stream_list) {
       if (!(si.id == s.calibration.sensor)) continue;

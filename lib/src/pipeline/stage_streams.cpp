@@ -24,9 +24,10 @@ void detect_units(PipelineRun& run) {
   };
   for (const auto& [k, v] : run.recording.streams) {
     const auto kind = static_cast<SensorKind>(k.first);
-    if (kind == SensorKind::kAccel && median_norm(v) > 50) run.options.accel.raw_unit = "counts";
-    if (kind == SensorKind::kGyro && median_norm(v) > 100) run.options.accel.gyro_unit = "counts";
-    if (kind == SensorKind::kMag && median_norm(v) > 20) run.options.mag.raw_unit = "counts";
+    const std::string counts(to_string(Unit::kCounts));
+    if (kind == SensorKind::kAccel && median_norm(v) > 50) run.options.accel.raw_unit = counts;
+    if (kind == SensorKind::kGyro && median_norm(v) > 100) run.options.accel.gyro_unit = counts;
+    if (kind == SensorKind::kMag && median_norm(v) > 20) run.options.mag.raw_unit = counts;
   }
 }
 

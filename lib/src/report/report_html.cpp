@@ -239,10 +239,11 @@ std::string exports_section(const InputResult& r) {
   if (r.calibrations.empty()) return {};
   const Registry reg = Registry::with_builtins();
   std::string o = "<h2>Firmware parameters</h2>\n";
-  for (const char* name : {"px4", "ardupilot"}) {
+  for (Firmware fw : {Firmware::kPx4, Firmware::kArduPilot}) {
+    const std::string name(to_string(fw));
     auto ex = reg.exporter(name);
     if (!ex) continue;
-    o += std::string("<h3>") + (std::string(name) == "px4" ? "PX4 (.params)" : "ArduPilot (.param)") + "</h3>\n";
+    o += std::string("<h3>") + (fw == Firmware::kPx4 ? "PX4 (.params)" : "ArduPilot (.param)") + "</h3>\n";
     auto text = (*ex)->render(r, ExportOptions{});
     if (!text) {
       o += "<p class=\"fail\">not exported: " + xml_escape(text.error().message) + "</p>\n";

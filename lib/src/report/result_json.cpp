@@ -185,7 +185,7 @@ Expected<SensorResult> calibration_from_json(const json& c, std::size_t k) {
   if (c.contains("device")) {
     const json& d = c.at("device");
     DeviceSlot ds;
-    ds.firmware = d.at("firmware").get<std::string>() == "px4" ? Firmware::kPx4 : Firmware::kArduPilot;
+    ds.firmware = firmware_from_string(d.at("firmware").get<std::string>()).value_or(Firmware::kArduPilot);
     ds.device_id = d.at("device_id").get<std::uint32_t>();
     ds.slot = d.at("slot").get<int>();
     ds.source = d.value("source", std::string());

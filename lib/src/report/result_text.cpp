@@ -13,7 +13,7 @@ std::string fmt(const char* f, double v) {
 }
 
 bool same_units(const Calibration& c) { return c.raw_unit == c.calibrated_unit; }
-bool counts(const Calibration& c) { return c.raw_unit == "counts"; }
+bool counts(const Calibration& c) { return c.raw_unit_kind() == Unit::kCounts; }
 // Parameter kinds by the built-in models' names: offsets b*, scales s* (M_ii = 1 + s),
 // ellipsoid terms e** (M = I + E), cross-axis t** (rad).
 bool is_offset(const std::string& n) { return n.size() == 2 && n[0] == 'b'; }
