@@ -2,7 +2,7 @@
 // Shared by the firmware exporters: which calibrations can go to a firmware, and in what units.
 
 #include <cmath>
-#include <cstdio>
+#include <fmt/format.h>
 #include <cstdint>
 #include <optional>
 #include <set>
@@ -40,11 +40,7 @@ inline SlotChoice export_slot(const SensorResult& s, Firmware firmware) {
 /// A device id as the int32 parameter both firmwares store it in.
 inline std::string id_text(std::uint32_t id) { return std::to_string(static_cast<std::int32_t>(id)); }
 
-inline std::string num(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.9g", v);
-  return b;
-}
+inline std::string num(double v) { return fmt::format("{:.9g}", v); }
 
 /// The affine map a firmware should apply to raw SI readings, with calibrated output in SI
 /// (m/s², gauss), or why it cannot.

@@ -4,9 +4,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <fmt/format.h>
-#include <sstream>
 
 #include "detail/fit_needs.hpp"
 #include "detail/numeric_jacobian.hpp"
@@ -270,11 +268,8 @@ Expected<FitOutput> fit(const Registry& registry, const FitInput& in) {
       out.summary.params = scaled(p_fit);
       out.summary.covariance = T * out.summary.covariance * T.transpose();
       for (int k = 0; k < np; ++k) out.summary.sigma[k] = std::sqrt(std::max(0.0, out.summary.covariance(k, k)));
-      char buf[200];
-      std::snprintf(buf, sizeof buf,
-                    "noise-bias correction: M scaled by %.9g (|c| of noisy samples averages target + sigma^2/target, "
-                    "sigma = %.3g)", alpha, std::sqrt(s2));
-      out.notes.push_back(buf);
+      out.notes.push_back(fmt::format("noise-bias correction: M scaled by {:.9g} (|c| of noisy samples averages target + "
+                                      "sigma^2/target, sigma = {:.3g})", alpha, std::sqrt(s2)));
     }
   }
   return out;
@@ -308,10 +303,9 @@ Expected<void> check_frozen(std::span<const Vec3> v, std::string_view what,
     all_same = all_same && v[i] == v[0];
   }
   if (all_same) {
-    std::ostringstream os;
-    os << what << " is frozen: all " << v.size() << " readings are identical (" << v[0].x() << ", "
-       << v[0].y() << ", " << v[0].z() << "); check the sensor and the logging";
-    return make_error(ErrorCode::kInsufficientData, os.str());
+    return make_error(ErrorCode::kInsufficientData,
+                      fmt::format("{} is frozen: all {} readings are identical ({:g}, {:g}, {:g}); check the sensor and the logging",
+                                  what, v.size(), v[0].x(), v[0].y(), v[0].z()));
   }
   if (same * 10 > v.size() * 9) {
     warnings->push_back(std::string(what) + ": " + std::to_string(same) + " of " +
@@ -568,12 +562,10 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   }
   const double rel_sigma_b = sigma_b / (normalized ? 1.0 : in.target);
   if (mean_dir.norm() > 0.6 || min_spread < 0.01 || rel_sigma_b > 0.05) {
-    std::ostringstream os;
-    os.precision(3);
-    os << "magnetometer samples cover only part of the sphere (mean direction length "
-       << mean_dir.norm() << ", smallest spread " << min_spread << ", offset 1-sigma "
-       << 100 * rel_sigma_b << " % of the field); tumble the board through all orientations";
-    return make_error(ErrorCode::kInsufficientData, os.str());
+    return make_error(ErrorCode::kInsufficientData,
+                      fmt::format("magnetometer samples cover only part of the sphere (mean direction length {:.3g}, smallest "
+                                  "spread {:.3g}, offset 1-sigma {:.3g} % of the field); tumble the board through all orientations",
+                                  mean_dir.norm(), min_spread, 100 * rel_sigma_b));
   }
   return res;
 }

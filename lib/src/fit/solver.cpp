@@ -1,6 +1,6 @@
 #include "imucal/solver.hpp"
 
-#include <cstdio>
+#include <fmt/format.h>
 
 namespace imucal {
 
@@ -47,12 +47,8 @@ bool SolverOptions::is_valid(std::string* why) const {
 }
 
 std::string SolveSummary::brief() const {
-  char buf[256];
-  std::snprintf(buf, sizeof buf, "%s after %d iterations, cost %.6g → %.6g (%s)",
-                std::string(to_string(termination)).c_str(), iterations,
-                cost_history.empty() ? final_cost : cost_history.front(), final_cost,
-                message.c_str());
-  return buf;
+  return fmt::format("{} after {} iterations, cost {:.6g} → {:.6g} ({})", to_string(termination), iterations,
+                     cost_history.empty() ? final_cost : cost_history.front(), final_cost, message);
 }
 
 }  // namespace imucal

@@ -1,5 +1,6 @@
 #include "imucal/field_model.hpp"
 
+#include <fmt/format.h>
 #include <GeographicLib/MagneticModel.hpp>
 #include <GeographicLib/NormalGravity.hpp>
 
@@ -31,9 +32,7 @@ std::string date_of(double year) {
     doy -= md;
     ++m;
   }
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%04d-%02d-%02d", y, m + 1, doy + 1);
-  return buf;
+  return fmt::format("{:04d}-{:02d}-{:02d}", y, m + 1, doy + 1);
 }
 
 }  // namespace
@@ -106,10 +105,8 @@ Expected<ExpectedField> expected_field(const GeoPosition& where, const std::stri
   try {
     const GeographicLib::MagneticModel mag(name, dir);
     if (year < mag.MinTime() || year > mag.MaxTime()) {
-      char buf[200];
-      std::snprintf(buf, sizeof buf, "date %s is outside %s's validity %.1f-%.1f: the field is extrapolated",
-                    f.date.c_str(), name.c_str(), mag.MinTime(), mag.MaxTime());
-      f.warnings.push_back(buf);
+      f.warnings.push_back(fmt::format("date {} is outside {}'s validity {:.1f}-{:.1f}: the field is extrapolated", f.date, name,
+                                       mag.MinTime(), mag.MaxTime()));
     }
     double bx = 0, by = 0, bz = 0;
     mag(year, where.lat_deg, where.lon_deg, where.alt_m, bx, by, bz);
@@ -157,21 +154,16 @@ Expected<void> convert_wmm_cof(const std::string& text, const std::string& name,
   int rm = 0, rd = 0, ry = 0;
   std::string rel = release;
   if (std::sscanf(release, "%d/%d/%d", &rm, &rd, &ry) == 3) {
-    char buf[48];
-    std::snprintf(buf, sizeof buf, "%04d-%02d-%02d", ry, rm, rd);
-    rel = buf;
+    rel = fmt::format("{:04d}-{:02d}-{:02d}", ry, rm, rd);
   }
   std::string id = name;
   for (char& ch : id) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
   id = (id + "AAAAAAAA").substr(0, 7) + "A";  // exactly 8 characters
-  char hdr[1024];
-  std::snprintf(hdr, sizeof hdr,
-                "WMMF-2\n# Converted by imucal from NOAA's %s coefficient file (public domain).\n"
-                "Name %s\nDescription World Magnetic Model %d\nReleaseDate %s\nRadius 6371200\nNumModels 1\n"
-                "NumConstants 0\nEpoch %g\nDeltaEpoch 1\nMinTime %g\nMaxTime %g\nMinHeight -1000\n"
-                "MaxHeight 850000\nNormalization schmidt\nByteOrder little\nType linear\nID %s\n",
-                model, name.c_str(), static_cast<int>(epoch), rel.c_str(), epoch, epoch, epoch + 5, id.c_str());
-  *wmm = hdr;
+  *wmm = fmt::format("WMMF-2\n# Converted by imucal from NOAA's {} coefficient file (public domain).\n"
+                     "Name {}\nDescription World Magnetic Model {}\nReleaseDate {}\nRadius 6371200\nNumModels 1\n"
+                     "NumConstants 0\nEpoch {:g}\nDeltaEpoch 1\nMinTime {:g}\nMaxTime {:g}\nMinHeight -1000\n"
+                     "MaxHeight 850000\nNormalization schmidt\nByteOrder little\nType linear\nID {}\n",
+                     static_cast<const char*>(model), name, static_cast<int>(epoch), rel, epoch, epoch, epoch + 5, id);
   cof->clear();
   cof->append(id);
   auto put_i32 = [&](std::int32_t v) { cof->append(reinterpret_cast<const char*>(&v), 4); };

@@ -2,7 +2,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
-#include <cstdio>
+#include <fmt/format.h>
 
 namespace imucal {
 
@@ -32,10 +32,8 @@ Projection project_diagonal(const Affine& a) {
   p.exact = off <= 1e-12 * a.M.cwiseAbs().maxCoeff();
   if (!p.exact) {
     measure(a, &p);
-    char b[200];
-    std::snprintf(b, sizeof b, "cross-axis terms up to %.3g dropped: directions change by up to %.3f deg, magnitudes by %.3g %%",
-                  off, p.angle_deg, 100 * p.magnitude_rel);
-    p.what = b;
+    p.what = fmt::format("cross-axis terms up to {:.3g} dropped: directions change by up to {:.3f} deg, magnitudes by {:.3g} %",
+                         off, p.angle_deg, 100 * p.magnitude_rel);
   }
   return p;
 }
@@ -52,12 +50,9 @@ Projection project_symmetric(const Affine& a) {
   Eigen::SelfAdjointEigenSolver<Mat3> es(a.M.transpose() * a.M);
   p.affine.M = es.eigenvectors() * es.eigenvalues().cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
   measure(a, &p);
-  char b[200];
-  std::snprintf(b, sizeof b,
-                "a rotation of %.3f deg dropped (polar decomposition); magnitudes unchanged, and a magnitude fit "
-                "cannot observe that rotation either way",
-                p.angle_deg);
-  p.what = b;
+  p.what = fmt::format("a rotation of {:.3f} deg dropped (polar decomposition); magnitudes unchanged, and a magnitude fit "
+                       "cannot observe that rotation either way",
+                       p.angle_deg);
   return p;
 }
 

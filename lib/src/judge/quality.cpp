@@ -4,7 +4,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
+#include <fmt/format.h>
 
 #include "imucal/calibrate.hpp"
 #include "imucal/registry.hpp"
@@ -19,12 +19,6 @@ namespace {
 constexpr double kDeg = 180.0 / M_PI;
 // MotionCal's band edges (degrees of latitude).
 constexpr double kCapDeg = 78.52, kTropicDeg = 42.84;
-
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
 
 // Cell layout: 0 north cap; 1..15 north temperate; 16..49 north tropical; 50..83 south
 // tropical; 84..98 south temperate; 99 south cap. Longitude λ = atan2(y, x) + π.
@@ -163,7 +157,7 @@ std::string describe_direction(const Vec3& f) {
   if (near.size() == 1 || (near.size() > 1 && near[0].first > 0.95)) return near[0].second;
   if (near.size() == 2) {
     const double ang = std::atan2(near[1].first, near[0].first) * kDeg;
-    return "tilted " + fmt("%.0f", ang) + " deg from " + near[0].second + " toward " + near[1].second;
+    return "tilted " + fmt::format("{:.0f}", ang) + " deg from " + near[0].second + " toward " + near[1].second;
   }
   if (near.size() >= 3) return std::string("on a corner between ") + near[0].second + ", " + near[1].second + " and " + near[2].second;
   return "other";
@@ -184,12 +178,12 @@ std::string describe_field_pose(const Vec3& sensor_dir, double inclination_deg) 
   static const char* kCompass[8] = {"north", "north-east", "east", "south-east", "south", "south-west", "west", "north-west"};
   const int sector = static_cast<int>(std::lround((yaw < 0 ? yaw + 360 : yaw) / 45.0)) % 8;
   std::string s = "point the nose (magnetic) " + std::string(kCompass[sector]);
-  if (std::abs(pitch) >= 5) s += " and " + fmt("%.0f", std::abs(pitch)) + " deg " + (pitch > 0 ? "up" : "down");
+  if (std::abs(pitch) >= 5) s += " and " + fmt::format("{:.0f}", std::abs(pitch)) + " deg " + (pitch > 0 ? "up" : "down");
   else s += ", level";
   if (std::abs(roll) >= 5)
-    s += ", " + std::string(roll > 0 ? "right" : "left") + " side " + fmt("%.0f", std::min(std::abs(roll), 90.0)) + " deg down" +
-         (std::abs(roll) > 90 ? " and on past upside down to " + fmt("%.0f", std::abs(roll)) + " deg of roll" : "");
-  return s + fmt(" (heading %.0f", yaw < 0 ? yaw + 360 : yaw) + fmt(", pitch %+.0f", pitch) + fmt(", roll %+.0f deg)", roll);
+    s += ", " + std::string(roll > 0 ? "right" : "left") + " side " + fmt::format("{:.0f}", std::min(std::abs(roll), 90.0)) + " deg down" +
+         (std::abs(roll) > 90 ? " and on past upside down to " + fmt::format("{:.0f}", std::abs(roll)) + " deg of roll" : "");
+  return s + fmt::format(" (heading {:.0f}", yaw < 0 ? yaw + 360 : yaw) + fmt::format(", pitch {:+.0f}", pitch) + fmt::format(", roll {:+.0f} deg)", roll);
 }
 
 namespace {
@@ -301,24 +295,24 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
     add(&q, "course_poses", kImucal, static_cast<double>(r.poses_covered.size()), "of 10", ">= 10 (the course)",
         r.poses_covered.size() >= 10, std::to_string(r.poses_covered.size()) + " of the course's 10 poses held");
     add(&q, "condition", kImucal, r.summary.condition, "", "< 1e6", r.summary.condition < 1e6,
-        "information condition " + fmt("%.3g", r.summary.condition));
+        "information condition " + fmt::format("{:.3g}", r.summary.condition));
     if (si) {
       // ArduPilot: mean squared residual < 0.1 (m/s²)², |offset| <= g, scale 0.8 .. 1.2.
       const double ms = r.after.rms * r.after.rms;
       add(&q, "residual_ms", Firmware::kArduPilot, ms, "(m/s^2)^2", "< 0.1", ms < 0.1,
-          "mean squared residual " + fmt("%.3g", ms) + (ms < 0.1 ? " < 0.1" : " >= 0.1") + " (m/s^2)^2");
+          "mean squared residual " + fmt::format("{:.3g}", ms) + (ms < 0.1 ? " < 0.1" : " >= 0.1") + " (m/s^2)^2");
       for (int i = 0; i < 3; ++i) {
         const char ax = static_cast<char>('x' + i);
         const double off = -a.b(i), k = a.M(i, i);
         const std::string xs(1, ax);
-        add(&q, "offset_" + xs, Firmware::kArduPilot, off, "m/s^2", "|offset| <= " + fmt("%.5g", g), std::abs(off) <= g,
-            "INS_ACCOFFS_" + std::string(1, static_cast<char>(std::toupper(ax))) + " " + fmt("%.4g", off));
+        add(&q, "offset_" + xs, Firmware::kArduPilot, off, "m/s^2", "|offset| <= " + fmt::format("{:.5g}", g), std::abs(off) <= g,
+            "INS_ACCOFFS_" + std::string(1, static_cast<char>(std::toupper(ax))) + " " + fmt::format("{:.4g}", off));
         add(&q, "scale_" + xs, Firmware::kArduPilot, k, "", "0.8 .. 1.2", k >= 0.8 && k <= 1.2,
-            "INS_ACCSCAL_" + std::string(1, static_cast<char>(std::toupper(ax))) + " " + fmt("%.4g", k));
-        add(&q, "offset_" + xs, Firmware::kPx4, off, "m/s^2", "|offset| <= " + fmt("%.5g", g), std::abs(off) <= g,
-            "CAL_ACC0_" + std::string(1, static_cast<char>(std::toupper(ax))) + "OFF " + fmt("%.4g", off));
+            "INS_ACCSCAL_" + std::string(1, static_cast<char>(std::toupper(ax))) + " " + fmt::format("{:.4g}", k));
+        add(&q, "offset_" + xs, Firmware::kPx4, off, "m/s^2", "|offset| <= " + fmt::format("{:.5g}", g), std::abs(off) <= g,
+            "CAL_ACC0_" + std::string(1, static_cast<char>(std::toupper(ax))) + "OFF " + fmt::format("{:.4g}", off));
         add(&q, "scale_" + xs, Firmware::kPx4, k, "", "> 0", k > 0,
-            "CAL_ACC0_" + std::string(1, static_cast<char>(std::toupper(ax))) + "SCALE " + fmt("%.4g", k));
+            "CAL_ACC0_" + std::string(1, static_cast<char>(std::toupper(ax))) + "SCALE " + fmt::format("{:.4g}", k));
       }
     }
     if (model != nullptr) {
@@ -340,7 +334,7 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
         // Only worth saying when one more pose helps noticeably.
         if (best >= 0 && tilt_after < 0.9 * q.tilt_error_deg) {
           q.advice.push_back("next pose: " + describe_direction(best_u) + " (worst-case tilt error " +
-                             fmt("%.3g", q.tilt_error_deg) + " -> " + fmt("%.3g", tilt_after) + " deg)");
+                             fmt::format("{:.3g}", q.tilt_error_deg) + " -> " + fmt::format("{:.3g}", tilt_after) + " deg)");
         }
       }
       // Would the full misalignment model be seen with these poses?
@@ -375,10 +369,10 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
     q.sphere->fit_error_pct = 100 * r.after.rms / t_fit;
     const SphereCoverage& s = *q.sphere;
     add(&q, "gaps", kImucal, s.gaps_pct, "%", "< 15 (MotionCal's Send Cal)", s.gaps_pct < 15,
-        "gaps " + fmt("%.1f", s.gaps_pct) + " %");
-    add(&q, "variance", kImucal, s.variance_pct, "%", "< 4.5", s.variance_pct < 4.5, "variance " + fmt("%.2f", s.variance_pct) + " %");
-    add(&q, "wobble", kImucal, s.wobble_pct, "%", "< 4", s.wobble_pct < 4, "wobble " + fmt("%.2f", s.wobble_pct) + " %");
-    add(&q, "fit_error", kImucal, s.fit_error_pct, "%", "< 5", s.fit_error_pct < 5, "fit error " + fmt("%.2f", s.fit_error_pct) + " %");
+        "gaps " + fmt::format("{:.1f}", s.gaps_pct) + " %");
+    add(&q, "variance", kImucal, s.variance_pct, "%", "< 4.5", s.variance_pct < 4.5, "variance " + fmt::format("{:.2f}", s.variance_pct) + " %");
+    add(&q, "wobble", kImucal, s.wobble_pct, "%", "< 4", s.wobble_pct < 4, "wobble " + fmt::format("{:.2f}", s.wobble_pct) + " %");
+    add(&q, "fit_error", kImucal, s.fit_error_pct, "%", "< 5", s.fit_error_pct < 5, "fit error " + fmt::format("{:.2f}", s.fit_error_pct) + " %");
     add(&q, "geodesic", Firmware::kArduPilot, s.geodesic_hit, "of 80", "display only", true,
         std::to_string(s.geodesic_hit) + " of 80 sections hit");
     // Gauss from the calibrated unit (normalized results scale by the mean norm).
@@ -388,25 +382,25 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
     if (si) {
       const double rms_mG = r.after.rms * to_gauss * 1000;
       add(&q, "fitness", Firmware::kArduPilot, rms_mG, "mGauss", "<= 16 (COMPASS_CAL_FIT default)", rms_mG <= 16,
-          "RMS " + fmt("%.3g", rms_mG) + (rms_mG <= 16 ? " <= 16" : " > 16") + " mGauss");
+          "RMS " + fmt::format("{:.3g}", rms_mG) + (rms_mG <= 16 ? " <= 16" : " > 16") + " mGauss");
       add(&q, "radius", Firmware::kPx4, radius, "gauss", "0.2 .. 0.7", radius >= 0.2 && radius < 0.7,
-          "radius " + fmt("%.3f", radius) + " G");
+          "radius " + fmt::format("{:.3f}", radius) + " G");
       add(&q, "radius", Firmware::kArduPilot, radius * 1000, "mGauss", "150 .. 950", radius * 1000 > 150 && radius * 1000 < 950,
-          "radius " + fmt("%.0f", radius * 1000) + " mGauss");
+          "radius " + fmt::format("{:.0f}", radius * 1000) + " mGauss");
       if (ctx.field) {
         const double ratio = ctx.field->F_gauss() / radius;
         add(&q, "radius_vs_wmm", Firmware::kArduPilot, ratio, "", "1/1.5 .. 1.5", ratio >= 1 / 1.5 && ratio <= 1.5,
-            "WMM field / fitted radius " + fmt("%.3f", ratio) + " (expected " + fmt("%.0f", ctx.field->F_nT / 100) + " mGauss)");
+            "WMM field / fitted radius " + fmt::format("{:.3f}", ratio) + " (expected " + fmt::format("{:.0f}", ctx.field->F_nT / 100) + " mGauss)");
         if (ratio < 0.2 || ratio > 5)
-          q.advice.push_back("the field is " + fmt("%.2f", 1 / ratio) + " x the WMM value: wrong units (mG read as gauss?) or a strong magnet nearby");
+          q.advice.push_back("the field is " + fmt::format("{:.2f}", 1 / ratio) + " x the WMM value: wrong units (mG read as gauss?) or a strong magnet nearby");
       }
       for (int i = 0; i < 3; ++i) {
         const double ofs_mG = 1000 * a.b(i);
         const std::string X(1, static_cast<char>('X' + i));
         add(&q, "offset_" + std::string(1, static_cast<char>('x' + i)), Firmware::kArduPilot, ofs_mG, "mGauss", "|OFS| < 1800 (COMPASS_OFFS_MAX)",
-            std::abs(ofs_mG) < 1800, "COMPASS_OFS_" + X + " " + fmt("%.0f", ofs_mG) + " mGauss");
+            std::abs(ofs_mG) < 1800, "COMPASS_OFS_" + X + " " + fmt::format("{:.0f}", ofs_mG) + " mGauss");
         add(&q, "offset_" + std::string(1, static_cast<char>('x' + i)), Firmware::kPx4, -a.b(i), "gauss", "|OFF| < 1.3 (saturation warning)",
-            std::abs(a.b(i)) < 1.3, "CAL_MAG0_" + X + "OFF " + fmt("%.3f", -a.b(i)) + " G");
+            std::abs(a.b(i)) < 1.3, "CAL_MAG0_" + X + "OFF " + fmt::format("{:.3f}", -a.b(i)) + " G");
       }
       // ArduPilot's DIA/ODI after the scalar scale is taken out.
       const Mat3 Ms = a.M * to_gauss;

@@ -2,7 +2,7 @@
 // health, and turning IMU/GPS messages into samples (docs/live.md, step 2).
 
 #include <cmath>
-#include <cstdio>
+#include <fmt/format.h>
 #include <cstring>
 
 #include "imucal/plugin/mavlink_int16.hpp"
@@ -97,9 +97,7 @@ void Session::Impl::handle_frame(const mavlink::Frame& f) {
     case 148: {
       const std::uint64_t caps = get<std::uint64_t>(p, 0);
       const std::uint32_t v = get<std::uint32_t>(p, 16);
-      char b[32];
-      std::snprintf(b, sizeof b, "%u.%u.%u", (v >> 24) & 0xFF, (v >> 16) & 0xFF, (v >> 8) & 0xFF);
-      firmware_version = b;
+      firmware_version = fmt::format("{}.{}.{}", (v >> 24) & 0xFF, (v >> 16) & 0xFF, (v >> 8) & 0xFF);
       if (caps & 131072) encoding = mavlink::ParamEncoding::kCCast;
       else if (caps & 16) encoding = mavlink::ParamEncoding::kBytewise;
       break;

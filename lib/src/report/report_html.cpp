@@ -1,6 +1,6 @@
 // The HTML report: one self-contained page per input with the course's figures as inline SVG.
 #include <cmath>
-#include <cstdio>
+#include <fmt/format.h>
 #include <map>
 
 #include "imucal/input_result.hpp"
@@ -15,12 +15,6 @@ namespace imucal {
 namespace {
 
 const char* kColors[3] = {"#1f77b4", "#d62728", "#2ca02c"};
-
-std::string f(const char* fmt, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, fmt, v);
-  return b;
-}
 
 const char* kStyle = R"(<style>
 body{font-family:sans-serif;margin:1.5em auto;max-width:900px;color:#222;line-height:1.35}
@@ -101,7 +95,7 @@ std::string cost_figure(const SensorResult& s, const std::string& id) {
     if (ex.back() > 0) lo = std::min(lo, ex.back()), hi = std::max(hi, ex.back());
   }
   const bool log = hi > 0 && hi / lo > 100;
-  SvgPlot plot("Objective against iterations (" + s.calibration.solver + "): final cost " + f("%.6g", last) +
+  SvgPlot plot("Objective against iterations (" + s.calibration.solver + "): final cost " + fmt::format("{:.6g}", last) +
                    (log ? ", log axis (the final iteration is 0 and not drawn)" : ""),
                "iteration", last > 0 ? "(cost - final) / final" : "cost");
   plot.set_x_integer(true);
@@ -131,8 +125,8 @@ std::string pitch_figure(const SensorResult& s, const std::string& id) {
     pi.push_back(s.points[i].pitch_deg);
     ro.push_back(s.points[i].roll_deg);
   }
-  plot.points(x, pi, "pitch, g = " + f("%.5g", s.target.value), kColors[0]);
-  plot.points(x, ro, "roll, g = " + f("%.5g", s.target.value), kColors[1]);
+  plot.points(x, pi, "pitch, g = " + fmt::format("{:.5g}", s.target.value), kColors[0]);
+  plot.points(x, ro, "roll, g = " + fmt::format("{:.5g}", s.target.value), kColors[1]);
   if (g1) {
     std::vector<double> xs;
     for (double v : x) xs.push_back(v + 0.2);
@@ -151,8 +145,8 @@ std::string sphere_figure(const std::vector<Vec3>& directions, const std::string
                   "<text x=\"20\" y=\"20\" class=\"plot-title\">" + xml_escape(what) + " (sensor frame), equal-area, two hemispheres</text>\n";
   for (int hemi = 0; hemi < 2; ++hemi) {
     const double cx = 200 + hemi * 360, cy = 175;
-    o += "<circle class=\"frame\" cx=\"" + f("%.1f", cx) + "\" cy=\"" + f("%.1f", cy) + "\" r=\"" + std::to_string(R) + "\"/>\n";
-    o += "<text class=\"axis-label\" x=\"" + f("%.1f", cx) + "\" y=\"" + f("%.1f", cy + R + 22) + "\" text-anchor=\"middle\">" +
+    o += "<circle class=\"frame\" cx=\"" + fmt::format("{:.1f}", cx) + "\" cy=\"" + fmt::format("{:.1f}", cy) + "\" r=\"" + std::to_string(R) + "\"/>\n";
+    o += "<text class=\"axis-label\" x=\"" + fmt::format("{:.1f}", cx) + "\" y=\"" + fmt::format("{:.1f}", cy + R + 22) + "\" text-anchor=\"middle\">" +
          (hemi == 0 ? "+z hemisphere (x right, y up)" : "-z hemisphere (x right, y up)") + "</text>\n";
   }
   // The sampled directions.
@@ -160,7 +154,7 @@ std::string sphere_figure(const std::vector<Vec3>& directions, const std::string
     const int hemi = u.z() >= 0 ? 0 : 1;
     const double k = std::sqrt(2.0 / (1.0 + std::abs(u.z())));  // equal-area radius scale
     const double px = 200 + hemi * 360 + R / std::sqrt(2.0) * k * u.x(), py = 175 - R / std::sqrt(2.0) * k * u.y();
-    o += "<circle class=\"mark\" cx=\"" + f("%.1f", px) + "\" cy=\"" + f("%.1f", py) + "\" r=\"1.3\" fill=\"#1f77b4\" fill-opacity=\"0.5\"/>";
+    o += "<circle class=\"mark\" cx=\"" + fmt::format("{:.1f}", px) + "\" cy=\"" + fmt::format("{:.1f}", py) + "\" r=\"1.3\" fill=\"#1f77b4\" fill-opacity=\"0.5\"/>";
   }
   o += "\n<text class=\"axis-label\" x=\"20\" y=\"" + std::to_string(H - 6) + "\">x, y: sensor-frame direction (unit vector)</text>\n</svg>\n";
   return o;
@@ -191,14 +185,14 @@ std::string coverage_figure(const SphereCoverage& c, const std::string& id) {
   std::string o = "<svg xmlns=\"http://www.w3.org/2000/svg\" class=\"plot\" data-figure=\"" + id +
                   "\" viewBox=\"0 0 760 250\" width=\"100%\" role=\"img\">\n<title>Magnetometer coverage</title>\n"
                   "<text x=\"10\" y=\"18\" class=\"plot-title\">Coverage: " + std::to_string(c.occupied) + " of 100 cells (gaps " +
-                  f("%.1f", c.gaps_pct) + " %), " + std::to_string(c.geodesic_hit) + " of 80 sections</text>\n";
+                  fmt::format("{:.1f}", c.gaps_pct) + " %), " + std::to_string(c.geodesic_hit) + " of 80 sections</text>\n";
   for (int b = 0; b < 6; ++b) {
     const double y = 30 + 20.0 * b, w = 600.0 / count[b];
-    o += "<text class=\"tick\" x=\"70\" y=\"" + f("%.1f", y + 13) + "\" text-anchor=\"end\">" + band[b] + "</text>";
+    o += "<text class=\"tick\" x=\"70\" y=\"" + fmt::format("{:.1f}", y + 13) + "\" text-anchor=\"end\">" + band[b] + "</text>";
     for (int k = 0; k < count[b]; ++k) {
       const int n = c.cells[static_cast<std::size_t>(first[b] + k)];
-      o += "<rect class=\"cell\" data-count=\"" + std::to_string(n) + "\" x=\"" + f("%.1f", 80 + w * k) + "\" y=\"" + f("%.1f", y) +
-           "\" width=\"" + f("%.1f", w - 1) + "\" height=\"18\" fill=\"" + (n >= 3 ? "#1f77b4" : n > 0 ? "#9ecae1" : "#fff") +
+      o += "<rect class=\"cell\" data-count=\"" + std::to_string(n) + "\" x=\"" + fmt::format("{:.1f}", 80 + w * k) + "\" y=\"" + fmt::format("{:.1f}", y) +
+           "\" width=\"" + fmt::format("{:.1f}", w - 1) + "\" height=\"18\" fill=\"" + (n >= 3 ? "#1f77b4" : n > 0 ? "#9ecae1" : "#fff") +
            "\" stroke=\"#999\"/>";
     }
     o += "\n";
@@ -206,7 +200,7 @@ std::string coverage_figure(const SphereCoverage& c, const std::string& id) {
   o += "<text class=\"tick\" x=\"70\" y=\"173\" text-anchor=\"end\">sections</text>";
   for (int k = 0; k < 80; ++k)
     o += "<rect class=\"section\" data-hit=\"" + std::string(c.geodesic[static_cast<std::size_t>(k)] ? "1" : "0") + "\" x=\"" +
-         f("%.1f", 80 + 7.5 * k) + "\" y=\"160\" width=\"6.5\" height=\"18\" fill=\"" +
+         fmt::format("{:.1f}", 80 + 7.5 * k) + "\" y=\"160\" width=\"6.5\" height=\"18\" fill=\"" +
          (c.geodesic[static_cast<std::size_t>(k)] ? "#2ca02c" : "#fff") + "\" stroke=\"#999\"/>";
   o += "\n<text class=\"axis-label\" x=\"10\" y=\"205\">cells: MotionCal's equal-area bands (dark: 3 or more samples, light: 1-2, "
        "white: none);</text>\n<text class=\"axis-label\" x=\"10\" y=\"222\">sections: ArduPilot's 80 geodesic sections "
@@ -219,7 +213,7 @@ std::string param_table(const SensorResult& s) {
   std::string t = "<p>" + xml_escape(display_params_legend(c)) + "</p>\n<table><tr><th class=\"l\">parameter</th><th>value</th>"
                   "<th>1&sigma;</th><th class=\"l\">unit</th></tr>\n";
   for (const ParamView& p : display_params(c)) {
-    t += "<tr><td class=\"l\">" + xml_escape(p.name) + "</td><td>" + f("%.7g", p.value) + "</td><td>" + f("%.3g", p.sigma) +
+    t += "<tr><td class=\"l\">" + xml_escape(p.name) + "</td><td>" + fmt::format("{:.7g}", p.value) + "</td><td>" + fmt::format("{:.3g}", p.sigma) +
          "</td><td class=\"l\">" + xml_escape(p.unit.empty() ? "-" : p.unit) + "</td></tr>\n";
   }
   const std::string mu = matrix_unit(c);
@@ -227,8 +221,8 @@ std::string param_table(const SensorResult& s) {
        xml_escape(c.raw_unit) + ":</p><table>";
   for (int r = 0; r < 3; ++r) {
     t += "<tr>";
-    for (int q = 0; q < 3; ++q) t += "<td>" + f("%.7g", c.affine.M(r, q)) + "</td>";
-    t += "<td class=\"l\">b = " + f("%.7g", c.affine.b(r)) + "</td></tr>";
+    for (int q = 0; q < 3; ++q) t += "<td>" + fmt::format("{:.7g}", c.affine.M(r, q)) + "</td>";
+    t += "<td class=\"l\">b = " + fmt::format("{:.7g}", c.affine.b(r)) + "</td></tr>";
   }
   t += "</table>\n";
   return t;
@@ -253,7 +247,7 @@ std::string exports_section(const InputResult& r) {
     if (!params) continue;
     o += "<table class=\"export\" data-firmware=\"" + std::string(name) + "\"><tr><th class=\"l\">parameter</th><th>value</th></tr>\n";
     for (const auto& [k, v] : *params)
-      o += "<tr class=\"export-row\"><td class=\"l\">" + xml_escape(k) + "</td><td>" + f("%.9g", v) + "</td></tr>\n";
+      o += "<tr class=\"export-row\"><td class=\"l\">" + xml_escape(k) + "</td><td>" + fmt::format("{:.9g}", v) + "</td></tr>\n";
     o += "</table>\n";
   }
   return o;
@@ -273,14 +267,14 @@ std::string failure_section(const SensorFailure& fl, int* fig) {
   }
   if (fl.detection) {
     const std::int64_t t0 = fl.plot ? fl.plot->t0_us : 0;
-    auto sec = [&](std::int64_t us) { return f("%.3f", static_cast<double>(us - t0) * 1e-6); };
+    auto sec = [&](std::int64_t us) { return fmt::format("{:.3f}", static_cast<double>(us - t0) * 1e-6); };
     // An empty table showed only its header: "none" instead.
     o += "<h3>Holds found</h3>";
     if (fl.detection->intervals.empty()) o += "<p class=\"none\">none</p>\n";
     else o += "<table><tr><th>from (s)</th><th>to (s)</th><th>length (s)</th><th class=\"l\">start</th><th class=\"l\">end</th></tr>\n";
     for (const StaticInterval& h : fl.detection->intervals)
       o += "<tr class=\"hold\"><td>" + sec(h.t_begin_us) + "</td><td>" + sec(h.t_end_us) + "</td><td>" +
-           f("%.2f", static_cast<double>(h.t_end_us - h.t_begin_us) * 1e-6) + "</td><td class=\"l\">" +
+           fmt::format("{:.2f}", static_cast<double>(h.t_end_us - h.t_begin_us) * 1e-6) + "</td><td class=\"l\">" +
            xml_escape(std::string(to_string(h.begin_cut))) + "</td><td class=\"l\">" + xml_escape(std::string(to_string(h.end_cut))) +
            "</td></tr>\n";
     if (!fl.detection->intervals.empty()) o += "</table>\n";
@@ -298,18 +292,18 @@ std::string failure_section(const SensorFailure& fl, int* fig) {
 std::string uncertainty_text(const SensorResult& s) {
   const Quality& q = *s.quality;
   if (s.calibration.sensor.kind == SensorKind::kAccel)
-    return "Uncertainty: worst-case tilt error " + f("%.3g", q.tilt_error_deg) + "&deg; (1&sigma;).";
+    return "Uncertainty: worst-case tilt error " + fmt::format("{:.3g}", q.tilt_error_deg) + "&deg; (1&sigma;).";
   const std::string from = q.inclination_source == "wmm" ? "WMM" : q.inclination_source == "measured" ? "measured dip, no position"
                                                                                                        : "assumed, no position and no dip";
-  return "Uncertainty: worst-case heading error " + f("%.3g", q.heading_error_deg) + "&deg; (1&sigma;) at inclination " +
-         f("%.1f", q.inclination_deg) + "&deg; (" + from + ").";
+  return "Uncertainty: worst-case heading error " + fmt::format("{:.3g}", q.heading_error_deg) + "&deg; (1&sigma;) at inclination " +
+         fmt::format("{:.1f}", q.inclination_deg) + "&deg; (" + from + ").";
 }
 
 std::string checks_table(const Quality& q) {
   std::string t = "<p><b>Verdict:</b> " + xml_escape(q.verdict) + "</p>\n<table><tr><th class=\"l\">check</th><th class=\"l\">who</th>"
                   "<th>value</th><th class=\"l\">threshold</th><th class=\"l\">result</th></tr>\n";
   for (const Check& c : q.checks) {
-    t += "<tr><td class=\"l\">" + xml_escape(c.name) + "</td><td class=\"l\">" + xml_escape(c.who) + "</td><td>" + f("%.4g", c.value) +
+    t += "<tr><td class=\"l\">" + xml_escape(c.name) + "</td><td class=\"l\">" + xml_escape(c.who) + "</td><td>" + fmt::format("{:.4g}", c.value) +
          " " + xml_escape(c.unit) + "</td><td class=\"l\">" + xml_escape(c.threshold) + "</td><td class=\"l " +
          (c.pass ? "pass\">pass" : "fail\">fail") + "</td></tr>\n";
   }
@@ -329,8 +323,8 @@ std::string html_report(const InputResult& r) {
                   "</title>\n" + kStyle + "</head><body>\n<h1>imucal report</h1>\n<p>Input <code>" + xml_escape(r.input) +
                   "</code> (" + xml_escape(r.format) + "), imucal " + xml_escape(r.imucal_version) + ".</p>\n";
   if (r.field) {
-    o += "<p>Field (" + xml_escape(r.field->model) + ", " + xml_escape(r.field->date) + "): F " + f("%.0f", r.field->F_nT) +
-         " nT, inclination " + f("%.2f", r.field->I_deg) + "&deg;; normal gravity " + f("%.5f", r.field->g_mps2) + " m/s&sup2;.</p>\n";
+    o += "<p>Field (" + xml_escape(r.field->model) + ", " + xml_escape(r.field->date) + "): F " + fmt::format("{:.0f}", r.field->F_nT) +
+         " nT, inclination " + fmt::format("{:.2f}", r.field->I_deg) + "&deg;; normal gravity " + fmt::format("{:.5f}", r.field->g_mps2) + " m/s&sup2;.</p>\n";
   } else {
     o += "<p>No WMM: no position given; the magnetometer is normalised to its mean norm.</p>\n";
   }
@@ -338,7 +332,7 @@ std::string html_report(const InputResult& r) {
   for (const SensorResult& s : r.calibrations) {
     const std::string name = std::string(to_string(s.calibration.sensor.kind)) + std::to_string(s.calibration.sensor.instance);
     o += "<h2>" + name + ": " + xml_escape(s.calibration.model) + ", " + xml_escape(s.calibration.solver) + "</h2>\n";
-    o += "<p>Residual RMS " + f("%.4g", s.before.rms) + " &rarr; " + f("%.4g", s.after.rms) + " " + xml_escape(s.target.unit) +
+    o += "<p>Residual RMS " + fmt::format("{:.4g}", s.before.rms) + " &rarr; " + fmt::format("{:.4g}", s.after.rms) + " " + xml_escape(s.target.unit) +
          " over " + std::to_string(s.after.n) + (s.points.empty() ? " samples" : " feature points") + "; " +
          std::to_string(s.summary.iterations) + " iterations, " + xml_escape(std::string(to_string(s.summary.termination))) + ".</p>\n";
     if (s.quality) o += "<p class=\"uncertainty\">" + uncertainty_text(s) + "</p>\n";
@@ -356,10 +350,10 @@ std::string html_report(const InputResult& r) {
     if (s.quality) o += "<h3>Checks</h3>\n" + checks_table(*s.quality);
   }
   if (r.dip) {
-    o += "<h2>Dip</h2><p class=\"dip\">Angle between calibrated gravity and the calibrated field: " + f("%.2f", r.dip->mean_deg) +
-         " &plusmn; " + f("%.2f", r.dip->spread_deg) + "&deg; over " + std::to_string(r.dip->poses) + " poses, an inclination of " +
-         f("%.2f", r.dip->mean_deg - 90) + "&deg;" +
-         (r.dip->expected_deg ? "; the WMM expects " + f("%.2f", *r.dip->expected_deg) + "&deg;" : std::string("")) + ".</p>\n";
+    o += "<h2>Dip</h2><p class=\"dip\">Angle between calibrated gravity and the calibrated field: " + fmt::format("{:.2f}", r.dip->mean_deg) +
+         " &plusmn; " + fmt::format("{:.2f}", r.dip->spread_deg) + "&deg; over " + std::to_string(r.dip->poses) + " poses, an inclination of " +
+         fmt::format("{:.2f}", r.dip->mean_deg - 90) + "&deg;" +
+         (r.dip->expected_deg ? "; the WMM expects " + fmt::format("{:.2f}", *r.dip->expected_deg) + "&deg;" : std::string("")) + ".</p>\n";
   }
   o += exports_section(r);
   for (const SensorFailure& fl : r.failures) o += failure_section(fl, &fig);
@@ -383,10 +377,10 @@ std::string html_summary(const std::vector<InputResult>& results, const std::vec
     for (const SensorResult& s : r.calibrations) {
       const std::string key = std::string(to_string(s.calibration.sensor.kind)) + std::to_string(s.calibration.sensor.instance) + " " + s.calibration.model;
       std::string ps;
-      for (std::size_t k = 0; k < s.calibration.params.size(); ++k) ps += s.calibration.param_names[k] + " " + f("%.5g", s.calibration.params[k]) + " ";
+      for (std::size_t k = 0; k < s.calibration.params.size(); ++k) ps += s.calibration.param_names[k] + " " + fmt::format("{:.5g}", s.calibration.params[k]) + " ";
       o += "<tr class=\"input-row\"><td class=\"l\"><a href=\"" + xml_escape(i < links.size() ? links[i] : "") + "\">" + xml_escape(r.input) +
            "</a></td><td class=\"l\">" + key.substr(0, key.find(' ')) + "</td><td class=\"l\">" + xml_escape(s.calibration.model) + "</td><td>" +
-           f("%.4g", s.after.rms) + "</td><td class=\"l\">" + xml_escape(ps) + "</td></tr>\n";
+           fmt::format("{:.4g}", s.after.rms) + "</td><td class=\"l\">" + xml_escape(ps) + "</td></tr>\n";
       by_key[key].push_back(s.calibration.params);
       names[key] = s.calibration.param_names;
     }
@@ -403,7 +397,7 @@ std::string html_summary(const std::vector<InputResult>& results, const std::vec
       double m = 0, v = 0;
       for (const auto& p : rows) m += p[k] / static_cast<double>(rows.size());
       for (const auto& p : rows) v += (p[k] - m) * (p[k] - m) / static_cast<double>(rows.size() - 1);
-      o += "<tr><td class=\"l\">" + xml_escape(names[key][k]) + "</td><td>" + f("%.6g", m) + "</td><td>" + f("%.3g", std::sqrt(v)) + "</td></tr>\n";
+      o += "<tr><td class=\"l\">" + xml_escape(names[key][k]) + "</td><td>" + fmt::format("{:.6g}", m) + "</td><td>" + fmt::format("{:.3g}", std::sqrt(v)) + "</td></tr>\n";
     }
     o += "</table>\n";
   }

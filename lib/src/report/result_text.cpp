@@ -1,16 +1,12 @@
-#include <cstdio>
-#include <sstream>
+#include <fmt/format.h>
+
+#include <iterator>
 
 #include "imucal/calibrate.hpp"
 
 namespace imucal {
 
 namespace {
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
 
 bool same_units(const Calibration& c) { return c.raw_unit == c.calibrated_unit; }
 bool counts(const Calibration& c) { return c.raw_unit_kind() == Unit::kCounts; }
@@ -64,7 +60,7 @@ std::string display_params_legend(const Calibration& c) {
     if (soft) add("M entries, " + matrix_unit(c));
   } else {
     // A normalized fit's E and s live in the fitted space: M = (I + E) / normalization.
-    const std::string over = c.normalized ? " / " + fmt("%.6g", c.normalization) + " " + c.raw_unit : "";
+    const std::string over = c.normalized ? " / " + fmt::format("{:.6g}", c.normalization) + " " + c.raw_unit : "";
     if (scale)
       add("s dimensionless, " + std::string(cross ? "M = T*diag(1 + s)" : "M = diag(1 + s)") + over);
     if (soft) add("E dimensionless, M = (I + E)" + over);
@@ -75,61 +71,48 @@ std::string display_params_legend(const Calibration& c) {
 }
 
 std::string SensorResult::brief() const {
-  std::ostringstream os;
+  std::string o;
+  auto out = std::back_inserter(o);
   const Calibration& c = calibration;
-  os << "  " << to_string(c.sensor.kind) << c.sensor.instance << ": model " << c.model << ", solver "
-     << c.solver << ", " << summary.iterations << " iterations, " << to_string(summary.termination)
-     << "\n";
-  os << "    target " << fmt("%.6g", target.value) << " " << target.unit << " (" << target.source << ")";
-  if (c.normalized) os << ", mean norm " << fmt("%.6g", target.mean_norm) << " " << c.raw_unit;
-  os << "\n    params ± 1σ (" << display_params_legend(c) << ")";
+  fmt::format_to(out, "  {}{}: model {}, solver {}, {} iterations, {}\n", to_string(c.sensor.kind), c.sensor.instance, c.model,
+                 c.solver, summary.iterations, to_string(summary.termination));
+  fmt::format_to(out, "    target {:.6g} {} ({})", target.value, target.unit, target.source);
+  if (c.normalized) fmt::format_to(out, ", mean norm {:.6g} {}", target.mean_norm, c.raw_unit);
+  fmt::format_to(out, "\n    params ± 1σ ({})", display_params_legend(c));
   const std::vector<ParamView> pv = display_params(c);
   for (std::size_t k = 0; k < pv.size(); ++k) {
-    if (k % 3 == 0) os << "\n     ";
-    char b[128];
-    std::snprintf(b, sizeof b, " %4s = %12.6g ± %-9.3g %-7s", pv[k].name.c_str(), pv[k].value, pv[k].sigma,
-                  pv[k].unit.c_str());
-    os << b;
+    if (k % 3 == 0) o += "\n     ";
+    fmt::format_to(out, " {:>4} = {:12.6g} ± {:<9.3g} {:<7}", pv[k].name, pv[k].value, pv[k].sigma, pv[k].unit);
   }
   const std::string mu = matrix_unit(c);
-  os << "\n    M (calibrated = M·(raw + b); M " << (mu.empty() ? std::string("dimensionless") : "in " + mu) << ", b in "
-     << c.raw_unit << ")";
-  for (int r = 0; r < 3; ++r) {
-    char b[160];
-    std::snprintf(b, sizeof b, "\n      [%13.7g %13.7g %13.7g]   b = %13.7g", c.affine.M(r, 0), c.affine.M(r, 1),
-                  c.affine.M(r, 2), c.affine.b(r));
-    os << b;
-  }
-  char b[320];
-  const char* unit = target.unit.c_str();
+  fmt::format_to(out, "\n    M (calibrated = M·(raw + b); M {}, b in {})", mu.empty() ? std::string("dimensionless") : "in " + mu,
+                 c.raw_unit);
+  for (int r = 0; r < 3; ++r)
+    fmt::format_to(out, "\n      [{:13.7g} {:13.7g} {:13.7g}]   b = {:13.7g}", c.affine.M(r, 0), c.affine.M(r, 1), c.affine.M(r, 2),
+                   c.affine.b(r));
+  const std::string& unit = target.unit;
   const char* over = points.empty() ? "samples" : "feature points";
   if (counts(c)) {
     // |raw| in counts against a target in m/s^2 would be a meaningless number.
-    std::snprintf(b, sizeof b, "\n    residual |c|-target: RMS %.4g %s, max %.4g %s over %zu %s (raw counts: no residual before)",
-                  after.rms, unit, after.max, unit, after.n, over);
+    fmt::format_to(out, "\n    residual |c|-target: RMS {:.4g} {}, max {:.4g} {} over {} {} (raw counts: no residual before)",
+                   after.rms, unit, after.max, unit, after.n, over);
   } else {
-    std::snprintf(b, sizeof b, "\n    residual |c|-target: RMS %.4g → %.4g %s, max %.4g → %.4g %s over %zu %s", before.rms,
-                  after.rms, unit, before.max, after.max, unit, after.n, over);
+    fmt::format_to(out, "\n    residual |c|-target: RMS {:.4g} → {:.4g} {}, max {:.4g} → {:.4g} {} over {} {}", before.rms,
+                   after.rms, unit, before.max, after.max, unit, after.n, over);
   }
-  os << b;
   if (c.normalized && !counts(c)) {
     const double n = target.mean_norm;
-    std::snprintf(b, sizeof b, " (x %.6g %s: RMS %.4g → %.4g %s)", n, c.raw_unit.c_str(), before.rms * n, after.rms * n,
-                  c.raw_unit.c_str());
-    os << b;
+    fmt::format_to(out, " (x {:.6g} {}: RMS {:.4g} → {:.4g} {})", n, c.raw_unit, before.rms * n, after.rms * n, c.raw_unit);
   }
-  if (autopilot) {
-    std::snprintf(b, sizeof b, "\n    with the autopilot's calibration: RMS %.4g %s, max %.4g %s", autopilot->rms, unit,
-                  autopilot->max, unit);
-    os << b;
-  }
+  if (autopilot)
+    fmt::format_to(out, "\n    with the autopilot's calibration: RMS {:.4g} {}, max {:.4g} {}", autopilot->rms, unit, autopilot->max,
+                   unit);
   if (!points.empty()) {
-    os << "\n    orientations: " << distinct_orientations << " distinct; course poses seen "
-       << poses_covered.size() << "/10";
-    for (const auto& p : poses_covered) os << " " << p;
+    fmt::format_to(out, "\n    orientations: {} distinct; course poses seen {}/10", distinct_orientations, poses_covered.size());
+    for (const auto& p : poses_covered) o += " " + p;
   }
-  os << "\n";
-  return os.str();
+  o += "\n";
+  return o;
 }
 
 }  // namespace imucal

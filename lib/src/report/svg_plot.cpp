@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
+#include <fmt/format.h>
 #include <limits>
 
 namespace imucal {
@@ -53,16 +53,8 @@ void SvgPlot::hline(double y, const std::string& label, const std::string& color
 }
 
 namespace {
-std::string num(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.1f", v);
-  return b;
-}
-std::string tick_label(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%g", v);
-  return b;
-}
+std::string num(double v) { return fmt::format("{:.1f}", v); }
+std::string tick_label(double v) { return fmt::format("{:g}", v); }
 
 // The title in lines that fit `width_px` (13 px bold: about 7.5 px a character); one long line
 // was cut off at the plot's edge.

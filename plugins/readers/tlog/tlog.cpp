@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
+#include <fmt/format.h>
 #include <cstring>
 #include <map>
 #include <string>
@@ -168,9 +168,7 @@ class TlogReader final : public Reader {
       }
       case 148: {  // AUTOPILOT_VERSION: flight_sw_version major.minor.patch (type in the low byte)
         const std::uint32_t v = get<std::uint32_t>(p, 16);
-        char b[32];
-        std::snprintf(b, sizeof b, "%u.%u.%u", (v >> 24) & 0xFF, (v >> 16) & 0xFF, (v >> 8) & 0xFF);
-        sink_.on_info("version", b);
+        sink_.on_info("version", fmt::format("{}.{}.{}", (v >> 24) & 0xFF, (v >> 16) & 0xFF, (v >> 8) & 0xFF));
         break;
       }
       case 22: {  // PARAM_VALUE

@@ -8,6 +8,8 @@
 #include <string>
 #include <string_view>
 
+#include <fmt/format.h>
+
 #include "imucal/plugin/chunk_feeder.hpp"
 #include "imucal/plugin/numeric.hpp"
 #include "imucal/plugin/stream_checks.hpp"
@@ -444,14 +446,14 @@ class UlogReader final : public Reader {
       sink_.on_info(name, s);
     } else if (basic_size(type) > 0 && vn >= static_cast<std::size_t>(basic_size(type))) {
       const double x = read_num(v, type);
-      char b[40];
+      std::string b;
       if (name == "ver_sw_release") {
         // 0xMMmmpptt: major, minor, patch, type.
         const auto rel = static_cast<unsigned long long>(plugin::saturate<std::uint32_t>(x));  // a damaged file may hold any number
-        std::snprintf(b, sizeof b, "%llu.%llu.%llu", (rel >> 24) & 0xFF, (rel >> 16) & 0xFF, (rel >> 8) & 0xFF);
+        b = fmt::format("{}.{}.{}", (rel >> 24) & 0xFF, (rel >> 16) & 0xFF, (rel >> 8) & 0xFF);
         sink_.on_info("version", b);
       } else {
-        std::snprintf(b, sizeof b, "%.17g", x);
+        b = fmt::format("{:.17g}", x);
       }
       sink_.on_info(name, b);
     }
