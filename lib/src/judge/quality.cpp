@@ -251,193 +251,228 @@ void add(Quality* q, const std::string& name, CheckedBy by, double value, const 
   q->checks.push_back(c);
 }
 
-}  // namespace
+// What every step of assess() reads.
+struct Judging {
+  const SensorResult& r;
+  const QualityContext& ctx;
+  const Calibration& cal;
+  const Affine& a;
+  const SensorModel* model;     // the fitted model, when the registry has it
+  double t_fit;                 // the target in the space the fit was solved in
+  bool si;                      // raw m/s^2 or gauss: the firmware checks apply
+  std::vector<Vec3> sphere;     // 200 evenly spread directions
+};
 
-Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityContext& ctx) {
-  Quality q;
-  const Calibration& cal = r.calibration;
-  const Affine& a = cal.affine;
-  const bool si = cal.raw_unit_kind() == Unit::kMps2 || cal.raw_unit_kind() == Unit::kGauss;
-  const SensorModel* model = nullptr;
-  if (ctx.registry != nullptr) {
-    if (auto m = ctx.registry->model(cal.model)) model = *m;
+std::vector<Vec3> fibonacci_sphere(int n) {
+  std::vector<Vec3> d;
+  const double ga = M_PI * (3 - std::sqrt(5.0));
+  for (int i = 0; i < n; ++i) {
+    const double z = 1 - (2 * i + 1.0) / n, rr = std::sqrt(1 - z * z);
+    d.emplace_back(rr * std::cos(ga * i), rr * std::sin(ga * i), z);
   }
-  // The σ of the fit in the space it was solved in; directions do not depend on scale.
-  const double t_fit = cal.normalized ? 1.0 : r.target.value;
-  std::vector<double> p_fit = cal.params;
-  const std::vector<Vec3> sphere = [] {
-    std::vector<Vec3> d;
-    const double ga = M_PI * (3 - std::sqrt(5.0));
-    for (int i = 0; i < 200; ++i) {
-      const double z = 1 - (2 * i + 1.0) / 200, rr = std::sqrt(1 - z * z);
-      d.emplace_back(rr * std::cos(ga * i), rr * std::sin(ga * i), z);
-    }
-    return d;
-  }();
+  return d;
+}
 
-  if (cal.sensor.kind == SensorKind::kAccel) {
-    const double g = r.target.value;
-    for (const PointReport& p : r.points) {
-      const Vec3 u = p.calibrated.normalized();
-      static const char* names[] = {"+x (nose up)", "-x (nose down)", "+y (left side down)", "-y (right side down)",
-                                    "+z (upside down)", "-z (level)"};
-      for (int ax = 0; ax < 3; ++ax) {
-        for (int s = 0; s < 2; ++s) {
-          const double c = (s == 0 ? 1 : -1) * u(ax);
-          const std::string nm = names[2 * ax + s];
-          if (c > std::cos(20 / kDeg) && std::find(q.faces_covered.begin(), q.faces_covered.end(), nm) == q.faces_covered.end())
-            q.faces_covered.push_back(nm);
-        }
-      }
-    }
-    add(&q, "faces", kImucal, static_cast<double>(q.faces_covered.size()), "of 6", ">= 6 for every axis both ways",
-        q.faces_covered.size() >= 6, std::to_string(q.faces_covered.size()) + " of the 6 faces held");
-    add(&q, "course_poses", kImucal, static_cast<double>(r.poses_covered.size()), "of 10", ">= 10 (the course)",
-        r.poses_covered.size() >= 10, std::to_string(r.poses_covered.size()) + " of the course's 10 poses held");
-    add(&q, "condition", kImucal, r.summary.condition, "", "< 1e6", r.summary.condition < 1e6,
-        "information condition " + fmt::format("{:.3g}", r.summary.condition));
-    if (si) {
-      // ArduPilot: mean squared residual < 0.1 (m/s²)², |offset| <= g, scale 0.8 .. 1.2.
-      const double ms = r.after.rms * r.after.rms;
-      add(&q, "residual_ms", Firmware::kArduPilot, ms, "(m/s^2)^2", "< 0.1", ms < 0.1,
-          "mean squared residual " + fmt::format("{:.3g}", ms) + (ms < 0.1 ? " < 0.1" : " >= 0.1") + " (m/s^2)^2");
-      for (int i = 0; i < 3; ++i) {
-        const char ax = static_cast<char>('x' + i);
-        const double off = -a.b(i), k = a.M(i, i);
-        const std::string xs(1, ax);
-        add(&q, "offset_" + xs, Firmware::kArduPilot, off, "m/s^2", "|offset| <= " + fmt::format("{:.5g}", g), std::abs(off) <= g,
-            "INS_ACCOFFS_" + std::string(1, static_cast<char>(std::toupper(ax))) + " " + fmt::format("{:.4g}", off));
-        add(&q, "scale_" + xs, Firmware::kArduPilot, k, "", "0.8 .. 1.2", k >= 0.8 && k <= 1.2,
-            "INS_ACCSCAL_" + std::string(1, static_cast<char>(std::toupper(ax))) + " " + fmt::format("{:.4g}", k));
-        add(&q, "offset_" + xs, Firmware::kPx4, off, "m/s^2", "|offset| <= " + fmt::format("{:.5g}", g), std::abs(off) <= g,
-            "CAL_ACC0_" + std::string(1, static_cast<char>(std::toupper(ax))) + "OFF " + fmt::format("{:.4g}", off));
-        add(&q, "scale_" + xs, Firmware::kPx4, k, "", "> 0", k > 0,
-            "CAL_ACC0_" + std::string(1, static_cast<char>(std::toupper(ax))) + "SCALE " + fmt::format("{:.4g}", k));
-      }
-    }
-    if (model != nullptr) {
-      q.tilt_error_deg = worst_direction_error_deg(*model, p_fit, cal.covariance, sphere, t_fit);
-      // The advisor: which pose raises the weakest-seen combination most.
-      if (cal.covariance.rows() == model->num_params()) {
-        const Eigen::MatrixXd H = cal.covariance.inverse();
-        const double sig2 = std::max(1e-12, r.after.rms * r.after.rms);
-        double best = -1;
-        Vec3 best_u = Vec3::UnitZ();
-        for (const Vec3& u : candidates()) {
-          if (held_already(r.points, u)) continue;  // the live screen refuses a repeat; "next pose: left side down" confused
-          const double w = weakest(H + point_information(*model, p_fit, u, t_fit) / sig2);
-          if (w > best) best = w, best_u = u;
-        }
-        const Eigen::MatrixXd Hn = H + point_information(*model, p_fit, best_u, t_fit) / sig2;
-        const Eigen::MatrixXd Cn = Hn.inverse();
-        const double tilt_after = worst_direction_error_deg(*model, p_fit, Cn, sphere, t_fit);
-        // Only worth saying when one more pose helps noticeably.
-        if (best >= 0 && tilt_after < 0.9 * q.tilt_error_deg) {
-          q.advice.push_back("next pose: " + describe_direction(best_u) + " (worst-case tilt error " +
-                             fmt::format("{:.3g}", q.tilt_error_deg) + " -> " + fmt::format("{:.3g}", tilt_after) + " deg)");
-        }
-      }
-      // Would the full misalignment model be seen with these poses?
-      if (ctx.registry != nullptr && cal.model != "misalign") {
-        if (auto mm = ctx.registry->model("misalign")) {
-          const SensorModel& mis = **mm;
-          const std::vector<double> pm = mis.from_affine(a);
-          Eigen::MatrixXd H = Eigen::MatrixXd::Zero(mis.num_params(), mis.num_params());
-          for (const PointReport& p : r.points) H += point_information(mis, pm, p.calibrated, g);
-          if (weakest(H) < 1e-4) {
-            double best = -1;
-            Vec3 best_u = Vec3::UnitZ();
-            for (const Vec3& u : candidates()) {
-              if (held_already(r.points, u)) continue;  // "add a pose left side down" with it held
-              const double w = weakest(H + point_information(mis, pm, u, g));
-              if (w > best) best = w, best_u = u;
-            }
-            if (best >= 0) q.advice.push_back("these poses leave the axis misalignment poorly observed (the full model "
-                               "'misalign' would be rank-deficient, chiefly txy between x and y): add a pose " +
-                               describe_direction(best_u));
-          }
-        }
-      }
-    }
-  } else if (cal.sensor.kind == SensorKind::kMag) {
-    std::vector<Vec3> c;
-    const std::size_t stride = detail::subsample_stride(raw.size(), 200000);
-    for (std::size_t i = 0; i < raw.size(); i += stride) c.push_back(a.apply(raw[i]));
-    q.sphere = sphere_coverage(c);
-    // Fit error: the residual of |c| against the target, relative (MotionCal's own number is
-    // its solver's eigenvalue error, which this replaces).
-    q.sphere->fit_error_pct = 100 * r.after.rms / t_fit;
-    const SphereCoverage& s = *q.sphere;
-    add(&q, "gaps", kImucal, s.gaps_pct, "%", "< 15 (MotionCal's Send Cal)", s.gaps_pct < 15,
-        "gaps " + fmt::format("{:.1f}", s.gaps_pct) + " %");
-    add(&q, "variance", kImucal, s.variance_pct, "%", "< 4.5", s.variance_pct < 4.5, "variance " + fmt::format("{:.2f}", s.variance_pct) + " %");
-    add(&q, "wobble", kImucal, s.wobble_pct, "%", "< 4", s.wobble_pct < 4, "wobble " + fmt::format("{:.2f}", s.wobble_pct) + " %");
-    add(&q, "fit_error", kImucal, s.fit_error_pct, "%", "< 5", s.fit_error_pct < 5, "fit error " + fmt::format("{:.2f}", s.fit_error_pct) + " %");
-    add(&q, "geodesic", Firmware::kArduPilot, s.geodesic_hit, "of 80", "display only", true,
-        std::to_string(s.geodesic_hit) + " of 80 sections hit");
-    // Gauss from the calibrated unit (normalized results scale by the mean norm).
-    const double to_gauss = cal.normalized ? r.target.mean_norm : 1.0;
-    // Raw-space radius: geometric mean of the semi-axes of the raw ellipsoid, gauss.
-    const double radius = (cal.normalized ? 1.0 : r.target.value) / std::cbrt(a.M.determinant());
-    if (si) {
-      const double rms_mG = r.after.rms * to_gauss * 1000;
-      add(&q, "fitness", Firmware::kArduPilot, rms_mG, "mGauss", "<= 16 (COMPASS_CAL_FIT default)", rms_mG <= 16,
-          "RMS " + fmt::format("{:.3g}", rms_mG) + (rms_mG <= 16 ? " <= 16" : " > 16") + " mGauss");
-      add(&q, "radius", Firmware::kPx4, radius, "gauss", "0.2 .. 0.7", radius >= 0.2 && radius < 0.7,
-          "radius " + fmt::format("{:.3f}", radius) + " G");
-      add(&q, "radius", Firmware::kArduPilot, radius * 1000, "mGauss", "150 .. 950", radius * 1000 > 150 && radius * 1000 < 950,
-          "radius " + fmt::format("{:.0f}", radius * 1000) + " mGauss");
-      if (ctx.field) {
-        const double ratio = ctx.field->F_gauss() / radius;
-        add(&q, "radius_vs_wmm", Firmware::kArduPilot, ratio, "", "1/1.5 .. 1.5", ratio >= 1 / 1.5 && ratio <= 1.5,
-            "WMM field / fitted radius " + fmt::format("{:.3f}", ratio) + " (expected " + fmt::format("{:.0f}", ctx.field->F_nT / 100) + " mGauss)");
-        if (ratio < 0.2 || ratio > 5)
-          q.advice.push_back("the field is " + fmt::format("{:.2f}", 1 / ratio) + " x the WMM value: wrong units (mG read as gauss?) or a strong magnet nearby");
-      }
-      for (int i = 0; i < 3; ++i) {
-        const double ofs_mG = 1000 * a.b(i);
-        const std::string X(1, static_cast<char>('X' + i));
-        add(&q, "offset_" + std::string(1, static_cast<char>('x' + i)), Firmware::kArduPilot, ofs_mG, "mGauss", "|OFS| < 1800 (COMPASS_OFFS_MAX)",
-            std::abs(ofs_mG) < 1800, "COMPASS_OFS_" + X + " " + fmt::format("{:.0f}", ofs_mG) + " mGauss");
-        add(&q, "offset_" + std::string(1, static_cast<char>('x' + i)), Firmware::kPx4, -a.b(i), "gauss", "|OFF| < 1.3 (saturation warning)",
-            std::abs(a.b(i)) < 1.3, "CAL_MAG0_" + X + "OFF " + fmt::format("{:.3f}", -a.b(i)) + " G");
-      }
-      // ArduPilot's DIA/ODI after the scalar scale is taken out.
-      const Mat3 Ms = a.M * to_gauss;
-      const double sc = std::cbrt(Ms.determinant());
-      const Mat3 D = Ms / (sc > 0 ? sc : 1);
-      bool diag_ok = true, odi_ok = true;
-      for (int i = 0; i < 3; ++i) diag_ok = diag_ok && D(i, i) > 0.2 && D(i, i) < 5.0;
-      odi_ok = std::abs(D(0, 1)) < 1 && std::abs(D(0, 2)) < 1 && std::abs(D(1, 2)) < 1;
-      add(&q, "diagonal", Firmware::kArduPilot, D.diagonal().minCoeff(), "", "0.2 .. 5.0", diag_ok, "COMPASS_DIA in range");
-      add(&q, "off_diagonal", Firmware::kArduPilot, std::max({std::abs(D(0, 1)), std::abs(D(0, 2)), std::abs(D(1, 2))}), "", "< 1.0",
-          odi_ok, "COMPASS_ODI in range");
-    }
-    // The heading error grows with the inclination: the WMM's, else the dip the run measured.
-    q.inclination_deg = ctx.field ? ctx.field->I_deg : ctx.measured_inclination_deg.value_or(0.0);
-    q.inclination_source = ctx.field ? "wmm" : ctx.measured_inclination_deg ? "measured" : "none";
-    if (model != nullptr) {
-      const double perp = worst_direction_error_deg(*model, p_fit, cal.covariance, sphere, t_fit);
-      q.heading_error_deg = perp / std::max(0.05, std::cos(q.inclination_deg / kDeg));
-    }
-    if (s.gaps_pct >= 15) {
-      // The emptiest region: the empty cell farthest from any occupied one.
-      int best = -1;
-      double best_d = -1;
-      for (int k = 0; k < 100; ++k) {
-        if (s.cells[k] > 0) continue;
-        double nearest = 10;
-        for (int j = 0; j < 100; ++j)
-          if (s.cells[j] > 0) nearest = std::min(nearest, (cell_centre(k) - cell_centre(j)).norm());
-        if (nearest > best_d) best_d = nearest, best = k;
-      }
-      if (best >= 0) {
-        const Vec3 d = cell_centre(best);
-        q.advice.push_back("fill the empty part of the sphere: " + describe_field_pose(d, q.inclination_deg));
+// The candidate pose (not held yet) that raises the weakest-seen combination of H most;
+// best < 0 when every candidate is held.
+std::pair<double, Vec3> best_next_pose(const SensorModel& m, const std::vector<double>& p, const Eigen::MatrixXd& H,
+                                       const std::vector<PointReport>& points, double target, double scale) {
+  double best = -1;
+  Vec3 best_u = Vec3::UnitZ();
+  for (const Vec3& u : candidates()) {
+    if (held_already(points, u)) continue;  // the live screen refuses a repeat; "next pose: left side down" confused
+    const double w = weakest(H + point_information(m, p, u, target) / scale);
+    if (w > best) best = w, best_u = u;
+  }
+  return {best, best_u};
+}
+
+// Accelerometer: faces held, the course's poses, the conditioning.
+void accel_coverage_checks(const Judging& j, Quality* q) {
+  const SensorResult& r = j.r;
+  static const char* names[] = {"+x (nose up)", "-x (nose down)", "+y (left side down)", "-y (right side down)",
+                                "+z (upside down)", "-z (level)"};
+  for (const PointReport& p : r.points) {
+    const Vec3 u = p.calibrated.normalized();
+    for (int ax = 0; ax < 3; ++ax) {
+      for (int s = 0; s < 2; ++s) {
+        const double c = (s == 0 ? 1 : -1) * u(ax);
+        const std::string nm = names[2 * ax + s];
+        if (c > std::cos(20 / kDeg) && std::find(q->faces_covered.begin(), q->faces_covered.end(), nm) == q->faces_covered.end())
+          q->faces_covered.push_back(nm);
       }
     }
   }
-  // Verdict.
+  add(q, "faces", kImucal, static_cast<double>(q->faces_covered.size()), "of 6", ">= 6 for every axis both ways",
+      q->faces_covered.size() >= 6, std::to_string(q->faces_covered.size()) + " of the 6 faces held");
+  add(q, "course_poses", kImucal, static_cast<double>(r.poses_covered.size()), "of 10", ">= 10 (the course)",
+      r.poses_covered.size() >= 10, std::to_string(r.poses_covered.size()) + " of the course's 10 poses held");
+  add(q, "condition", kImucal, r.summary.condition, "", "< 1e6", r.summary.condition < 1e6,
+      "information condition " + fmt::format("{:.3g}", r.summary.condition));
+}
+
+// ArduPilot: mean squared residual < 0.1 (m/s²)², |offset| <= g, scale 0.8 .. 1.2; PX4: |offset| <= g, scale > 0.
+void accel_firmware_checks(const Judging& j, Quality* q) {
+  const double g = j.r.target.value;
+  const double ms = j.r.after.rms * j.r.after.rms;
+  add(q, "residual_ms", Firmware::kArduPilot, ms, "(m/s^2)^2", "< 0.1", ms < 0.1,
+      "mean squared residual " + fmt::format("{:.3g}", ms) + (ms < 0.1 ? " < 0.1" : " >= 0.1") + " (m/s^2)^2");
+  for (int i = 0; i < 3; ++i) {
+    const char ax = static_cast<char>('x' + i);
+    const double off = -j.a.b(i), k = j.a.M(i, i);
+    const std::string xs(1, ax), X(1, static_cast<char>(std::toupper(ax)));
+    add(q, "offset_" + xs, Firmware::kArduPilot, off, "m/s^2", "|offset| <= " + fmt::format("{:.5g}", g), std::abs(off) <= g,
+        "INS_ACCOFFS_" + X + " " + fmt::format("{:.4g}", off));
+    add(q, "scale_" + xs, Firmware::kArduPilot, k, "", "0.8 .. 1.2", k >= 0.8 && k <= 1.2,
+        "INS_ACCSCAL_" + X + " " + fmt::format("{:.4g}", k));
+    add(q, "offset_" + xs, Firmware::kPx4, off, "m/s^2", "|offset| <= " + fmt::format("{:.5g}", g), std::abs(off) <= g,
+        "CAL_ACC0_" + X + "OFF " + fmt::format("{:.4g}", off));
+    add(q, "scale_" + xs, Firmware::kPx4, k, "", "> 0", k > 0, "CAL_ACC0_" + X + "SCALE " + fmt::format("{:.4g}", k));
+  }
+}
+
+// The tilt error the σ imply, and the advisor: which pose raises the weakest-seen combination most.
+void accel_uncertainty(const Judging& j, Quality* q) {
+  const SensorModel& m = *j.model;
+  const Calibration& cal = j.cal;
+  q->tilt_error_deg = worst_direction_error_deg(m, cal.params, cal.covariance, j.sphere, j.t_fit);
+  if (cal.covariance.rows() != m.num_params()) return;
+  const Eigen::MatrixXd H = cal.covariance.inverse();
+  const double sig2 = std::max(1e-12, j.r.after.rms * j.r.after.rms);
+  const auto [best, best_u] = best_next_pose(m, cal.params, H, j.r.points, j.t_fit, sig2);
+  const Eigen::MatrixXd Hn = H + point_information(m, cal.params, best_u, j.t_fit) / sig2;
+  const Eigen::MatrixXd Cn = Hn.inverse();
+  const double tilt_after = worst_direction_error_deg(m, cal.params, Cn, j.sphere, j.t_fit);
+  // Only worth saying when one more pose helps noticeably.
+  if (best >= 0 && tilt_after < 0.9 * q->tilt_error_deg) {
+    q->advice.push_back("next pose: " + describe_direction(best_u) + " (worst-case tilt error " +
+                        fmt::format("{:.3g}", q->tilt_error_deg) + " -> " + fmt::format("{:.3g}", tilt_after) + " deg)");
+  }
+}
+
+// Would the full misalignment model be seen with these poses?
+void misalign_advice(const Judging& j, Quality* q) {
+  if (j.ctx.registry == nullptr || j.cal.model == "misalign") return;
+  auto mm = j.ctx.registry->model("misalign");
+  if (!mm) return;
+  const SensorModel& mis = **mm;
+  const double g = j.r.target.value;
+  const std::vector<double> pm = mis.from_affine(j.a);
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(mis.num_params(), mis.num_params());
+  for (const PointReport& p : j.r.points) H += point_information(mis, pm, p.calibrated, g);
+  if (weakest(H) >= 1e-4) return;
+  // "add a pose left side down" with it held: candidates held already are skipped.
+  const auto [best, best_u] = best_next_pose(mis, pm, H, j.r.points, g, 1.0);
+  if (best >= 0) q->advice.push_back("these poses leave the axis misalignment poorly observed (the full model "
+                                     "'misalign' would be rank-deficient, chiefly txy between x and y): add a pose " +
+                                     describe_direction(best_u));
+}
+
+void judge_accel(const Judging& j, Quality* q) {
+  accel_coverage_checks(j, q);
+  if (j.si) accel_firmware_checks(j, q);
+  if (j.model == nullptr) return;
+  accel_uncertainty(j, q);
+  misalign_advice(j, q);
+}
+
+// Magnetometer: MotionCal's coverage numbers and ArduPilot's geodesic sections.
+void mag_coverage_checks(const Judging& j, std::span<const Vec3> raw, Quality* q) {
+  std::vector<Vec3> c;
+  const std::size_t stride = detail::subsample_stride(raw.size(), 200000);
+  for (std::size_t i = 0; i < raw.size(); i += stride) c.push_back(j.a.apply(raw[i]));
+  q->sphere = sphere_coverage(c);
+  // Fit error: the residual of |c| against the target, relative (MotionCal's own number is
+  // its solver's eigenvalue error, which this replaces).
+  q->sphere->fit_error_pct = 100 * j.r.after.rms / j.t_fit;
+  const SphereCoverage& s = *q->sphere;
+  add(q, "gaps", kImucal, s.gaps_pct, "%", "< 15 (MotionCal's Send Cal)", s.gaps_pct < 15,
+      "gaps " + fmt::format("{:.1f}", s.gaps_pct) + " %");
+  add(q, "variance", kImucal, s.variance_pct, "%", "< 4.5", s.variance_pct < 4.5, "variance " + fmt::format("{:.2f}", s.variance_pct) + " %");
+  add(q, "wobble", kImucal, s.wobble_pct, "%", "< 4", s.wobble_pct < 4, "wobble " + fmt::format("{:.2f}", s.wobble_pct) + " %");
+  add(q, "fit_error", kImucal, s.fit_error_pct, "%", "< 5", s.fit_error_pct < 5, "fit error " + fmt::format("{:.2f}", s.fit_error_pct) + " %");
+  add(q, "geodesic", Firmware::kArduPilot, s.geodesic_hit, "of 80", "display only", true,
+      std::to_string(s.geodesic_hit) + " of 80 sections hit");
+}
+
+// The fitted field's size: RMS, radius against the firmwares' ranges and the WMM.
+void mag_radius_checks(const Judging& j, Quality* q) {
+  const SensorResult& r = j.r;
+  // Gauss from the calibrated unit (normalized results scale by the mean norm).
+  const double to_gauss = j.cal.normalized ? r.target.mean_norm : 1.0;
+  // Raw-space radius: geometric mean of the semi-axes of the raw ellipsoid, gauss.
+  const double radius = (j.cal.normalized ? 1.0 : r.target.value) / std::cbrt(j.a.M.determinant());
+  const double rms_mG = r.after.rms * to_gauss * 1000;
+  add(q, "fitness", Firmware::kArduPilot, rms_mG, "mGauss", "<= 16 (COMPASS_CAL_FIT default)", rms_mG <= 16,
+      "RMS " + fmt::format("{:.3g}", rms_mG) + (rms_mG <= 16 ? " <= 16" : " > 16") + " mGauss");
+  add(q, "radius", Firmware::kPx4, radius, "gauss", "0.2 .. 0.7", radius >= 0.2 && radius < 0.7,
+      "radius " + fmt::format("{:.3f}", radius) + " G");
+  add(q, "radius", Firmware::kArduPilot, radius * 1000, "mGauss", "150 .. 950", radius * 1000 > 150 && radius * 1000 < 950,
+      "radius " + fmt::format("{:.0f}", radius * 1000) + " mGauss");
+  if (!j.ctx.field) return;
+  const double ratio = j.ctx.field->F_gauss() / radius;
+  add(q, "radius_vs_wmm", Firmware::kArduPilot, ratio, "", "1/1.5 .. 1.5", ratio >= 1 / 1.5 && ratio <= 1.5,
+      "WMM field / fitted radius " + fmt::format("{:.3f}", ratio) + " (expected " + fmt::format("{:.0f}", j.ctx.field->F_nT / 100) + " mGauss)");
+  if (ratio < 0.2 || ratio > 5)
+    q->advice.push_back("the field is " + fmt::format("{:.2f}", 1 / ratio) + " x the WMM value: wrong units (mG read as gauss?) or a strong magnet nearby");
+}
+
+// Offsets against both firmwares' limits, and ArduPilot's DIA/ODI after the scalar scale is taken out.
+void mag_offset_checks(const Judging& j, Quality* q) {
+  const Affine& a = j.a;
+  for (int i = 0; i < 3; ++i) {
+    const double ofs_mG = 1000 * a.b(i);
+    const std::string X(1, static_cast<char>('X' + i)), x(1, static_cast<char>('x' + i));
+    add(q, "offset_" + x, Firmware::kArduPilot, ofs_mG, "mGauss", "|OFS| < 1800 (COMPASS_OFFS_MAX)",
+        std::abs(ofs_mG) < 1800, "COMPASS_OFS_" + X + " " + fmt::format("{:.0f}", ofs_mG) + " mGauss");
+    add(q, "offset_" + x, Firmware::kPx4, -a.b(i), "gauss", "|OFF| < 1.3 (saturation warning)",
+        std::abs(a.b(i)) < 1.3, "CAL_MAG0_" + X + "OFF " + fmt::format("{:.3f}", -a.b(i)) + " G");
+  }
+  const Mat3 Ms = a.M * (j.cal.normalized ? j.r.target.mean_norm : 1.0);
+  const double sc = std::cbrt(Ms.determinant());
+  const Mat3 D = Ms / (sc > 0 ? sc : 1);
+  bool diag_ok = true;
+  for (int i = 0; i < 3; ++i) diag_ok = diag_ok && D(i, i) > 0.2 && D(i, i) < 5.0;
+  const bool odi_ok = std::abs(D(0, 1)) < 1 && std::abs(D(0, 2)) < 1 && std::abs(D(1, 2)) < 1;
+  add(q, "diagonal", Firmware::kArduPilot, D.diagonal().minCoeff(), "", "0.2 .. 5.0", diag_ok, "COMPASS_DIA in range");
+  add(q, "off_diagonal", Firmware::kArduPilot, std::max({std::abs(D(0, 1)), std::abs(D(0, 2)), std::abs(D(1, 2))}), "", "< 1.0",
+      odi_ok, "COMPASS_ODI in range");
+}
+
+// The emptiest region when the gaps fail: the empty cell farthest from any occupied one.
+void fill_gaps_advice(const SphereCoverage& s, double inclination_deg, Quality* q) {
+  if (s.gaps_pct < 15) return;
+  int best = -1;
+  double best_d = -1;
+  for (int k = 0; k < 100; ++k) {
+    if (s.cells[k] > 0) continue;
+    double nearest = 10;
+    for (int i = 0; i < 100; ++i)
+      if (s.cells[i] > 0) nearest = std::min(nearest, (cell_centre(k) - cell_centre(i)).norm());
+    if (nearest > best_d) best_d = nearest, best = k;
+  }
+  if (best >= 0) q->advice.push_back("fill the empty part of the sphere: " + describe_field_pose(cell_centre(best), inclination_deg));
+}
+
+void judge_mag(const Judging& j, std::span<const Vec3> raw, Quality* q) {
+  mag_coverage_checks(j, raw, q);
+  if (j.si) {
+    mag_radius_checks(j, q);
+    mag_offset_checks(j, q);
+  }
+  // The heading error grows with the inclination: the WMM's, else the dip the run measured.
+  const QualityContext& ctx = j.ctx;
+  q->inclination_deg = ctx.field ? ctx.field->I_deg : ctx.measured_inclination_deg.value_or(0.0);
+  q->inclination_source = ctx.field ? "wmm" : ctx.measured_inclination_deg ? "measured" : "none";
+  if (j.model != nullptr) {
+    const double perp = worst_direction_error_deg(*j.model, j.cal.params, j.cal.covariance, j.sphere, j.t_fit);
+    q->heading_error_deg = perp / std::max(0.05, std::cos(q->inclination_deg / kDeg));
+  }
+  fill_gaps_advice(*q->sphere, q->inclination_deg, q);
+}
+
+// One line: what each firmware would say, and imucal's own failures.
+std::string verdict(const Quality& q, bool si) {
   std::string px4_fail, ap_fail, im_fail;
   for (const Check& c : q.checks) {
     if (c.pass) continue;
@@ -445,9 +480,33 @@ Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityCo
     const std::string m = c.message.substr(c.message.find(": ") + 2);
     s += (s.empty() ? "" : "; ") + m;
   }
+  const std::string im = im_fail.empty() ? std::string() : " imucal: " + im_fail + ".";
+  if (!si) return "raw-count data: firmware checks do not apply." + im;
   auto part = [&](const char* who, const std::string& f) { return std::string(who) + (f.empty() ? " would accept" : " would fail: " + f); };
-  q.verdict = part("PX4", px4_fail) + ". " + part("ArduPilot", ap_fail) + "." + (im_fail.empty() ? "" : " imucal: " + im_fail + ".");
-  if (!si) q.verdict = "raw-count data: firmware checks do not apply." + (im_fail.empty() ? std::string() : " imucal: " + im_fail + ".");
+  return part("PX4", px4_fail) + ". " + part("ArduPilot", ap_fail) + "." + im;
+}
+
+}  // namespace
+
+Quality assess(const SensorResult& r, std::span<const Vec3> raw, const QualityContext& ctx) {
+  Quality q;
+  const Calibration& cal = r.calibration;
+  const SensorModel* model = nullptr;
+  if (ctx.registry != nullptr) {
+    if (auto m = ctx.registry->model(cal.model)) model = *m;
+  }
+  // The σ of the fit in the space it was solved in; directions do not depend on scale.
+  const Judging j{r,
+                  ctx,
+                  cal,
+                  cal.affine,
+                  model,
+                  cal.normalized ? 1.0 : r.target.value,
+                  cal.raw_unit_kind() == Unit::kMps2 || cal.raw_unit_kind() == Unit::kGauss,
+                  fibonacci_sphere(200)};
+  if (cal.sensor.kind == SensorKind::kAccel) judge_accel(j, &q);
+  else if (cal.sensor.kind == SensorKind::kMag) judge_mag(j, raw, &q);
+  q.verdict = verdict(q, j.si);
   return q;
 }
 
