@@ -82,13 +82,13 @@ std::string SensorResult::brief() const {
   const std::vector<ParamView> pv = display_params(c);
   for (std::size_t k = 0; k < pv.size(); ++k) {
     if (k % 3 == 0) o += "\n     ";
-    fmt::format_to(out, " {:>4} = {:12.6g} ± {:<9.3g} {:<7}", pv[k].name, pv[k].value, pv[k].sigma, pv[k].unit);
+    fmt::format_to(out, " {:>4} = {:>12.6g} ± {:<9.3g} {:<7}", pv[k].name, pv[k].value, pv[k].sigma, pv[k].unit);
   }
   const std::string mu = matrix_unit(c);
   fmt::format_to(out, "\n    M (calibrated = M·(raw + b); M {}, b in {})", mu.empty() ? std::string("dimensionless") : "in " + mu,
                  c.raw_unit);
   for (int r = 0; r < 3; ++r)
-    fmt::format_to(out, "\n      [{:13.7g} {:13.7g} {:13.7g}]   b = {:13.7g}", c.affine.M(r, 0), c.affine.M(r, 1), c.affine.M(r, 2),
+    fmt::format_to(out, "\n      [{:>13.7g} {:>13.7g} {:>13.7g}]   b = {:>13.7g}", c.affine.M(r, 0), c.affine.M(r, 1), c.affine.M(r, 2),
                    c.affine.b(r));
   const std::string& unit = target.unit;
   const char* over = points.empty() ? "samples" : "feature points";
