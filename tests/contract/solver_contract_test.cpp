@@ -81,23 +81,21 @@ TEST_P(SolverContract, RefusesRankDeficientProblems) {
 // calibrate_mag turns a rank-deficient refusal into coverage advice by its cause, not its words.
 TEST(SolverRefusal, RankDeficiencyIsMarkedAsItsCause) {
   const Registry reg = Registry::with_builtins();
-  for (const char* solver : {"ceres_lm"}) {
-    const SensorModel& m = **reg.model("ellipsoid");
-    std::vector<Vec3> pts;
-    for (int i = 0; i < 200; ++i) {
-      const double a = 2 * M_PI * i / 200;
-      pts.emplace_back(0.5 * std::cos(a) + 0.1, 0.5 * std::sin(a) - 0.05, 0.2);
-    }
-    MagnitudeProblem p;
-    p.model = &m;
-    p.points = pts;
-    p.target = 0.5;
-    p.initial.assign(static_cast<std::size_t>(m.num_params()), 0.01);
-    auto r = (*reg.solver(solver))->solve(p, SolverOptions{});
-    ASSERT_FALSE(r) << solver;
-    EXPECT_EQ(r.error().code, ErrorCode::kInsufficientData) << solver << ": " << r.error().message;
-    EXPECT_EQ(r.error().cause, ErrorCause::kRankDeficient) << solver << ": " << r.error().message;
+  const SensorModel& m = **reg.model("ellipsoid");
+  std::vector<Vec3> pts;  // every point in the x–y plane, as in RefusesRankDeficientProblems
+  for (int i = 0; i < 200; ++i) {
+    const double a = 2 * M_PI * i / 200;
+    pts.emplace_back(0.5 * std::cos(a) + 0.1, 0.5 * std::sin(a) - 0.05, 0.2);
   }
+  MagnitudeProblem p;
+  p.model = &m;
+  p.points = pts;
+  p.target = 0.5;
+  p.initial.assign(static_cast<std::size_t>(m.num_params()), 0.01);
+  auto r = (*reg.solver("ceres_lm"))->solve(p, SolverOptions{});
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::kInsufficientData) << r.error().message;
+  EXPECT_EQ(r.error().cause, ErrorCause::kRankDeficient) << r.error().message;
 }
 
 TEST_P(SolverContract, RefusesTooFewPoints) {
