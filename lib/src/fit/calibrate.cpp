@@ -291,6 +291,15 @@ Calibration make_calibration(const FitOutput& f, SensorId id, const std::string&
   return c;
 }
 
+// A solver's refusal because the data cannot determine every parameter: its cause. Transitional:
+// course_lm returns finish_summary's error without the cause (plugin::refusal), so an
+// unspecified cause still falls back to finish_summary's words until finish_summary sets it.
+bool rank_deficient(const Error& e) {
+  if (e.cause == ErrorCause::kRankDeficient) return true;
+  return e.cause == ErrorCause::kUnspecified && e.code == ErrorCode::kInsufficientData &&
+         e.message.find("rank-deficient") != std::string::npos;
+}
+
 // Exactly-repeated readings: a frozen sensor (or a stream that repeats its last value).
 Expected<void> check_frozen(std::span<const Vec3> v, std::string_view what,
                             std::vector<std::string>* warnings) {
@@ -511,7 +520,7 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   in.noise_bias_correction = true;
   auto f = fit(registry, in);
   if (!f) {
-    if (f.error().cause == ErrorCause::kRankDeficient) {
+    if (rank_deficient(f.error())) {
       return make_error(ErrorCode::kInsufficientData,
                         "magnetometer samples cover only part of the sphere, so the fit is not determined (" +
                             f.error().message + "); tumble the board through all orientations");
