@@ -36,7 +36,7 @@ IMUCAL_EXPORT std::string_view to_string(ErrorCode code);
 struct Error {
   ErrorCode code = ErrorCode::kInvalidArgument;
   std::string message;
-  ErrorCause cause = ErrorCause::kUnspecified;  ///< not in the JSON or the C API: the code and message are
+  ErrorCause cause = ErrorCause::kUnspecified;  ///< for callers that act on it; JSON and the C API carry code and message
 };
 
 /// Either a value or an Error (a small stand-in for C++23 std::expected).
