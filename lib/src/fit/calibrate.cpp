@@ -4,13 +4,13 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <fmt/format.h>
-#include <sstream>
 
 #include "detail/fit_needs.hpp"
+#include "detail/numeric_jacobian.hpp"
 #include "imucal/plugin/algebraic_fit.hpp"
 #include "detail/parallel.hpp"
+#include "detail/robust_stats.hpp"
 #include "imucal/plugin/weighted_problem.hpp"
 #include "imucal/orientation.hpp"
 
@@ -74,7 +74,7 @@ std::vector<double> initial_guess(const SensorModel& model, std::span<const Vec3
   // A strided subsample is plenty for a starting point (the solver uses every point).
   std::vector<Vec3> sub;
   if (pts.size() > 50000) {
-    const std::size_t stride = pts.size() / 50000 + 1;
+    const std::size_t stride = detail::subsample_stride(pts.size(), 50000);
     for (std::size_t i = 0; i < pts.size(); i += stride) sub.push_back(pts[i]);
     pts = sub;
   }
@@ -82,8 +82,7 @@ std::vector<double> initial_guess(const SensorModel& model, std::span<const Vec3
     // The course's p_init only makes sense for data already near the target units.
     std::vector<double> norms;
     for (const Vec3& x : pts) norms.push_back(x.norm());
-    std::nth_element(norms.begin(), norms.begin() + static_cast<std::ptrdiff_t>(norms.size() / 2), norms.end());
-    const double med = norms[norms.size() / 2];
+    const double med = detail::median_inplace(norms);
     // SI-like: the data's own magnitude is near what the sensor reads in SI units (the
     // course starts from k = 1 even when its target is g = 1).
     const bool si_like = med > 0.5 * si_reference && med < 2 * si_reference;
@@ -260,23 +259,17 @@ Expected<FitOutput> fit(const Registry& registry, const FitInput& in) {
       };
       const std::vector<double> p_fit = out.summary.params;
       const int np = m.num_params();
-      Eigen::MatrixXd T(np, np);
-      for (int k = 0; k < np; ++k) {
-        std::vector<double> pp = p_fit, pm = p_fit;
-        const double h = 1e-7 * std::max(1.0, std::abs(p_fit[k]));
-        pp[k] += h;
-        pm[k] -= h;
-        const std::vector<double> fp = scaled(pp), fm = scaled(pm);
-        for (int r = 0; r < np; ++r) T(r, k) = (fp[r] - fm[r]) / (2 * h);
-      }
+      const Eigen::MatrixXd T = detail::numeric_jacobian(
+          [&](const std::vector<double>& p) {
+            const std::vector<double> f = scaled(p);
+            return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(f.data(), static_cast<Eigen::Index>(f.size())));
+          },
+          p_fit);
       out.summary.params = scaled(p_fit);
       out.summary.covariance = T * out.summary.covariance * T.transpose();
       for (int k = 0; k < np; ++k) out.summary.sigma[k] = std::sqrt(std::max(0.0, out.summary.covariance(k, k)));
-      char buf[200];
-      std::snprintf(buf, sizeof buf,
-                    "noise-bias correction: M scaled by %.9g (|c| of noisy samples averages target + sigma^2/target, "
-                    "sigma = %.3g)", alpha, std::sqrt(s2));
-      out.notes.push_back(buf);
+      out.notes.push_back(fmt::format("noise-bias correction: M scaled by {:.9g} (|c| of noisy samples averages target + "
+                                      "sigma^2/target, sigma = {:.3g})", alpha, std::sqrt(s2)));
     }
   }
   return out;
@@ -298,6 +291,15 @@ Calibration make_calibration(const FitOutput& f, SensorId id, const std::string&
   return c;
 }
 
+// A solver's refusal because the data cannot determine every parameter: its cause. Transitional:
+// course_lm returns finish_summary's error without the cause (plugin::refusal), so an
+// unspecified cause still falls back to finish_summary's words until finish_summary sets it.
+bool rank_deficient(const Error& e) {
+  if (e.cause == ErrorCause::kRankDeficient) return true;
+  return e.cause == ErrorCause::kUnspecified && e.code == ErrorCode::kInsufficientData &&
+         e.message.find("rank-deficient") != std::string::npos;
+}
+
 // Exactly-repeated readings: a frozen sensor (or a stream that repeats its last value).
 Expected<void> check_frozen(std::span<const Vec3> v, std::string_view what,
                             std::vector<std::string>* warnings) {
@@ -310,10 +312,9 @@ Expected<void> check_frozen(std::span<const Vec3> v, std::string_view what,
     all_same = all_same && v[i] == v[0];
   }
   if (all_same) {
-    std::ostringstream os;
-    os << what << " is frozen: all " << v.size() << " readings are identical (" << v[0].x() << ", "
-       << v[0].y() << ", " << v[0].z() << "); check the sensor and the logging";
-    return make_error(ErrorCode::kInsufficientData, os.str());
+    return make_error(ErrorCode::kInsufficientData,
+                      fmt::format("{} is frozen: all {} readings are identical ({:g}, {:g}, {:g}); check the sensor and the logging",
+                                  what, v.size(), v[0].x(), v[0].y(), v[0].z()));
   }
   if (same * 10 > v.size() * 9) {
     warnings->push_back(std::string(what) + ": " + std::to_string(same) + " of " +
@@ -519,7 +520,7 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   in.noise_bias_correction = true;
   auto f = fit(registry, in);
   if (!f) {
-    if (f.error().code == ErrorCode::kInsufficientData && f.error().message.find("rank-deficient") != std::string::npos) {
+    if (rank_deficient(f.error())) {
       return make_error(ErrorCode::kInsufficientData,
                         "magnetometer samples cover only part of the sphere, so the fit is not determined (" +
                             f.error().message + "); tumble the board through all orientations");
@@ -550,7 +551,7 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   // of at most 100000 directions measures the spread as well as all of them.)
   Mat3 S = Mat3::Zero();
   Vec3 mean_dir = Vec3::Zero();
-  const std::size_t stride = raw.size() / 100000 + 1;
+  const std::size_t stride = detail::subsample_stride(raw.size(), 100000);
   std::size_t used = 0;
   for (std::size_t i = 0; i < raw.size(); i += stride, ++used) {
     const Vec3 u = a.apply(raw[i]).normalized();
@@ -570,12 +571,10 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   }
   const double rel_sigma_b = sigma_b / (normalized ? 1.0 : in.target);
   if (mean_dir.norm() > 0.6 || min_spread < 0.01 || rel_sigma_b > 0.05) {
-    std::ostringstream os;
-    os.precision(3);
-    os << "magnetometer samples cover only part of the sphere (mean direction length "
-       << mean_dir.norm() << ", smallest spread " << min_spread << ", offset 1-sigma "
-       << 100 * rel_sigma_b << " % of the field); tumble the board through all orientations";
-    return make_error(ErrorCode::kInsufficientData, os.str());
+    return make_error(ErrorCode::kInsufficientData,
+                      fmt::format("magnetometer samples cover only part of the sphere (mean direction length {:.3g}, smallest "
+                                  "spread {:.3g}, offset 1-sigma {:.3g} % of the field); tumble the board through all orientations",
+                                  mean_dir.norm(), min_spread, 100 * rel_sigma_b));
   }
   return res;
 }

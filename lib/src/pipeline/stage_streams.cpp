@@ -19,14 +19,15 @@ constexpr std::size_t kMinSamples = 100;
 void detect_units(PipelineRun& run) {
   auto median_norm = [](const std::vector<Sample>& v) {
     std::vector<double> n;
-    for (std::size_t i = 0; i < v.size(); i += v.size() / 1000 + 1) n.push_back(v[i].value.norm());
+    for (std::size_t i = 0; i < v.size(); i += detail::subsample_stride(v.size(), 1000)) n.push_back(v[i].value.norm());
     return n.empty() ? 0.0 : detail::median_inplace(n);
   };
   for (const auto& [k, v] : run.recording.streams) {
     const auto kind = static_cast<SensorKind>(k.first);
-    if (kind == SensorKind::kAccel && median_norm(v) > 50) run.options.accel.raw_unit = "counts";
-    if (kind == SensorKind::kGyro && median_norm(v) > 100) run.options.accel.gyro_unit = "counts";
-    if (kind == SensorKind::kMag && median_norm(v) > 20) run.options.mag.raw_unit = "counts";
+    const std::string counts(to_string(Unit::kCounts));
+    if (kind == SensorKind::kAccel && median_norm(v) > 50) run.options.accel.raw_unit = counts;
+    if (kind == SensorKind::kGyro && median_norm(v) > 100) run.options.accel.gyro_unit = counts;
+    if (kind == SensorKind::kMag && median_norm(v) > 20) run.options.mag.raw_unit = counts;
   }
 }
 
