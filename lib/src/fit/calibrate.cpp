@@ -291,14 +291,8 @@ Calibration make_calibration(const FitOutput& f, SensorId id, const std::string&
   return c;
 }
 
-// A solver's refusal because the data cannot determine every parameter: its cause. Transitional:
-// course_lm returns finish_summary's error without the cause (plugin::refusal), so an
-// unspecified cause still falls back to finish_summary's words until finish_summary sets it.
-bool rank_deficient(const Error& e) {
-  if (e.cause == ErrorCause::kRankDeficient) return true;
-  return e.cause == ErrorCause::kUnspecified && e.code == ErrorCode::kInsufficientData &&
-         e.message.find("rank-deficient") != std::string::npos;
-}
+// A solver's refusal because the data cannot determine every parameter (finish_summary sets the cause).
+bool rank_deficient(const Error& e) { return e.cause == ErrorCause::kRankDeficient; }
 
 // Exactly-repeated readings: a frozen sensor (or a stream that repeats its last value).
 Expected<void> check_frozen(std::span<const Vec3> v, std::string_view what,

@@ -1,6 +1,7 @@
 #include "imucal/plugin/weighted_problem.hpp"
 
 #include "detail/parallel.hpp"
+#include "detail/robust_stats.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -246,9 +247,7 @@ RobustSpec resolve_robust(const MagnitudeProblem& problem, const SolverOptions& 
   }
   std::vector<double> r = magnitude_residuals(problem, p);
   for (std::size_t i = 0; i < r.size(); ++i) r[i] = std::abs(r[i] * weight_of(problem, i));
-  auto mid = r.begin() + static_cast<std::ptrdiff_t>(r.size() / 2);
-  std::nth_element(r.begin(), mid, r.end());
-  const double mad_sigma = 1.4826 * (r.empty() ? 0.0 : *mid);
+  const double mad_sigma = 1.4826 * (r.empty() ? 0.0 : detail::median_inplace(r));
   spec.scale = 3.0 * (mad_sigma > 0 ? mad_sigma : 1e-12);
   return spec;
 }
@@ -306,7 +305,7 @@ Expected<void> finish_summary(const MagnitudeProblem& problem, const SolverOptio
     v.cwiseAbs().maxCoeff(&worst);
     // The condition number stays in the summary (JSON); the message says what to do.
     s->message = "rank-deficient: the data cannot determine " + names[worst] + "; add orientations that change it";
-    return make_error(ErrorCode::kInsufficientData, problem.model->name() + ": " + s->message);
+    return make_error(ErrorCode::kInsufficientData, problem.model->name() + ": " + s->message, ErrorCause::kRankDeficient);
   }
   const Eigen::MatrixXd Hinv_s = es.eigenvectors() * es.eigenvalues().cwiseInverse().asDiagonal() *
                                  es.eigenvectors().transpose();

@@ -333,13 +333,13 @@ std::string gyro_figure(const GyroReport& g, const std::string& id) {
   plot.points(x, after, "after calibration", "#2471a3");
   plot.set_x_integer(true);
   std::string o = "<figure>" + plot.render(id) + "</figure>\n";
-  auto v = [](const Vec3& d) { return "(" + f("%+.4f", d.x()) + ", " + f("%+.4f", d.y()) + ", " + f("%+.4f", d.z()) + ")"; };
+  auto v = [](const Vec3& d) { return fmt::format("({:+.4f}, {:+.4f}, {:+.4f})", d.x(), d.y(), d.z()); };
   o += "<table class=\"transitions\"><tr><th>#</th><th>turned (deg)</th><th>measured gravity direction</th>"
        "<th>predicted, after</th><th>error before (deg)</th><th>error after (deg)</th></tr>\n";
   for (std::size_t i = 0; i < g.transitions.size(); ++i) {
     const GyroTransition& t = g.transitions[i];
-    o += "<tr><td>" + std::to_string(i + 1) + "</td><td>" + f("%.1f", t.rotation_deg) + "</td><td>" + v(t.measured) + "</td><td>" +
-         v(t.predicted_after) + "</td><td>" + f("%.3f", t.error_before_deg) + "</td><td>" + f("%.3f", t.error_after_deg) + "</td></tr>\n";
+    o += fmt::format("<tr><td>{}</td><td>{:.1f}</td><td>{}</td><td>{}</td><td>{:.3f}</td><td>{:.3f}</td></tr>\n", i + 1, t.rotation_deg,
+                     v(t.measured), v(t.predicted_after), t.error_before_deg, t.error_after_deg);
   }
   o += "</table>\n";
   if (!g.observability.undetermined.empty()) {
