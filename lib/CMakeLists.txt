@@ -11,6 +11,7 @@ add_library(imucal_objects OBJECT
   src/detect/rejected_readings.cpp
   src/detect/static_detector.cpp
   src/fit/gyro_calibrate.cpp
+  src/fit/gyro_bias.cpp
   src/detect/hold_tracker.cpp
   src/detect/hold_tracker_parts.cpp
   src/detect/hold_judge.cpp

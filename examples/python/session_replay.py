@@ -24,5 +24,7 @@ while pos + 10 <= len(data):
         next_print = t_us + 1_000_000
 result = session.finish()
 for c in result["calibrations"]:
-    print(c["sensor"], "b =", [round(x, 4) for x in c["b"]], "verdict:", c["quality"]["verdict"])
+    # The gyro gives its bias from the holds (no quality: nothing to judge it against but the holds).
+    verdict = c["quality"]["verdict"] if "quality" in c else f'bias from {c["residual"]["n"]} holds'
+    print(c["sensor"], "b =", [round(x, 4) for x in c["b"]], "verdict:", verdict)
 print(session.export("px4"))

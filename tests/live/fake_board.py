@@ -239,6 +239,9 @@ class Board:
             p["CAL_MAG0_ID"] = (396809, 6)
             p["CAL_MAG0_ROT"] = (-1, 6)
             p["CAL_MAG_COMP_TYP"] = (0, 6)
+            for k in ["XOFF", "YOFF", "ZOFF"]:  # the gyro streams uncorrected: offsets 0
+                p["CAL_GYRO0_" + k] = (0.0, 9)
+            p["CAL_GYRO0_ID"] = (2818058, 6)
             p["SENS_BOARD_ROT"] = (0, 6)
             for k in ["X", "Y", "Z"]:
                 p[f"SENS_BOARD_{k}_OFF"] = (0.0, 9)
@@ -263,6 +266,9 @@ class Board:
             p["INS_TCAL1_ENABLE"] = (1 if self.a.thermal else 0, 2)
             p["COMPASS_DEV_ID"] = (97539, 6)
             p["INS_ACC_ID"] = (2753028, 6)
+            p["INS_GYR_ID"] = (2752772, 6)
+            for k in "XYZ":  # the gyro streams uncorrected: offsets 0
+                p["INS_GYROFFS_" + k] = (0.0, 9)
             p["FRAME_CLASS"] = (1, 2)
         for i in range(40):  # filler, so that the list takes a while and loses some frames
             p[f"ZZ_FILL_{i:02d}"] = (float(i), 9)

@@ -71,10 +71,16 @@ def test_auto_recovers_known_errors_and_writes_them(board, tmp_path, firmware, m
         name, value = (parts[2], parts[3]) if firmware == "px4" else (parts[0], parts[1])
         written[name] = float(value)
     # Each slot's device id, from the board's parameters, is in the file but never written.
-    ids = {"CAL_ACC0_ID": 2818058, "CAL_MAG0_ID": 396809} if firmware == "px4" else {"INS_ACC_ID": 2753028, "COMPASS_DEV_ID": 97539}
+    ids = ({"CAL_ACC0_ID": 2818058, "CAL_MAG0_ID": 396809, "CAL_GYRO0_ID": 2818058} if firmware == "px4"
+           else {"INS_ACC_ID": 2753028, "COMPASS_DEV_ID": 97539, "INS_GYR_ID": 2752772})
     for name, value in ids.items():
         assert written.pop(name) == value, name
-    assert len(written) == 15 if firmware == "px4" else len(written) >= 15
+    # The gyro's bias from the holds: the board's gyro reads raw, so its offsets are that bias.
+    gyro = [c for c in result["calibrations"] if c["sensor"] == "gyro"][0]
+    offs = [f"CAL_GYRO0_{a}OFF" for a in "XYZ"] if firmware == "px4" else [f"INS_GYROFFS_{a}" for a in "XYZ"]
+    for k, name in enumerate(offs):
+        assert written[name] == pytest.approx(-gyro["b"][k], abs=1e-7), name
+    assert len(written) == 18 if firmware == "px4" else len(written) >= 18
     assert "all read back equal" in p.stderr
     if restored is not None:
         assert restored.returncode == 0 and "all read back equal" in restored.stderr, restored.stderr

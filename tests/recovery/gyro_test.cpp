@@ -153,3 +153,48 @@ TEST(Gyro, XsensRecordingTurnsEachHoldIntoTheNext) {
 
 }  // namespace
 }  // namespace imucal::test
+
+namespace imucal::test {
+namespace {
+
+// The live session's gyro: its bias alone from the holds, over seeds, against the simulated
+// bias averaged over those holds; its sigma (from the holds' spread) is honest.
+TEST(Gyro, BiasFromHoldsIsTheTruthWithinItsSigma) {
+  double sum_z2 = 0;
+  int n = 0;
+  for (std::uint64_t seed = 0; seed < 60; ++seed) {
+    sim::HandOptions o;
+    o.seed = seed;
+    o.tumble_s = 0;
+    const sim::HandRecording rec = sim::simulate_hand_recording(sim::example_truth(), sim::course_directions(), o);
+    const Split x = split(rec.samples);
+    std::vector<std::pair<std::int64_t, std::int64_t>> spans;
+    for (const StaticInterval& iv : detect_static(x.acc, x.gyr).intervals) spans.emplace_back(iv.t_begin_us, iv.t_end_us);
+    auto g = gyro_bias_from_holds(x.gyr, spans, nullptr);
+    ASSERT_TRUE(g) << "seed " << seed << ": " << g.error().message;
+    EXPECT_EQ(g->calibration.model, "gyro_bias");
+    const Vec3 est = -g->calibration.affine.b;
+    for (int k = 0; k < 3; ++k) {
+      const double z = (est(k) - rec.gyro_bias_mean_rps(k)) / g->calibration.sigma[k];
+      sum_z2 += z * z;
+      ++n;
+    }
+    EXPECT_LT(g->after.rms, g->before.rms);
+  }
+  const double rms_z = std::sqrt(sum_z2 / n);
+  std::printf("  gyro bias from holds: RMS of (estimate - truth)/sigma over %d axes: %.2f\n", n, rms_z);
+  EXPECT_LT(rms_z, 1.6);
+  EXPECT_GT(rms_z, 0.3);
+}
+
+TEST(Gyro, BiasNeedsTwoHolds) {
+  std::vector<Sample> gyro;
+  for (int i = 0; i < 100; ++i) gyro.push_back(Sample{i * 10000, {SensorKind::kGyro, 0}, Vec3(0.01, 0, 0)});
+  const std::vector<std::pair<std::int64_t, std::int64_t>> one{{0, 500000}};
+  auto g = gyro_bias_from_holds(gyro, one, nullptr);
+  ASSERT_FALSE(g);
+  EXPECT_NE(g.error().message.find("at least 2 still holds"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace imucal::test

@@ -5,7 +5,9 @@
 /// calibrated gyro, integrated (RK4 on the quaternion) between consecutive holds, turns the
 /// gravity direction measured in one hold into the one measured in the next.
 
+#include <cstdint>
 #include <optional>
+#include <utility>
 #include <span>
 #include <string>
 #include <vector>
@@ -36,5 +38,12 @@ IMUCAL_EXPORT Expected<SensorResult> calibrate_gyro(const Registry& registry, st
                                                     std::span<const Sample> gyro,
                                                     std::span<const StaticInterval> holds, const Affine& accel_cal,
                                                     const GyroTaskOptions& options, GyroReport* report);
+
+/// The gyroscope's bias alone from still holds (spans in the samples' µs; `undo` takes the
+/// firmware's calibration off first, may be null): model "gyro_bias", calibrated = raw + b with
+/// b the negated mean rate over the holds, sigma from the spread of the holds' means.
+IMUCAL_EXPORT Expected<SensorResult> gyro_bias_from_holds(std::span<const Sample> gyro,
+                                                          std::span<const std::pair<std::int64_t, std::int64_t>> holds_us,
+                                                          const FirmwareCalibration* undo);
 
 }  // namespace imucal

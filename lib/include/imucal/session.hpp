@@ -141,6 +141,9 @@ struct SessionSnapshot {
   std::size_t mag_samples = 0;
   bool accel_complete = false, mag_complete = false; ///< the phase's goals are met
   std::string accel_progress, mag_progress;          ///< what the phase still needs, in words
+  std::optional<Vec3> gyro_bias_rps;                 ///< the gyro's bias from the holds so far (raw, rad/s)
+  Vec3 gyro_bias_sigma_rps = Vec3::Zero();           ///< its 1 sigma per axis
+  std::size_t gyro_bias_holds = 0;                   ///< holds it comes from
   std::string advice;                                ///< the pose advisor's next suggestion
   WriteProgress write;
   std::vector<std::string> events;                   ///< the last few things that happened

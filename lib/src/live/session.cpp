@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "imucal/device_slot.hpp"
+#include "imucal/gyro_calibrate.hpp"
 #include "imucal/orientation.hpp"
 #include "imucal/pipeline.hpp"
 #include "live/session_impl.hpp"
@@ -228,6 +229,17 @@ InputResult Session::finish() {
   stages::fit(run);
   stages::dip(run);
   stages::judge(run);
+  // The gyro's bias from the same holds (its scale needs batch's rotations: --sensors gyro).
+  if (!s.gyro.logged.empty()) {
+    const SensorId gyro_id{SensorKind::kGyro, 0};
+    auto g = gyro_bias_from_holds(s.gyro.logged, s.kept_hold_spans(), s.gyro.decal ? &*s.gyro.decal : nullptr);
+    if (g) {
+      r.calibrations.push_back(std::move(*g));
+      run.recording.stream_list.push_back(StreamInfo{gyro_id, s.gyro.source, 0, 0, true});
+    } else {
+      r.warnings.push_back("gyro0: no bias: " + g.error().message);
+    }
+  }
   InputResult out = stages::result(run);
   if (s.firmware == Firmware::kPx4)
     out.warnings.push_back("PX4: SCALED_IMU is taken to be the sensors of calibration slot 0 (CAL_ACC0, CAL_MAG0)");
@@ -329,6 +341,11 @@ SessionSnapshot Session::snapshot() const {
   v.mavlink_version = s.mavlink_version;
   v.vehicle_sysid = s.vehicle_sys;
   for (const auto& [k, hz] : s.rates_hz) v.rates_hz.emplace_back(k, hz);
+  if (auto g = gyro_bias_from_holds(s.gyro.logged, s.kept_hold_spans(), s.gyro.decal ? &*s.gyro.decal : nullptr)) {
+    v.gyro_bias_rps = -g->calibration.affine.b;
+    v.gyro_bias_sigma_rps = Vec3(g->calibration.sigma[0], g->calibration.sigma[1], g->calibration.sigma[2]);
+    v.gyro_bias_holds = g->samples_used;
+  }
   v.frames = s.parser.frames;
   v.bad_crc = s.parser.bad_crc;
   v.lost_frames = s.lost_frames;

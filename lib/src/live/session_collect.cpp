@@ -80,8 +80,10 @@ void Session::Impl::build_decal() {
     };
     accel.calibrated = cal(SensorKind::kAccel);
     mag.calibrated = cal(SensorKind::kMag);
+    gyro.calibrated = cal(SensorKind::kGyro);
   } else {
     if (!accel.any) accel.calibrated = true;
+    if (!gyro.any) gyro.calibrated = true;  // SCALED_IMU and RAW_IMU carry the offsets applied
     if (!mag.any) mag.calibrated = ap;
   }
   auto get = [&](const char* n) { return ps.count(n) ? ps.at(n) : 0.0; };
@@ -114,6 +116,10 @@ void Session::Impl::build_decal() {
   };
   undo(accel, SensorKind::kAccel, &accel_refusal);
   undo(mag, SensorKind::kMag, &mag_refusal);
+  // The gyro only gives its bias here: its offsets are undone where the parameters have them.
+  gyro.decal.reset();
+  if (gyro.calibrated)
+    if (auto fc = firmware_calibration(ps, SensorId{SensorKind::kGyro, 0})) gyro.decal = *fc;
   if (!accel_refusal.empty()) event("accelerometer refused: " + accel_refusal);
   if (!mag_refusal.empty()) event("magnetometer refused: " + mag_refusal);
   decal_ready = true;

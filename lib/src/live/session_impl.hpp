@@ -117,6 +117,13 @@ struct Session::Impl {
     std::size_t count;  // samples the point holds
   };
   std::vector<UsedHold> used_holds;  // holds taken as points, session µs
+  /// The spans of the holds kept as points (the gyro bias comes from them).
+  std::vector<std::pair<std::int64_t, std::int64_t>> kept_hold_spans() const {
+    std::vector<std::pair<std::int64_t, std::int64_t>> v;
+    for (const UsedHold& u : used_holds)
+      if (u.point != SIZE_MAX) v.emplace_back(u.t_begin_us, u.t_end_us);
+    return v;
+  }
   HoldTracker holds{StaticOptions{}};
   bool holds_ready = false;
   std::size_t holds_seen = 0, rejected_seen = 0;

@@ -90,6 +90,11 @@ std::string snapshot_to_json(const SessionSnapshot& s, int indent) {
   j["mag_complete"] = s.mag_complete;
   j["accel_progress"] = s.accel_progress;
   j["mag_progress"] = s.mag_progress;
+  if (s.gyro_bias_rps) {
+    const Vec3& b = *s.gyro_bias_rps;
+    const Vec3& e = s.gyro_bias_sigma_rps;
+    j["gyro_bias"] = {{"rps", {b.x(), b.y(), b.z()}}, {"sigma_rps", {e.x(), e.y(), e.z()}}, {"holds", s.gyro_bias_holds}};
+  }
   j["advice"] = s.advice;
   j["write"] = {{"state", write_state(s.write.state)}, {"total", s.write.total}, {"written", s.write.written},
                 {"verified", s.write.verified}, {"confirmed", s.write.confirmed}, {"mismatches", s.write.mismatches}, {"message", s.write.message}};
