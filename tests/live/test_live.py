@@ -27,7 +27,9 @@ def native_truth(truth, sensor):
 
 def check_recovered(result, truth, sigmas=SIGMAS):
     cals = {c["sensor"]: c for c in result["calibrations"]}
-    assert set(cals) == {"accel", "mag"}, result.get("failures")
+    # The gyro gives its bias from the same holds (model gyro_bias), when the board streams one.
+    assert set(cals) - {"gyro"} == {"accel", "mag"}, result.get("failures")
+    assert "gyro" not in cals or cals["gyro"]["model"] == "gyro_bias"
     for sensor in ("accel", "mag"):
         c = cals[sensor]
         for name, want in native_truth(truth, sensor).items():
@@ -204,7 +206,9 @@ def test_replay_of_a_csv_matches_the_batch_tool(tmp_path):
     tui, batch = json.load(open(tmp_path / "tui.json")), json.load(open(tmp_path / "batch.json"))
     truth = json.load(open(csv.replace(".csv", ".truth.json")))
     assert truth
-    assert [c["sensor"] for c in tui["calibrations"]] == [c["sensor"] for c in batch["calibrations"]] == ["accel", "mag"]
+    # The session adds the gyro's bias from its holds; batch fits the gyro only when --sensors names it.
+    assert [c["sensor"] for c in tui["calibrations"]] == ["accel", "mag", "gyro"]
+    assert [c["sensor"] for c in batch["calibrations"]] == ["accel", "mag"]
     for tc, bc in zip(tui["calibrations"], batch["calibrations"]):
         # The magnetometer sees the same samples; accelerometer holds are cut a little
         # differently live (incrementally) than in one pass.

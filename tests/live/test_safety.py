@@ -41,7 +41,7 @@ def test_out_through_a_symlink_writes_the_target(tmp_path):
     p = run_tui(SAMPLE, "--auto", "--speed", "0", "--out", str(tmp_path / "r.json"))
     assert p.returncode == 0, p.stderr
     assert os.path.islink(tmp_path / "r.json")
-    assert len(json.load(open(tmp_path / "real" / "r.json"))["calibrations"]) == 2
+    assert {c["sensor"] for c in json.load(open(tmp_path / "real" / "r.json"))["calibrations"]} >= {"accel", "mag"}
 
 
 def test_unwritable_out_fails_at_once(tmp_path):
@@ -182,8 +182,8 @@ def test_write_that_stops_part_way_is_rolled_back(board, tmp_path):
     p = run_tui(b.link, "--auto", "--out", str(tmp_path / "r.json"), "--timeout", "150", "--write")
     state = b.stop()
     assert p.returncode == 1, p.stderr[-3000:]
-    assert "the vehicle took 3 of 15 values before it stopped: " in p.stderr, p.stderr[-3000:]
-    assert "rollback: wrote 15 parameters, all read back equal" in p.stderr, p.stderr[-3000:]
+    assert "the vehicle took 3 of 18 values before it stopped: " in p.stderr, p.stderr[-3000:]  # 15 accel/mag + 3 gyro offsets
+    assert "rollback: wrote 18 parameters, all read back equal" in p.stderr, p.stderr[-3000:]
     assert_old_values(state)
     assert state["CAL_MAG0_XOFF"] == 0.0 and state["CAL_MAG0_XSCALE"] == 1.0
 
