@@ -31,6 +31,12 @@ add_library(imucal_objects OBJECT
   src/pipeline/stage_position.cpp
   src/pipeline/stage_streams.cpp
   src/pipeline/stage_decalibrate.cpp
+  src/pipeline/stage_thermal.cpp
+  src/thermal/thermal_fit.cpp
+  src/thermal/ardupilot_tcal.cpp
+  src/thermal/warmup_still.cpp
+  src/report/thermal_json.cpp
+  src/report/thermal_html.cpp
   src/pipeline/stage_features.cpp
   src/pipeline/stage_fit.cpp
   src/pipeline/stage_dip.cpp

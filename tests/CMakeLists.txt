@@ -31,7 +31,7 @@ imucal_test(judge_test judge/orientation_test.cpp judge/field_test.cpp judge/qua
 imucal_test(firmware_test firmware/firmware_params_test.cpp)
 imucal_test(io_test io/output_file_test.cpp)
 imucal_test(readers_test readers/readers_test.cpp readers/log_readers_test.cpp readers/mat_reader_test.cpp)
-imucal_test(exporters_test exporters/export_test.cpp)
+imucal_test(exporters_test exporters/export_test.cpp exporters/thermal_export_test.cpp)
 imucal_test(report_test report/result_text_test.cpp report/svg_plot_test.cpp)
 imucal_test(live_unit_test live/live_link_test.cpp live/session_safety_test.cpp)
 imucal_test(capi_test capi/c_api_test.cpp)
@@ -39,7 +39,8 @@ imucal_test(real_data_test real/xsens_test.cpp)
 imucal_test(pipeline_test pipeline/read_stage_test.cpp pipeline/position_stage_test.cpp pipeline/streams_stage_test.cpp
             pipeline/decalibrate_stage_test.cpp pipeline/features_stage_test.cpp pipeline/fit_stage_test.cpp
             pipeline/dip_stage_test.cpp pipeline/judge_stage_test.cpp pipeline/plots_stage_test.cpp
-            pipeline/result_stage_test.cpp pipeline/calibrate_input_test.cpp pipeline/gyro_stage_test.cpp)
+            pipeline/result_stage_test.cpp pipeline/calibrate_input_test.cpp pipeline/gyro_stage_test.cpp
+            pipeline/thermal_stage_test.cpp)
 add_dependencies(pipeline_test imucal-batch)
 if(TARGET imucal-tui)
   imucal_test(tui_layout_test tui/screen_layout_test.cpp tui/progress_text_test.cpp ${PROJECT_SOURCE_DIR}/tools/imucal-tui/screen_layout.cpp

@@ -191,6 +191,10 @@ void declare_options(CLI::App& app, CliArgs& a, const std::string& readers) {
                  "of each sensor in FILE.n.csv (0 in FILE)");
   app.add_option("--export-samples-as", a.export_as, "raw (default: decalibrated) or logged (the values as the log holds them)")
       ->check(CLI::IsMember({"raw", "logged"}));
+  app.add_option("--thermal", a.thermal,
+                 "thermal compensation (TC_A/TC_G/TC_B, INS_TCALn): auto (default: when the input is a still warm-up), on, off")
+      ->check(CLI::IsMember({"auto", "on", "off"}));
+  app.add_option("--thermal-block", a.thermal_block_s, "thermal fit: still data averaged in blocks of this many s (default 2)");
   app.add_flag("--project", a.project, "let --export drop what the firmware cannot store (reports the error)");
   app.add_option("--out", a.out_dir, "write <input-stem>.json for each input into this folder");
   app.add_option("--json", a.json_file, "write the JSON result of a single input to this file");
@@ -243,8 +247,12 @@ Expected<JobOptions> job_options(const CliArgs& a, const CLI::App& app, const Re
   jo.mag.solver = a.solver;
   jo.mag.solver_options = so;
   if (app.count("--field-gauss") > 0) jo.mag.field_gauss = a.field_gauss;
+  jo.thermal.mode = a.thermal == "on" ? ThermalTaskOptions::Mode::kOn
+                  : a.thermal == "off" ? ThermalTaskOptions::Mode::kOff : ThermalTaskOptions::Mode::kAuto;
+  jo.thermal.block_s = a.thermal_block_s;
   std::string why;
   if (!jo.accel.is_valid(&why) || !jo.mag.is_valid(&why) || !jo.reader.is_valid(&why)) return bad(why);
+  if (!jo.thermal.is_valid(&why)) return bad("--thermal-block: " + why);
   return jo;
 }
 

@@ -29,6 +29,7 @@ PipelineOptions pipeline_options(const JobOptions& o, const std::function<void(c
   p.field_given = o.field_given;
   p.diagnostics = o.verbose;
   p.plots = o.plots;
+  p.thermal = o.thermal;
   // --list alone keeps running statistics only: memory stays flat whatever the log's size.
   p.keep_samples = !(o.list_only && o.export_samples.empty());
   p.status = status;

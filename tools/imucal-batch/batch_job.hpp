@@ -32,6 +32,7 @@ struct JobOptions {
   std::string export_samples;           // --export-samples FILE.csv (no calibration then)
   bool export_logged = false;           // --export-samples-as logged: no decalibration
   bool plots = false;                   // fill SensorResult::plot (--report)
+  ThermalTaskOptions thermal;           // --thermal: offsets against temperature
 };
 
 struct JobResult {
@@ -44,7 +45,9 @@ struct JobResult {
   bool listed = false;                 // --list ran
   bool ok() const {
     if (listed) return fatal.empty() && export_errors.empty();
-    return fatal.empty() && result.failures.empty() && !result.calibrations.empty() && export_errors.empty();
+    // A still warm-up gives thermal fits and no calibration: that is a success too.
+    const bool any = !result.calibrations.empty() || !result.thermal.empty();
+    return fatal.empty() && result.failures.empty() && result.thermal_refused.empty() && any && export_errors.empty();
   }
 };
 

@@ -2,6 +2,7 @@
 
 #include "batch_list.hpp"
 
+#include <algorithm>
 #include <fmt/format.h>
 
 #include <nlohmann/json.hpp>
@@ -49,9 +50,16 @@ void list_streams(const Recording& rec, const InputResult& r, const JobOptions& 
                        {"calibrated", si.calibrated},
                        {"mean", {mean.x(), mean.y(), mean.z()}},
                        {"std", {sd.x(), sd.y(), sd.z()}}});
-    t += fmt::format("  {}{:<2} {:<22} #{:<2} dev {:<8} {:>8} samples {:>8.2f} Hz  {}  mean ({:.4g}, {:.4g}, {:.4g})\n",
+    std::string temp;
+    if (auto tt = rec.temperatures.find(key); tt != rec.temperatures.end() && !tt->second.empty()) {
+      auto [lo, hi] = std::minmax_element(tt->second.begin(), tt->second.end(),
+                                          [](const TemperatureReading& a, const TemperatureReading& b) { return a.temp_degc < b.temp_degc; });
+      streams.back()["temperature_degc"] = {lo->temp_degc, hi->temp_degc};
+      temp = fmt::format("  temperature {:.1f}..{:.1f} degC", lo->temp_degc, hi->temp_degc);
+    }
+    t += fmt::format("  {}{:<2} {:<22} #{:<2} dev {:<8} {:>8} samples {:>8.2f} Hz  {}  mean ({:.4g}, {:.4g}, {:.4g}){}\n",
                      to_string(id.kind), id.instance, si.source, si.source_instance, si.device_id, st.count, rate,
-                     si.calibrated ? "calibrated" : "raw       ", mean.x(), mean.y(), mean.z());
+                     si.calibrated ? "calibrated" : "raw       ", mean.x(), mean.y(), mean.z(), temp);
   }
   j["streams"] = streams;
   nlohmann::ordered_json fixes = nlohmann::ordered_json::array();

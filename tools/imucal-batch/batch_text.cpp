@@ -67,6 +67,29 @@ std::string gyro_text(const GyroReport& g) {
 
 // Warnings after a table: the first five, all with -v; summaries ("... dropped in all") before
 // the per-reading lines ("...; reading dropped"), which once hid them.
+// The thermal fits: range, how far each axis's offset moves, where it is zero, the scatter.
+std::string thermal_text(const InputResult& r) {
+  if (r.thermal_reason.empty() && r.thermal_refused.empty()) return {};
+  std::string t = r.thermal_reason.empty() ? std::string() : "  thermal: " + r.thermal_reason + "\n";
+  for (const ThermalResult& f : r.thermal) {
+    const int n = f.poly.axes();
+    std::string change, rms;
+    for (int a = 0; a < n; ++a) {
+      change += fmt::format("{}{:.3g}", a ? ", " : "", f.change(a));
+      rms += fmt::format("{}{:.2g}", a ? ", " : "", f.residual_rms[static_cast<std::size_t>(a)]);
+    }
+    t += fmt::format("    {}{}{}: order {} over {:.1f}..{:.1f} degC (TREF {:.2f}): offset moves by {} {} over the range; ", to_string(f.sensor),
+                     f.instance, f.device_id ? fmt::format(" (id {})", f.device_id) : "", f.poly.order(), f.poly.tmin_degc,
+                     f.poly.tmax_degc, f.poly.tref_degc, change, f.unit);
+    t += f.sensor == ThermalSensor::kGyro ? std::string("X0 is the whole bias at TREF")
+                                          : fmt::format("zero at {:.2f} degC ({})", f.zero_at_degc, f.zero_at_source);
+    t += fmt::format("; block scatter {} {} ({} blocks of {} samples, {} orientation{})\n", rms, f.unit, f.blocks.size(), f.samples,
+                     f.orientations, f.orientations == 1 ? "" : "s");
+  }
+  for (const ThermalRefusal& f : r.thermal_refused) t += "  THERMAL FAILED " + f.sensor + ": " + f.reason + "\n";
+  return t;
+}
+
 std::string warnings_text(const std::string& path, const std::vector<std::string>& warnings, bool verbose) {
   if (warnings.empty()) return {};
   std::vector<std::string> w = warnings;
@@ -129,6 +152,7 @@ std::string result_text(const InputResult& r, const JobResult& jr, const JobOpti
     for (const auto& [name, v] : d.values) t += fmt::format(" {} = {:.9g} (line {});", name, v, d.lines.count(name) ? d.lines.at(name) : 0);
     t.back() = '\n';
   }
+  t += thermal_text(r);
   for (const auto& e : jr.exported) t += "  wrote " + e + "\n";
   for (const auto& e : jr.export_errors) t += "  EXPORT FAILED: " + e + "\n";
   for (const SensorFailure& f : r.failures) t += failure_line(f);

@@ -11,6 +11,7 @@
 #include "hand_motion.hpp"
 #include "simulate.hpp"
 #include "tlog_out.hpp"
+#include "warmup_logs.hpp"
 
 using namespace imucal;
 
@@ -105,6 +106,9 @@ struct SimArgs {
   std::vector<double> hold_range{1.5, 5.0}, move_range{0.8, 2.5};
   bool vibration = false;
   double gyro_bias_max = 0.05, drop_prob = 0.002;
+  double warmup_s = 0, weather_pa_per_h = 0;
+  std::vector<double> temp_range{10, 55};
+  bool tcal_active = false;
 };
 
 void declare_options(CLI::App& app, SimArgs& a) {
@@ -136,6 +140,44 @@ void declare_options(CLI::App& app, SimArgs& a) {
   app.add_option("--gyro-bias", a.gyro_bias_max, "hand: gyro bias up to this, rad/s per axis (drifts slowly)")->capture_default_str();
   app.add_option("--drop", a.drop_prob, "hand: probability that a sample is lost")->capture_default_str();
   app.add_flag("--vibration", a.vibration, "hand: add motor-like vibration (80-200 Hz)");
+  app.add_option("--warmup", a.warmup_s,
+                 "instead: a still warm-up of this many s (thermal calibration), written as a PX4 ULog (-o *.ulg) or an "
+                 "ArduPilot DataFlash log (-o *.bin): accel, gyro and baro offsets follow known cubics in temperature (--truth)");
+  app.add_option("--temp-range", a.temp_range, "warm-up: the chip's temperature from LO towards HI, degC")->expected(2)->capture_default_str();
+  app.add_option("--weather", a.weather_pa_per_h, "warm-up: the room's pressure drifts by this many Pa per hour");
+  app.add_flag("--tcal-active", a.tcal_active, "warm-up, DataFlash: the firmware applied an (older) INS_TCAL1 correction to the logged IMU");
+}
+
+int write_or_say(const std::string& path, const std::string& text);
+
+// --warmup: the recording, in the log format the output's name asks for.
+int write_warmup(const SimArgs& a) {
+  sim::WarmupOptions o;
+  o.duration_s = a.warmup_s;
+  o.rate_hz = a.rate;
+  o.temp_start_degc = a.temp_range[0];
+  o.temp_end_degc = a.temp_range[1];
+  o.imu = a.imu;
+  o.weather_pa_per_h = a.weather_pa_per_h;
+  o.seed = a.seed;
+  const sim::WarmupRecording w = sim::simulate_warmup(o, sim::example_truth().accel);
+  const bool dataflash = a.out.size() > 4 && (a.out.ends_with(".bin") || a.out.ends_with(".BIN"));
+  if (!dataflash && !(a.out.ends_with(".ulg") || a.out.ends_with(".ulog"))) {
+    std::fprintf(stderr, "imucal-sim: --warmup writes a ULog (-o NAME.ulg) or a DataFlash log (-o NAME.bin), not %s\n", a.out.c_str());
+    return 2;
+  }
+  if (a.tcal_active && !dataflash) {
+    std::fprintf(stderr, "imucal-sim: --tcal-active is ArduPilot's INS_TCAL1: it needs a DataFlash output (-o NAME.bin)\n");
+    return 2;
+  }
+  sim::ArduPilotWarmupState fw;
+  if (a.tcal_active) fw.tcal = sim::example_active_tcal(w);
+  if (!a.truth_out.empty())
+    if (int rc = write_or_say(a.truth_out, sim::warmup_truth_json(w)); rc != 0) return rc;
+  if (int rc = write_or_say(a.out, dataflash ? sim::warmup_dataflash(w, fw) : sim::warmup_ulog(w)); rc != 0) return rc;
+  std::fprintf(stderr, "imucal-sim: wrote a %.0f s warm-up (%.1f to %.1f degC, %zu IMU samples, %zu baro) to %s\n", a.warmup_s,
+               w.temperature.front().temp_degc, w.temperature.back().temp_degc, w.accel.size(), w.baro.size(), a.out.c_str());
+  return 0;
 }
 
 // The first option out of range, or "".
@@ -149,6 +191,10 @@ std::string out_of_range(const SimArgs& a) {
   if (!(a.hold_range[0] > 0 && a.hold_range[1] >= a.hold_range[0])) return "--hold-range needs 0 < LO <= HI";
   if (!(a.move_range[0] > 0 && a.move_range[1] >= a.move_range[0])) return "--move-range needs 0 < LO <= HI";
   if (!(a.gyro_bias_max >= 0) || !(a.drop_prob >= 0 && a.drop_prob < 1)) return "--gyro-bias >= 0 and --drop in [0, 1)";
+  if (!(a.warmup_s >= 0 && a.warmup_s <= 86400)) return "--warmup must be in [0, 86400] s";
+  if (!(a.temp_range[0] > -60 && a.temp_range[1] < 120 && a.temp_range[0] < a.temp_range[1]))
+    return "--temp-range needs -60 < LO < HI < 120 degC";
+  if (!std::isfinite(a.weather_pa_per_h) || std::abs(a.weather_pa_per_h) > 1000) return "--weather must be within +-1000 Pa/h";
   return {};
 }
 
@@ -227,6 +273,11 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (a.ulog_mb > 0 && app.count("--rate") == 0) a.rate = 1000;  // what PX4 logs at full rate
+  if (a.warmup_s > 0) return write_warmup(a);
+  if (app.count("--tcal-active") || app.count("--temp-range") || app.count("--weather")) {
+    std::fprintf(stderr, "imucal-sim: --temp-range, --weather and --tcal-active go with --warmup\n");
+    return 2;
+  }
   sim::RecordingOptions o;
   o.rate_hz = a.rate;
   o.tumble_s = a.tumble_s;

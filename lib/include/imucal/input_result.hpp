@@ -10,6 +10,7 @@
 
 #include "imucal/field_model.hpp"
 #include "imucal/sensor_result.hpp"
+#include "imucal/thermal.hpp"
 
 namespace imucal {
 
@@ -30,6 +31,12 @@ struct DecalReport {
   std::map<std::string, std::size_t> lines;      ///< name → line in the file
 };
 
+/// A sensor whose thermal fit could not be made, and why.
+struct ThermalRefusal {
+  std::string sensor;  ///< "gyro0", "baro0"
+  std::string reason;
+};
+
 /// Everything imucal-batch produces for one input file.
 struct InputResult {
   std::string imucal_version;
@@ -42,6 +49,9 @@ struct InputResult {
   std::optional<ExpectedField> field;   ///< WMM and normal gravity there
   std::optional<DipReport> dip;
   std::optional<DecalReport> decal_params;  ///< when a parameter file undid a calibration
+  std::vector<ThermalResult> thermal;       ///< thermal offsets (a still warm-up, or --thermal on)
+  std::vector<ThermalRefusal> thermal_refused;
+  std::string thermal_reason;               ///< why the thermal fit ran; empty: it did not
   std::vector<std::pair<std::string, double>> timings_ms;  ///< where the time went (stage or sensor, ms)
 };
 

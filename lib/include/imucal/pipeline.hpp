@@ -4,8 +4,8 @@
 /// stages (Ceres' Solver::Solve shape). calibrate_input() runs them all; each stage is public so
 /// that a host (the live Session, a ground station) can run the ones it needs on its own data.
 ///
-///   read → position_and_date → select_streams → decalibrate → feature_points → fit → judge
-///   → dip → plot_data → result
+///   read → position_and_date → select_streams → decalibrate → thermal → feature_points → fit
+///   → dip → judge → plot_data → result
 
 #include <cstdint>
 #include <functional>
@@ -39,6 +39,7 @@ struct PipelineOptions {
   AccelTaskOptions accel;
   MagTaskOptions mag;
   GyroTaskOptions gyro;                     ///< when sensors names the gyro (never by default)
+  ThermalTaskOptions thermal;               ///< offsets against temperature (auto: a still warm-up)
   ReaderOptions reader;
   std::string format;                       ///< forced reader name; empty: detect
   std::string gyro_file;                    ///< imu_tk: the gyro samples of the same recording
@@ -78,6 +79,8 @@ struct Recording {
   std::vector<StreamInfo> stream_list;                    ///< the same, in the reader's order
   std::vector<GivenFeature> features;                     ///< poses the source averaged already
   std::vector<GeoFix> fixes;
+  std::map<StreamKey, std::vector<TemperatureReading>> temperatures;  ///< per accel/gyro stream, time order (keep_samples)
+  std::map<int, std::vector<BaroReading>> baros;          ///< per barometer instance (keep_samples)
   ParamSet params;                                        ///< the log's parameters
   std::map<std::string, std::string> log_info;            ///< firmware, version, board, ...
   std::size_t sample_count = 0;
@@ -87,6 +90,9 @@ struct Recording {
   }
   /// firmware() as the enum; std::nullopt when the log does not say (a CSV) or says another.
   std::optional<Firmware> firmware_kind() const { return firmware_from_string(firmware()); }
+  /// The temperature readings of a sensor's chip: its own, else those of the other inertial
+  /// sensor of the same instance (accelerometer and gyro share a chip); empty if none.
+  IMUCAL_EXPORT const std::vector<TemperatureReading>& temperature(SensorId id) const;
   const std::vector<Sample>& stream(SensorId id) const {
     static const std::vector<Sample> kNone;
     auto it = streams.find(stream_key(id));
@@ -136,7 +142,16 @@ IMUCAL_EXPORT Expected<void> position_and_date(PipelineRun& run);
 /// refused with a reason, calibrated streams only where no raw one exists.
 IMUCAL_EXPORT void select_streams(PipelineRun& run);
 /// The firmware calibration to undo per sensor: --decal-params, else the log's own parameters.
+/// A temperature correction the firmware applied before logging (ArduPilot's INS_TCALn) is
+/// added back to the samples first (undo_thermal_correction).
 IMUCAL_EXPORT void decalibrate(PipelineRun& run);
+/// ArduPilot logs IMU readings after its INS_TCALn correction: adds it back, with the logged
+/// IMU temperature, in the frame the firmware applied it (part of decalibrate).
+IMUCAL_EXPORT void undo_thermal_correction(PipelineRun& run);
+/// Thermal offsets of every accelerometer, gyro and barometer with a temperature, from the
+/// still parts (options.thermal: auto when the input is a still warm-up, which then is not
+/// sphere-fitted unless options.sensors names the sensors).
+IMUCAL_EXPORT void thermal(PipelineRun& run);
 /// Accelerometer holds and their feature points (or the source's given points).
 IMUCAL_EXPORT void feature_points(PipelineRun& run);
 /// The fits: accelerometer from its points, magnetometer from every sample.
@@ -153,7 +168,8 @@ IMUCAL_EXPORT InputResult result(PipelineRun& run);
 
 /// Options by name, for hosts that are not C++ (the C API, Python): a JSON object with any of
 /// sensors (["accel", "mag"]), format, accel_model, mag_model, lat_deg and lon_deg (together),
-/// alt_m, date ("2025-06-01" or a decimal year), gravity_mps2, field_gauss. Errors name the key.
+/// alt_m, date ("2025-06-01" or a decimal year), gravity_mps2, field_gauss, thermal ("auto", "on",
+/// "off"). Errors name the key.
 IMUCAL_EXPORT Expected<PipelineOptions> pipeline_options_from_json(std::string_view json);
 
 /// The calibration slot whose parameters the firmware applied to a calibrated stream.

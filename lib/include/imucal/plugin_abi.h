@@ -8,7 +8,8 @@
 
 #include <stdint.h>
 
-#define IMUCAL_PLUGIN_ABI_VERSION 1u
+/* 2: SampleSink::on_temperature and on_baro (thermal compensation). */
+#define IMUCAL_PLUGIN_ABI_VERSION 2u
 
 #ifdef __cplusplus
 extern "C" {

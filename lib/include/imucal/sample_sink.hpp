@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "imucal/export.hpp"
+#include "imucal/thermal.hpp"
 #include "imucal/types.hpp"
 
 namespace imucal {
@@ -62,6 +63,10 @@ class IMUCAL_EXPORT SampleSink {
   virtual void on_stream(const StreamInfo& info) { (void)info; }
   /// A position fix.
   virtual void on_fix(const GeoFix& fix) { (void)fix; }
+  /// A sensor chip's temperature (readers send it as the log has it, per message).
+  virtual void on_temperature(const TemperatureReading& reading) { (void)reading; }
+  /// A barometer reading (pressure and its chip's temperature).
+  virtual void on_baro(const BaroReading& reading) { (void)reading; }
   /// Metadata: "firmware" (px4, ardupilot), "version", "board", "sys_name", ...
   virtual void on_info(std::string_view key, std::string_view value) { (void)key, (void)value; }
   /// A parameter found in the source (firmware parameter or metadata).

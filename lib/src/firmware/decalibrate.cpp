@@ -90,8 +90,6 @@ Expected<FirmwareCalibration> ardupilot(const ParamSet& params, SensorId id) {
       fc.warnings.push_back(s + "* are zero (\"not calibrated\"): taken as 1");
       k = Vec3::Ones();
     }
-    if (L.get("INS_TCAL1_ENABLE", 0) != 0)
-      fc.warnings.push_back("INS_TCAL1_ENABLE is set: the temperature correction is not undone");
     auto R = rot(plugin::saturate<int>(L.get("AHRS_ORIENTATION", 0)));
     if (!R) return R.error();
     // logged = Rot(AHRS_ORIENTATION)·((raw − OFFS) ⊙ SCAL).

@@ -24,6 +24,15 @@ Vec3 StreamSummary::sd() const {
   return ((sq - static_cast<double>(count) * m.cwiseProduct(m)) / static_cast<double>(count - 1)).cwiseMax(0.0).cwiseSqrt();
 }
 
+const std::vector<TemperatureReading>& Recording::temperature(SensorId id) const {
+  static const std::vector<TemperatureReading> kNone;
+  if (auto it = temperatures.find(stream_key(id)); it != temperatures.end()) return it->second;
+  if (id.kind == SensorKind::kMag) return kNone;
+  const SensorId chip{id.kind == SensorKind::kAccel ? SensorKind::kGyro : SensorKind::kAccel, id.instance};
+  auto it = temperatures.find(stream_key(chip));
+  return it == temperatures.end() ? kNone : it->second;
+}
+
 std::string sensor_name(SensorId id) { return std::string(to_string(id.kind)) + std::to_string(id.instance); }
 
 void PipelineRun::fail(SensorPlan& plan, SensorFailure failure) {
@@ -58,6 +67,7 @@ Expected<InputResult> calibrate_input(const Registry& registry, const std::strin
   if (auto p = stages::position_and_date(run); !p) return p.error();
   stages::select_streams(run);
   stages::decalibrate(run);
+  stages::thermal(run);
   stages::feature_points(run);
   stages::fit(run);
   t0 = std::chrono::steady_clock::now();

@@ -62,6 +62,13 @@ Expected<void> one(const std::string& key, const Json& v, PipelineOptions* o, Ge
     o->mag.field_gauss = f;
     return {};
   }
+  if (key == "thermal") {
+    std::string m;
+    if (auto r = set_text(&m); !r) return r;
+    if (m != "auto" && m != "on" && m != "off") return bad(key, "\"" + m + "\" is not one of \"auto\", \"on\", \"off\"");
+    o->thermal.mode = m == "on" ? ThermalTaskOptions::Mode::kOn : m == "off" ? ThermalTaskOptions::Mode::kOff : ThermalTaskOptions::Mode::kAuto;
+    return {};
+  }
   if (key == "date") {
     std::string d;
     if (auto r = set_text(&d); !r) return r;
@@ -70,7 +77,7 @@ Expected<void> one(const std::string& key, const Json& v, PipelineOptions* o, Ge
     o->position_year = p->year = *y;
     return {};
   }
-  return bad(key, "unknown (known: sensors, format, accel_model, mag_model, lat_deg, lon_deg, alt_m, date, gravity_mps2, field_gauss)");
+  return bad(key, "unknown (known: sensors, format, accel_model, mag_model, lat_deg, lon_deg, alt_m, date, gravity_mps2, field_gauss, thermal)");
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // The sink the read stage fills: each stream's samples in their own vector as they arrive (no
 // regrouping), or only running statistics when samples are not kept (memory stays flat).
 
+#include <cmath>
 #include <map>
 #include <span>
 #include <utility>
@@ -19,6 +20,31 @@ class RecordingSink final : public SampleBuffer {
     for (const Sample& s : v) add(s);
   }
   void on_size_hint(std::size_t n) override { hint_ = n; }
+  // Temperatures change slowly: readings are averaged over half a second (a 1 kHz log keeps two
+  // a second, and the thermometer's own noise averages out). Kept for listings too.
+  void on_temperature(const TemperatureReading& r) override {
+    if (!std::isfinite(r.temp_degc)) return;
+    TempAverage& a = temp_avg_[stream_key(r.id)];
+    if (a.seen && r.t_us <= a.last_us) return;
+    a.seen = true;
+    if (a.n == 0) a.first_us = r.t_us, a.id = r.id;
+    a.last_us = r.t_us;
+    a.t_sum += static_cast<double>(r.t_us - a.first_us);
+    a.temp_sum += r.temp_degc;
+    ++a.n;
+    if (r.t_us - a.first_us >= 500000) flush(a);
+  }
+  void on_baro(const BaroReading& r) override {
+    if (!keep_ || !std::isfinite(r.pressure_pa) || !std::isfinite(r.temp_degc)) return;
+    std::vector<BaroReading>& v = baros_[r.instance];
+    if (!v.empty() && r.t_us <= v.back().t_us) return;
+    v.push_back(r);
+  }
+  std::map<StreamKey, std::vector<TemperatureReading>>& temperatures() {
+    for (auto& [k, a] : temp_avg_) flush(a);
+    return temperatures_;
+  }
+  std::map<int, std::vector<BaroReading>>& baros() { return baros_; }
   std::map<StreamKey, std::vector<Sample>>& streams() { return streams_; }
   std::map<StreamKey, StreamSummary>& summaries() { return summaries_; }
   std::size_t count() const { return count_; }
@@ -44,10 +70,26 @@ class RecordingSink final : public SampleBuffer {
     if (v.empty() && hint_ > 0) v.reserve(hint_);
     v.push_back(s);
   }
+  struct TempAverage {
+    SensorId id;
+    std::int64_t first_us = 0, last_us = 0;
+    double t_sum = 0, temp_sum = 0;
+    std::size_t n = 0;
+    bool seen = false;
+  };
+  void flush(TempAverage& a) {
+    if (a.n == 0) return;
+    const double n = static_cast<double>(a.n);
+    temperatures_[stream_key(a.id)].push_back({a.first_us + std::llround(a.t_sum / n), a.id, a.temp_sum / n});
+    a.n = 0, a.t_sum = 0, a.temp_sum = 0;
+  }
+  std::map<StreamKey, TempAverage> temp_avg_;
   bool keep_;
   std::size_t hint_ = 0, count_ = 0;
   std::map<StreamKey, std::vector<Sample>> streams_;
   std::map<StreamKey, StreamSummary> summaries_;
+  std::map<StreamKey, std::vector<TemperatureReading>> temperatures_;
+  std::map<int, std::vector<BaroReading>> baros_;
   std::vector<std::pair<StreamKey, std::vector<Sample>*>> recent_streams_;
   std::vector<std::pair<StreamKey, StreamSummary*>> recent_summaries_;
 };

@@ -77,6 +77,7 @@ int log_slot(const Recording& rec, const StreamInfo& si) {
 namespace imucal::stages {
 
 void decalibrate(PipelineRun& run) {
+  undo_thermal_correction(run);
   if (run.options.decal_params)
     for (const auto& w : run.options.decal_params->warnings) run.result.warnings.push_back("--decal-params: " + w);
   for (SensorPlan& plan : run.plans) {

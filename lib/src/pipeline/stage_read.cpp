@@ -72,6 +72,8 @@ void keep_metadata(detail::RecordingSink& sink, Recording* rec) {
   for (const StreamInfo& si : rec->stream_list) rec->info[stream_key(si.id)] = si;
   rec->features = sink.features();
   rec->fixes = sink.fixes();
+  rec->temperatures = std::move(sink.temperatures());
+  rec->baros = std::move(sink.baros());
   rec->params = sink.params();
   rec->log_info = sink.info();
   rec->sample_count = sink.count();

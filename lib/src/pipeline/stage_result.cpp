@@ -28,7 +28,7 @@ void attach_devices(const Recording& rec, InputResult* r) {
 
 InputResult result(PipelineRun& run) {
   InputResult& r = run.result;
-  if (r.calibrations.empty() && r.failures.empty()) {
+  if (r.calibrations.empty() && r.failures.empty() && r.thermal.empty() && r.thermal_refused.empty()) {
     std::string have;
     for (const auto& [k, v] : run.recording.streams)
       have += fmt::format(" {}{}({} samples)", to_string(static_cast<SensorKind>(k.first)), k.second, v.size());

@@ -9,6 +9,7 @@
 #include "imucal/orientation.hpp"
 #include "imucal/registry.hpp"
 #include "report/svg_plot.hpp"
+#include "report/thermal_html.hpp"
 
 namespace imucal {
 
@@ -389,6 +390,7 @@ std::string html_report(const InputResult& r) {
          fmt::format("{:.2f}", r.dip->mean_deg - 90) + "&deg;" +
          (r.dip->expected_deg ? "; the WMM expects " + fmt::format("{:.2f}", *r.dip->expected_deg) + "&deg;" : std::string("")) + ".</p>\n";
   }
+  o += detail::thermal_section(r, &fig);
   o += exports_section(r);
   for (const SensorFailure& fl : r.failures) o += failure_section(fl, &fig);
   if (!r.warnings.empty()) {

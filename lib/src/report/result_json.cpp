@@ -1,5 +1,7 @@
 #include <nlohmann/json.hpp>
 
+#include "report/thermal_json.hpp"
+
 #include "imucal/version.hpp"
 #include "imucal/result_json.hpp"
 #include "imucal/input_result.hpp"
@@ -294,6 +296,7 @@ std::string to_json(const InputResult& r, int indent, bool* utf8_replaced) {
     j["decal_params"] = {{"file", d.file}, {"vehicle", d.vehicle >= 0 ? json(d.vehicle) : json(nullptr)},
                          {"firmware", d.firmware}, {"values", values}, {"lines", lines}};
   }
+  if (!r.thermal_reason.empty() || !r.thermal_refused.empty()) j["thermal"] = detail::thermal_json(r);
   // Non-finite numbers (a rank-deficient condition) become null rather than invalid JSON;
   // invalid UTF-8 (type_error 316 would abort) is replaced, and said so.
   if (utf8_replaced != nullptr) *utf8_replaced = false;

@@ -1,5 +1,7 @@
 #include "plugins/exporters/ardupilot_params/ardupilot_params.hpp"
 
+#include <cmath>
+#include <fmt/format.h>
 #include <memory>
 
 #include "imucal/input_result.hpp"
@@ -26,6 +28,52 @@ Expected<std::string> gyro_lines(const SensorResult& s, const ExportOptions& o, 
   if (slot.device_id) out += id_name + "," + detail::id_text(*slot.device_id) + "\n";
   const char* ax[3] = {"X", "Y", "Z"};
   for (int i = 0; i < 3; ++i) out += pre + ax[i] + "," + detail::num((*off)(i)) + "\n";
+  return out;
+}
+
+// p(T) about a new reference: the same polynomial, its coefficients by the binomial shift.
+Eigen::MatrixXd recentred(const ThermalPolynomial& p, double new_tref) {
+  const double d = new_tref - p.tref_degc;
+  Eigen::MatrixXd c = Eigen::MatrixXd::Zero(p.coeff.rows(), p.coeff.cols());
+  for (int k = 0; k < p.coeff.cols(); ++k)
+    for (int j = 0; j <= k; ++j) {
+      double binom = 1;
+      for (int i = 0; i < j; ++i) binom = binom * (k - i) / (i + 1);
+      c.col(k - j) += p.coeff.col(k) * binom * std::pow(d, j);
+    }
+  return c;
+}
+
+// INS_TCALn_* (AP_InertialSensor_tempcal: the firmware subtracts p(T − tmid) − p(CALTEMP − tmid),
+// tmid the middle of [TMIN, TMAX], p without its constant, stored × 1e6). Accel and gyro of one
+// IMU share TMIN/TMAX: the gyro's polynomial is moved to the accelerometer's range.
+std::string thermal_lines(const InputResult& r) {
+  std::string out;
+  auto line = [&](const std::string& name, double v) { out += name + "," + detail::num(v) + "\n"; };
+  for (int imu = 0; imu < 3; ++imu) {
+    const ThermalResult *acc = nullptr, *gyr = nullptr;
+    for (const ThermalResult& t : r.thermal) {
+      if (t.instance != imu) continue;
+      if (t.sensor == ThermalSensor::kAccel) acc = &t;
+      if (t.sensor == ThermalSensor::kGyro) gyr = &t;
+    }
+    if (!acc && !gyr) continue;
+    const ThermalPolynomial& range = acc ? acc->poly : gyr->poly;
+    const std::string pre = fmt::format("INS_TCAL{}_", imu + 1);
+    line(pre + "ENABLE", 1);
+    line(pre + "TMIN", range.tmin_degc);
+    line(pre + "TMAX", range.tmax_degc);
+    const double tmid = 0.5 * (range.tmin_degc + range.tmax_degc);
+    for (const auto& [t, name] : {std::pair{acc, "ACC"}, std::pair{gyr, "GYR"}}) {
+      const Eigen::MatrixXd c = t ? recentred(t->poly, tmid) : Eigen::MatrixXd::Zero(3, 4);
+      if (t && t != acc && acc && (t->poly.tmin_degc != range.tmin_degc || t->poly.tmax_degc != range.tmax_degc))
+        out += fmt::format("# {}GYR*: moved to the accelerometer's range {:.2f}..{:.2f} degC\n", pre, range.tmin_degc, range.tmax_degc);
+      for (int k = 1; k <= 3; ++k)
+        for (int a = 0; a < 3; ++a) line(fmt::format("{}{}{}_{}", pre, name, k, "XYZ"[a]), k < c.cols() ? 1e6 * c(a, k) : 0.0);
+    }
+  }
+  for (const ThermalResult& t : r.thermal)
+    if (t.sensor == ThermalSensor::kBaro) out += fmt::format("# baro{}: ArduPilot stores no barometer thermal polynomial; not written\n", t.instance);
   return out;
 }
 
@@ -80,7 +128,12 @@ class ArduPilotExporter final : public Exporter {
       }
       ++written;
     }
-    if (written == 0) return make_error(ErrorCode::kInsufficientData, "no accelerometer, magnetometer or gyroscope calibration to export");
+    if (!r.thermal.empty()) {
+      out += thermal_lines(r);
+      ++written;
+    }
+    if (written == 0)
+      return make_error(ErrorCode::kInsufficientData, "no accelerometer, magnetometer, gyroscope or thermal calibration to export");
     return out;
   }
 };

@@ -1,5 +1,6 @@
 #include "plugins/exporters/px4_params/px4_params.hpp"
 
+#include <fmt/format.h>
 #include <memory>
 
 #include "imucal/input_result.hpp"
@@ -25,6 +26,41 @@ Expected<std::string> gyro_lines(const SensorResult& s, const ExportOptions& o, 
   if (slot.device_id) out += "1\t1\t" + pre + "ID\t" + detail::id_text(*slot.device_id) + "\t6\n";
   const char* ax[3] = {"X", "Y", "Z"};
   for (int i = 0; i < 3; ++i) out += "1\t1\t" + pre + ax[i] + "OFF\t" + detail::num((*off)(i)) + "\t9\n";
+  return out;
+}
+
+// TC_A*, TC_G*, TC_B* (PX4's TemperatureCompensation: offset = Σ Xk·(T − TREF)^k, T clamped
+// to [TMIN, TMAX], subtracted from the raw reading; the slot follows the device id).
+std::string thermal_lines(const InputResult& r) {
+  std::string out;
+  std::set<std::string> enabled;
+  auto line = [&](const std::string& n, const std::string& v, int type) { out += "1\t1\t" + n + "\t" + v + "\t" + std::to_string(type) + "\n"; };
+  for (const ThermalResult& t : r.thermal) {
+    const char* k = t.sensor == ThermalSensor::kAccel ? "A" : t.sensor == ThermalSensor::kGyro ? "G" : "B";
+    const std::string pre = fmt::format("TC_{}{}_", k, t.instance);
+    if (t.instance < 0 || t.instance > 3) {
+      out += "# " + pre + "*: PX4 has thermal slots 0..3 only; not written\n";
+      continue;
+    }
+    if (enabled.insert(k).second) line(fmt::format("TC_{}_ENABLE", k), "1", 6);
+    if (t.device_id) line(pre + "ID", detail::id_text(t.device_id), 6);
+    else out += "# " + pre + "ID: the log gives no device id; set it to the sensor's CAL_*_ID or PX4 will not apply " + pre + "*\n";
+    line(pre + "TREF", detail::num(t.poly.tref_degc), 9);
+    line(pre + "TMIN", detail::num(t.poly.tmin_degc), 9);
+    line(pre + "TMAX", detail::num(t.poly.tmax_degc), 9);
+    if (t.sensor == ThermalSensor::kBaro) {
+      for (int p = 0; p <= 5; ++p) line(pre + "X" + std::to_string(p), detail::num(p <= t.poly.order() ? t.poly.coeff(0, p) : 0), 9);
+      continue;
+    }
+    for (int p = 0; p <= 3; ++p)
+      for (int a = 0; a < 3; ++a) line(fmt::format("{}X{}_{}", pre, p, a), detail::num(p <= t.poly.order() ? t.poly.coeff(a, p) : 0), 9);
+    if (t.sensor == ThermalSensor::kGyro) {
+      // X0 holds the whole bias (as process_sensor_caldata.py writes it): the static offset goes.
+      out += fmt::format("# TC_G{0}_X0_*: the whole gyro bias at TREF; CAL_GYRO{0}_*OFF are set to 0 so it is not removed twice\n",
+                         t.instance);
+      for (const char* ax : {"X", "Y", "Z"}) line(fmt::format("CAL_GYRO{}_{}OFF", t.instance, ax), "0", 9);
+    }
+  }
   return out;
 }
 
@@ -70,7 +106,12 @@ class Px4Exporter final : public Exporter {
       }
       ++written;
     }
-    if (written == 0) return make_error(ErrorCode::kInsufficientData, "no accelerometer, magnetometer or gyroscope calibration to export");
+    if (!r.thermal.empty()) {
+      out += thermal_lines(r);
+      ++written;
+    }
+    if (written == 0)
+      return make_error(ErrorCode::kInsufficientData, "no accelerometer, magnetometer, gyroscope or thermal calibration to export");
     return out;
   }
 };

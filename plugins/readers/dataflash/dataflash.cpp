@@ -268,8 +268,18 @@ class DataflashReader final : public Reader {
       const Vec3 a(num(f, p, f.col("AccX")), num(f, p, f.col("AccY")), num(f, p, f.col("AccZ")));
       // A message type without these columns has no such stream; non-finite readings and time
       // out of order are counted and dropped by checks_.
-      if (f.col("AccX") >= 0) sink_.on_sample(Sample{t, stream(n, inst, SensorKind::kAccel, true), a});
+      const int tc = f.col("T") >= 0 ? f.col("T") : f.col("Temp");
+      if (f.col("AccX") >= 0) {
+        const SensorId id = stream(n, inst, SensorKind::kAccel, true);
+        sink_.on_sample(Sample{t, id, a});
+        if (tc >= 0) sink_.on_temperature(TemperatureReading{t, id, num(f, p, tc)});
+      }
       if (f.col("GyrX") >= 0) sink_.on_sample(Sample{t, stream(n, inst, SensorKind::kGyro, true), g});
+      return;
+    }
+    if (n.rfind("BARO", 0) == 0 && (n.size() == 4 || std::isdigit(static_cast<unsigned char>(n[4])))) {
+      const int pc = f.col("Press"), tc = f.col("Temp");
+      if (pc >= 0 && tc >= 0) sink_.on_baro(BaroReading{time_us(f, p), instance(f, p, "BARO"), 0, num(f, p, pc), num(f, p, tc)});
       return;
     }
     if (n == "ACC" || n == "GYR") {

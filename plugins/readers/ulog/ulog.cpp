@@ -98,10 +98,11 @@ struct Topic {
   std::string name;
   int multi_id = 0;
   int size = 0;
-  enum Kind { kIgnore, kSensor, kCombined, kVehicleMag, kGps } kind = kIgnore;
+  enum Kind { kIgnore, kSensor, kCombined, kVehicleMag, kGps, kBaro } kind = kIgnore;
   SensorKind sensor = SensorKind::kAccel;
   bool calibrated = false;
-  Slot t, t_sample, device_id, x, y, z;                  // sensor_*
+  Slot t, t_sample, device_id, x, y, z, temp;            // sensor_*
+  Slot pressure;                                         // sensor_baro
   Slot acc, gyr, mag, acc_rel, mag_rel;                  // sensor_combined arrays (first element)
   Slot lat, lon, alt, fix, lat_deg, lon_deg, alt_msl_m;  // GPS
   std::optional<SensorId> ids[3];                        // accel, gyro, mag streams (created lazily)
@@ -290,7 +291,14 @@ class UlogReader final : public Reader {
       t.x = slot(name, "x");
       t.y = slot(name, "y");
       t.z = slot(name, "z");
+      if (t.sensor != SensorKind::kMag) t.temp = slot(name, "temperature");
       if (!t.x.ok() || !t.y.ok() || !t.z.ok()) t.kind = Topic::kIgnore;
+    } else if (name == "sensor_baro") {
+      t.kind = Topic::kBaro;
+      t.device_id = slot(name, "device_id");
+      t.pressure = slot(name, "pressure");
+      t.temp = slot(name, "temperature");
+      if (!t.pressure.ok() || !t.temp.ok()) t.kind = Topic::kIgnore;
     } else if (name == "sensor_combined") {
       t.kind = Topic::kCombined;
       t.calibrated = true;
@@ -375,6 +383,15 @@ class UlogReader final : public Reader {
         const double dev = t.device_id.ok() ? get(d, dn, t.device_id) : 0;
         const SensorId id = stream(t, 0, t.sensor, std::isfinite(dev) ? plugin::saturate<std::uint32_t>(dev) : 0);
         emit(id, t_us, Vec3(get(d, dn, t.x), get(d, dn, t.y), get(d, dn, t.z)));
+        if (t.temp.ok()) sink_.on_temperature(TemperatureReading{t_us, id, get(d, dn, t.temp)});
+        break;
+      }
+      case Topic::kBaro: {
+        const double dev = t.device_id.ok() ? get(d, dn, t.device_id) : 0;
+        double pressure_pa = get(d, dn, t.pressure);
+        if (pressure_pa < 2000) pressure_pa *= 100;  // PX4 before 1.13 logged hPa (mbar)
+        sink_.on_baro(BaroReading{t_us, t.multi_id, std::isfinite(dev) ? plugin::saturate<std::uint32_t>(dev) : 0, pressure_pa,
+                                  get(d, dn, t.temp)});
         break;
       }
       case Topic::kCombined: {
