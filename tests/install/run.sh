@@ -32,7 +32,10 @@ set +e
 out=$(LD_LIBRARY_PATH="$tmp/prefix/lib" "$tmp/prefix/bin/imucal-batch" --plugin "$tmp/w/libimucal_iso_k.so" x.csv 2>&1)
 rc=$?
 set -e
-[[ $rc -eq 2 ]] && grep -q "was built for plugin ABI 1001, this imucal" <<< "$out" || { echo "ABI refusal wrong: rc $rc: $out"; exit 1; }
+# The example adds 1000 to the ABI of the installed header; the message names both numbers.
+abi=$(sed -n 's/^#define IMUCAL_PLUGIN_ABI_VERSION \([0-9]*\)u.*/\1/p' "$tmp/prefix/include/imucal/plugin_abi.h")
+[[ -n $abi && $rc -eq 2 ]] && grep -q "was built for plugin ABI $((abi + 1000)), this imucal .* has ABI $abi:" <<< "$out" ||
+  { echo "ABI refusal wrong: rc $rc (installed ABI '$abi'): $out"; exit 1; }
 echo "plugin: loaded, used, and a wrong ABI refused"
 pc() { PKG_CONFIG_PATH="$tmp/prefix/lib/pkgconfig" pkg-config "$@"; }
 pc --exists imucal imucal++

@@ -81,8 +81,7 @@ std::string warmup_ulog(const WarmupRecording& w) {
       put(d, imu_id);
       for (int a = 0; a < 3; ++a) put(d, static_cast<float>(x.value(a)));
       put(d, static_cast<float>(temp));
-      put<std::uint32_t>(d, 0);
-      d.append(7, '\0');
+      put<std::uint32_t>(d, 0);  // PX4 does not log a format's trailing padding
       u.msg('D', d);
     }
     for (; b < w.baro.size() && w.baro[b].t_us <= w.accel[k].t_us; ++b) {
@@ -95,7 +94,6 @@ std::string warmup_ulog(const WarmupRecording& w) {
       put(d, static_cast<float>(r.pressure_pa));
       put(d, static_cast<float>(r.temp_degc));
       put<std::uint32_t>(d, 0);
-      d.append(4, '\0');
       u.msg('D', d);
     }
   }

@@ -57,7 +57,7 @@ struct ThermalBlock {
   double temp_degc = 0;        ///< mean temperature
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();  ///< mean reading (baro: pressure in x)
   std::size_t samples = 0;
-  int group = 0;               ///< the orientation it was held in (accelerometer)
+  int group = 0;               ///< the still span it belongs to (accelerometer: one intercept each)
 };
 
 /// The fitted thermal offset of one sensor.

@@ -39,9 +39,12 @@ std::vector<ThermalBlock> blocks_in(const std::vector<std::pair<std::int64_t, st
   std::vector<ThermalBlock> out;
   const auto block_us = static_cast<std::int64_t>(block_s * 1e6);
   std::size_t i = 0;
-  for (const auto& [b, e] : spans) {
+  for (std::size_t span = 0; span < spans.size(); ++span) {
+    const auto [b, e] = spans[span];
+    const std::size_t first_block = out.size();
     while (i < n && std::get<0>(value_at(i)) < b) ++i;
     ThermalBlock cur;
+    cur.group = static_cast<int>(span);
     std::int64_t start = -1;
     double sum_t = 0;
     for (; i < n && std::get<0>(value_at(i)) <= e; ++i) {
@@ -50,6 +53,7 @@ std::vector<ThermalBlock> blocks_in(const std::vector<std::pair<std::int64_t, st
       if (t_us - start >= block_us) {
         if (cur.samples) out.push_back(cur);
         cur = ThermalBlock{};
+        cur.group = static_cast<int>(span);
         start = t_us, sum_t = 0;
       }
       cur.mean += (v - cur.mean) / static_cast<double>(++cur.samples);
@@ -58,26 +62,22 @@ std::vector<ThermalBlock> blocks_in(const std::vector<std::pair<std::int64_t, st
       cur.t_s = static_cast<double>(start - t0_us) * 1e-6 + block_s / 2;
     }
     // A short last piece of a span is noisier than the rest: kept only when at least half a block.
-    if (cur.samples && !out.empty() && static_cast<double>(cur.samples) >= 0.5 * static_cast<double>(out.back().samples))
-      out.push_back(cur);
-    else if (cur.samples && out.empty())
+    if (cur.samples && (out.size() == first_block || static_cast<double>(cur.samples) >= 0.5 * static_cast<double>(out.back().samples)))
       out.push_back(cur);
   }
   return out;
 }
 
-// Accelerometer blocks grouped by the orientation they were held in (5 degrees apart).
-void group_by_orientation(std::vector<ThermalBlock>* blocks, int* groups) {
-  std::vector<Vec3> dirs;
+// Accelerometer blocks: each still span is its own orientation (whatever moved the board between
+// two spans may have tilted it by a fraction of a degree, which reads like a thermal offset), the
+// groups numbered 0.. in order.
+void group_by_span(std::vector<ThermalBlock>* blocks, int* groups) {
+  int last = -1, next = -1;
   for (ThermalBlock& b : *blocks) {
-    const Vec3 d = b.mean.normalized();
-    int g = -1;
-    for (std::size_t k = 0; k < dirs.size() && g < 0; ++k)
-      if (d.dot(dirs[k]) > std::cos(5 * M_PI / 180)) g = static_cast<int>(k);
-    if (g < 0) g = static_cast<int>(dirs.size()), dirs.push_back(d);
-    b.group = g;
+    if (b.group != last) last = b.group, ++next;
+    b.group = next;
   }
-  *groups = static_cast<int>(dirs.size());
+  *groups = next + 1;
 }
 
 // Where the accelerometer's existing calibration was made: the offset is zero there.
@@ -121,7 +121,8 @@ void fit_imu(PipelineRun& run, SensorId id, const StillSpans& still) {
                                                [&](std::size_t i) { return at(i); });
   const bool accel = id.kind == SensorKind::kAccel;
   int groups = 1;
-  if (accel) group_by_orientation(&blocks, &groups);
+  if (accel) group_by_span(&blocks, &groups);
+  else for (ThermalBlock& b : blocks) b.group = 0;
   auto info = rec.info.find(stream_key(id));
   const int slot = info == rec.info.end() ? id.instance : log_slot(rec, info->second);
   auto [zero_at, zero_source] = accel ? accel_zero(rec, slot) : std::pair<std::optional<double>, std::string>{std::nullopt, "bias"};
@@ -153,6 +154,7 @@ void fit_baro(PipelineRun& run, int instance, const std::vector<BaroReading>& v,
   auto blocks = blocks_in(spans, v.size(), v.front().t_us, o.block_s, [&](std::size_t i) {
     return std::tuple<std::int64_t, Vec3, double>(v[i].t_us, Vec3(v[i].pressure_pa, 0, 0), v[i].temp_degc);
   });
+  for (ThermalBlock& b : blocks) b.group = 0;
   auto fit = fit_thermal_blocks(blocks, 1, o.baro_order, false, o.min_span_degc, std::nullopt);
   if (!fit) {
     run.result.thermal_refused.push_back({name, fit.error().message});
