@@ -69,7 +69,7 @@ GyroRun run(std::uint64_t seed, const std::vector<Vec3>& dirs, double rate_hz, b
 
 TEST(Gyro, RecoveredWithinThreeSigmaOverSeeds) {
   const auto dirs = sim::sphere_directions(20);
-  std::vector<double> sum_z2(12, 0.0);
+  std::vector<double> sum_z2(12, 0.0), sum_z(12, 0.0);
   int runs = 0, worse = 0;
   for (std::uint64_t seed = 0; seed < 40; ++seed) {
     GyroRun g = run(seed, dirs, 200);
@@ -79,6 +79,8 @@ TEST(Gyro, RecoveredWithinThreeSigmaOverSeeds) {
     for (int k = 0; k < 12; ++k) {
       const double z = (c.params[k] - g.truth[k]) / c.sigma[k];
       sum_z2[k] += z * z;
+      sum_z[k] += z;
+      if (std::getenv("IMUCAL_GYRO_PULLS") && std::abs(z) > 2.5) std::printf("    seed %d %d z %.2f\n", (int)seed, k, z);
       if (std::abs(z) > 3) ++worse;
     }
     EXPECT_LT(g.result->after.rms, g.result->before.rms);
@@ -88,11 +90,12 @@ TEST(Gyro, RecoveredWithinThreeSigmaOverSeeds) {
   const auto names = (*reg.model("gyro_misalign"))->param_names();
   for (int k = 0; k < 12; ++k) {
     const double rms_z = std::sqrt(sum_z2[k] / runs);
-    std::printf("  %-4s RMS of (estimate - truth)/sigma over %d seeds: %.2f\n", names[k].c_str(), runs, rms_z);
-    // Consecutive transitions share a hold, whose direction noise the fit counts twice:
-    // sigma comes out up to about 1.3x small (issue #15 notes it; a joint fit of the hold
-    // directions would remove it).
-    EXPECT_LT(rms_z, 1.7) << names[k];
+    std::printf("  %-4s RMS of (estimate - truth)/sigma over %d seeds: %.2f (mean %+.2f)\n", names[k].c_str(), runs, rms_z,
+                sum_z[k] / runs);
+    // sigma: the hold directions', the angle random walk's and the removed bias's, and a sandwich
+    // over the residuals (neighbouring transitions share a hold). It still comes out up to about
+    // 1.4x small for the cross-axis terms of x and z.
+    EXPECT_LT(rms_z, 1.5) << names[k];
     EXPECT_GT(rms_z, 0.4) << names[k];  // a sigma far too large would hide nothing but say little
   }
   // 3σ holds for 99.7 % of normal errors; with the sharing above, up to 3 % of 480.
@@ -119,6 +122,37 @@ TEST(Gyro, RotationPoorSessionSaysWhatItCannotDetermine) {
   // What it does report is still honest: sy within 4σ.
   const Calibration& c = g.result->calibration;
   EXPECT_LT(std::abs(c.params[7] - g.truth[7]), 4 * c.sigma[7]);
+}
+
+TEST(Gyro, RotationPoorSessionsKeepHonestSigmaForWhatTheyDetermine) {
+  // Turns about y only, 20 seeds: sy and tzy are determined (or tzy held at the guess with its
+  // prior); how honest their sigma is.
+  std::vector<Vec3> dirs;
+  for (int i = 0; i < 8; ++i) dirs.emplace_back(std::sin(i * M_PI / 4), 0, -std::cos(i * M_PI / 4));
+  double sum_z2[2] = {0, 0};
+  const int idx[2] = {7, 5};  // sy, tzy in gyro_misalign's order
+  int runs = 0;
+  for (std::uint64_t seed = 100; seed < 120; ++seed) {
+    GyroRun g = run(seed, dirs, 200, true);
+    ASSERT_TRUE(g.result) << g.result.error().message;
+    const Calibration& c = g.result->calibration;
+    for (int j = 0; j < 2; ++j) {
+      const double z = (c.params[idx[j]] - g.truth[idx[j]]) / c.sigma[idx[j]];
+      sum_z2[j] += z * z;
+      if (std::getenv("IMUCAL_GYRO_PULLS"))
+        std::printf("    seed %d %s est %.6f truth %.6f sigma %.2g z %.2f\n", (int)seed, j ? "tzy" : "sy", c.params[idx[j]], g.truth[idx[j]],
+                    c.sigma[idx[j]], z);
+    }
+    ++runs;
+  }
+  for (int j = 0; j < 2; ++j) {
+    const double rms_z = std::sqrt(sum_z2[j] / runs);
+    std::printf("  rotation-poor, %s: RMS of (estimate - truth)/sigma over %d seeds: %.2f\n", j == 0 ? "sy" : "tzy", runs, rms_z);
+    // Measured 2.2 (sy) and 1.7 (tzy): a few seeds are off by 4-6 sigma, errors of 0.1-0.2 deg in
+    // some transitions that no noise term here accounts for (issue #15 keeps this open).
+    EXPECT_LT(rms_z, 2.5);
+    EXPECT_GT(rms_z, 0.5);
+  }
 }
 
 TEST(Gyro, XsensRecordingTurnsEachHoldIntoTheNext) {

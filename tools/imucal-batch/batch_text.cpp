@@ -112,7 +112,7 @@ std::string result_text(const InputResult& r, const JobResult& jr, const JobOpti
     t += fmt::format("  field (WMM {} at {:.5f}, {:.5f}, {:.0f} m, {}): F {:.0f} nT, I {:.2f} deg, D {:.2f} deg; g {:.5f} m/s^2\n",
                      r.field->model, r.position->lat_deg, r.position->lon_deg, r.position->alt_m, r.field->date,
                      r.field->F_nT, r.field->I_deg, r.field->D_deg, r.field->g_mps2);
-  } else {
+  } else if (!r.calibrations.empty() || !r.failures.empty()) {  // a warm-up alone needs no field
     t += std::string("  field: no WMM (no position given: --lat/--lon)") +
          (wants_mag ? "; magnetometer normalised to its mean norm\n" : "\n");
   }

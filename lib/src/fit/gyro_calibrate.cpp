@@ -163,6 +163,37 @@ struct DeltaFit {
   double chi2_per_dof = 1;
 };
 
+// B of the sandwich estimator: Σ gᵢgᵢᵀ plus the cross terms of transitions that share a hold,
+// gᵢ = Jᵢᵀrᵢ the score of transition i (3 residuals per transition, in order).
+Eigen::MatrixXd residual_meat(const std::vector<Pair>& pairs, const Eigen::MatrixXd& J, const std::vector<double>& res,
+                              const std::vector<int>& free, const Eigen::MatrixXd& A_inv) {
+  const std::size_t P = pairs.size(), nf = free.size();
+  std::vector<Eigen::VectorXd> g(P, Eigen::VectorXd::Zero(static_cast<Eigen::Index>(nf)));
+  for (std::size_t i = 0; i < P; ++i) {
+    if (static_cast<Eigen::Index>(3 * i + 2) >= J.rows()) continue;
+    Eigen::MatrixXd Ji(3, static_cast<Eigen::Index>(nf));
+    Eigen::Vector3d ri;
+    for (int c = 0; c < 3; ++c) {
+      const auto row = static_cast<Eigen::Index>(3 * i + static_cast<std::size_t>(c));
+      for (std::size_t k = 0; k < nf; ++k) Ji(c, static_cast<Eigen::Index>(k)) = J(row, free[k]);
+      ri(c) = res[static_cast<std::size_t>(row)];
+    }
+    // A transition's own pull on the fit shrinks its residual: (I − Hᵢᵢ)⁻¹ undoes that (HC3).
+    const Eigen::Matrix3d H = Ji * A_inv * Ji.transpose();
+    const Eigen::Vector3d r_full = (Eigen::Matrix3d::Identity() - H).completeOrthogonalDecomposition().solve(ri);
+    g[i] = Ji.transpose() * r_full;
+  }
+  Eigen::MatrixXd B = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(nf), static_cast<Eigen::Index>(nf));
+  for (std::size_t i = 0; i < P; ++i) {
+    B += g[i] * g[i].transpose();
+    if (i + 1 < P && pairs[i].to.t_begin_us == pairs[i + 1].from.t_begin_us)
+      B += g[i] * g[i + 1].transpose() + g[i + 1] * g[i].transpose();
+  }
+  // The cross terms can leave B indefinite for few transitions: its negative part is dropped.
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(B);
+  return es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
+}
+
 // Fits Δ (M = (I + Δ) M0) with the entries in `held` fixed at 0.
 DeltaFit fit_delta(const std::vector<Pair>& pairs, const Mat3& M0, const Vec3& /*bias_removed*/, const std::vector<int>& held,
                    int max_iterations) {
@@ -197,9 +228,24 @@ DeltaFit fit_delta(const std::vector<Pair>& pairs, const Mat3& M0, const Vec3& /
   Eigen::MatrixXd sub(free.size(), free.size());
   for (std::size_t i = 0; i < free.size(); ++i)
     for (std::size_t j = 0; j < free.size(); ++j) sub(i, j) = f.info(free[i], free[j]);
-  const Eigen::MatrixXd inv = sub.completeOrthogonalDecomposition().pseudoInverse() * f.chi2_per_dof;
+  const Eigen::MatrixXd sub_inv = sub.completeOrthogonalDecomposition().pseudoInverse();
+  const Eigen::MatrixXd meat = residual_meat(pairs, full, res, free, sub_inv);
+  // Consecutive transitions share a hold (its direction ends one and starts the next), and the
+  // residuals hold more than white noise (a hand's sway, the bias's drift): the sandwich
+  // A⁻¹BA⁻¹ with B from the residuals themselves, neighbours included, keeps σ honest; never
+  // below the white-noise σ.
+  const double n = 2.0 * static_cast<double>(pairs.size()), pf = static_cast<double>(free.size());
+  const Eigen::MatrixXd sandwich = sub_inv * meat * sub_inv;
+  (void)n, (void)pf;
+  const Eigen::MatrixXd white = sub_inv * f.chi2_per_dof;
   for (std::size_t i = 0; i < free.size(); ++i)
-    for (std::size_t j = 0; j < free.size(); ++j) f.cov(free[i], free[j]) = inv(i, j);
+    for (std::size_t j = 0; j < free.size(); ++j) f.cov(free[i], free[j]) = sandwich(i, j);
+  for (std::size_t i = 0; i < free.size(); ++i)
+    if (f.cov(free[i], free[i]) < white(i, i)) {
+      // Scale that parameter's row and column up to the white-noise variance.
+      const double k = std::sqrt(white(i, i) / std::max(f.cov(free[i], free[i]), 1e-300));
+      for (int j = 0; j < 9; ++j) f.cov(free[i], j) *= k, f.cov(j, free[i]) *= k;
+    }
   return f;
 }
 
@@ -330,6 +376,39 @@ std::vector<int> undetermined(const Eigen::Matrix<double, 9, 9>& info, double ch
   for (int k = 0; k < 9; ++k)
     if (!(info(k, k) > 0) || !(std::sqrt(std::max(0.0, inv(k, k))) < 0.01)) held.push_back(k);
   return held;
+}
+
+// A term the rotations do not determine is held at the isotropic guess, but its true value is
+// not the guess: a MEMS gyro's scale is within about 2 % and its axes within about 1 degree of
+// the package's (datasheet sensitivity tolerance and cross-axis sensitivity, plus mounting). That
+// prior spreads into the terms it is correlated with: with K = A_ff⁻¹·A_fh from the information
+// of the fit with every term free, cov_ff += K·Σp·Kᵀ, cov_fh = −K·Σp, cov_hh = Σp.
+void add_held_prior(const Eigen::Matrix<double, 9, 9>& info, const std::vector<int>& held, Eigen::Matrix<double, 9, 9>* cov) {
+  std::vector<int> free;
+  for (int k = 0; k < 9; ++k)
+    if (std::find(held.begin(), held.end(), k) == held.end()) free.push_back(k);
+  const auto nf = static_cast<Eigen::Index>(free.size()), nh = static_cast<Eigen::Index>(held.size());
+  Eigen::MatrixXd Aff(nf, nf), Afh(nf, nh);
+  Eigen::VectorXd prior(nh);
+  for (Eigen::Index i = 0; i < nf; ++i) {
+    for (Eigen::Index j = 0; j < nf; ++j) Aff(i, j) = info(free[static_cast<std::size_t>(i)], free[static_cast<std::size_t>(j)]);
+    for (Eigen::Index j = 0; j < nh; ++j) Afh(i, j) = info(free[static_cast<std::size_t>(i)], held[static_cast<std::size_t>(j)]);
+  }
+  for (Eigen::Index j = 0; j < nh; ++j) {
+    const int k = held[static_cast<std::size_t>(j)];
+    prior(j) = (k == 0 || k == 4 || k == 8) ? 0.02 : 0.02;  // scale 2 %, misalignment 0.02 rad
+  }
+  const Eigen::MatrixXd K = Aff.completeOrthogonalDecomposition().solve(Afh);
+  const Eigen::MatrixXd Sp = prior.cwiseAbs2().asDiagonal();
+  const Eigen::MatrixXd ff = K * Sp * K.transpose(), fh = -K * Sp;
+  for (Eigen::Index i = 0; i < nf; ++i) {
+    for (Eigen::Index j = 0; j < nf; ++j) (*cov)(free[static_cast<std::size_t>(i)], free[static_cast<std::size_t>(j)]) += ff(i, j);
+    for (Eigen::Index j = 0; j < nh; ++j) {
+      (*cov)(free[static_cast<std::size_t>(i)], held[static_cast<std::size_t>(j)]) = fh(i, j);
+      (*cov)(held[static_cast<std::size_t>(j)], free[static_cast<std::size_t>(i)]) = fh(i, j);
+    }
+  }
+  for (Eigen::Index j = 0; j < nh; ++j) (*cov)(held[static_cast<std::size_t>(j)], held[static_cast<std::size_t>(j)]) = Sp(j, j);
 }
 
 // The native parameters at Δ and b, and their covariance through numerical Jacobians
@@ -479,7 +558,13 @@ Expected<SensorResult> calibrate_gyro(const Registry& registry, std::span<const 
   const double sg = gyro_white_sigma(gyro, holds);
   for (Pair& p : pairs) {
     const double T = p.seg.t_s.back(), dt = T / static_cast<double>(p.seg.t_s.size() - 1);
-    p.sigma_rad = std::sqrt(p.sigma_rad * p.sigma_rad + (s0 * sg) * (s0 * sg) * dt * T);
+    // The bias removed is the line between the two holds' mean rates, each known to sg/√n: over
+    // the transition that turns the direction by T/2·(e₀ + e₁), two tangent axes of it.
+    const auto [a0, b0] = gyro_range(gyro, p.from.t_begin_us, p.from.t_end_us);
+    const auto [a1, b1] = gyro_range(gyro, p.to.t_begin_us, p.to.t_end_us);
+    const double n0 = static_cast<double>(std::max<std::size_t>(1, b0 - a0)), n1 = static_cast<double>(std::max<std::size_t>(1, b1 - a1));
+    const double bias_var = 2 * (T * T / 4) * (s0 * sg) * (s0 * sg) * (1 / n0 + 1 / n1);
+    p.sigma_rad = std::sqrt(p.sigma_rad * p.sigma_rad + (s0 * sg) * (s0 * sg) * dt * T + bias_var);
   }
   s0 = initial_scale(pairs, Vec3::Zero());
   compensate_sway(&pairs, accel, gyro, accel_cal, s0);
@@ -487,7 +572,11 @@ Expected<SensorResult> calibrate_gyro(const Registry& registry, std::span<const 
   const Mat3 M0 = Mat3::Identity() * s0;
   DeltaFit f = fit_delta(pairs, M0, Vec3::Zero(), {}, options.max_iterations);
   const std::vector<int> held = undetermined(f.info, f.chi2_per_dof);
-  if (!held.empty()) f = fit_delta(pairs, M0, Vec3::Zero(), held, options.max_iterations);
+  if (!held.empty()) {
+    const Eigen::Matrix<double, 9, 9> info_all = f.info;
+    f = fit_delta(pairs, M0, Vec3::Zero(), held, options.max_iterations);
+    add_held_prior(info_all, held, &f.cov);
+  }
   return assemble_gyro_result(**model, pairs, M0, bias, f, held, report);
 }
 

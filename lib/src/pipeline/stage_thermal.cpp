@@ -138,7 +138,7 @@ void fit_imu(PipelineRun& run, SensorId id, const StillSpans& still) {
   r.unit = accel ? "m/s^2" : "rad/s";
   r.zero_at_degc = zero_at.value_or(r.poly.tref_degc);
   r.zero_at_source = zero_source;
-  if (fc) r.notes.push_back(fmt::format("the firmware's calibration ({}) was undone first: the offsets are in the sensor frame "
+  if (fc) r.notes.push_back(fmt::format("The firmware's calibration ({}) was undone first: the offsets are in the sensor frame "
                                         "it corrects", to_string(fc->firmware)));
   finish(r, static_cast<double>(v.back().t_us - v.front().t_us) * 1e-6, still.fraction);
   run.result.thermal.push_back(std::move(r));
@@ -170,7 +170,7 @@ void fit_baro(PipelineRun& run, int instance, const std::vector<BaroReading>& v,
   r.unit = "Pa";
   r.zero_at_degc = r.poly.tref_degc;
   r.zero_at_source = "mid-range";
-  r.notes.push_back("the barometer must stay at one height and the room's pressure must not change during the warm-up");
+  r.notes.push_back("The barometer must stay at one height and the room's pressure must not change during the warm-up");
   finish(r, static_cast<double>(v.back().t_us - v.front().t_us) * 1e-6, still.spans_us.empty() ? 1.0 : still.fraction);
   run.result.thermal.push_back(std::move(r));
 }

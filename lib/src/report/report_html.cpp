@@ -358,7 +358,7 @@ std::string html_report(const InputResult& r) {
   if (r.field) {
     o += "<p>Field (" + xml_escape(r.field->model) + ", " + xml_escape(r.field->date) + "): F " + fmt::format("{:.0f}", r.field->F_nT) +
          " nT, inclination " + fmt::format("{:.2f}", r.field->I_deg) + "&deg;; normal gravity " + fmt::format("{:.5f}", r.field->g_mps2) + " m/s&sup2;.</p>\n";
-  } else {
+  } else if (!r.calibrations.empty() || !r.failures.empty()) {
     o += "<p>No WMM: no position given; the magnetometer is normalised to its mean norm.</p>\n";
   }
   int fig = 0;

@@ -47,7 +47,9 @@ std::string figure(const ThermalResult& t, const std::string& id) {
 
 std::string table(const ThermalResult& t) {
   std::string o = "<table class=\"thermal\"><tr><th>axis</th>";
-  for (int k = 0; k <= t.poly.order(); ++k) o += fmt::format("<th>X{} ({}/degC<sup>{}</sup>)</th>", k, t.unit, k);
+  for (int k = 0; k <= t.poly.order(); ++k)
+    o += k == 0 ? fmt::format("<th>X0 ({})</th>", t.unit)
+                : fmt::format("<th>X{} ({}/degC{})</th>", k, t.unit, k == 1 ? std::string() : fmt::format("<sup>{}</sup>", k));
   o += "<th>block scatter</th></tr>\n";
   for (int a = 0; a < t.poly.axes(); ++a) {
     o += fmt::format("<tr><td>{}</td>", t.poly.axes() == 1 ? "-" : kAxisName[a]);
