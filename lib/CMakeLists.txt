@@ -43,8 +43,11 @@ add_library(imucal_objects OBJECT
   src/report/result_text.cpp
   src/report/result_json.cpp
   src/io/atomic_write.cpp
+  src/io/gps_time.cpp
   src/io/output_paths.cpp
   src/judge/field_model.cpp
+  src/judge/field_model_choice.cpp
+  src/judge/wmm_convert.cpp
   src/judge/quality.cpp
   src/judge/projection.cpp
   src/mavlink/mavlink.cpp
@@ -74,6 +77,7 @@ target_include_directories(imucal_objects PUBLIC
 target_compile_definitions(imucal_objects PRIVATE imucal_EXPORTS
   IMUCAL_VERSION_STRING="${PROJECT_VERSION}"
   IMUCAL_SOURCE_MAGNETIC_DIR="${PROJECT_SOURCE_DIR}/data/magnetic"
+  IMUCAL_BUILD_MAGNETIC_DIR="${PROJECT_BINARY_DIR}/magnetic"
   IMUCAL_INSTALL_MAGNETIC_DIR="${CMAKE_INSTALL_FULL_DATADIR}/imucal/magnetic")
 set_target_properties(imucal_objects PROPERTIES CXX_VISIBILITY_PRESET hidden
                       VISIBILITY_INLINES_HIDDEN ON)

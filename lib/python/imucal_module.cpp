@@ -173,6 +173,7 @@ py::dict read_log_py(const std::string& path, const std::string& format) {
   for (const GeoFix& g : buf.fixes()) {
     py::dict d;
     d["t_us"] = g.t_us, d["lat_deg"] = g.lat_deg, d["lon_deg"] = g.lon_deg, d["alt_m"] = g.alt_m, d["fix_type"] = g.fix_type;
+    d["utc_us"] = g.utc_us;
     fixes.append(d);
   }
   out["fixes"] = fixes;
@@ -180,7 +181,7 @@ py::dict read_log_py(const std::string& path, const std::string& format) {
   return out;
 }
 
-py::object expected_field_py(double lat, double lon, double alt_m, std::optional<std::string> date) {
+py::object expected_field_py(double lat, double lon, double alt_m, std::optional<std::string> date, const std::string& field_model) {
   GeoPosition p;
   p.lat_deg = lat, p.lon_deg = lon, p.alt_m = alt_m, p.source = "user";
   if (date) {
@@ -188,7 +189,9 @@ py::object expected_field_py(double lat, double lon, double alt_m, std::optional
     if (!y) raise(y.error());
     p.year = *y;
   }
-  auto f = expected_field(p);
+  auto model = field_model_from_string(field_model);
+  if (!model) raise(model.error());
+  auto f = expected_field(p, *model);
   if (!f) raise(f.error());
   return from_json(field_to_json(*f, p));
 }
@@ -317,7 +320,9 @@ PYBIND11_MODULE(_imucal, m) {
   m.def("read_log", &read_log_py, py::arg("path"), py::arg("format") = "",
         "Reads any log imucal-batch reads: {format, streams: [{sensor, instance, source, calibrated, t_us, values}], params, info, fixes, warnings}.");
   m.def("expected_field", &expected_field_py, py::arg("lat_deg"), py::arg("lon_deg"), py::arg("alt_m") = 0.0, py::arg("date") = py::none(),
-        "WMM2025 field and normal gravity: F_nT, H_nT, X_nT, Y_nT, Z_nT, I_deg, D_deg, g_mps2, ...");
+        py::arg("field_model") = "wmm",
+        "The field of the date's WMM epoch (field_model \"wmmhr\": with the crustal field) and normal gravity: F_nT, H_nT, "
+        "X_nT, Y_nT, Z_nT, I_deg, D_deg, g_mps2, model, date, ...");
   py::class_<PySession>(m, "Session", "A live calibration session (see imucal/session.hpp): feed it the vehicle's bytes, poll it, send what poll returns.")
       .def(py::init<bool, int, double, std::optional<double>, std::optional<double>, double, const std::string&, const std::string&>(),
            py::arg("talk") = true, py::arg("target_sysid") = -1, py::arg("hold_s") = imucal::SessionOptions{}.hold_s, py::arg("lat") = py::none(),

@@ -114,6 +114,9 @@ Expected<void> names_and_position(const CliArgs& a, const Registry& registry, Jo
     jo.decal_params = *p;
   }
   jo.decal_instance = a.decal_instance;
+  auto fm = field_model_from_string(a.field_model);
+  if (!fm) return bad("--field-model: " + fm.error().message);
+  jo.field_model = *fm;
   if (a.lat.has_value() != a.lon.has_value()) return bad("--lat and --lon go together");
   if (a.lat) {
     GeoPosition p;
@@ -127,7 +130,7 @@ Expected<void> names_and_position(const CliArgs& a, const Registry& registry, Jo
       p.year = *y;
     }
     // Validate once here so that a bad position is a usage error, not a per-file failure.
-    auto ef = expected_field(p);
+    auto ef = expected_field(p, jo.field_model);
     if (!ef) return bad(ef.error().message);
     jo.position = p;
   } else if (!a.date.empty()) {
@@ -172,7 +175,9 @@ void declare_options(CLI::App& app, CliArgs& a, const std::string& readers) {
   app.add_option("--lat", a.lat, "latitude of the calibration site, deg: WMM field and local gravity as targets");
   app.add_option("--lon", a.lon, "longitude of the calibration site, deg");
   app.add_option("--alt-m", a.alt_m, "height above the WGS84 ellipsoid, m (default 0)");
-  app.add_option("--date", a.date, "date of the recording, YYYY-MM-DD (default today)");
+  app.add_option("--date", a.date, "date of the recording, YYYY-MM-DD (default: the log's GPS time, else today); picks the WMM epoch");
+  app.add_option("--field-model", a.field_model, "wmm (default: the WMM epoch of the date, 2010-2030) or wmmhr (with the crustal field, 2025-2030)")
+      ->check(CLI::IsMember({"wmm", "wmmhr"}));
   app.add_option("--field", a.field_query, "print the expected field and gravity at LAT,LON[,ALT_M[,DATE]] and exit");
   // One value per --export, or a comma list: "--export px4 ardupilot" read ardupilot as an input.
   app.add_option("--export", a.exports,
@@ -270,7 +275,9 @@ int print_field(const CliArgs& a) {
       p.year = *y;
     }
     p.source = "user";
-    auto ef = expected_field(p);
+    auto fm = field_model_from_string(a.field_model);
+    if (!fm) return usage_error("--field-model: " + fm.error().message);
+    auto ef = expected_field(p, *fm);
     if (!ef) return usage_error(ef.error().message);
     for (const auto& w : ef->warnings) std::cerr << "imucal-batch: warning: " << w << "\n";
     if (!a.json_file.empty()) {

@@ -25,6 +25,7 @@ PipelineOptions pipeline_options(const JobOptions& o, const std::function<void(c
   p.decal_instance = o.decal_instance;
   p.position = o.position;
   p.position_year = o.position_year;
+  p.field_model = o.field_model;
   p.gravity_given = o.gravity_given;
   p.field_given = o.field_given;
   p.diagnostics = o.verbose;

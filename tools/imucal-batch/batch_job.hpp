@@ -23,6 +23,7 @@ struct JobOptions {
   bool verbose = false;
   std::optional<GeoPosition> position;  // --lat/--lon: WMM target and local gravity
   double position_year = 0;             // --date for a position taken from the log's GPS
+  FieldModel field_model = FieldModel::kWmm;  // --field-model
   bool gravity_given = false;           // --gravity wins over local gravity
   bool field_given = false;             // --field-gauss wins over the WMM
   std::vector<std::string> exports;     // exporter names (px4, ardupilot)

@@ -63,6 +63,13 @@ std::string gyro_text(const GyroReport& g) {
   return t;
 }
 
+// Where the field's date came from, in words.
+std::string date_source_text(const std::string& source) {
+  if (source.rfind("gps:", 0) == 0) return "from the GPS time (" + source.substr(4) + ")";
+  if (source == "today") return "today: no --date and no GPS time in the input";
+  return "from --date";
+}
+
 }  // namespace
 
 // Warnings after a table: the first five, all with -v; summaries ("... dropped in all") before
@@ -86,9 +93,9 @@ std::string result_text(const InputResult& r, const JobResult& jr, const JobOpti
   const auto& timings = r.timings_ms;
   std::string t = fmt::format("{} [{}]\n", r.input, r.format);
   if (r.field) {
-    t += fmt::format("  field (WMM {} at {:.5f}, {:.5f}, {:.0f} m, {}): F {:.0f} nT, I {:.2f} deg, D {:.2f} deg; g {:.5f} m/s^2\n",
+    t += fmt::format("  field ({} at {:.5f}, {:.5f}, {:.0f} m, {} {}): F {:.0f} nT, I {:.2f} deg, D {:.2f} deg; g {:.5f} m/s^2\n",
                      r.field->model, r.position->lat_deg, r.position->lon_deg, r.position->alt_m, r.field->date,
-                     r.field->F_nT, r.field->I_deg, r.field->D_deg, r.field->g_mps2);
+                     date_source_text(r.field->date_source), r.field->F_nT, r.field->I_deg, r.field->D_deg, r.field->g_mps2);
   } else {
     t += std::string("  field: no WMM (no position given: --lat/--lon)") +
          (wants_mag ? "; magnetometer normalised to its mean norm\n" : "\n");

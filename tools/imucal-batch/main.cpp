@@ -1,4 +1,5 @@
 // imucal-batch: calibrates accelerometers and magnetometers from recorded files.
+#include <algorithm>
 #include <fmt/format.h>
 #include <filesystem>
 #include <iostream>
@@ -11,6 +12,18 @@ using namespace imucal;
 using batch::usage_error;
 
 namespace {
+
+// The NAME.wmm files of a folder, sorted: " wmm2010 wmm2015v2 ...".
+std::string models_in(const std::string& dir) {
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.path().extension() == ".wmm") names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  std::string t;
+  for (const auto& n : names) t += " " + n;
+  return names.empty() ? " none" : t;
+}
 
 struct FilePlan {
   std::vector<NamedPath> inputs, outputs;
@@ -72,7 +85,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (a.show_version) {
-    std::cout << "imucal-batch " << version() << "\nmagnetic models: " << default_magnetic_dir() << "\n";
+    std::cout << "imucal-batch " << version() << "\n";
+    for (const std::string& d : magnetic_model_dirs()) std::cout << "magnetic models: " << d << ":" << models_in(d) << "\n";
     return 0;
   }
   if (!a.field_query.empty()) return batch::print_field(a);

@@ -317,7 +317,7 @@ struct TuiArgs {
   bool list = false;
   int baud = 115200, target = -1;
   double speed = 1, hold_s = 1.5, rate_hz = 100, gaps_goal = 15, tilt_goal = 0.05, heading_goal = 0.5;
-  std::string poses = "guide";
+  std::string poses = "guide", field_model = "wmm";
   std::optional<double> lat, lon;
   double alt_m = 0;
 };
@@ -337,6 +337,8 @@ void declare_options(CLI::App& app, TuiArgs& t) {
   app.add_option("--lat", t.lat, "latitude, degrees (WMM field and local gravity; else the vehicle's GPS)");
   app.add_option("--lon", t.lon, "longitude, degrees");
   app.add_option("--alt-m", t.alt_m, "height above the ellipsoid, m");
+  app.add_option("--field-model", t.field_model, "wmm (the WMM epoch of today) or wmmhr (with the crustal field)")
+      ->check(CLI::IsMember({"wmm", "wmmhr"}))->capture_default_str();
   app.add_option("--accel-model", t.accel_model, "diag_k (default) or misalign");
   app.add_option("--mag-model", t.mag_model, "ellipsoid (default), diag_k, misalign");
   app.add_option("--hold-s", t.hold_s, "seconds of stillness (from when it began) that make a feature point")
@@ -367,10 +369,13 @@ Expected<SessionOptions> session_options(const CLI::App& app, const TuiArgs& t, 
   so.imu_rate_hz = t.rate_hz;
   so.mag_gaps_goal_pct = t.gaps_goal;
   so.target_sysid = t.target;
+  auto fm = field_model_from_string(t.field_model);
+  if (!fm) return usage("--field-model: " + fm.error().message);
+  so.field_model = *fm;
   if (t.lat) {
     GeoPosition p;
     p.lat_deg = *t.lat, p.lon_deg = *t.lon, p.alt_m = t.alt_m, p.source = "user";
-    if (auto ef = expected_field(p); !ef) return usage("--lat/--lon/--alt-m: " + ef.error().message);  // --lat 95 was ignored silently
+    if (auto ef = expected_field(p, so.field_model); !ef) return usage("--lat/--lon/--alt-m: " + ef.error().message);  // --lat 95 was ignored silently
     so.position = p;
   } else if (app.count("--alt-m") > 0) {
     return usage("--alt-m goes with --lat and --lon (else the vehicle's GPS gives the height)");

@@ -26,6 +26,7 @@
 #include "imucal/projection.hpp"
 #include "imucal/quality.hpp"
 #include "imucal/field_model.hpp"
+#include "imucal/gps_time.hpp"
 #include "imucal/reader.hpp"
 #include "imucal/registry.hpp"
 #include "imucal/rejected_readings.hpp"

@@ -21,6 +21,7 @@
 #include "imucal/dip.hpp"
 #include "imucal/input_result.hpp"
 #include "imucal/version.hpp"
+#include "imucal/field_model.hpp"
 #include "imucal/firmware_params.hpp"
 #include "imucal/gyro_calibrate.hpp"
 #include "imucal/input.hpp"
@@ -45,7 +46,8 @@ struct PipelineOptions {
   std::optional<DecalParams> decal_params;  ///< a checked parameter file to undo the calibration with
   int decal_instance = 0;                   ///< its sensor slot
   std::optional<GeoPosition> position;      ///< the WMM target and local gravity; nullopt: the log's GPS
-  double position_year = 0;                 ///< date for a position from the log's GPS (0: today)
+  double position_year = 0;                 ///< the date (--date), over the log's GPS time; 0: the GPS time, else today
+  FieldModel field_model = FieldModel::kWmm; ///< the WMM of the date, or WMMHR (--field-model wmmhr)
   bool gravity_given = false;               ///< accel.gravity_mps2 wins over local gravity
   bool field_given = false;                 ///< mag.field_gauss wins over the WMM
   bool keep_samples = true;                 ///< false: only running statistics per stream (listing)
@@ -129,8 +131,9 @@ struct PipelineRun {
 namespace stages {
 /// Reads the input (and options.gyro_file). Fails only when nothing could be read.
 IMUCAL_EXPORT Expected<void> read(PipelineRun& run, const std::string& path);
-/// Where and when: options.position or the median GPS fix; the WMM field and local gravity
-/// there become the targets unless given.
+/// Where and when: options.position or the median GPS fix; the date from --date, else the
+/// GPS fixes' UTC time, else today; the field of the date's WMM epoch and local gravity there
+/// become the targets unless given.
 IMUCAL_EXPORT Expected<void> position_and_date(PipelineRun& run);
 /// Which streams are calibrated: raw units detected, impossible readings removed, thin streams
 /// refused with a reason, calibrated streams only where no raw one exists.
@@ -153,7 +156,8 @@ IMUCAL_EXPORT InputResult result(PipelineRun& run);
 
 /// Options by name, for hosts that are not C++ (the C API, Python): a JSON object with any of
 /// sensors (["accel", "mag"]), format, accel_model, mag_model, lat_deg and lon_deg (together),
-/// alt_m, date ("2025-06-01" or a decimal year), gravity_mps2, field_gauss. Errors name the key.
+/// alt_m, date ("2025-06-01" or a decimal year), field_model ("wmm" or "wmmhr"), gravity_mps2,
+/// field_gauss. Errors name the key.
 IMUCAL_EXPORT Expected<PipelineOptions> pipeline_options_from_json(std::string_view json);
 
 /// The calibration slot whose parameters the firmware applied to a calibrated stream.

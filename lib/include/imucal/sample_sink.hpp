@@ -38,6 +38,7 @@ struct GeoFix {
   double lat_deg = 0, lon_deg = 0, alt_m = 0;  ///< alt above MSL or ellipsoid as the source gives
   int fix_type = 0;                            ///< 0/1 none, 2 2D, 3 3D, ...
   std::string source;                          ///< message or topic name
+  std::int64_t utc_us = 0;                     ///< the receiver's UTC time of the fix, µs since 1970 (0: not given)
 };
 
 /// Receives what a reader decodes. Every method defaults to doing nothing, so a consumer

@@ -20,6 +20,7 @@
 #include "imucal/calibrate.hpp"
 #include "imucal/expected.hpp"
 #include "imucal/export.hpp"
+#include "imucal/field_model.hpp"
 #include "imucal/firmware_params.hpp"
 #include "imucal/registry.hpp"
 #include "imucal/sample_sink.hpp"
@@ -68,6 +69,7 @@ struct SessionOptions {
   AccelTaskOptions accel;      ///< model, solver, gravity (local gravity once a position is known)
   MagTaskOptions mag;          ///< model, solver (the WMM field once a position is known)
   std::optional<GeoPosition> position;  ///< else from the vehicle's GPS
+  FieldModel field_model = FieldModel::kWmm;  ///< the WMM of the date, or WMMHR (the crustal field too)
   /// Coverage that ends the magnetometer phase: MotionCal gaps at most this, and this many of
   /// ArduPilot's 80 geodesic sections hit.
   double mag_gaps_goal_pct = 15;

@@ -66,7 +66,7 @@ Session::Impl::Impl(const Registry& r, SessionOptions o) : registry(r), opt(std:
   sample_input = std::make_unique<SampleInput>(*this);
   if (opt.position) {
     position = opt.position;
-    if (auto e = expected_field(*position)) field = *e;
+    if (auto e = expected_field(*position, opt.field_model)) field = *e;
     else event("no field at the given position: " + e.error().message);
   }
   status = opt.talk ? "waiting for the vehicle's heartbeat" : "replaying";

@@ -154,7 +154,7 @@ void Session::Impl::on_fix(const GeoFix& f) {
   GeoPosition p;
   p.lat_deg = f.lat_deg, p.lon_deg = f.lon_deg, p.alt_m = f.alt_m;
   p.source = "gps:" + f.source;
-  auto e = expected_field(p);
+  auto e = expected_field(p, opt.field_model);
   if (!e) {
     event("GPS fix gives no field: " + e.error().message);
     return;

@@ -62,6 +62,14 @@ Expected<void> one(const std::string& key, const Json& v, PipelineOptions* o, Ge
     o->mag.field_gauss = f;
     return {};
   }
+  if (key == "field_model") {
+    std::string m;
+    if (auto r = set_text(&m); !r) return r;
+    auto f = field_model_from_string(m);
+    if (!f) return bad(key, f.error().message);
+    o->field_model = *f;
+    return {};
+  }
   if (key == "date") {
     std::string d;
     if (auto r = set_text(&d); !r) return r;
@@ -70,7 +78,8 @@ Expected<void> one(const std::string& key, const Json& v, PipelineOptions* o, Ge
     o->position_year = p->year = *y;
     return {};
   }
-  return bad(key, "unknown (known: sensors, format, accel_model, mag_model, lat_deg, lon_deg, alt_m, date, gravity_mps2, field_gauss)");
+  return bad(key, "unknown (known: sensors, format, accel_model, mag_model, lat_deg, lon_deg, alt_m, date, field_model, gravity_mps2, "
+             "field_gauss)");
 }
 
 }  // namespace

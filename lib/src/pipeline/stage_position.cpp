@@ -1,11 +1,13 @@
-// Stage position and date: where the input was recorded (options, else the log's GPS), the
-// expected field and local gravity there, and so the targets of the fits.
+// Stage position and date: where the input was recorded (options, else the log's GPS), when
+// (--date, else the GPS time, else today), the expected field of that date's WMM epoch and the
+// local gravity there, and so the targets of the fits.
 
 #include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
 
 #include "detail/robust_stats.hpp"
+#include "imucal/gps_time.hpp"
 #include "imucal/pipeline.hpp"
 
 namespace imucal::stages {
@@ -14,7 +16,7 @@ namespace {
 
 // The median fix of the log's GPS (3D fixes where there are any), robust to jumps; nullopt
 // (with a warning) when the fixes give no usable position.
-std::optional<GeoPosition> position_from_fixes(const std::vector<GeoFix>& fixes, double year, std::vector<std::string>* warnings) {
+std::optional<GeoPosition> position_from_fixes(const std::vector<GeoFix>& fixes, std::vector<std::string>* warnings) {
   std::vector<GeoFix> fx;
   for (const GeoFix& g : fixes)
     if (g.fix_type >= 3) fx.push_back(g);
@@ -28,7 +30,6 @@ std::optional<GeoPosition> position_from_fixes(const std::vector<GeoFix>& fixes,
   p.lat_deg = med(&GeoFix::lat_deg);
   p.lon_deg = med(&GeoFix::lon_deg);
   p.alt_m = med(&GeoFix::alt_m);
-  p.year = year;
   p.source = "gps:" + fx.front().source;
   std::size_t far = 0;
   for (const GeoFix& g : fx) {
@@ -42,18 +43,52 @@ std::optional<GeoPosition> position_from_fixes(const std::vector<GeoFix>& fixes,
   return std::nullopt;
 }
 
+// The median UTC time the receivers gave (3D fixes where there are any), as a fractional year;
+// nullopt when no fix carries a plausible time.
+std::optional<std::pair<double, std::string>> date_from_fixes(const std::vector<GeoFix>& fixes, std::vector<std::string>* warnings) {
+  std::vector<double> t;
+  std::string source;
+  for (int min_fix : {3, 0}) {
+    for (const GeoFix& g : fixes)
+      if (g.utc_us > 0 && g.fix_type >= min_fix) t.push_back(static_cast<double>(g.utc_us)), source = g.source;
+    if (!t.empty()) break;
+  }
+  if (t.empty()) return std::nullopt;
+  const double year = year_from_utc_us(static_cast<std::int64_t>(detail::median_inplace(t)));
+  if (year >= 2000 && year <= 2100) return std::pair{year, "gps:" + source};
+  warnings->push_back(fmt::format("the GPS time gives the date {}, not a plausible one; today is used", date_of_year(year)));
+  return std::nullopt;
+}
+
+// The date of the recording: --date wins (said when the log's GPS time disagrees), then the
+// GPS time, then today (year 0).
+void date_the_position(const PipelineRun& run, GeoPosition* where, std::vector<std::string>* warnings) {
+  const double given = where->year != 0 ? where->year : run.options.position_year;
+  auto gps = date_from_fixes(run.recording.fixes, warnings);
+  if (given != 0) {
+    where->year = given, where->date_source = "user";
+    if (gps && std::abs(gps->first - given) > 1.0 / 365)
+      warnings->push_back(fmt::format("--date {} is used, not the log's GPS date {}", date_of_year(given), date_of_year(gps->first)));
+  } else if (gps) {
+    where->year = gps->first, where->date_source = gps->second;
+  } else {
+    where->year = 0, where->date_source.clear();  // today
+  }
+}
+
 }  // namespace
 
 Expected<void> position_and_date(PipelineRun& run) {
   PipelineOptions& o = run.options;
   InputResult& r = run.result;
   std::optional<GeoPosition> where = o.position;
-  if (!where && !run.recording.fixes.empty()) where = position_from_fixes(run.recording.fixes, o.position_year, &r.warnings);
+  if (!where && !run.recording.fixes.empty()) where = position_from_fixes(run.recording.fixes, &r.warnings);
   if (!where) {
     if (o.position_year != 0) r.warnings.push_back("--date is unused: no --lat/--lon and no GPS fix in this input, so no WMM");
     return {};
   }
-  auto f = expected_field(*where);
+  date_the_position(run, &*where, &r.warnings);
+  auto f = expected_field(*where, o.field_model);
   if (!f) return f.error();
   r.position = where;
   r.field = *f;

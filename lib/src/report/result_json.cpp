@@ -174,7 +174,7 @@ json sensor_json(const SensorResult& s) {
 json field_json(const ExpectedField& f) {
   return json{{"F_nT", f.F_nT}, {"H_nT", f.H_nT}, {"X_nT", f.X_nT}, {"Y_nT", f.Y_nT}, {"Z_nT", f.Z_nT},
               {"I_deg", f.I_deg}, {"D_deg", f.D_deg}, {"g_mps2", f.g_mps2}, {"model", f.model}, {"date", f.date},
-              {"year", f.year}, {"warnings", f.warnings}};
+              {"year", f.year}, {"date_source", f.date_source}, {"warnings", f.warnings}};
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <map>
 #include <string>
 
+#include "imucal/gps_time.hpp"
 #include "imucal/plugin/numeric.hpp"
 #include "imucal/plugin/stream_checks.hpp"
 #include "imucal/plugin/stream_ids.hpp"
@@ -309,6 +310,11 @@ class DataflashReader final : public Reader {
     if (n == "GPS" || n == "GPS2") {
       GeoFix g;
       g.t_us = time_us(f, p);
+      // GPS time: GWk/GMS (Copter 3.3 on), or Week/TimeMS with the boot time in T (about 2015).
+      const bool old_week = f.col("GWk") < 0 && f.col("Week") >= 0;
+      if (old_week && f.col("T") >= 0) g.t_us = plugin::saturate<std::int64_t>(num(f, p, f.col("T")) * 1000);
+      g.utc_us = old_week ? utc_us_from_gps(num(f, p, f.col("Week")), num(f, p, f.col("TimeMS")))
+                          : utc_us_from_gps(num(f, p, f.col("GWk")), num(f, p, f.col("GMS")));
       g.lat_deg = num(f, p, f.col("Lat"));
       g.lon_deg = num(f, p, f.col("Lng"));
       g.alt_m = num(f, p, f.col("Alt"));

@@ -103,7 +103,7 @@ struct Topic {
   bool calibrated = false;
   Slot t, t_sample, device_id, x, y, z;                  // sensor_*
   Slot acc, gyr, mag, acc_rel, mag_rel;                  // sensor_combined arrays (first element)
-  Slot lat, lon, alt, fix, lat_deg, lon_deg, alt_msl_m;  // GPS
+  Slot lat, lon, alt, fix, lat_deg, lon_deg, alt_msl_m, utc;  // GPS
   std::optional<SensorId> ids[3];                        // accel, gyro, mag streams (created lazily)
 };
 
@@ -321,6 +321,7 @@ class UlogReader final : public Reader {
       t.lon_deg = slot(name, "longitude_deg");
       t.alt_msl_m = slot(name, "altitude_msl_m");
       t.fix = slot(name, "fix_type");
+      t.utc = slot(name, "time_utc_usec");
     }
     topics_[msg_id] = t;
     last_topic_ = nullptr;
@@ -417,6 +418,9 @@ class UlogReader final : public Reader {
           g.alt_m = get(d, dn, t.alt) * 1e-3;
         }
         g.fix_type = plugin::saturate<int>(get(d, dn, t.fix));
+        // UTC µs (0 until the receiver has the time); a double holds it exactly until 2255.
+        const double utc = t.utc.ok() ? get(d, dn, t.utc) : 0;
+        g.utc_us = std::isfinite(utc) && utc > 0 ? plugin::saturate<std::int64_t>(utc) : 0;
         if (std::isfinite(g.lat_deg) && std::isfinite(g.lon_deg)) sink_.on_fix(g);
         break;
       }
