@@ -56,7 +56,7 @@ TEST(Wmm, BadPositionsDatesAndMissingModelsAreExplained) {
   ASSERT_TRUE(old);
   ASSERT_EQ(old->warnings.size(), 1u);
   EXPECT_NE(old->warnings[0].find("outside wmm2025's validity"), std::string::npos);
-  auto missing = expected_field({0, 0, 0, 2026, ""}, "/nonexistent");
+  auto missing = expected_field({0, 0, 0, 2026, ""}, FieldModel::kWmm, "/nonexistent");
   ASSERT_FALSE(missing);
   EXPECT_NE(missing.error().message.find("IMUCAL_MAGNETIC_PATH"), std::string::npos);
   EXPECT_FALSE(parse_year("2026-02-30"));

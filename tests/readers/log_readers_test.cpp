@@ -331,6 +331,37 @@ TEST(DataflashWriteRead, RepeatedMessagesAndNonFiniteReadingsAreDroppedAndReport
   EXPECT_NE(w.find("accel0 (IMU): 1 of 41 readings (2.4 %) are not finite"), std::string::npos) << w;
 }
 
+// GPS in both generations: GWk/GMS beside TimeUS (Copter 3.3 on), and Week/TimeMS (GPS time
+// of week) with the boot time in T (about 2015). UTC instants worked out with Python's datetime.
+TEST(DataflashWriteRead, GpsFixesCarryTheirUtcTime) {
+  std::string s = df_fmt(128, 89, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns");
+  s += df_fmt(202, 30, "GPS", "QBIHLLf", "TimeUS,Status,GMS,GWk,Lat,Lng,Alt");
+  s += df_fmt(203, 26, "GPS2", "BIHLLfI", "Status,TimeMS,Week,Lat,Lng,Alt,T");
+  s += std::string("\xA3\x95\xCA", 3);
+  put<std::uint64_t>(&s, 140225173);
+  s.push_back(3);
+  put<std::uint32_t>(&s, 219552200);
+  put<std::uint16_t>(&s, 2382);
+  put<std::int32_t>(&s, 524556363);
+  put<std::int32_t>(&s, 105585815);
+  put<float>(&s, 47.77f);
+  s += std::string("\xA3\x95\xCB", 3);
+  s.push_back(3);
+  put<std::uint32_t>(&s, 603882400);
+  put<std::uint16_t>(&s, 1871);
+  put<std::int32_t>(&s, -353623714);
+  put<std::int32_t>(&s, 1491658533);
+  put<float>(&s, 590.08f);
+  put<std::uint32_t>(&s, 45136);
+  const SampleBuffer b = read_as("dataflash", s);
+  ASSERT_EQ(b.fixes().size(), 2u);
+  EXPECT_EQ(b.fixes()[0].utc_us, 1756817934200000);  // 2025-09-02T12:58:54.2Z
+  EXPECT_EQ(b.fixes()[0].t_us, 140225173);
+  EXPECT_EQ(b.fixes()[1].utc_us, 1448149465400000);  // 2015-11-21T23:44:25.4Z
+  EXPECT_EQ(b.fixes()[1].t_us, 45136000);             // boot time, not the GPS time of week
+  EXPECT_NEAR(b.fixes()[1].lat_deg, -35.3623714, 1e-9);
+}
+
 // ---- MAVLink / tlog ------------------------------------------------------------------------
 std::vector<std::uint8_t> hex(const char* h) {
   std::vector<std::uint8_t> v;
