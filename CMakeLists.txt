@@ -41,9 +41,6 @@ target_compile_options(imucal_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshad
 include(GNUInstallDirs)
 add_subdirectory(lib)
 add_subdirectory(plugins)
-# The WMM epochs beside the bundled WMM2025, converted at build time (tools/imucal-wmm), so
-# always built, with or without the other tools.
-add_subdirectory(tools/imucal-wmm)
 option(IMUCAL_BUILD_PYTHON "build the Python module (needs pybind11-dev)" ${PROJECT_IS_TOP_LEVEL})
 if(IMUCAL_BUILD_PYTHON)
   add_subdirectory(lib/python)

@@ -88,6 +88,11 @@ PY
 mv "$tmp/prefix" "$tmp/moved"
 v=$(LD_LIBRARY_PATH="$tmp/moved/lib" "$tmp/moved/bin/imucal-batch" --version)
 grep -q "magnetic models: $tmp/moved/share/imucal/magnetic" <<< "$v" || { echo "moved prefix: $v"; exit 1; }
+# The epochs the build converted from ../shared/data/wmm are installed beside WMM2025.
+if [[ -f $build/magnetic/wmm2015v2.wmm ]]; then
+  grep -q "magnetic models: $tmp/moved/share/imucal/magnetic: wmm2010 wmm2015v2 wmm2020 wmm2025 wmmhr2025" <<< "$v" \
+    || { echo "converted WMM epochs not installed: $v"; exit 1; }
+fi
 LD_LIBRARY_PATH="$tmp/moved/lib" "$tmp/moved/bin/imucal-batch" --field 47.4,8.5,400,2026-07-01 > /dev/null
 grep -q -- "-I$tmp/moved/" <<< "$(PKG_CONFIG_PATH="$tmp/moved/lib/pkgconfig" pkg-config --cflags imucal)" \
   || { echo "moved prefix: imucal.pc still points elsewhere"; exit 1; }
@@ -98,6 +103,6 @@ cmake -S "$src/subdir" -B "$tmp/s" -G Ninja -DIMUCAL_SOURCE="$root" -DCMAKE_BUIL
 cmds=$(ninja -C "$tmp/s" -t commands host | grep -- "consumer/main.cpp")
 if grep -q -- "-Werror\|-Wconversion\|-Wshadow" <<< "$cmds"; then echo "imucal's warnings leak into the host: $cmds"; exit 1; fi
 targets=$(ninja -C "$tmp/s" -t targets all)
-if grep -qE "(^|/)(imucal-batch|unit_test|imucal_bench): |_imucal\.cpython" <<< "$targets"; then echo "add_subdirectory builds more than the library"; exit 1; fi
+if grep -qE "(^|/)(imucal-batch|imucal-wmm-convert|unit_test|imucal_bench): |_imucal\.cpython" <<< "$targets"; then echo "add_subdirectory builds more than the library"; exit 1; fi
 grep -q "libimucal.so" <<< "$targets" || { echo "add_subdirectory: no libimucal target"; exit 1; }
 echo "add_subdirectory: library only, no flags imposed on the host"

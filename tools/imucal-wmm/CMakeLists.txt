@@ -3,7 +3,8 @@ target_link_libraries(imucal-wmm-convert PRIVATE imucal::imucal imucal_warnings)
 
 # WMM2025 is bundled (data/magnetic). The other epochs and WMMHR2025 are NOAA's files in the
 # shared data beside the clone (CI has it); they are converted into <build>/magnetic, which
-# the library searches, and never copied into the repository.
+# the library searches, and never copied into the repository. With the tools only: a host that
+# add_subdirectory()s imucal builds the library alone (and gets the bundled WMM2025).
 set(IMUCAL_SHARED_WMM_DIR "${PROJECT_SOURCE_DIR}/../shared/data/wmm" CACHE PATH
     "folder of NOAA's WMM2010.COF, WMM2015v2.COF, WMM2020.COF and WMMHR2025.COF, converted at build time")
 set(_wmm_out "${PROJECT_BINARY_DIR}/magnetic")

@@ -50,7 +50,10 @@ std::optional<std::pair<double, std::string>> date_from_fixes(const std::vector<
   std::string source;
   for (int min_fix : {3, 0}) {
     for (const GeoFix& g : fixes)
-      if (g.utc_us > 0 && g.fix_type >= min_fix) t.push_back(static_cast<double>(g.utc_us)), source = g.source;
+      if (g.utc_us > 0 && g.fix_type >= min_fix) {
+        t.push_back(static_cast<double>(g.utc_us));
+        if (source.empty()) source = g.source;  // the first, as for the position
+      }
     if (!t.empty()) break;
   }
   if (t.empty()) return std::nullopt;
