@@ -29,6 +29,7 @@ foreach(_pair IN ITEMS WMM2010:wmm2010 WMM2015v2:wmm2015v2 WMM2020:wmm2020 WMMHR
 endforeach()
 add_custom_target(imucal_wmm_models ALL DEPENDS ${_wmm_files})
 if(_wmm_absent)
+  list(JOIN _wmm_absent ", " _wmm_absent)
   message(WARNING "imucal: ${_wmm_absent} not found in ${IMUCAL_SHARED_WMM_DIR}: only the bundled WMM2025 is "
                   "available, and logs dated outside 2025-2030 get its field extrapolated, with a warning "
                   "(set IMUCAL_SHARED_WMM_DIR to NOAA's coefficient files)")
