@@ -1,7 +1,11 @@
-// The Python module `imucal` (pybind11): NumPy arrays in, plain dicts out.
+// The Python module `imucal` (pybind11): NumPy arrays in, plain dicts out. Every long call
+// (reading, fitting, judging, exporting) runs without the GIL, so Python threads calibrate in
+// parallel; Python objects are only touched before and after.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+
+#include <mutex>
 
 #include <imucal/imucal.hpp>
 #include <imucal/session.hpp>
@@ -25,6 +29,13 @@ const Registry& registry() {
 
 py::object from_json(const std::string& s) { return py::module_::import("json").attr("loads")(s); }
 
+// f() with the GIL released: f must touch no Python object (the inputs are converted first).
+template <class F>
+auto without_gil(F&& f) {
+  py::gil_scoped_release nogil;
+  return f();
+}
+
 std::vector<Vec3> vectors(const py::array_t<double, py::array::c_style | py::array::forcecast>& a, const char* what) {
   if (a.ndim() != 2 || a.shape(1) != 3)
     raise(make_error(ErrorCode::kInvalidArgument, std::string(what) + ": expected an (N, 3) array, got shape " +
@@ -39,7 +50,8 @@ std::vector<Vec3> vectors(const py::array_t<double, py::array::c_style | py::arr
 // checks, tilt or heading error, advice) on the raw vectors it used.
 py::object document(Expected<SensorResult> r, const char* input, std::span<const Vec3> raw_mag = {}) {
   if (!r) raise(r.error());
-  return from_json(to_json(judged_result(registry(), std::move(*r), raw_mag, input, "python")));
+  const std::string json = without_gil([&] { return to_json(judged_result(registry(), std::move(*r), raw_mag, input, "python")); });
+  return from_json(json);
 }
 
 // Gauss per unit of a magnetometer reading, as imucal-batch --mag-unit takes it.
@@ -64,10 +76,7 @@ py::object calibrate_mag_py(const py::array_t<double, py::array::c_style | py::a
   const double to_gauss = gauss_per(unit);
   auto v = vectors(samples, "samples");
   for (Vec3& x : v) x *= to_gauss;  // the result is in gauss whatever the input's unit
-  py::gil_scoped_release nogil;
-  auto r = calibrate_mag_vectors(registry(), v, o);
-  py::gil_scoped_acquire gil;
-  return document(std::move(r), "(python: magnetometer samples)", v);
+  return document(without_gil([&] { return calibrate_mag_vectors(registry(), v, o); }), "(python: magnetometer samples)", v);
 }
 
 py::object calibrate_accel_points_py(const py::array_t<double, py::array::c_style | py::array::forcecast>& points, double gravity,
@@ -82,7 +91,7 @@ py::object calibrate_accel_points_py(const py::array_t<double, py::array::c_styl
     p.mean = v;
     fp.push_back(p);
   }
-  return document(calibrate_accel_points(registry(), fp, o), "(python: feature points)");
+  return document(without_gil([&] { return calibrate_accel_points(registry(), fp, o); }), "(python: feature points)");
 }
 
 // Times must be integer microseconds: float seconds cast to int64 would become 0, 1, 2, ...
@@ -117,53 +126,78 @@ py::object calibrate_accel_py(const py::object& t_us, const py::array_t<double, 
   const auto a = samples_of(t_us, accel, SensorKind::kAccel, "accel");
   std::vector<Sample> g;
   if (gyro) g = samples_of(t_us, *gyro, SensorKind::kGyro, "gyro");
-  return document(calibrate_accel(registry(), a, g, o), "(python: accelerometer recording)");
+  return document(without_gil([&] { return calibrate_accel(registry(), a, g, o); }), "(python: accelerometer recording)");
 }
 
 // Firmware parameters from a result dict (calibrate_mag(), calibrate_accel(), Session.finish()).
 std::string export_py(const py::dict& result, const std::string& exporter, bool project) {
   const std::string text = py::module_::import("json").attr("dumps")(result).cast<std::string>();
-  auto r = result_from_json(text);
-  if (!r) raise(r.error());
-  auto ex = registry().exporter(exporter);
-  if (!ex) raise(ex.error());
-  auto t = (*ex)->render(*r, ExportOptions{project});
+  auto t = without_gil([&]() -> Expected<std::string> {
+    auto r = result_from_json(text);
+    if (!r) return r.error();
+    auto ex = registry().exporter(exporter);
+    if (!ex) return ex.error();
+    return (*ex)->render(*r, ExportOptions{project});
+  });
   if (!t) raise(t.error());
   return *t;
 }
 
+// One stream's samples as flat arrays, gathered without the GIL.
+struct StreamArrays {
+  std::vector<std::int64_t> t_us;
+  std::vector<double> xyz;  // row-major (n, 3)
+};
+
+// The samples split by stream, in (sensor kind, instance) order.
+std::map<std::pair<int, int>, StreamArrays> split_streams(const std::vector<Sample>& samples) {
+  std::map<std::pair<int, int>, std::size_t> count;
+  for (const Sample& s : samples) ++count[{static_cast<int>(s.id.kind), s.id.instance}];
+  std::map<std::pair<int, int>, StreamArrays> by;
+  for (const auto& [key, n] : count) by[key].t_us.reserve(n), by[key].xyz.reserve(3 * n);
+  for (const Sample& s : samples) {
+    StreamArrays& a = by[{static_cast<int>(s.id.kind), s.id.instance}];
+    a.t_us.push_back(s.t_us);
+    for (Eigen::Index k = 0; k < 3; ++k) a.xyz.push_back(s.value(k));
+  }
+  return by;
+}
+
+// A NumPy array owning the vector (no copy).
+template <class T>
+py::array_t<T> owned_array(std::vector<T>&& v, std::vector<py::ssize_t> shape) {
+  auto* heap = new std::vector<T>(std::move(v));
+  const py::capsule owner(heap, [](void* p) { delete static_cast<std::vector<T>*>(p); });
+  return py::array_t<T>(std::move(shape), heap->data(), owner);
+}
+
+py::dict stream_dict(const SensorId& id, StreamArrays&& a, const std::vector<StreamInfo>& infos) {
+  py::dict d;
+  d["sensor"] = std::string(to_string(id.kind));
+  d["instance"] = id.instance;
+  d["source"] = "";
+  d["calibrated"] = false;
+  for (const StreamInfo& si : infos)
+    if (si.id == id)
+      d["source"] = si.source, d["source_instance"] = si.source_instance, d["calibrated"] = si.calibrated, d["device_id"] = si.device_id;
+  const auto n = static_cast<py::ssize_t>(a.t_us.size());
+  d["t_us"] = owned_array(std::move(a.t_us), {n});
+  d["values"] = owned_array(std::move(a.xyz), {n, 3});
+  return d;
+}
+
 py::dict read_log_py(const std::string& path, const std::string& format) {
   SampleBuffer buf;
-  auto f = read_file(registry(), path, buf, ReaderOptions{}, format);
+  std::map<std::pair<int, int>, StreamArrays> by;
+  auto f = without_gil([&] {
+    auto r = read_file(registry(), path, buf, ReaderOptions{}, format);
+    if (r) by = split_streams(buf.samples());
+    return r;
+  });
   if (!f) raise(f.error());
   if (!buf.fatal().empty() && buf.samples().empty()) raise(make_error(ErrorCode::kFormat, path + ": " + buf.fatal()));
-  // One array pair per stream.
-  std::map<std::pair<int, int>, std::vector<const Sample*>> by;
-  for (const Sample& s : buf.samples()) by[{static_cast<int>(s.id.kind), s.id.instance}].push_back(&s);
   py::list streams;
-  for (const auto& [key, v] : by) {
-    const auto n = static_cast<py::ssize_t>(v.size());
-    py::array_t<std::int64_t> t(std::vector<py::ssize_t>{n});
-    py::array_t<double> x(std::vector<py::ssize_t>{n, 3});
-    std::int64_t* tp = t.mutable_data();
-    double* xp = x.mutable_data();
-    for (std::size_t i = 0; i < v.size(); ++i) {
-      tp[i] = v[i]->t_us;
-      for (std::size_t k = 0; k < 3; ++k) xp[3 * i + k] = v[i]->value(static_cast<Eigen::Index>(k));
-    }
-    py::dict d;
-    const SensorId id{static_cast<SensorKind>(key.first), key.second};
-    d["sensor"] = std::string(to_string(id.kind));
-    d["instance"] = id.instance;
-    d["source"] = "";
-    d["calibrated"] = false;
-    for (const StreamInfo& si : buf.streams())
-      if (si.id == id)
-        d["source"] = si.source, d["source_instance"] = si.source_instance, d["calibrated"] = si.calibrated, d["device_id"] = si.device_id;
-    d["t_us"] = t;
-    d["values"] = x;
-    streams.append(d);
-  }
+  for (auto& [key, arrays] : by) streams.append(stream_dict(SensorId{static_cast<SensorKind>(key.first), key.second}, std::move(arrays), buf.streams()));
   py::dict out;
   out["format"] = *f;
   out["streams"] = streams;
@@ -188,7 +222,7 @@ py::object expected_field_py(double lat, double lon, double alt_m, std::optional
     if (!y) raise(y.error());
     p.year = *y;
   }
-  auto f = expected_field(p);
+  auto f = without_gil([&] { return expected_field(p); });  // the first call loads the WMM
   if (!f) raise(f.error());
   return from_json(field_to_json(*f, p));
 }
@@ -199,17 +233,38 @@ py::object calibrate_file_py(const std::string& path, const py::kwargs& options)
   const std::string json = py::module_::import("json").attr("dumps")(options).cast<std::string>();
   auto o = pipeline_options_from_json(json);
   if (!o) raise(o.error());
-  Expected<InputResult> r = make_error(ErrorCode::kInvalidArgument, "");
-  {
-    py::gil_scoped_release unlocked;
-    r = calibrate_input(registry(), path, *o);
-  }
-  if (!r) raise(r.error());
-  return from_json(to_json(*r));
+  auto doc = without_gil([&]() -> Expected<std::string> {
+    auto r = calibrate_input(registry(), path, *o);
+    if (!r) return r.error();
+    return to_json(*r);
+  });
+  if (!doc) raise(doc.error());
+  return from_json(*doc);
 }
 
 // The session, holding its registry and the last result.
 class PySession {
+  // f(session) without the GIL (a fit in poll or finish does not stop other Python threads)
+  // and under the session's own lock, since the GIL no longer keeps two threads apart. The
+  // GIL is released before the lock is taken, so a thread waiting for the lock holds no GIL.
+  template <class F>
+  auto locked(F&& f) {
+    return without_gil([&] {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      return f(*s_);
+    });
+  }
+  static Error no_result() { return make_error(ErrorCode::kInvalidArgument, "no result yet: call finish() first"); }
+  Expected<ParamSet> parameters_of(const Session& s) const {
+    if (!result_) return no_result();
+    return s.parameters_for(*result_);
+  }
+  template <class T>
+  static T value(Expected<T> e) {
+    if (!e) raise(e.error());
+    return std::move(*e);
+  }
+
  public:
   PySession(bool talk, int target_sysid, double hold_s, std::optional<double> lat, std::optional<double> lon, double alt_m,
             const std::string& accel_model, const std::string& mag_model) {
@@ -230,60 +285,70 @@ class PySession {
     s_ = std::make_unique<Session>(registry(), o);
   }
   void feed(const py::bytes& b, std::int64_t now_us) {
-    const std::string_view v = b;
-    s_->feed(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(v.data()), v.size()), now_us);
+    const std::string_view v = b;  // b outlives the call
+    locked([&](Session& s) { s.feed(std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(v.data()), v.size()), now_us); });
   }
   py::bytes poll(std::int64_t now_us) {
-    const auto out = s_->poll(now_us);
+    const auto out = locked([&](Session& s) { return s.poll(now_us); });
     return py::bytes(reinterpret_cast<const char*>(out.data()), out.size());
   }
-  py::object snapshot() const { return from_json(snapshot_to_json(s_->snapshot())); }
+  py::object snapshot() { return from_json(locked([](Session& s) { return snapshot_to_json(s.snapshot()); })); }
   void set_phase(const std::string& p) {
-    if (p == "accelerometer") s_->set_phase(SessionPhase::kAccel);
-    else if (p == "magnetometer") s_->set_phase(SessionPhase::kMag);
-    else if (p == "finished") s_->set_phase(SessionPhase::kFinished);
+    SessionPhase phase = SessionPhase::kAccel;
+    if (p == "accelerometer") phase = SessionPhase::kAccel;
+    else if (p == "magnetometer") phase = SessionPhase::kMag;
+    else if (p == "finished") phase = SessionPhase::kFinished;
     else raise(make_error(ErrorCode::kInvalidArgument, "phase must be accelerometer, magnetometer or finished, not '" + p + "'"));
+    locked([&](Session& s) { s.set_phase(phase); });
   }
   py::object finish() {
-    result_ = s_->finish();
-    return from_json(to_json(*result_));
+    return from_json(locked([&](Session& s) {
+      result_ = s.finish();
+      return to_json(*result_);
+    }));
   }
-  std::string export_(const std::string& exporter) const {
-    auto ex = registry().exporter(exporter);
-    if (!ex) raise(ex.error());
-    auto t = (*ex)->render(need(), ExportOptions{true});
+  std::string export_(const std::string& exporter) {
+    auto t = locked([&](Session&) -> Expected<std::string> {
+      if (!result_) return no_result();
+      auto ex = registry().exporter(exporter);
+      if (!ex) return ex.error();
+      return (*ex)->render(*result_, ExportOptions{true});
+    });
     if (!t) raise(t.error());
     return *t;
   }
-  ParamSet parameters() const {
-    auto p = s_->parameters_for(need());
-    if (!p) raise(p.error());
-    return *p;
-  }
-  std::string backup() const {
-    std::vector<std::string> names;
-    for (const auto& [k, v] : parameters()) names.push_back(k);
-    auto b = s_->backup_text(names);
-    if (!b) raise(b.error());
-    return *b;
+  ParamSet parameters() { return value(locked([&](Session& s) { return parameters_of(s); })); }
+  std::string backup() {
+    return value(locked([&](Session& s) -> Expected<std::string> {
+      auto p = parameters_of(s);
+      if (!p) return p.error();
+      std::vector<std::string> names;
+      for (const auto& [k, v] : *p) names.push_back(k);
+      return s.backup_text(names);
+    }));
   }
   void write(std::optional<ParamSet> params) {
-    auto w = s_->write_parameters(params ? *params : parameters());
+    auto w = locked([&](Session& s) -> Expected<void> {
+      if (params) return s.write_parameters(*params);
+      auto p = parameters_of(s);
+      if (!p) return p.error();
+      return s.write_parameters(*p);
+    });
     if (!w) raise(w.error());
   }
-  py::bytes recording() const {
-    const auto& r = s_->recording();
+  py::bytes recording() {
+    const auto r = locked([](Session& s) { return s.recording(); });
     return py::bytes(reinterpret_cast<const char*>(r.data()), r.size());
   }
-  Session& session() { return *s_; }
+  void accept() { locked([](Session& s) { s.accept_phase(); }); }
+  void discard_last() { locked([](Session& s) { s.discard_last_point(); }); }
+  void link_lost(const std::string& why, std::int64_t now_us) { locked([&](Session& s) { s.link_lost(why, now_us); }); }
+  void link_restored(const std::string& what, std::int64_t now_us) { locked([&](Session& s) { s.link_restored(what, now_us); }); }
 
  private:
-  const InputResult& need() const {
-    if (!result_) raise(make_error(ErrorCode::kInvalidArgument, "no result yet: call finish() first"));
-    return *result_;
-  }
   std::unique_ptr<Session> s_;
   std::optional<InputResult> result_;
+  std::mutex mutex_;
 };
 
 }  // namespace
@@ -326,14 +391,12 @@ PYBIND11_MODULE(_imucal, m) {
       .def("poll", &PySession::poll, py::arg("now_us"), "Advances timers and fits; returns the bytes to send.")
       .def("snapshot", &PySession::snapshot, "Everything a screen draws, as a dict.")
       .def("set_phase", &PySession::set_phase, py::arg("phase"))
-      .def("accept", [](PySession& s) { s.session().accept_phase(); }, "Ends the current phase now (the 'a' key).")
-      .def("discard_last", [](PySession& s) { s.session().discard_last_point(); }, "Drops the last accelerometer point (the 'd' key).")
-      .def("link_lost", [](PySession& s, const std::string& why, std::int64_t now_us) { s.session().link_lost(why, now_us); },
-           py::arg("why"), py::arg("now_us"),
+      .def("accept", &PySession::accept, "Ends the current phase now (the 'a' key).")
+      .def("discard_last", &PySession::discard_last, "Drops the last accelerometer point (the 'd' key).")
+      .def("link_lost", &PySession::link_lost, py::arg("why"), py::arg("now_us"),
            "Tells the session the link went down at now_us (microseconds, the clock of feed/poll); why is shown "
            "to the user ('USB unplugged'). Collection pauses; nothing is lost.")
-      .def("link_restored", [](PySession& s, const std::string& what, std::int64_t now_us) { s.session().link_restored(what, now_us); },
-           py::arg("what"), py::arg("now_us"),
+      .def("link_restored", &PySession::link_restored, py::arg("what"), py::arg("now_us"),
            "The link is back at now_us (microseconds); what names it ('/dev/ttyACM0'). Collection resumes.")
       .def("finish", &PySession::finish, "Fits everything collected; the result document (dict).")
       .def("export", &PySession::export_, py::arg("exporter"), "The finished result as 'px4', 'ardupilot' or 'json' text.")
