@@ -12,8 +12,12 @@ target_link_libraries(_imucal PRIVATE imucal::imucal)
 set(IMUCAL_PY_DIR ${CMAKE_BINARY_DIR}/python/imucal)
 set_target_properties(_imucal PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${IMUCAL_PY_DIR}
                       INSTALL_RPATH "$ORIGIN/../../..")
-configure_file(imucal/__init__.py ${IMUCAL_PY_DIR}/__init__.py COPYONLY)
+# The package's pure-Python files beside the module (re-copied when one changes).
+set(IMUCAL_PY_FILES imucal/__init__.py imucal/table.py)
+foreach(f ${IMUCAL_PY_FILES})
+  configure_file(${f} ${CMAKE_BINARY_DIR}/python/${f} COPYONLY)
+endforeach()
 set(IMUCAL_PYTHON_SITE "${CMAKE_INSTALL_LIBDIR}/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/site-packages"
     CACHE STRING "where the Python module is installed, relative to the prefix")
 install(TARGETS _imucal LIBRARY DESTINATION ${IMUCAL_PYTHON_SITE}/imucal)
-install(FILES imucal/__init__.py DESTINATION ${IMUCAL_PYTHON_SITE}/imucal)
+install(FILES ${IMUCAL_PY_FILES} DESTINATION ${IMUCAL_PYTHON_SITE}/imucal)

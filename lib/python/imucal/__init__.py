@@ -10,6 +10,12 @@ imucal-batch's JSON (docs/json-schema.md).
     log = imucal.read_log("flight.ulg")                     # any format imucal-batch reads
     s = imucal.Session()                                     # a live session for your link
     s.feed(data, now_us); link.write(s.poll(now_us)); s.snapshot()["instruction"]
+
+    rows = imucal.results_table([imucal.calibrate_file(p) for p in logs])   # one row per input and sensor
+    imucal.write_table("fleet.parquet", rows)               # or .csv (Parquet needs pyarrow)
+
+The long calls (read_log, the calibrations, export, Session.poll/finish) release the GIL, so
+threads (or Dask workers, examples/fleet) calibrate in parallel.
 """
 from ._imucal import (  # noqa: F401
     Error,
@@ -22,6 +28,15 @@ from ._imucal import (  # noqa: F401
     export,
     read_log,
     version,
+)
+from .table import (  # noqa: F401
+    arrow_table,
+    read_table,
+    refusal,
+    result_rows,
+    results_table,
+    table_format,
+    write_table,
 )
 
 __version__ = version()
