@@ -4,8 +4,8 @@
 set -uo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 venv="$here/../../.venv"
-if [[ ! -x $venv/bin/python ]] || ! "$venv/bin/python" -c "import pytest, pygeomag, pyulog, pymavlink" 2>/dev/null; then
-  echo "SKIP: the test venv ($venv) with pytest, pygeomag, pyulog and pymavlink is missing: scripts/test.sh installs it"
+if [[ ! -x $venv/bin/python ]] || ! "$venv/bin/python" -c "import pytest, pygeomag, pyulog, pymavlink, dask.distributed, pyarrow" 2>/dev/null; then
+  echo "SKIP: the test venv ($venv) with pytest, pygeomag, pyulog, pymavlink, dask[distributed] and pyarrow is missing: scripts/test.sh installs it"
   exit 77
 fi
 exec "$venv/bin/python" -m pytest -q "$here" "$@"
