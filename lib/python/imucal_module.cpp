@@ -189,13 +189,16 @@ py::dict stream_dict(const SensorId& id, StreamArrays&& a, const std::vector<Str
 py::dict read_log_py(const std::string& path, const std::string& format) {
   SampleBuffer buf;
   std::map<std::pair<int, int>, StreamArrays> by;
+  bool none = true;
   auto f = without_gil([&] {
     auto r = read_file(registry(), path, buf, ReaderOptions{}, format);
+    none = buf.samples().empty();
     if (r) by = split_streams(buf.samples());
+    std::vector<Sample>().swap(buf.samples());  // the arrays hold them now
     return r;
   });
   if (!f) raise(f.error());
-  if (!buf.fatal().empty() && buf.samples().empty()) raise(make_error(ErrorCode::kFormat, path + ": " + buf.fatal()));
+  if (!buf.fatal().empty() && none) raise(make_error(ErrorCode::kFormat, path + ": " + buf.fatal()));
   py::list streams;
   for (auto& [key, arrays] : by) streams.append(stream_dict(SensorId{static_cast<SensorKind>(key.first), key.second}, std::move(arrays), buf.streams()));
   py::dict out;
