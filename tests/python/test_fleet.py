@@ -115,3 +115,27 @@ def test_bad_arguments_are_clear_messages(tmp_path):
     assert p.returncode == 2 and "no file matches '*.ulg'" in p.stderr, p.stderr
     p = run_example(tmp_path, "--options", "{sensors")
     assert p.returncode == 2 and "error:" in p.stderr, p.stderr
+
+
+def test_scheduler_address_sends_the_tasks_to_that_cluster(tmp_path):
+    """--scheduler: the same code on a running cluster (here a LocalCluster started by the test)
+    gives the rows calibrate_file gives in this process."""
+    from dask.distributed import Client, LocalCluster
+
+    folder = tmp_path / "logs"
+    folder.mkdir()
+    subprocess.run([SIM, "--tlog", "--seed", "4", "-o", str(folder / "a.tlog")], check=True, capture_output=True)
+    (folder / "b.bin").write_bytes(b"\x00" * 64)
+    with LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster, \
+            Client(cluster) as client:
+        p = run_example(folder, "--scheduler", cluster.scheduler_address, "--out", tmp_path / "t.parquet")
+        assert p.returncode == 0, p.stderr
+        prefixes = client.run_on_scheduler(lambda dask_scheduler: sorted(dask_scheduler.task_prefixes))
+    expected = []
+    for path in sorted(str(x) for x in folder.iterdir()):
+        try:
+            expected.append(imucal.calibrate_file(path))
+        except imucal.Error as e:
+            expected.append(imucal.refusal(path, e))
+    assert imucal.read_table(tmp_path / "t.parquet") == imucal.results_table(expected)
+    assert "calibrate_one" in prefixes  # the tasks ran on that cluster, not on one of the example's own
