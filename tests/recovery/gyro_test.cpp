@@ -4,6 +4,7 @@
 // turns each hold's gravity into the next one's.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -54,7 +55,21 @@ GyroRun run(std::uint64_t seed, const std::vector<Vec3>& dirs, double rate_hz, b
   GyroRun out{make_error(ErrorCode::kInsufficientData, "accelerometer failed"), {}, {}};
   out.truth = (*reg.model("gyro_misalign"))->from_affine(Affine{gyro_truth_M(), -rec.gyro_bias_mean_rps});
   if (truth_accel || std::getenv("IMUCAL_GYRO_TRUTH_ACCEL")) {  // poses that cannot calibrate the accelerometer: its truth, and the holds
-    const StaticDetection d = detect_static(x.acc, x.gyr);
+    StaticDetection d = detect_static(x.acc, x.gyr);
+    if (std::getenv("IMUCAL_GYRO_TRUE_HOLDS")) {  // diagnostics: the simulator's exact hold spans
+      d.intervals.clear();
+      for (const auto& h : rec.holds) {
+        StaticInterval iv;
+        auto at = [&](double t_s) {
+          return static_cast<std::size_t>(std::lower_bound(x.acc.begin(), x.acc.end(), static_cast<std::int64_t>(t_s * 1e6),
+                                                           [](const Sample& a, std::int64_t t) { return a.t_us < t; }) - x.acc.begin());
+        };
+        iv.first = at(h.t_begin_s), iv.last = std::min(x.acc.size() - 1, at(h.t_end_s));
+        if (iv.last <= iv.first + 10) continue;
+        iv.t_begin_us = x.acc[iv.first].t_us, iv.t_end_us = x.acc[iv.last].t_us;
+        d.intervals.push_back(iv);
+      }
+    }
     out.result = calibrate_gyro(reg, x.acc, x.gyr, d.intervals, sim::example_truth().accel, GyroTaskOptions{}, &out.report);
     return out;
   }

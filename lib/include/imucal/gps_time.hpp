@@ -22,7 +22,7 @@ IMUCAL_EXPORT int gps_minus_utc_s(std::int64_t utc_us);
 IMUCAL_EXPORT double year_from_utc_us(std::int64_t utc_us);
 
 /// The fractional year now (the system clock, UTC).
-IMUCAL_EXPORT double year_now();
+IMUCAL_EXPORT double year_now();  // the middle of today, UTC
 
 /// "2015-11-21T23:44:25Z".
 IMUCAL_EXPORT std::string utc_text(std::int64_t utc_us);

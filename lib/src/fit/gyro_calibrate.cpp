@@ -103,8 +103,14 @@ Vec3 hold_direction_at(std::span<const Sample> accel, std::span<const Sample> gy
     return std::min<std::size_t>(g1 - 1, static_cast<std::size_t>(it - gyro.begin())) - g0;
   };
   const Eigen::Quaterniond q_ref_inv = q[nearest(t_ref_us)].conjugate();
+  // A hold's ends may hold the first or last instants of a move, whose linear acceleration tilts
+  // the reading by degrees: the accelerometer is averaged over the inner part (0.2 s off each
+  // end, at most a quarter), still carried to t_ref by the gyro over the whole hold.
+  const std::size_t n = h.last >= h.first ? h.last - h.first + 1 : 0;
+  const double dt_s = n > 1 ? static_cast<double>(h.t_end_us - h.t_begin_us) * 1e-6 / static_cast<double>(n - 1) : 0;
+  const std::size_t trim = dt_s > 0 ? std::min(n / 4, static_cast<std::size_t>(std::lround(0.2 / dt_s))) : 0;
   Vec3 sum = Vec3::Zero();
-  for (std::size_t i = h.first; i <= h.last && i < accel.size(); ++i)
+  for (std::size_t i = h.first + trim; i + trim <= h.last && i < accel.size(); ++i)
     sum += q_ref_inv * (q[nearest(accel[i].t_us)] * cal.apply(accel[i].value));
   return sum.normalized();
 }

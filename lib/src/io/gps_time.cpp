@@ -82,7 +82,10 @@ double year_from_utc_us(std::int64_t utc_us) {
 
 double year_now() {
   using namespace std::chrono;
-  return year_from_utc_us(duration_cast<microseconds>(system_clock::now().time_since_epoch()).count());
+  // The middle of today (UTC): two runs of one input on one day give the same field to the bit.
+  const std::int64_t now_us = duration_cast<microseconds>(system_clock::now().time_since_epoch()).count();
+  const std::int64_t day_us = kDay_s * 1000000;
+  return year_from_utc_us(floor_div(now_us, day_us) * day_us + day_us / 2);
 }
 
 std::string utc_text(std::int64_t utc_us) {
