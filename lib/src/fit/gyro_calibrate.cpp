@@ -10,6 +10,8 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 
 #include "detail/gyro_integrate.hpp"
 #include "detail/robust_stats.hpp"
@@ -37,6 +39,7 @@ struct Pair {
   double sigma_rad = 0;
   detail::GyroSegment seg;
   std::int64_t t_from_us = 0, t_to_us = 0;
+  double bias_sigma_rps = 0;  // 1σ per axis of the bias removed over this transition (its middle)
 };
 
 struct HoldStats {
@@ -285,10 +288,65 @@ void regularize_times(std::vector<double>* t_s) {
   }
 }
 
+// The bias near time t: a line through the mean rates of the holds within a minute of t (at
+// least the three nearest). A hold's mean rate is not only the bias: a hand turns the board by
+// a tenth of a degree during a hold (sway), a mean rate of up to 0.1 deg/s, different for every
+// hold; a line through several holds averages that out where the line between two neighbours
+// would carry it into the transition whole. Its σ from the holds' scatter about the line.
+struct LocalBias {
+  Vec3 a = Vec3::Zero(), slope = Vec3::Zero();  // bias(t) = a + slope·(t − t_mid_s)
+  double t_mid_s = 0;
+  Vec3 sigma_mid = Vec3::Zero();                 // 1σ per axis at t_mid
+  Vec3 at(double t_s) const { return a + slope * (t_s - t_mid_s); }
+};
+
+LocalBias local_bias(const std::vector<HoldStats>& hs, std::span<const StaticInterval> holds, double t_s, double white_var) {
+  std::vector<std::pair<double, std::size_t>> by_distance;
+  for (std::size_t i = 0; i < holds.size(); ++i)
+    if (hs[i].count > 0) {
+      const double th = 0.5 * static_cast<double>(holds[i].t_begin_us + holds[i].t_end_us) * 1e-6;
+      by_distance.emplace_back(std::abs(th - t_s), i);
+    }
+  std::sort(by_distance.begin(), by_distance.end());
+  std::vector<std::size_t> use;
+  for (const auto& [d, i] : by_distance)
+    if (d <= 60 || use.size() < 3) use.push_back(i);
+  LocalBias lb;
+  lb.t_mid_s = t_s;
+  const double n = static_cast<double>(use.size());
+  if (use.empty()) return lb;
+  double tbar = 0;
+  Vec3 ybar = Vec3::Zero();
+  for (std::size_t i : use) tbar += 0.5 * static_cast<double>(holds[i].t_begin_us + holds[i].t_end_us) * 1e-6 / n, ybar += hs[i].gyro_mean / n;
+  double stt = 0;
+  Vec3 sty = Vec3::Zero();
+  for (std::size_t i : use) {
+    const double dt = 0.5 * static_cast<double>(holds[i].t_begin_us + holds[i].t_end_us) * 1e-6 - tbar;
+    stt += dt * dt, sty += dt * (hs[i].gyro_mean - ybar);
+  }
+  lb.slope = use.size() >= 3 && stt > 0 ? Vec3(sty / stt) : Vec3::Zero();
+  lb.a = ybar + lb.slope * (t_s - tbar);
+  Vec3 rss = Vec3::Zero();
+  for (std::size_t i : use) {
+    const double th = 0.5 * static_cast<double>(holds[i].t_begin_us + holds[i].t_end_us) * 1e-6;
+    rss += (hs[i].gyro_mean - (ybar + lb.slope * (th - tbar))).cwiseAbs2();
+  }
+  const double dof = std::max(1.0, n - (use.size() >= 3 ? 2.0 : 1.0));
+  const Vec3 v = (rss / dof).cwiseMax(white_var);
+  const double lever = 1 / n + (stt > 0 ? (t_s - tbar) * (t_s - tbar) / stt : 0);
+  lb.sigma_mid = (v * lever).cwiseSqrt();
+  return lb;
+}
+
 // Consecutive holds, each pair with the gyro readings between them.
 std::vector<Pair> make_pairs(std::span<const Sample> accel, std::span<const Sample> gyro,
-                             std::span<const StaticInterval> holds, const Affine& accel_cal, const GyroTaskOptions& o) {
+                             std::span<const StaticInterval> holds, const Affine& accel_cal, const GyroTaskOptions& o,
+                             double white_sigma, bool local_line) {
   std::vector<Pair> out;
+  const std::vector<HoldStats> all = hold_gyro(gyro, holds);
+  double mean_count = 0;
+  for (const HoldStats& h : all) mean_count += static_cast<double>(h.count) / static_cast<double>(std::max<std::size_t>(1, all.size()));
+  const double white_var = white_sigma * white_sigma / std::max(1.0, mean_count);
   for (std::size_t i = 0; i + 1 < holds.size(); ++i) {
     const StaticInterval &h0 = holds[i], &h1 = holds[i + 1];
     if (static_cast<double>(h1.t_begin_us - h0.t_end_us) * 1e-6 > o.max_transition_s) continue;
@@ -302,16 +360,23 @@ std::vector<Pair> make_pairs(std::span<const Sample> accel, std::span<const Samp
     p.t_from_us = h0.t_end_us, p.t_to_us = h1.t_begin_us;
     const auto [a, b] = gyro_range(gyro, h0.t_end_us, h1.t_begin_us);
     if (b < a + 2) continue;
-    // The bias drifts: between two holds it is taken as the line between their mean rates, and
-    // the segment keeps the readings with it removed.
-    const std::vector<StaticInterval> both{h0, h1};
-    const std::vector<HoldStats> hs = hold_gyro(gyro, both);
-    if (hs[0].count == 0 || hs[1].count == 0) continue;
-    const double span_s = std::max(1e-6, static_cast<double>(h1.t_begin_us - h0.t_end_us) * 1e-6);
+    if (all[i].count == 0 || all[i + 1].count == 0) continue;
+    const double t_mid_s = 0.5 * static_cast<double>(h0.t_end_us + h1.t_begin_us) * 1e-6;
+    // Or the line between the two neighbours' mean rates: what a bias that drifts faster than
+    // the hand sways wants (imu_tk's Xsens recording). calibrate_gyro keeps the better fit.
+    LocalBias lb = local_bias(all, holds, t_mid_s, white_var);
+    if (!local_line) {
+      const double t0 = static_cast<double>(h0.t_end_us) * 1e-6, t1 = static_cast<double>(h1.t_begin_us) * 1e-6;
+      lb.t_mid_s = t0;
+      lb.a = all[i].gyro_mean;
+      lb.slope = (all[i + 1].gyro_mean - all[i].gyro_mean) / std::max(1e-6, t1 - t0);
+      const double n0 = static_cast<double>(all[i].count), n1 = static_cast<double>(all[i + 1].count);
+      lb.sigma_mid = Vec3::Constant(white_sigma * std::sqrt((1 / n0 + 1 / n1) / 4));
+    }
+    p.bias_sigma_rps = std::sqrt(lb.sigma_mid.squaredNorm() / 3);
+    const double t_lo = static_cast<double>(h0.t_end_us) * 1e-6, t_hi = static_cast<double>(h1.t_begin_us) * 1e-6;
     for (std::size_t k = a; k < b; ++k) {
-      const double t_s = static_cast<double>(gyro[k].t_us - h0.t_end_us) * 1e-6;
-      const Vec3 bias_here = hs[0].gyro_mean + (hs[1].gyro_mean - hs[0].gyro_mean) * std::clamp(t_s / span_s, 0.0, 1.0);
-      p.seg.raw.push_back(gyro[k].value - bias_here);
+      p.seg.raw.push_back(gyro[k].value - lb.at(std::clamp(static_cast<double>(gyro[k].t_us) * 1e-6, t_lo, t_hi)));
       p.seg.t_s.push_back(static_cast<double>(gyro[k].t_us - gyro[a].t_us) * 1e-6);
     }
     regularize_times(&p.seg.t_s);
@@ -540,6 +605,60 @@ Expected<SensorResult> assemble_gyro_result(const SensorModel& m, const std::vec
   return r;
 }
 
+// One fit with one way of removing the bias (see make_pairs).
+struct Attempt {
+  std::vector<Pair> pairs;
+  Mat3 M0 = Mat3::Identity();
+  DeltaFit f;
+  std::vector<int> held;
+  double after_rms_rad = 0;
+  std::string error;
+};
+
+Attempt attempt_fit(std::span<const Sample> accel, std::span<const Sample> gyro, std::span<const StaticInterval> holds,
+                    const Affine& accel_cal, const GyroTaskOptions& options, double sg, bool local_line) {
+  Attempt a;
+  a.pairs = make_pairs(accel, gyro, holds, accel_cal, options, sg, local_line);
+  std::vector<Pair>& pairs = a.pairs;
+  if (pairs.size() < 4) {
+    a.error = fmt::format("the gyro needs rotations between at least 4 pairs of holds, got {} (of {} holds); "
+                          "turn the board from one still pose to the next",
+                          pairs.size(), holds.size());
+    return a;
+  }
+  double s0 = initial_scale(pairs, Vec3::Zero());
+  // Each transition's σ also holds the gyro's angle random walk over its duration, and the
+  // bias removed, known to bias_sigma per axis (over the transition it turns the direction by
+  // T·e, two tangent axes of it).
+  for (Pair& p : pairs) {
+    const double T = p.seg.t_s.back(), dt = T / static_cast<double>(p.seg.t_s.size() - 1);
+    const double bias_var = 2 * T * T * (s0 * p.bias_sigma_rps) * (s0 * p.bias_sigma_rps);
+    p.sigma_rad = std::sqrt(p.sigma_rad * p.sigma_rad + (s0 * sg) * (s0 * sg) * dt * T + bias_var);
+  }
+  s0 = initial_scale(pairs, Vec3::Zero());
+  compensate_sway(&pairs, accel, gyro, accel_cal, s0);
+  s0 = initial_scale(pairs, Vec3::Zero());
+  a.M0 = Mat3::Identity() * s0;
+  a.f = fit_delta(pairs, a.M0, Vec3::Zero(), {}, options.max_iterations);
+  a.held = undetermined(a.f.info, a.f.chi2_per_dof);
+  if (a.held.size() == 9) {
+    a.error = "the rotations between the holds determine none of the gyro's scales and misalignments (each 1 sigma above 1 %); "
+              "turn the board further, about every axis, between still poses";
+    return a;
+  }
+  if (!a.held.empty()) {
+    const Eigen::Matrix<double, 9, 9> info_all = a.f.info;
+    a.f = fit_delta(pairs, a.M0, Vec3::Zero(), a.held, options.max_iterations);
+    add_held_prior(info_all, a.held, &a.f.cov);
+  }
+  Mat3 D;
+  D << a.f.delta[0], a.f.delta[1], a.f.delta[2], a.f.delta[3], a.f.delta[4], a.f.delta[5], a.f.delta[6], a.f.delta[7], a.f.delta[8];
+  double sq = 0;
+  for (const Pair& p : pairs) sq += std::pow(angle_deg(predicted(p, (Mat3::Identity() + D) * a.M0, Vec3::Zero()), p.g_to) / kDeg, 2);
+  a.after_rms_rad = std::sqrt(sq / static_cast<double>(pairs.size()));
+  return a;
+}
+
 }  // namespace
 
 Expected<SensorResult> calibrate_gyro(const Registry& registry, std::span<const Sample> accel,
@@ -553,36 +672,17 @@ Expected<SensorResult> calibrate_gyro(const Registry& registry, std::span<const 
     return make_error(ErrorCode::kInvalidArgument, "the gyro calibration needs the gyro_misalign model, not " + options.model);
   if (gyro.size() < 10) return make_error(ErrorCode::kInsufficientData, "no gyroscope samples");
   const Bias bias = bias_from_holds(gyro, holds);
-  std::vector<Pair> pairs = make_pairs(accel, gyro, holds, accel_cal, options);
-  if (pairs.size() < 4)
-    return make_error(ErrorCode::kInsufficientData,
-                      fmt::format("the gyro needs rotations between at least 4 pairs of holds, got {} (of {} holds); "
-                                  "turn the board from one still pose to the next",
-                                  pairs.size(), holds.size()));
-  double s0 = initial_scale(pairs, Vec3::Zero());
-  // Each transition's σ also holds the gyro's angle random walk over its duration.
   const double sg = gyro_white_sigma(gyro, holds);
-  for (Pair& p : pairs) {
-    const double T = p.seg.t_s.back(), dt = T / static_cast<double>(p.seg.t_s.size() - 1);
-    // The bias removed is the line between the two holds' mean rates, each known to sg/√n: over
-    // the transition that turns the direction by T/2·(e₀ + e₁), two tangent axes of it.
-    const auto [a0, b0] = gyro_range(gyro, p.from.t_begin_us, p.from.t_end_us);
-    const auto [a1, b1] = gyro_range(gyro, p.to.t_begin_us, p.to.t_end_us);
-    const double n0 = static_cast<double>(std::max<std::size_t>(1, b0 - a0)), n1 = static_cast<double>(std::max<std::size_t>(1, b1 - a1));
-    const double bias_var = 2 * (T * T / 4) * (s0 * sg) * (s0 * sg) * (1 / n0 + 1 / n1);
-    p.sigma_rad = std::sqrt(p.sigma_rad * p.sigma_rad + (s0 * sg) * (s0 * sg) * dt * T + bias_var);
+  Attempt best;
+  for (bool local_line : {true, false}) {
+    Attempt a = attempt_fit(accel, gyro, holds, accel_cal, options, sg, local_line);
+    if (!a.error.empty()) return make_error(ErrorCode::kInsufficientData, a.error);
+    if (best.pairs.empty() || a.after_rms_rad < best.after_rms_rad) best = std::move(a);
   }
-  s0 = initial_scale(pairs, Vec3::Zero());
-  compensate_sway(&pairs, accel, gyro, accel_cal, s0);
-  s0 = initial_scale(pairs, Vec3::Zero());
-  const Mat3 M0 = Mat3::Identity() * s0;
-  DeltaFit f = fit_delta(pairs, M0, Vec3::Zero(), {}, options.max_iterations);
-  const std::vector<int> held = undetermined(f.info, f.chi2_per_dof);
-  if (!held.empty()) {
-    const Eigen::Matrix<double, 9, 9> info_all = f.info;
-    f = fit_delta(pairs, M0, Vec3::Zero(), held, options.max_iterations);
-    add_held_prior(info_all, held, &f.cov);
-  }
+  const std::vector<Pair>& pairs = best.pairs;
+  const Mat3& M0 = best.M0;
+  const DeltaFit& f = best.f;
+  const std::vector<int>& held = best.held;
   return assemble_gyro_result(**model, pairs, M0, bias, f, held, report);
 }
 

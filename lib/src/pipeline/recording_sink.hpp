@@ -2,6 +2,7 @@
 // The sink the read stage fills: each stream's samples in their own vector as they arrive (no
 // regrouping), or only running statistics when samples are not kept (memory stays flat).
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <span>
@@ -29,10 +30,11 @@ class RecordingSink final : public SampleBuffer {
     a.seen = true;
     if (a.n == 0) a.first_us = r.t_us, a.id = r.id;
     a.last_us = r.t_us;
-    a.t_sum += static_cast<double>(r.t_us - a.first_us);
+    const double since_us = static_cast<double>(r.t_us) - static_cast<double>(a.first_us);  // no int64 overflow
+    a.t_sum += since_us;
     a.temp_sum += r.temp_degc;
     ++a.n;
-    if (r.t_us - a.first_us >= 500000) flush(a);
+    if (since_us >= 500000) flush(a);
   }
   void on_baro(const BaroReading& r) override {
     if (!keep_ || !std::isfinite(r.pressure_pa) || !std::isfinite(r.temp_degc)) return;
@@ -80,7 +82,8 @@ class RecordingSink final : public SampleBuffer {
   void flush(TempAverage& a) {
     if (a.n == 0) return;
     const double n = static_cast<double>(a.n);
-    temperatures_[stream_key(a.id)].push_back({a.first_us + std::llround(a.t_sum / n), a.id, a.temp_sum / n});
+    const double mid_us = static_cast<double>(a.first_us) + a.t_sum / n;
+    temperatures_[stream_key(a.id)].push_back({static_cast<std::int64_t>(std::clamp(mid_us, -9.2e18, 9.2e18)), a.id, a.temp_sum / n});
     a.n = 0, a.t_sum = 0, a.temp_sum = 0;
   }
   std::map<StreamKey, TempAverage> temp_avg_;

@@ -50,7 +50,7 @@ std::vector<ThermalBlock> blocks_in(const std::vector<std::pair<std::int64_t, st
     for (; i < n && std::get<0>(value_at(i)) <= e; ++i) {
       const auto [t_us, v, temp] = value_at(i);
       if (start < 0) start = t_us;
-      if (t_us - start >= block_us) {
+      if (detail::us_between(start, t_us) >= static_cast<double>(block_us)) {
         if (cur.samples) out.push_back(cur);
         cur = ThermalBlock{};
         cur.group = static_cast<int>(span);
@@ -59,7 +59,7 @@ std::vector<ThermalBlock> blocks_in(const std::vector<std::pair<std::int64_t, st
       cur.mean += (v - cur.mean) / static_cast<double>(++cur.samples);
       sum_t += temp;
       cur.temp_degc = sum_t / static_cast<double>(cur.samples);
-      cur.t_s = static_cast<double>(start - t0_us) * 1e-6 + block_s / 2;
+      cur.t_s = detail::us_between(t0_us, start) * 1e-6 + block_s / 2;
     }
     // A short last piece of a span is noisier than the rest: kept only when at least half a block.
     if (cur.samples && (out.size() == first_block || static_cast<double>(cur.samples) >= 0.5 * static_cast<double>(out.back().samples)))
@@ -140,7 +140,7 @@ void fit_imu(PipelineRun& run, SensorId id, const StillSpans& still) {
   r.zero_at_source = zero_source;
   if (fc) r.notes.push_back(fmt::format("The firmware's calibration ({}) was undone first: the offsets are in the sensor frame "
                                         "it corrects", to_string(fc->firmware)));
-  finish(r, static_cast<double>(v.back().t_us - v.front().t_us) * 1e-6, still.fraction);
+  finish(r, detail::us_between(v.front().t_us, v.back().t_us) * 1e-6, still.fraction);
   run.result.thermal.push_back(std::move(r));
 }
 
@@ -171,7 +171,7 @@ void fit_baro(PipelineRun& run, int instance, const std::vector<BaroReading>& v,
   r.zero_at_degc = r.poly.tref_degc;
   r.zero_at_source = "mid-range";
   r.notes.push_back("The barometer must stay at one height and the room's pressure must not change during the warm-up");
-  finish(r, static_cast<double>(v.back().t_us - v.front().t_us) * 1e-6, still.spans_us.empty() ? 1.0 : still.fraction);
+  finish(r, detail::us_between(v.front().t_us, v.back().t_us) * 1e-6, still.spans_us.empty() ? 1.0 : still.fraction);
   run.result.thermal.push_back(std::move(r));
 }
 

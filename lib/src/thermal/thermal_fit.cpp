@@ -50,7 +50,7 @@ std::optional<double> temperature_at(const std::vector<TemperatureReading>& r, s
   const auto& b = *it;
   const auto& a = *(it - 1);
   if (b.t_us == a.t_us) return b.temp_degc;
-  const double f = static_cast<double>(t_us - a.t_us) / static_cast<double>(b.t_us - a.t_us);
+  const double f = (static_cast<double>(t_us) - static_cast<double>(a.t_us)) / (static_cast<double>(b.t_us) - static_cast<double>(a.t_us));
   return a.temp_degc + f * (b.temp_degc - a.temp_degc);
 }
 

@@ -11,6 +11,9 @@
 
 namespace imucal::detail {
 
+/// b − a in µs as a double: log times may span the whole int64 range, whose difference would overflow.
+inline double us_between(std::int64_t a, std::int64_t b) { return static_cast<double>(b) - static_cast<double>(a); }
+
 /// INS_TCAL{imu+1}_* when ENABLE is 1 (the correction the firmware applies), else nullopt.
 std::optional<ArduPilotTcal> ardupilot_tcal(const ParamSet& params, int imu);
 /// INS_ACCn_CALTEMP / INS_GYRn_CALTEMP: the temperature the offsets were found at (-300: never).
@@ -32,7 +35,7 @@ class TemperatureCursor {
     while (i_ + 1 < r_.size() && r_[i_ + 1].t_us <= t_us) ++i_;
     if (i_ + 1 >= r_.size() || t_us <= r_[i_].t_us) return r_[i_].temp_degc;
     const TemperatureReading &a = r_[i_], &b = r_[i_ + 1];
-    const double f = static_cast<double>(t_us - a.t_us) / static_cast<double>(b.t_us - a.t_us);
+    const double f = us_between(a.t_us, t_us) / us_between(a.t_us, b.t_us);
     return a.temp_degc + f * (b.temp_degc - a.temp_degc);
   }
 

@@ -27,7 +27,7 @@ std::vector<Window> windows_of(std::span<const Sample> v, std::int64_t window_us
     w.t0_us = v[i].t_us;
     Vec3 sum = Vec3::Zero(), sq = Vec3::Zero();
     const Vec3 ref = v[i].value;
-    for (; i < v.size() && v[i].t_us - w.t0_us < window_us; ++i, ++w.n) {
+    for (; i < v.size() && us_between(w.t0_us, v[i].t_us) < static_cast<double>(window_us); ++i, ++w.n) {
       const Vec3 d = v[i].value - ref;
       sum += d, sq += d.cwiseProduct(d);
       w.t1_us = v[i].t_us;
@@ -84,9 +84,9 @@ WarmupStill warmup_still_spans(std::span<const Sample> accel, std::span<const Sa
     if (!keep[k]) continue;
     if (!out.spans_us.empty() && k > 0 && keep[k - 1]) out.spans_us.back().second = wa[k].t1_us;
     else out.spans_us.emplace_back(wa[k].t0_us, wa[k].t1_us);
-    still_us += static_cast<double>(wa[k].t1_us - wa[k].t0_us);
+    still_us += us_between(wa[k].t0_us, wa[k].t1_us);
   }
-  const double total_us = static_cast<double>(accel.back().t_us - accel.front().t_us);
+  const double total_us = us_between(accel.front().t_us, accel.back().t_us);
   out.fraction = total_us > 0 ? std::min(1.0, still_us / total_us) : 0;
   return out;
 }
