@@ -108,13 +108,13 @@ TEST(Gyro, RecoveredWithinThreeSigmaOverSeeds) {
     const double rms_z = std::sqrt(sum_z2[k] / runs);
     std::printf("  %-4s RMS of (estimate - truth)/sigma over %d seeds: %.2f (mean %+.2f)\n", names[k].c_str(), runs, rms_z,
                 sum_z[k] / runs);
-    // sigma: the hold directions', the angle random walk's and the removed bias's, and a sandwich
-    // over the residuals (neighbouring transitions share a hold). It still comes out up to about
-    // 1.4x small for the cross-axis terms of x and z.
-    EXPECT_LT(rms_z, 1.5) << names[k];
+    // sigma: the hold directions', the angle random walk's and the removed bias's (a line
+    // through nearby holds: the hand's sway averages out), and a sandwich over the residuals
+    // (neighbouring transitions share a hold). Measured 0.80-1.07.
+    EXPECT_LT(rms_z, 1.3) << names[k];
     EXPECT_GT(rms_z, 0.4) << names[k];  // a sigma far too large would hide nothing but say little
   }
-  // 3σ holds for 99.7 % of normal errors; with the sharing above, up to 3 % of 480.
+  // 3σ holds for 99.7 % of normal errors: up to 3 % of 480 allowed.
   EXPECT_LE(worse, 15);
 }
 
