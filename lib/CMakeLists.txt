@@ -12,6 +12,8 @@ add_library(imucal_objects OBJECT
   src/detect/static_detector.cpp
   src/fit/gyro_calibrate.cpp
   src/fit/gyro_bias.cpp
+  src/fit/flight_mag.cpp
+  src/fit/flight_mag_data.cpp
   src/detect/hold_tracker.cpp
   src/detect/hold_tracker_parts.cpp
   src/detect/hold_judge.cpp

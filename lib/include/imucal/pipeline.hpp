@@ -83,6 +83,8 @@ struct Recording {
   std::vector<GeoFix> fixes;
   std::map<StreamKey, std::vector<TemperatureReading>> temperatures;  ///< per accel/gyro stream, time order (keep_samples)
   std::map<int, std::vector<BaroReading>> baros;          ///< per barometer instance (keep_samples)
+  std::vector<AttitudeSample> attitude;                   ///< the vehicle's attitude, time order (keep_samples)
+  std::vector<CurrentSample> current;                     ///< battery current, time order (keep_samples)
   ParamSet params;                                        ///< the log's parameters
   std::map<std::string, std::string> log_info;            ///< firmware, version, board, ...
   std::size_t sample_count = 0;

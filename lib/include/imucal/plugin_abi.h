@@ -9,7 +9,8 @@
 #include <stdint.h>
 
 /* 2: SampleSink::on_temperature and on_baro (thermal compensation). */
-#define IMUCAL_PLUGIN_ABI_VERSION 2u
+/* 3: SampleSink::on_attitude and on_current (flight calibration of the compass). */
+#define IMUCAL_PLUGIN_ABI_VERSION 3u
 
 #ifdef __cplusplus
 extern "C" {

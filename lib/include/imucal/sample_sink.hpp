@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "imucal/export.hpp"
+#include "imucal/flight_samples.hpp"
 #include "imucal/thermal.hpp"
 #include "imucal/types.hpp"
 
@@ -68,6 +69,10 @@ class IMUCAL_EXPORT SampleSink {
   virtual void on_temperature(const TemperatureReading& reading) { (void)reading; }
   /// A barometer reading (pressure and its chip's temperature).
   virtual void on_baro(const BaroReading& reading) { (void)reading; }
+  /// The vehicle's attitude (ArduPilot ATT, PX4 vehicle_attitude), in time order.
+  virtual void on_attitude(const AttitudeSample& attitude) { (void)attitude; }
+  /// The battery current (ArduPilot BAT/CURR, PX4 battery_status), amperes.
+  virtual void on_current(const CurrentSample& current) { (void)current; }
   /// Metadata: "firmware" (px4, ardupilot), "version", "board", "sys_name", ...
   virtual void on_info(std::string_view key, std::string_view value) { (void)key, (void)value; }
   /// A parameter found in the source (firmware parameter or metadata).

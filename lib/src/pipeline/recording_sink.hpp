@@ -40,6 +40,18 @@ class RecordingSink final : public SampleBuffer {
     if (!v.empty() && r.t_us <= v.back().t_us) return;
     v.push_back(r);
   }
+  // One attitude and one current source: the first kind seen (ATT before AHR2, BAT before CURR
+  // in a log holding both would interleave two estimates).
+  void on_attitude(const AttitudeSample& a) override {
+    if (!keep_ || !a.body_to_ned.coeffs().allFinite() || (!attitude_.empty() && a.t_us <= attitude_.back().t_us)) return;
+    attitude_.push_back(a);
+  }
+  void on_current(const CurrentSample& c) override {
+    if (!keep_ || !std::isfinite(c.current_a) || (!current_.empty() && c.t_us <= current_.back().t_us)) return;
+    current_.push_back(c);
+  }
+  std::vector<AttitudeSample>& attitude() { return attitude_; }
+  std::vector<CurrentSample>& current() { return current_; }
   std::map<StreamKey, std::vector<TemperatureReading>>& temperatures() {
     for (auto& [k, a] : temp_avg_) flush(a);
     return temperatures_;
@@ -90,6 +102,8 @@ class RecordingSink final : public SampleBuffer {
   std::map<StreamKey, StreamSummary> summaries_;
   std::map<StreamKey, std::vector<TemperatureReading>> temperatures_;
   std::map<int, std::vector<BaroReading>> baros_;
+  std::vector<AttitudeSample> attitude_;
+  std::vector<CurrentSample> current_;
   std::vector<std::pair<StreamKey, std::vector<Sample>*>> recent_streams_;
   std::vector<std::pair<StreamKey, StreamSummary*>> recent_summaries_;
 };

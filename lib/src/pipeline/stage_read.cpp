@@ -74,6 +74,8 @@ void keep_metadata(detail::RecordingSink& sink, Recording* rec) {
   rec->fixes = sink.fixes();
   rec->temperatures = std::move(sink.temperatures());
   rec->baros = std::move(sink.baros());
+  rec->attitude = std::move(sink.attitude());
+  rec->current = std::move(sink.current());
   rec->params = sink.params();
   rec->log_info = sink.info();
   rec->sample_count = sink.count();

@@ -6,6 +6,7 @@
 #include <map>
 #include <string>
 
+#include "imucal/flight_mag.hpp"
 #include "imucal/gps_time.hpp"
 #include "imucal/plugin/numeric.hpp"
 #include "imucal/plugin/stream_checks.hpp"
@@ -317,6 +318,10 @@ class DataflashReader final : public Reader {
       sink_.on_sample(Sample{t, stream(n.size() > 3 ? n : "MAG", inst, SensorKind::kMag, false), raw_mG / 1000.0});
       return;
     }
+    if (n == "ATT" || n == "BAT" || n == "CURR") {
+      flight_message(f, p);
+      return;
+    }
     if (n == "GPS" || n == "GPS2") {
       GeoFix g;
       g.t_us = time_us(f, p);
@@ -334,6 +339,25 @@ class DataflashReader final : public Reader {
       if (std::isfinite(g.lat_deg) && std::isfinite(g.lon_deg) && (g.lat_deg != 0 || g.lon_deg != 0)) sink_.on_fix(g);
       return;
     }
+  }
+
+  // The vehicle's attitude (ATT: Euler angles in degrees; older logs store centidegrees, which
+  // num() scales) and the battery current (BAT: amperes as a float; Copter 3.x CURR: centiamperes
+  // in an integer column). Only the first battery (BAT instance 0).
+  void flight_message(const Fmt& f, const std::uint8_t* p) {
+    const std::int64_t t = time_us(f, p);
+    if (f.name == "ATT") {
+      const double r = num(f, p, f.col("Roll")), pi = num(f, p, f.col("Pitch")), y = num(f, p, f.col("Yaw"));
+      if (std::isfinite(r) && std::isfinite(pi) && std::isfinite(y)) sink_.on_attitude(AttitudeSample{t, attitude_from_euler_deg(r, pi, y)});
+      return;
+    }
+    const int c = f.col("Curr");
+    const int inst = f.col("Inst") >= 0 ? f.col("Inst") : f.col("I");
+    if (c < 0 || (inst >= 0 && num(f, p, inst) != 0)) return;
+    const char type = f.cols[static_cast<std::size_t>(c)].type;
+    const bool centi = type == 'h' || type == 'H' || type == 'i' || type == 'I';
+    const double a = num(f, p, c) * (centi ? 0.01 : 1.0);
+    if (std::isfinite(a)) sink_.on_current(CurrentSample{t, a});
   }
 
   plugin::StreamChecks checks_;  // between the reader and the caller's sink

@@ -98,13 +98,14 @@ struct Topic {
   std::string name;
   int multi_id = 0;
   int size = 0;
-  enum Kind { kIgnore, kSensor, kCombined, kVehicleMag, kGps, kBaro } kind = kIgnore;
+  enum Kind { kIgnore, kSensor, kCombined, kVehicleMag, kGps, kBaro, kAttitude, kBattery } kind = kIgnore;
   SensorKind sensor = SensorKind::kAccel;
   bool calibrated = false;
   Slot t, t_sample, device_id, x, y, z, temp;            // sensor_*
   Slot pressure;                                         // sensor_baro
   Slot acc, gyr, mag, acc_rel, mag_rel;                  // sensor_combined arrays (first element)
   Slot lat, lon, alt, fix, lat_deg, lon_deg, alt_msl_m, utc;  // GPS
+  Slot q, current;                                       // vehicle_attitude q[4], battery_status
   std::optional<SensorId> ids[3];                        // accel, gyro, mag streams (created lazily)
 };
 
@@ -320,6 +321,8 @@ class UlogReader final : public Reader {
       for (const Field& fd : formats_[name].fields)
         if (fd.name == "magnetometer_ga" && fd.count == 3) t.mag = Slot{fd.offset, fd.type, type_code(fd.type)};
       if (!t.mag.ok()) t.kind = Topic::kIgnore;
+    } else if (name == "vehicle_attitude" || name == "battery_status") {
+      subscribe_flight(t);
     } else if (name == "vehicle_gps_position" || name == "sensor_gps") {
       t.kind = Topic::kGps;
       t.lat = slot(name, "lat");
@@ -334,6 +337,28 @@ class UlogReader final : public Reader {
     topics_[msg_id] = t;
     last_topic_ = nullptr;
     last_topic_id_ = -1;
+  }
+
+  // The vehicle's attitude (q: w, x, y, z, body to NED) and the first battery's current (A).
+  void subscribe_flight(Topic& t) {
+    if (t.multi_id != 0) return;
+    if (t.name == "vehicle_attitude") {
+      for (const Field& fd : formats_[t.name].fields)
+        if (fd.name == "q" && fd.count == 4) t.q = Slot{fd.offset, fd.type, type_code(fd.type)};
+      if (t.q.ok()) t.kind = Topic::kAttitude;
+    } else {
+      t.current = slot(t.name, "current_a");
+      if (t.current.ok()) t.kind = Topic::kBattery;
+    }
+  }
+  void flight_data(const Topic& t, const std::uint8_t* d, std::size_t dn, std::int64_t t_us) {
+    if (t.kind == Topic::kBattery) {
+      const double a = get(d, dn, t.current);
+      if (std::isfinite(a) && a >= 0) sink_.on_current(CurrentSample{t_us, a});  // -1: not measured
+      return;
+    }
+    const Eigen::Quaterniond q(get(d, dn, t.q, 0), get(d, dn, t.q, 1), get(d, dn, t.q, 2), get(d, dn, t.q, 3));
+    if (q.coeffs().allFinite() && q.norm() > 0.5) sink_.on_attitude(AttitudeSample{t_us, q.normalized()});
   }
 
   SensorId stream(Topic& t, int which, SensorKind kind, std::uint32_t device) {
@@ -421,6 +446,8 @@ class UlogReader final : public Reader {
              Vec3(get(d, dn, t.mag, 0), get(d, dn, t.mag, 1), get(d, dn, t.mag, 2)));
         break;
       }
+      case Topic::kAttitude:
+      case Topic::kBattery: flight_data(t, d, dn, t_us); break;
       case Topic::kGps: {
         GeoFix g;
         g.t_us = plugin::saturate<std::int64_t>(ts);

@@ -1,0 +1,73 @@
+#pragma once
+/// @file flight_mag.hpp
+/// Magnetometer calibration from an ordinary flight (the vector method): the expected field of
+/// each sample is the WMM vector (NED) turned into the body frame by the log's attitude, so no
+/// tumble is needed. Model, in the raw (decalibrated) frame:
+///
+///   calibrated = M · (raw + b) + k · current_a,   M = I + S, S symmetric
+///
+/// with b offsets (gauss), S soft iron (6 terms) and k the interference per ampere of battery
+/// current (gauss/A, ArduPilot's COMPASS_MOT convention: added after the soft iron).
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "imucal/expected.hpp"
+#include "imucal/export.hpp"
+#include "imucal/flight_samples.hpp"
+#include "imucal/sensor_model.hpp"
+#include "imucal/types.hpp"
+
+namespace imucal {
+
+/// The attitude of ArduPilot's ATT (Euler angles, ZYX: yaw, then pitch, then roll), degrees.
+IMUCAL_EXPORT Eigen::Quaterniond attitude_from_euler_deg(double roll_deg, double pitch_deg, double yaw_deg);
+
+struct FlightMagOptions {
+  double max_rate_rad_s = 1.0;      ///< samples taken while the attitude turns faster are dropped
+  double max_lag_s = 0.3;           ///< the lag search spans ±max_lag_s
+  double lag_step_s = 0.02;         ///< grid step of the search (refined by a parabola)
+  double huber_gauss = 0.02;        ///< Huber loss scale on each residual component
+  std::size_t max_samples = 20000;  ///< evenly thinned to at most this many (speed)
+  /// A parameter is determined when every direction of the information matrix it takes part in
+  /// has a 1σ below its tolerance: offsets 2 mG, soft iron 0.005, interference 0.2 mG/A.
+  double tol_offset_gauss = 0.002, tol_soft = 0.005, tol_current_gauss_per_a = 0.0002;
+  bool fit_lag = true;              ///< false: lag 0
+};
+
+/// What the flight gives: the magnetometer's raw readings (gauss, decalibrated), the log's
+/// attitude, the battery current (may be empty: no interference term) and the expected field.
+struct FlightMagInput {
+  std::span<const Sample> mag;
+  std::span<const AttitudeSample> attitude;
+  std::span<const CurrentSample> current;
+  Vec3 field_ned_gauss = Vec3::Zero();  ///< the WMM vector at the flight's place and date
+};
+
+struct FlightMagResult {
+  Affine affine;                          ///< M and b
+  Vec3 per_amp_gauss = Vec3::Zero();      ///< k, gauss per ampere
+  bool has_current = false;               ///< the interference term was part of the model
+  double lag_s = 0;                       ///< magnetometer time minus attitude time
+  /// All parameter names in model order: b_x b_y b_z s_xx s_yy s_zz s_xy s_xz s_yz [k_x k_y k_z].
+  std::vector<std::string> param_names;
+  std::vector<double> params;             ///< their values (held ones at 0)
+  std::vector<double> sigma;              ///< 1σ (0 for the held ones)
+  std::vector<std::string> determined;    ///< fitted from the flight
+  std::vector<std::string> undetermined;  ///< held at the log's own calibration (identity/zero)
+  double rms_before_gauss = 0;            ///< |raw − expected| (vector), RMS over samples used
+  double rms_after_gauss = 0;             ///< |calibrated − expected|
+  std::size_t samples_used = 0;
+  std::size_t dropped_fast = 0;           ///< dropped for fast rotation
+  std::size_t dropped_no_attitude = 0;    ///< outside the attitude's time span
+  std::vector<std::string> warnings;
+};
+
+/// The flight calibration. Errors (kInsufficientData) say what is missing.
+IMUCAL_EXPORT Expected<FlightMagResult> calibrate_mag_flight(const FlightMagInput& input, const FlightMagOptions& options = {});
+
+}  // namespace imucal

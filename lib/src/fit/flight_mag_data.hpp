@@ -1,0 +1,49 @@
+#pragma once
+// The samples of a flight calibration: each magnetometer reading beside the expected field in
+// the body frame (the attitude interpolated at the reading's time minus the lag) and the
+// battery current then. Internal to the flight fit.
+
+#include <cstdint>
+#include <vector>
+
+#include "imucal/flight_mag.hpp"
+
+namespace imucal::detail {
+
+struct FlightPoint {
+  Vec3 raw = Vec3::Zero();        ///< gauss, decalibrated
+  Vec3 expected = Vec3::Zero();   ///< gauss, body frame
+  double current_a = 0;
+};
+
+/// The attitude stream ready for lookups (time order, duplicates dropped).
+class AttitudeTrack {
+ public:
+  explicit AttitudeTrack(std::span<const AttitudeSample> att);
+  bool empty() const { return t_us_.size() < 2; }
+  double first_us() const { return t_us_.front(); }
+  double last_us() const { return t_us_.back(); }
+  /// Slerp between the two neighbouring samples; t inside [first_us, last_us].
+  Eigen::Quaterniond at(double t_us) const;
+  /// The fastest turn rate over the intervals touching [t0, t1], rad/s.
+  double max_rate_rad_s(double t0_us, double t1_us) const;
+
+ private:
+  std::size_t interval(double t_us) const;
+  std::vector<double> t_us_;
+  std::vector<Eigen::Quaterniond> q_;
+};
+
+/// Linear interpolation of the current (held at the ends); 0 when there is none.
+double current_at(std::span<const CurrentSample> cur, double t_us);
+
+/// The magnetometer samples a flight fit uses: inside the attitude span with room for the lag
+/// search, not during fast rotation, evenly thinned to max_samples. Counts go to `result`.
+std::vector<std::size_t> flight_selection(const FlightMagInput& in, const AttitudeTrack& track, const FlightMagOptions& o,
+                                          FlightMagResult* result);
+
+/// The selected samples with their expected field at `lag_s`.
+std::vector<FlightPoint> flight_points(const FlightMagInput& in, const AttitudeTrack& track, const std::vector<std::size_t>& idx,
+                                       double lag_s);
+
+}  // namespace imucal::detail

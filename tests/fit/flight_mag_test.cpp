@@ -1,0 +1,108 @@
+// The flight calibration of the compass against imucal-sim's truth over many seeds: the
+// parameters the flight determines lie within 3σ of the truth (pulls), the lag is found, and
+// level flight names the soft-iron term it cannot see (s_zz: the z axis sees a constant field;
+// s_xz and s_yz show in the z axis as the heading turns).
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <fmt/format.h>
+
+#include "flight.hpp"
+#include "imucal/flight_mag.hpp"
+
+using namespace imucal;
+
+namespace {
+
+struct Pulls {
+  std::vector<double> z;
+  double max_abs = 0;
+  void add(double v) {
+    z.push_back(v);
+    max_abs = std::max(max_abs, std::abs(v));
+  }
+  double rms() const {
+    double s = 0;
+    for (double v : z) s += v * v;
+    return std::sqrt(s / static_cast<double>(z.size()));
+  }
+  double within3() const {
+    return static_cast<double>(std::count_if(z.begin(), z.end(), [](double v) { return std::abs(v) <= 3; })) /
+           static_cast<double>(z.size());
+  }
+};
+
+FlightMagResult fit(const sim::FlightRecording& r, const sim::FlightSpec& s) {
+  FlightMagInput in{r.mag, r.attitude, r.current, s.field_ned_gauss};
+  auto res = calibrate_mag_flight(in);
+  EXPECT_TRUE(res.has_value()) << (res ? "" : res.error().message);
+  return res ? *res : FlightMagResult{};
+}
+
+void check_pulls(const sim::FlightSpec& base, int seeds, const std::vector<std::string>& want_undetermined) {
+  Pulls pulls;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    sim::FlightSpec s = base;
+    s.seed = static_cast<std::uint32_t>(seed);
+    if (std::getenv("FLIGHT_ATT0")) s.att_noise_deg = 0;
+    const sim::FlightRecording r = sim::simulate_flight(s);
+    const FlightMagResult f = fit(r, s);
+    ASSERT_EQ(f.params.size(), 12u);
+    const std::vector<double> truth = r.truth.params();
+    for (std::size_t i = 0; i < f.params.size(); ++i) {
+      const bool held = std::find(f.undetermined.begin(), f.undetermined.end(), f.param_names[i]) != f.undetermined.end();
+      if (held) {
+        EXPECT_EQ(f.params[i], 0.0) << f.param_names[i];
+        continue;
+      }
+      ASSERT_GT(f.sigma[i], 0) << f.param_names[i];
+      pulls.add((f.params[i] - truth[i]) / f.sigma[i]);
+      if (std::getenv("FLIGHT_DEBUG")) fmt::print("seed {} {} {:.5f} truth {:.5f} sigma {:.5f} z {:.2f}\n", seed, f.param_names[i], f.params[i], truth[i], f.sigma[i], pulls.z.back());
+    }
+    EXPECT_EQ(f.undetermined, want_undetermined) << "seed " << seed;
+    if (std::getenv("FLIGHT_DEBUG")) fmt::print("seed {} lag {:.4f} truth {:.4f} rms {:.5f} used {} fast {}\n", seed, f.lag_s, r.truth.lag_s, f.rms_after_gauss, f.samples_used, f.dropped_fast);
+    EXPECT_NEAR(f.lag_s, r.truth.lag_s, 0.01) << "seed " << seed;
+    EXPECT_LT(f.rms_after_gauss, 0.3 * f.rms_before_gauss) << "seed " << seed;
+  }
+  fmt::print("pulls over {} seeds: {} parameters, rms {:.2f}, max |z| {:.2f}, {:.1f}% within 3 sigma\n", seeds, pulls.z.size(),
+             pulls.rms(), pulls.max_abs, 100 * pulls.within3());
+  EXPECT_GE(pulls.within3(), 0.98);
+  EXPECT_LT(pulls.max_abs, 4.5);
+  EXPECT_GT(pulls.rms(), 0.6);
+  EXPECT_LT(pulls.rms(), 1.5);
+}
+
+}  // namespace
+
+TEST(FlightMag, LevelFlightRecoversTruthAndNamesTheUnseenSoftIron) {
+  sim::FlightSpec s;  // level: bank 2°, pitch 1°; the truth has no s_zz
+  check_pulls(s, 20, {"s_zz"});
+}
+
+TEST(FlightMag, BankedTurnsDetermineEverything) {
+  sim::FlightSpec s;
+  s.bank_deg = 35, s.pitch_deg = 12, s.soft_iron_zz = true;
+  check_pulls(s, 20, {});
+}
+
+TEST(FlightMag, RefusesWithoutAttitude) {
+  sim::FlightSpec s;
+  const sim::FlightRecording r = sim::simulate_flight(s);
+  FlightMagInput in{r.mag, {}, r.current, s.field_ned_gauss};
+  auto res = calibrate_mag_flight(in);
+  ASSERT_FALSE(res.has_value());
+  EXPECT_NE(res.error().message.find("attitude"), std::string::npos);
+}
+
+TEST(FlightMag, ConstantCurrentLeavesTheInterferenceUndetermined) {
+  sim::FlightSpec s;
+  s.bank_deg = 35, s.pitch_deg = 12, s.soft_iron_zz = true;
+  sim::FlightRecording r = sim::simulate_flight(s);
+  for (CurrentSample& c : r.current) c.current_a = 15;
+  const FlightMagResult f = fit(r, s);
+  for (const char* k : {"k_x", "k_y", "k_z"})
+    EXPECT_NE(std::find(f.undetermined.begin(), f.undetermined.end(), k), f.undetermined.end()) << k;
+}

@@ -1,0 +1,88 @@
+#include "flight.hpp"
+
+#include <cmath>
+#include <random>
+
+#include "imucal/flight_mag.hpp"
+
+namespace imucal::sim {
+
+std::vector<double> FlightTruth::params() const {
+  return {b_gauss.x(), b_gauss.y(), b_gauss.z(), S(0, 0), S(1, 1), S(2, 2), S(0, 1), S(0, 2), S(1, 2),
+          k_gauss_per_a.x(), k_gauss_per_a.y(), k_gauss_per_a.z()};
+}
+
+namespace {
+
+struct Motion {
+  double roll_deg, pitch_deg, yaw_deg, current_a;
+};
+
+// Legs of 12 s straight, then a full turn (alternating direction); throttle, and so current,
+// rises in the turns and swings slowly along the legs.
+Motion motion_at(const FlightSpec& s, double t) {
+  const double turn_s = 360.0 / s.turn_rate_deg_s, cycle_s = 12.0 + turn_s;
+  const int n = static_cast<int>(std::floor(t / cycle_s));
+  const double in = t - n * cycle_s;
+  const double dir = n % 2 == 0 ? 1.0 : -1.0;
+  const double turning = in > 12.0 ? 1.0 : 0.0;
+  // A slow drift along the legs so that they do not all keep one heading.
+  const double yaw = 2.0 * t + dir * std::max(0.0, in - 12.0) * s.turn_rate_deg_s;
+  // Bank eases in and out of the turn (no step in roll rate).
+  const double ease = turning * std::sin(M_PI * (in - 12.0) / turn_s);
+  const double roll = dir * s.bank_deg * ease + 0.3 * s.bank_deg * std::sin(2 * M_PI * t / 7.3);
+  const double pitch = s.pitch_deg * std::sin(2 * M_PI * t / 11.0);
+  const double current = 14.0 + 6.0 * std::sin(2 * M_PI * t / 37.0) + 8.0 * ease;
+  return {roll, pitch, std::fmod(yaw + 3600.0, 360.0), current};
+}
+
+FlightTruth random_truth(const FlightSpec& s, std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  FlightTruth t;
+  t.b_gauss = Vec3(0.3 * u(rng), 0.3 * u(rng), 0.3 * u(rng));
+  t.S(0, 0) = 0.06 * u(rng), t.S(1, 1) = 0.06 * u(rng);
+  t.S(0, 1) = t.S(1, 0) = 0.03 * u(rng);
+  t.S(0, 2) = t.S(2, 0) = 0.03 * u(rng);
+  t.S(1, 2) = t.S(2, 1) = 0.03 * u(rng);
+  if (s.soft_iron_zz) t.S(2, 2) = 0.06 * u(rng);
+  t.k_gauss_per_a = Vec3(0.002 * u(rng), 0.002 * u(rng), 0.003 * u(rng));
+  t.lag_s = 0.02 + 0.08 * (u(rng) + 1) / 2;
+  return t;
+}
+
+}  // namespace
+
+FlightRecording simulate_flight(const FlightSpec& s) {
+  std::mt19937 rng(s.seed);
+  std::normal_distribution<double> g(0.0, 1.0);
+  FlightRecording r;
+  r.truth = random_truth(s, rng);
+  const Mat3 Minv = (Mat3::Identity() + r.truth.S).inverse();
+  const auto n_mag = static_cast<std::size_t>(s.duration_s * s.mag_hz);
+  for (std::size_t i = 0; i < n_mag; ++i) {
+    const double t = 1.0 + static_cast<double>(i) / s.mag_hz;  // stamp
+    const Motion m = motion_at(s, t - r.truth.lag_s);           // measured lag earlier
+    const Vec3 body = attitude_from_euler_deg(m.roll_deg, m.pitch_deg, m.yaw_deg).conjugate() * s.field_ned_gauss;
+    const Vec3 noise(g(rng), g(rng), g(rng));
+    const Vec3 raw = Minv * (body - r.truth.k_gauss_per_a * m.current_a) - r.truth.b_gauss + s.mag_noise_gauss * noise;
+    r.mag.push_back(Sample{static_cast<std::int64_t>(std::llround(t * 1e6)), SensorId{SensorKind::kMag, 0}, raw});
+  }
+  const auto n_att = static_cast<std::size_t>((s.duration_s + 2.0) * s.att_hz);
+  for (std::size_t i = 0; i < n_att; ++i) {
+    const double t = static_cast<double>(i) / s.att_hz;
+    const Motion m = motion_at(s, t);
+    const double rd = m.roll_deg + s.att_noise_deg * g(rng), pd = m.pitch_deg + s.att_noise_deg * g(rng),
+                 yd = m.yaw_deg + s.att_noise_deg * g(rng);
+    const std::int64_t t_us = std::llround(t * 1e6);
+    r.attitude.push_back(AttitudeSample{t_us, attitude_from_euler_deg(rd, pd, yd)});
+    r.roll_deg.push_back(rd), r.pitch_deg.push_back(pd), r.yaw_deg.push_back(std::fmod(yd + 360.0, 360.0));
+  }
+  const auto n_cur = static_cast<std::size_t>((s.duration_s + 2.0) * s.current_hz);
+  for (std::size_t i = 0; i < n_cur; ++i) {
+    const double t = static_cast<double>(i) / s.current_hz;
+    r.current.push_back(CurrentSample{std::llround(t * 1e6), motion_at(s, t).current_a});
+  }
+  return r;
+}
+
+}  // namespace imucal::sim

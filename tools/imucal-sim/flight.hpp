@@ -1,0 +1,47 @@
+#pragma once
+// A simulated flight for the compass's flight calibration: level legs and 360° turns, the
+// attitude as the autopilot logs it (with a little error), battery current that follows the
+// throttle, and a magnetometer with known hard iron, soft iron, current interference and lag.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "imucal/flight_samples.hpp"
+#include "imucal/types.hpp"
+
+namespace imucal::sim {
+
+struct FlightSpec {
+  double duration_s = 300;
+  double mag_hz = 50, att_hz = 25, current_hz = 10;
+  double bank_deg = 2;          ///< roll in the turns (level flight: a few degrees)
+  double pitch_deg = 1;         ///< pitch swing amplitude
+  double turn_rate_deg_s = 20;  ///< yaw rate in the turns
+  double mag_noise_gauss = 0.003, att_noise_deg = 0.05;  ///< white noise (an EKF's attitude is smooth)
+  bool soft_iron_zz = false;    ///< truth has s_zz (which level flight cannot determine: the z axis sees a constant field)
+  Vec3 field_ned_gauss = Vec3(0.2345, 0.0521, -0.5203);  ///< Canberra, about 2015
+  std::uint32_t seed = 1;
+};
+
+/// The errors the magnetometer was given: raw = (I+S)⁻¹(B_body − k·I) − b, stamped lag late.
+struct FlightTruth {
+  Vec3 b_gauss = Vec3::Zero();
+  Mat3 S = Mat3::Zero();
+  Vec3 k_gauss_per_a = Vec3::Zero();
+  double lag_s = 0;
+  /// In the order of FlightMagResult::param_names: b_x b_y b_z s_xx s_yy s_zz s_xy s_xz s_yz k_x k_y k_z.
+  std::vector<double> params() const;
+};
+
+struct FlightRecording {
+  FlightTruth truth;
+  std::vector<Sample> mag;               ///< raw, gauss
+  std::vector<AttitudeSample> attitude;  ///< as logged
+  std::vector<CurrentSample> current;
+  std::vector<double> roll_deg, pitch_deg, yaw_deg;  ///< the logged attitude as Euler angles (ATT)
+};
+
+FlightRecording simulate_flight(const FlightSpec& spec);
+
+}  // namespace imucal::sim
