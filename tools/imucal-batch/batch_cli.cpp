@@ -199,6 +199,10 @@ void declare_options(CLI::App& app, CliArgs& a, const std::string& readers) {
   app.add_option("--thermal", a.thermal,
                  "thermal compensation (TC_A/TC_G/TC_B, INS_TCALn): auto (default: when the input is a still warm-up), on, off")
       ->check(CLI::IsMember({"auto", "on", "off"}));
+  app.add_option("--method", a.method,
+                 "magnetometer method: sphere (magnitude, needs a tumble), flight (WMM vector and the log's attitude), auto "
+                 "(default: flight when the samples cover only part of the sphere and the log holds attitude)")
+      ->check(CLI::IsMember({"auto", "sphere", "flight"}));
   app.add_option("--thermal-block", a.thermal_block_s, "thermal fit: still data averaged in blocks of this many s (default 2)");
   app.add_flag("--project", a.project, "let --export drop what the firmware cannot store (reports the error)");
   app.add_option("--out", a.out_dir, "write <input-stem>.json for each input into this folder");
@@ -255,6 +259,7 @@ Expected<JobOptions> job_options(const CliArgs& a, const CLI::App& app, const Re
   jo.thermal.mode = a.thermal == "on" ? ThermalTaskOptions::Mode::kOn
                   : a.thermal == "off" ? ThermalTaskOptions::Mode::kOff : ThermalTaskOptions::Mode::kAuto;
   jo.thermal.block_s = a.thermal_block_s;
+  jo.mag_method = a.method;
   std::string why;
   if (!jo.accel.is_valid(&why) || !jo.mag.is_valid(&why) || !jo.reader.is_valid(&why)) return bad(why);
   if (!jo.thermal.is_valid(&why)) return bad("--thermal-block: " + why);

@@ -20,7 +20,7 @@ struct CliArgs {
   bool quiet = false, verbose = false, show_version = false, project = false, list = false;
   std::optional<double> lat, lon;
   double alt_m = 0;
-  std::string date, field_query, field_model = "wmm", report, export_samples, export_as = "raw", thermal = "auto";
+  std::string date, field_query, field_model = "wmm", report, export_samples, export_as = "raw", thermal = "auto", method = "auto";
   double thermal_block_s = 2.0;
   std::vector<std::string> exports, plugins;
 };

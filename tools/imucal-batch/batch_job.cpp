@@ -31,6 +31,7 @@ PipelineOptions pipeline_options(const JobOptions& o, const std::function<void(c
   p.diagnostics = o.verbose;
   p.plots = o.plots;
   p.thermal = o.thermal;
+  p.mag_method = o.mag_method;
   // --list alone keeps running statistics only: memory stays flat whatever the log's size.
   p.keep_samples = !(o.list_only && o.export_samples.empty());
   p.status = status;

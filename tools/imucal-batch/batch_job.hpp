@@ -34,6 +34,7 @@ struct JobOptions {
   bool export_logged = false;           // --export-samples-as logged: no decalibration
   bool plots = false;                   // fill SensorResult::plot (--report)
   ThermalTaskOptions thermal;           // --thermal: offsets against temperature
+  std::string mag_method = "auto";      // --method: sphere, flight, auto
 };
 
 struct JobResult {

@@ -62,6 +62,8 @@ struct FlightMagResult {
   double rms_before_gauss = 0;            ///< |raw − expected| (vector), RMS over samples used
   double rms_after_gauss = 0;             ///< |calibrated − expected|
   std::size_t samples_used = 0;
+  int iterations = 0;                     ///< Ceres iterations of the final fit
+  bool converged = false;                 ///< Ceres ended on a tolerance (not the iteration limit)
   std::size_t dropped_fast = 0;           ///< dropped for fast rotation
   std::size_t dropped_no_attitude = 0;    ///< outside the attitude's time span
   std::vector<std::string> warnings;

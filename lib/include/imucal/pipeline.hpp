@@ -41,6 +41,9 @@ struct PipelineOptions {
   MagTaskOptions mag;
   GyroTaskOptions gyro;                     ///< when sensors names the gyro (never by default)
   ThermalTaskOptions thermal;               ///< offsets against temperature (auto: a still warm-up)
+  /// Magnetometer method: "sphere", "flight" (the WMM vector and the log's attitude), or "auto":
+  /// flight when the sphere fit is refused for coverage and the log holds attitude.
+  std::string mag_method = "auto";
   ReaderOptions reader;
   std::string format;                       ///< forced reader name; empty: detect
   std::string gyro_file;                    ///< imu_tk: the gyro samples of the same recording
@@ -174,7 +177,8 @@ IMUCAL_EXPORT InputResult result(PipelineRun& run);
 /// Options by name, for hosts that are not C++ (the C API, Python): a JSON object with any of
 /// sensors (["accel", "mag"]), format, accel_model, mag_model, lat_deg and lon_deg (together),
 /// alt_m, date ("2025-06-01" or a decimal year), field_model ("wmm" or "wmmhr"), gravity_mps2,
-/// field_gauss, thermal ("auto", "on", "off"). Errors name the key.
+/// field_gauss, thermal ("auto", "on", "off"), method ("auto", "sphere", "flight": the
+/// magnetometer's). Errors name the key.
 IMUCAL_EXPORT Expected<PipelineOptions> pipeline_options_from_json(std::string_view json);
 
 /// The calibration slot whose parameters the firmware applied to a calibrated stream.

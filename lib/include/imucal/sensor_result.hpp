@@ -60,8 +60,22 @@ struct PlotData {
                                                     ///< sensor's: raw directions about the centroid (mag) or raw (accel)
 };
 
+/// What a flight (vector) calibration of the compass found beside its calibration.
+struct FlightReport {
+  std::string interference_source;        ///< "current" (battery current), empty: none fitted
+  Vec3 per_unit = Vec3::Zero();           ///< interference, gauss per ampere (added after M)
+  double lag_s = 0;                       ///< magnetometer time minus attitude time
+  std::vector<std::string> determined;    ///< parameters the flight determined
+  std::vector<std::string> undetermined;  ///< held at the log's own calibration
+  double rms_before_gauss = 0, rms_after_gauss = 0;  ///< |reading − WMM in body|, raw and calibrated
+  std::size_t dropped_fast = 0;           ///< samples dropped for fast rotation
+};
+
 /// One sensor's calibration and everything needed to judge it.
 struct SensorResult {
+  std::string method = "sphere";       ///< "sphere" (magnitude fit) or "flight" (vector fit, mag)
+  std::string method_reason;           ///< why this method: forced, or what auto saw
+  std::optional<FlightReport> flight;  ///< the flight fit's figures (method "flight")
   Calibration calibration;
   SolveSummary summary;
   Target target;

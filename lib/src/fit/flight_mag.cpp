@@ -65,6 +65,8 @@ Vec3 residual(const double* p, const FlightPoint& f) {
 struct Fit {
   Params p{};
   double cost = 0;  // mean robust cost per sample
+  int iterations = 0;
+  bool converged = false;
 };
 
 Fit solve(const std::vector<FlightPoint>& pts, const Mask& free, double huber, Params start) {
@@ -86,7 +88,8 @@ Fit solve(const std::vector<FlightPoint>& pts, const Mask& free, double huber, P
   so.num_threads = 1;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
-  return {start, summary.final_cost / static_cast<double>(std::max<std::size_t>(pts.size(), 1))};
+  return {start, summary.final_cost / static_cast<double>(std::max<std::size_t>(pts.size(), 1)),
+          static_cast<int>(summary.iterations.size()), summary.termination_type == ceres::CONVERGENCE};
 }
 
 // Huber-weighted JᵀJ over all 12 parameters, and the residual variance per component.
@@ -202,6 +205,8 @@ void fill(const std::vector<FlightPoint>& pts, const Fit& fit, const Mask& free,
   r->rms_before_gauss = std::sqrt(before / static_cast<double>(pts.size()));
   r->rms_after_gauss = std::sqrt(after / static_cast<double>(pts.size()));
   r->samples_used = pts.size();
+  r->iterations = fit.iterations;
+  r->converged = fit.converged;
 }
 
 }  // namespace

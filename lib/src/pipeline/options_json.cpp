@@ -51,6 +51,13 @@ Expected<void> one(const std::string& key, const Json& v, PipelineOptions* o, Ge
   if (key == "format") return set_text(&o->format);
   if (key == "accel_model") return set_text(&o->accel.model);
   if (key == "mag_model") return set_text(&o->mag.model);
+  if (key == "method") {
+    std::string m;
+    if (auto r = set_text(&m); !r) return r;
+    if (m != "auto" && m != "sphere" && m != "flight") return bad(key, "\"" + m + "\" is not one of \"auto\", \"sphere\", \"flight\"");
+    o->mag_method = m;
+    return {};
+  }
   if (key == "lat_deg") return *have_lat = true, set_number(&p->lat_deg);
   if (key == "lon_deg") return *have_lon = true, set_number(&p->lon_deg);
   if (key == "alt_m") return set_number(&p->alt_m);
@@ -86,7 +93,7 @@ Expected<void> one(const std::string& key, const Json& v, PipelineOptions* o, Ge
     return {};
   }
   return bad(key, "unknown (known: sensors, format, accel_model, mag_model, lat_deg, lon_deg, alt_m, date, field_model, gravity_mps2, "
-             "field_gauss, thermal)");
+             "field_gauss, thermal, method)");
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <chrono>
 
 #include "imucal/pipeline.hpp"
+#include "pipeline/flight_fit.hpp"
 
 namespace imucal::stages {
 
@@ -53,11 +54,7 @@ Expected<SensorResult> fit_gyro(const PipelineRun& run, const SensorPlan& plan) 
 Expected<SensorResult> fit_one(PipelineRun& run, SensorPlan& plan) {
   const Registry& registry = *run.registry;
   if (plan.id.kind == SensorKind::kGyro) return fit_gyro(run, plan);
-  if (plan.id.kind == SensorKind::kMag) {
-    MagTaskOptions mo = run.options.mag;
-    mo.decalibrate = plan.decal;
-    return calibrate_mag(registry, run.recording.stream(plan.id), mo);
-  }
+  if (plan.id.kind == SensorKind::kMag) return detail::fit_mag_by_method(run, plan);
   AccelTaskOptions ao = run.options.accel;
   ao.decalibrate = plan.decal;
   if (!plan.detection) return calibrate_accel_points(registry, plan.points, ao);

@@ -66,6 +66,23 @@ json gyro_json(const GyroReport& g) {
           {"bias_spread", g.bias_spread}};
 }
 
+// How the sensor was calibrated; a flight fit adds its interference, lag and which terms it
+// determined (a sphere fit determines all of its own, or is refused).
+void method_json(const SensorResult& s, json* j) {
+  (*j)["method"] = s.method;
+  (*j)["method_reason"] = s.method_reason;
+  if (!s.flight) {
+    (*j)["determined"] = s.calibration.param_names;
+    return;
+  }
+  const FlightReport& f = *s.flight;
+  (*j)["interference"] = f.interference_source.empty() ? json(nullptr) : json{{"source", f.interference_source}, {"per_unit", vec(f.per_unit)}, {"unit", "gauss/A"}};
+  (*j)["lag_s"] = f.lag_s;
+  (*j)["determined"] = f.determined;
+  (*j)["undetermined"] = f.undetermined;
+  (*j)["flight"] = {{"rms_before_gauss", f.rms_before_gauss}, {"rms_after_gauss", f.rms_after_gauss}, {"dropped_fast", f.dropped_fast}};
+}
+
 json sensor_json(const SensorResult& s) {
   const Calibration& c = s.calibration;
   json j;
@@ -108,6 +125,7 @@ json sensor_json(const SensorResult& s) {
   j["distinct_orientations"] = s.distinct_orientations;
   j["poses_covered"] = s.poses_covered;
   j["samples_used"] = s.samples_used;
+  method_json(s, &j);
   json rej = json::array();
   for (const RejectedReadings& r : s.rejected) {
     json e = {{"sensor", std::string(to_string(r.sensor.kind))}, {"instance", r.sensor.instance}, {"count", r.count},

@@ -1,4 +1,5 @@
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <iterator>
 
@@ -7,6 +8,21 @@
 namespace imucal {
 
 namespace {
+
+// A magnetometer's method and why; a flight fit's lag, interference and the terms it held.
+void method_text(const SensorResult& s, std::back_insert_iterator<std::string> out) {
+  if (s.calibration.sensor.kind != SensorKind::kMag || s.method_reason.empty()) return;
+  fmt::format_to(out, "    method {}: {}\n", s.method, s.method_reason);
+  if (!s.flight) return;
+  const FlightReport& f = *s.flight;
+  fmt::format_to(out, "    flight: lag {:.3f} s; field vector residual RMS {:.4f} -> {:.4f} gauss; {} samples dropped for fast rotation\n",
+                 f.lag_s, f.rms_before_gauss, f.rms_after_gauss, f.dropped_fast);
+  if (!f.interference_source.empty())
+    fmt::format_to(out, "    interference ({}): [{:.3f}, {:.3f}, {:.3f}] mGauss/A\n", f.interference_source, 1e3 * f.per_unit.x(),
+                   1e3 * f.per_unit.y(), 1e3 * f.per_unit.z());
+  if (!f.undetermined.empty())
+    fmt::format_to(out, "    not determined by the flight (held at the log's calibration): {}\n", fmt::join(f.undetermined, ", "));
+}
 
 bool same_units(const Calibration& c) { return c.raw_unit == c.calibrated_unit; }
 bool counts(const Calibration& c) { return c.raw_unit_kind() == Unit::kCounts; }
@@ -76,6 +92,7 @@ std::string SensorResult::brief() const {
   const Calibration& c = calibration;
   fmt::format_to(out, "  {}{}: model {}, solver {}, {} iterations, {}\n", to_string(c.sensor.kind), c.sensor.instance, c.model,
                  c.solver, summary.iterations, to_string(summary.termination));
+  method_text(*this, out);
   fmt::format_to(out, "    target {:.6g} {} ({})", target.value, target.unit, target.source);
   if (c.normalized) fmt::format_to(out, ", mean norm {:.6g} {}", target.mean_norm, c.raw_unit);
   fmt::format_to(out, "\n    params ± 1σ ({})", display_params_legend(c));

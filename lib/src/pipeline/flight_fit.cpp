@@ -1,0 +1,105 @@
+// Stage fit's magnetometer by method: the sphere (magnitude) fit, or the flight (vector) fit
+// from the log's attitude and the WMM vector, chosen in auto when the sphere is not covered.
+
+#include "pipeline/flight_fit.hpp"
+
+#include <cmath>
+#include <fmt/format.h>
+
+#include "imucal/flight_mag.hpp"
+
+namespace imucal::detail {
+
+namespace {
+
+Residuals magnitude_residuals(const std::vector<Sample>& mag, const Affine& a, double target) {
+  Residuals r;
+  double ss = 0;
+  for (const Sample& s : mag) {
+    const double e = a.apply(s.value).norm() - target;
+    ss += e * e;
+    r.max = std::max(r.max, std::abs(e));
+  }
+  r.n = mag.size();
+  r.rms = mag.empty() ? 0 : std::sqrt(ss / static_cast<double>(mag.size()));
+  return r;
+}
+
+SensorResult as_sensor_result(const FlightMagResult& f, const PipelineRun& run, const SensorPlan& plan) {
+  SensorResult res;
+  Calibration& c = res.calibration;
+  c.sensor = plan.id;
+  c.model = "flight_vector";
+  c.solver = "ceres_huber";
+  c.param_names = f.param_names;
+  c.params = f.params;
+  c.sigma = f.sigma;
+  c.covariance = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(f.sigma.size()), static_cast<Eigen::Index>(f.sigma.size()));
+  for (std::size_t i = 0; i < f.sigma.size(); ++i) c.covariance(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(i)) = f.sigma[i] * f.sigma[i];
+  c.affine = f.affine;
+  c.raw_unit = c.calibrated_unit = "gauss";
+  const double F = run.result.field->F_gauss();
+  res.target = Target{F, "gauss", run.result.field->model, 0};
+  res.samples_used = f.samples_used;
+  res.summary.params = f.params;
+  res.summary.sigma = f.sigma;
+  res.summary.covariance = c.covariance;
+  res.summary.iterations = f.iterations;
+  res.summary.termination = f.converged ? Termination::kConverged : Termination::kMaxIterations;
+  res.summary.message = f.converged ? "converged" : "stopped at the iteration limit";
+  res.warnings = f.warnings;
+  FlightReport& fr = res.flight.emplace();
+  fr.interference_source = f.has_current ? "current" : "";
+  fr.per_unit = f.per_amp_gauss;
+  fr.lag_s = f.lag_s;
+  fr.determined = f.determined;
+  fr.undetermined = f.undetermined;
+  fr.rms_before_gauss = f.rms_before_gauss;
+  fr.rms_after_gauss = f.rms_after_gauss;
+  fr.dropped_fast = f.dropped_fast;
+  res.method = "flight";
+  return res;
+}
+
+}  // namespace
+
+Expected<SensorResult> fit_mag_flight(const PipelineRun& run, const SensorPlan& plan, const std::string& why) {
+  const std::string name = sensor_name(plan.id);
+  if (!run.result.field)
+    return make_error(ErrorCode::kInsufficientData, name + ": the flight fit needs the WMM vector (no GPS fix and no --lat/--lon)");
+  if (run.options.mag.raw_unit != "gauss")
+    return make_error(ErrorCode::kUnsupported, name + ": the flight fit needs readings in gauss, not " + run.options.mag.raw_unit);
+  std::vector<Sample> raw = run.recording.stream(plan.id);
+  if (plan.decal)
+    for (Sample& s : raw) s.value = plan.decal->to_raw(s.value);
+  const ExpectedField& fe = *run.result.field;
+  FlightMagInput in{raw, run.recording.attitude, run.recording.current, Vec3(fe.X_nT, fe.Y_nT, fe.Z_nT) * 1e-5};
+  auto f = calibrate_mag_flight(in);
+  if (!f) return make_error(f.error().code, name + ": " + f.error().message);
+  SensorResult res = as_sensor_result(*f, run, plan);
+  res.method_reason = why;
+  Affine none;
+  res.before = magnitude_residuals(raw, none, res.target.value);
+  res.after = magnitude_residuals(raw, res.calibration.affine, res.target.value);
+  if (plan.decal) res.autopilot = magnitude_residuals(run.recording.stream(plan.id), none, res.target.value);
+  return res;
+}
+
+Expected<SensorResult> fit_mag_by_method(const PipelineRun& run, const SensorPlan& plan) {
+  const std::string& method = run.options.mag_method;
+  if (method == "flight") return fit_mag_flight(run, plan, "--method flight");
+  MagTaskOptions mo = run.options.mag;
+  mo.decalibrate = plan.decal;
+  auto res = calibrate_mag(*run.registry, run.recording.stream(plan.id), mo);
+  if (res) {
+    res->method_reason = method == "sphere" ? "--method sphere" : "the samples cover the sphere";
+    return res;
+  }
+  const bool coverage = res.error().message.find("cover only part of the sphere") != std::string::npos;
+  if (method == "sphere" || !coverage || run.recording.attitude.empty()) return res;
+  auto flight = fit_mag_flight(run, plan, "the samples cover only part of the sphere and the log holds attitude");
+  if (flight) return flight;
+  return make_error(res.error().code, res.error().message + "; the flight fit was tried too: " + flight.error().message);
+}
+
+}  // namespace imucal::detail

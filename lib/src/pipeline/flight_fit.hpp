@@ -1,0 +1,19 @@
+#pragma once
+// The magnetometer's flight (vector) fit inside stage fit: the WMM vector of the run's position
+// and date, the log's attitude and battery current, and the sphere fit's fallback in auto.
+
+#include <string>
+
+#include "imucal/pipeline.hpp"
+
+namespace imucal::detail {
+
+/// The flight calibration of one magnetometer plan, as a SensorResult (method "flight",
+/// method_reason `why`).
+Expected<SensorResult> fit_mag_flight(const PipelineRun& run, const SensorPlan& plan, const std::string& why);
+
+/// The magnetometer by options.mag_method: sphere, flight, or auto (flight when the sphere fit
+/// is refused for coverage and the log holds attitude).
+Expected<SensorResult> fit_mag_by_method(const PipelineRun& run, const SensorPlan& plan);
+
+}  // namespace imucal::detail
