@@ -11,6 +11,9 @@
 #include "hand_motion.hpp"
 #include "simulate.hpp"
 #include "tlog_out.hpp"
+#include "flight_log.hpp"
+#include "imucal/field_model.hpp"
+#include "imucal/gps_time.hpp"
 #include "warmup_logs.hpp"
 
 using namespace imucal;
@@ -109,6 +112,7 @@ struct SimArgs {
   double warmup_s = 0, weather_pa_per_h = 0;
   std::vector<double> temp_range{10, 55};
   bool tcal_active = false;
+  double flight_s = 0, flight_bank_deg = 2;
 };
 
 void declare_options(CLI::App& app, SimArgs& a) {
@@ -145,10 +149,40 @@ void declare_options(CLI::App& app, SimArgs& a) {
                  "ArduPilot DataFlash log (-o *.bin): accel, gyro and baro offsets follow known cubics in temperature (--truth)");
   app.add_option("--temp-range", a.temp_range, "warm-up: the chip's temperature from LO towards HI, degC")->expected(2)->capture_default_str();
   app.add_option("--weather", a.weather_pa_per_h, "warm-up: the room's pressure drifts by this many Pa per hour");
+  app.add_option("--flight", a.flight_s,
+                 "instead: a flight of this many s (level legs, 360 deg turns) as an ArduPilot DataFlash log (-o *.bin): ATT, BAT, "
+                 "MAG (known hard/soft iron, current interference, lag) and GPS at --lat/--lon (default Canberra, 2015-11-21); --truth");
+  app.add_option("--flight-bank", a.flight_bank_deg, "flight: roll in the turns, degrees (level flight: a few)")->capture_default_str();
   app.add_flag("--tcal-active", a.tcal_active, "warm-up, DataFlash: the firmware applied an (older) INS_TCAL1 correction to the logged IMU");
 }
 
 int write_or_say(const std::string& path, const std::string& text);
+
+// --flight: a DataFlash log whose magnetometer sees the WMM vector of its place and date.
+int write_flight(const SimArgs& a) {
+  sim::FlightPlace place;
+  if (a.lat) place.lat_deg = *a.lat;
+  if (a.lon) place.lon_deg = *a.lon;
+  GeoPosition where{place.lat_deg, place.lon_deg, place.alt_m, year_from_utc_us(place.utc_us), "sim"};
+  auto f = expected_field(where);
+  if (!f) {
+    std::fprintf(stderr, "imucal-sim: no WMM there: %s\n", f.error().message.c_str());
+    return 1;
+  }
+  sim::FlightSpec s;
+  s.duration_s = a.flight_s;
+  s.seed = a.seed;
+  s.bank_deg = a.flight_bank_deg;
+  s.pitch_deg = std::max(1.0, a.flight_bank_deg / 3);
+  s.soft_iron_zz = a.flight_bank_deg >= 20;
+  s.field_ned_gauss = Vec3(f->X_nT, f->Y_nT, f->Z_nT) * 1e-5;
+  const sim::FlightRecording r = sim::simulate_flight(s);
+  if (!a.truth_out.empty())
+    if (int rc = write_or_say(a.truth_out, sim::flight_truth_json(r)); rc != 0) return rc;
+  if (int rc = write_or_say(a.out, sim::flight_dataflash(r, place)); rc != 0) return rc;
+  std::fprintf(stderr, "imucal-sim: wrote a %.0f s flight (%zu MAG, %zu ATT) to %s\n", a.flight_s, r.mag.size(), r.attitude.size(), a.out.c_str());
+  return 0;
+}
 
 // --warmup: the recording, in the log format the output's name asks for.
 int write_warmup(const SimArgs& a) {
@@ -274,6 +308,7 @@ int main(int argc, char** argv) {
   }
   if (a.ulog_mb > 0 && app.count("--rate") == 0) a.rate = 1000;  // what PX4 logs at full rate
   if (a.warmup_s > 0) return write_warmup(a);
+  if (a.flight_s > 0) return write_flight(a);
   if (app.count("--tcal-active") || app.count("--temp-range") || app.count("--weather")) {
     std::fprintf(stderr, "imucal-sim: --temp-range, --weather and --tcal-active go with --warmup\n");
     return 2;
