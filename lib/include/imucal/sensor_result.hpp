@@ -73,9 +73,6 @@ struct FlightReport {
 
 /// One sensor's calibration and everything needed to judge it.
 struct SensorResult {
-  std::string method = "sphere";       ///< "sphere" (magnitude fit) or "flight" (vector fit, mag)
-  std::string method_reason;           ///< why this method: forced, or what auto saw
-  std::optional<FlightReport> flight;  ///< the flight fit's figures (method "flight")
   Calibration calibration;
   SolveSummary summary;
   Target target;
@@ -94,6 +91,9 @@ struct SensorResult {
   std::optional<PlotData> plot;        ///< for the HTML report
   /// The firmware's device id and calibration slot of the sensor (from a log), for exports.
   std::optional<DeviceSlot> device;
+  std::string method = "sphere";       ///< "sphere" (magnitude fit) or "flight" (vector fit, mag)
+  std::string method_reason;           ///< why this method: forced, or what auto saw
+  std::optional<FlightReport> flight;  ///< the flight fit's figures (method "flight")
   /// One paragraph: model, parameters ± 1σ, residuals before → after.
   IMUCAL_EXPORT std::string brief() const;
 };

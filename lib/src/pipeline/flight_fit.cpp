@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "imucal/flight_mag.hpp"
 
@@ -98,6 +99,12 @@ Expected<SensorResult> fit_mag_by_method(const PipelineRun& run, const SensorPla
   const bool coverage = res.error().message.find("cover only part of the sphere") != std::string::npos;
   if (method == "sphere" || !coverage || run.recording.attitude.empty()) return res;
   auto flight = fit_mag_flight(run, plan, "the samples cover only part of the sphere and the log holds attitude");
+  // Auto wants a flight that turned: a log standing still determines the offsets alone (they
+  // then absorb every error of attitude and model), which is no calibration to offer unasked.
+  if (flight && flight->flight->determined.size() < 6)
+    return make_error(res.error().code, res.error().message + fmt::format("; the flight fit was tried too and determines only {} (the "
+                                                                          "vehicle hardly turned; --method flight forces it)",
+                                                                          fmt::join(flight->flight->determined, ", ")));
   if (flight) return flight;
   return make_error(res.error().code, res.error().message + "; the flight fit was tried too: " + flight.error().message);
 }

@@ -11,7 +11,7 @@ namespace {
 
 // A magnetometer's method and why; a flight fit's lag, interference and the terms it held.
 void method_text(const SensorResult& s, std::back_insert_iterator<std::string> out) {
-  if (s.calibration.sensor.kind != SensorKind::kMag || s.method_reason.empty()) return;
+  if (s.calibration.sensor.kind != SensorKind::kMag || s.method != "flight") return;
   fmt::format_to(out, "    method {}: {}\n", s.method, s.method_reason);
   if (!s.flight) return;
   const FlightReport& f = *s.flight;
