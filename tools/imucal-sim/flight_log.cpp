@@ -4,44 +4,18 @@
 #include <fmt/format.h>
 
 #include "imucal/gps_time.hpp"
+#include "log_bytes.hpp"
 
 namespace imucal::sim {
 
 namespace {
-
-template <class T>
-void put(std::string& s, T v) {
-  s.append(reinterpret_cast<const char*>(&v), sizeof v);
-}
-
-void put_text(std::string& s, const std::string& text, std::size_t width) {
-  std::string t = text.substr(0, width);
-  t.resize(width, '\0');
-  s += t;
-}
-
-struct Df {
-  std::string s;
-  void msg(std::uint8_t type, const std::string& payload) {
-    s += "\xA3\x95";
-    s.push_back(static_cast<char>(type));
-    s += payload;
-  }
-  void fmt(std::uint8_t type, std::uint8_t len, const std::string& name, const std::string& format, const std::string& cols) {
-    std::string p;
-    put(p, type), put(p, len);
-    put_text(p, name, 4), put_text(p, format, 16), put_text(p, cols, 64);
-    msg(128, p);
-  }
-};
 
 std::int16_t mgauss(double gauss) { return static_cast<std::int16_t>(std::lround(gauss * 1000.0)); }
 
 }  // namespace
 
 std::string flight_dataflash(const FlightRecording& r, const FlightPlace& place) {
-  Df d;
-  d.fmt(128, 89, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns");
+  DataflashOut d;
   d.fmt(64, 31, "PARM", "QNf", "TimeUS,Name,Value");
   d.fmt(65, 75, "MSG", "QZ", "TimeUS,Message");
   d.fmt(70, 35, "ATT", "Qffffff", "TimeUS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw");
@@ -100,7 +74,7 @@ std::string flight_dataflash(const FlightRecording& r, const FlightPlace& place)
       next_gps_us = t + 200000;
     }
   }
-  return std::move(d.s);
+  return std::move(d.bytes());
 }
 
 std::string flight_truth_json(const FlightRecording& r) {
