@@ -157,8 +157,7 @@ def recorded(tmp_path_factory):
     """One PX4 session (MAVLink 2) and its recording."""
     from conftest import Board
     d = tmp_path_factory.mktemp("rec")
-    # Holds of 3-5 s: on the tlog's clock (the host's) they are 6x shorter, and the batch tool
-    # below reads them there.
+    # Holds of 3-5 s on the board's clock (which runs faster than the host's).
     b = Board(d, "--firmware", "px4", "--hold-range", "3,5")
     p = run_tui(b.link, "--auto", "--out", str(d / "live.json"), "--timeout", "150")
     b.stop()
@@ -181,10 +180,9 @@ def test_recording_replays_through_the_same_session(recorded, tmp_path):
 def test_recording_is_a_tlog_the_batch_tool_reads(recorded, tmp_path):
     d, truth = recorded
     out = tmp_path / "batch.json"
-    # The fake board runs 6x faster than real time and a tlog's clock is the receiving host's,
-    # so its holds are 6x shorter on that clock.
-    p = subprocess.run([BATCH, str(d / "live.tlog"), "--min-hold", "0.4", "--window", "0.2", "--json", str(out)],
-                       capture_output=True, text=True)
+    # Samples carry the board's own time (the tlog's record time is when the host received them,
+    # in bursts under load), so the batch tool finds the holds the session found.
+    p = subprocess.run([BATCH, str(d / "live.tlog"), "--json", str(out)], capture_output=True, text=True)
     assert p.returncode == 0, p.stdout + p.stderr
     batch = json.load(open(out))
     cals = {c["sensor"]: c for c in batch["calibrations"]}
@@ -192,8 +190,6 @@ def test_recording_is_a_tlog_the_batch_tool_reads(recorded, tmp_path):
     # The batch reader undoes the firmwares' int16 truncation as the session does.
     for k, want in native_truth(truth, "mag").items():
         assert abs(mag["params"][k] - want) <= SIGMAS * mag["sigma"][k], k
-    # Holds are 6x shorter on the tlog's clock (and the hand's tremor 6x faster); most still
-    # make it past --min-hold, enough for the fit.
     assert len(cals["accel"]["poses_covered"]) >= 6
 
 

@@ -109,7 +109,8 @@ def test_tlog_matches_pymavlink(name, tmp_path):
                 assert s is None, f"{typ} with all-zero accel/gyro taken for an IMU"
                 continue
             assert s is not None and s["count"] == len(ms), (typ, kind)
-            t = [round(m._timestamp * 1e6) for m in ms]
+            # The vehicle's sample time, not the host's receive time (docs/readers.md, tlog).
+            t = [m.time_usec if hasattr(m, "time_usec") else m.time_boot_ms * 1000 for m in ms]
             got = samples[f"{kind}{s['instance']}"]
             assert [g[0] for g in got] == t
             for m, g in zip(ms, got):

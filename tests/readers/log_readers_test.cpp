@@ -3,6 +3,7 @@
 // MAVLink codec against the frames pymavlink writes (test vectors from pymavlink).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 
 #include "imucal/imucal.hpp"
@@ -415,7 +416,7 @@ TEST(TlogWriteRead, RawImuScaledImuGpsAndBadFrames) {
   rec(1000, mavlink::encode(2, 0, 1, 1, 0, hb));
   for (int k = 0; k < 10; ++k) {
     std::vector<std::uint8_t> raw(29, 0);
-    const std::uint64_t tu = 5000u * static_cast<std::uint64_t>(k);
+    const std::uint64_t tu = 5000u * static_cast<std::uint64_t>(k + 1);
     std::memcpy(raw.data(), &tu, 8);
     const std::int16_t v[9] = {10, -20, -1000, 1, 2, 3, 200, -100, 400};
     std::memcpy(raw.data() + 8, v, sizeof v);
@@ -449,7 +450,9 @@ TEST(TlogWriteRead, RawImuScaledImuGpsAndBadFrames) {
   {
     std::string again = t;
     std::vector<std::uint8_t> iv(6, 0);
-    const std::int32_t interval_us = 10000;  // "RAW_IMU at 100 Hz"; the 9 kept come 1 ms apart (8 / 9 ms = 889 Hz)
+    // "RAW_IMU at 1000 Hz"; the 9 kept were sampled 5 ms apart on the vehicle's clock (one lost
+    // to the bad CRC): 8 intervals over 45 ms.
+    const std::int32_t interval_us = 1000;
     const std::uint16_t raw_imu = 27;
     std::memcpy(iv.data(), &interval_us, 4);
     std::memcpy(iv.data() + 4, &raw_imu, 2);
@@ -463,7 +466,8 @@ TEST(TlogWriteRead, RawImuScaledImuGpsAndBadFrames) {
     EXPECT_TRUE(rising);
     const std::string w = all_warnings(c);
     EXPECT_NE(w.find("accel0 (RAW_IMU): 9 readings whose time repeats or goes backwards dropped in all"), std::string::npos) << w;
-    EXPECT_NE(w.find("accel0 (RAW_IMU): 9 readings at 889 Hz, but MESSAGE_INTERVAL of RAW_IMU claims 100 Hz"), std::string::npos) << w;
+    EXPECT_NE(w.find("accel0 (RAW_IMU): 9 readings at " + std::to_string(std::lround(8 / 0.045)) + " Hz, but MESSAGE_INTERVAL of RAW_IMU claims 1000 Hz"),
+              std::string::npos) << w;
   }
   std::size_t prev = 0;
   for (std::size_t n = 0; n <= t.size(); ++n) {  // truncation at every byte
@@ -471,6 +475,63 @@ TEST(TlogWriteRead, RawImuScaledImuGpsAndBadFrames) {
     EXPECT_GE(c.samples().size(), prev);
     prev = c.samples().size();
   }
+}
+
+// The record's timestamp is the host's receive time: a busy host stamps a burst of frames with
+// one time. Samples keep the vehicle's own sample time, and a reboot continues after it; a
+// SYSTEM_TIME dates the fixes after it.
+TEST(TlogWriteRead, SamplesCarryTheVehiclesTimeThroughBurstsAndReboots) {
+  std::string t;
+  auto rec = [&](std::uint64_t ts, const std::vector<std::uint8_t>& frame) {
+    for (int k = 7; k >= 0; --k) t.push_back(static_cast<char>((ts >> (8 * k)) & 0xFF));
+    t.append(reinterpret_cast<const char*>(frame.data()), frame.size());
+  };
+  rec(1000, mavlink::encode(2, 0, 1, 1, 0, std::vector<std::uint8_t>{0, 0, 0, 0, 2, 12, 1, 3, 3}));  // PX4
+  std::vector<std::int64_t> device_ms;
+  for (int k = 0; k < 40; ++k) device_ms.push_back(60000 + 20 * k);  // 50 Hz
+  for (int k = 0; k < 20; ++k) device_ms.push_back(300 + 20 * k);    // after a reboot
+  for (std::size_t k = 0; k < device_ms.size(); ++k) {
+    std::vector<std::uint8_t> sc(22, 0);  // SCALED_IMU: time_boot_ms, then int16 fields
+    const auto ms = static_cast<std::uint32_t>(device_ms[k]);
+    std::memcpy(sc.data(), &ms, 4);
+    const std::int16_t v[9] = {10, -20, -1000, 1, 2, 3, 200, -100, 400};
+    std::memcpy(sc.data() + 4, v, sizeof v);
+    // The host received them ten at a time.
+    rec(1700000000000000ull + 200000ull * (k / 10), mavlink::encode(2, static_cast<std::uint8_t>(k), 1, 1, 26, sc));
+  }
+  // A sender that leaves time_boot_ms at 0 keeps the record's time (system 2).
+  for (int k = 0; k < 5; ++k) {
+    std::vector<std::uint8_t> sc(22, 0);
+    const std::int16_t v[9] = {10, -20, -1000, 1, 2, 3, 200, -100, 400};
+    std::memcpy(sc.data() + 4, v, sizeof v);
+    const auto f = mavlink::encode(2, static_cast<std::uint8_t>(k), 2, 1, 26, sc);
+    rec(1700000010000000ull + 20000ull * static_cast<std::uint64_t>(k), f);
+  }
+  // SYSTEM_TIME (the vehicle's UTC from its GPS), then a fix: the fix carries that date.
+  const std::uint64_t unix_us = 1766000000000000ull;  // 2025-12-17
+  std::vector<std::uint8_t> st(12, 0);
+  std::memcpy(st.data(), &unix_us, 8);
+  rec(1700000009000000ull, mavlink::encode(2, 99, 1, 1, 2, st));
+  std::vector<std::uint8_t> gps(30, 0);
+  const std::int32_t lat = 473977420, lon = 85455940, alt = 488000;
+  std::memcpy(gps.data() + 8, &lat, 4), std::memcpy(gps.data() + 12, &lon, 4), std::memcpy(gps.data() + 16, &alt, 4);
+  gps[28] = 3;
+  rec(1700000009100000ull, mavlink::encode(2, 100, 1, 1, 24, gps));
+  const SampleBuffer b = read_as("tlog", t, 3);
+  ASSERT_EQ(b.fixes().size(), 1u);
+  EXPECT_EQ(b.fixes()[0].utc_us, static_cast<std::int64_t>(unix_us));
+  EXPECT_NEAR(b.fixes()[0].lat_deg, 47.397742, 1e-9);
+  std::vector<std::int64_t> got, unstamped;
+  for (const Sample& s : b.samples())
+    if (s.id.kind == SensorKind::kAccel) (s.id.instance == 0 ? got : unstamped).push_back(s.t_us);
+  ASSERT_EQ(unstamped.size(), 5u) << all_warnings(b);
+  for (std::size_t k = 0; k < 5; ++k) EXPECT_EQ(unstamped[k], 1700000010000000ll + 20000ll * static_cast<std::int64_t>(k));
+  ASSERT_EQ(got.size(), device_ms.size()) << all_warnings(b);
+  for (std::size_t k = 0; k < 40; ++k) EXPECT_EQ(got[k], device_ms[k] * 1000);
+  // After the reboot: 10 ms after the last sample before it, then the vehicle's spacing.
+  const std::int64_t last = device_ms[39] * 1000;
+  for (std::size_t k = 40; k < got.size(); ++k) EXPECT_EQ(got[k], last + 10000 + (device_ms[k] - device_ms[40]) * 1000);
+  EXPECT_NE(all_warnings(b).find("restarted (a reboot)"), std::string::npos) << all_warnings(b);
 }
 
 }  // namespace

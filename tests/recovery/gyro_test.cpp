@@ -50,6 +50,7 @@ GyroRun run(std::uint64_t seed, const std::vector<Vec3>& dirs, double rate_hz, b
   o.tumble_s = 0;
   o.gyro_M = gyro_truth_M();
   o.gyro_bias_walk_rps_rts = 2e-5;
+  if (const char* e = std::getenv("IMUCAL_GYRO_SWAY_DEG")) o.sway_deg = std::atof(e);
   if (table || std::getenv("IMUCAL_GYRO_TABLE")) o.on_table = true, o.gyro_bias_walk_rps_rts = 0;  // no hand, no drift
   const sim::HandRecording rec = sim::simulate_hand_recording(sim::example_truth(), dirs, o);
   const Split x = split(rec.samples);
@@ -110,7 +111,7 @@ TEST(Gyro, RecoveredWithinThreeSigmaOverSeeds) {
                 sum_z[k] / runs);
     // sigma: the hold directions', the angle random walk's and the removed bias's (a line
     // through nearby holds: the hand's sway averages out), and a sandwich over the residuals
-    // (neighbouring transitions share a hold). Measured 0.80-1.07.
+    // (neighbouring transitions share a hold). Measured 0.66-0.97.
     EXPECT_LT(rms_z, 1.3) << names[k];
     EXPECT_GT(rms_z, 0.4) << names[k];  // a sigma far too large would hide nothing but say little
   }
@@ -141,17 +142,29 @@ TEST(Gyro, RotationPoorSessionSaysWhatItCannotDetermine) {
 }
 
 TEST(Gyro, RotationPoorSessionsKeepHonestSigmaForWhatTheyDetermine) {
-  // Turns about y only, 20 seeds: sy and tzy are determined (or tzy held at the guess with its
-  // prior); how honest their sigma is.
+  // Turns about y only, the same way each time, 50 seeds: sy and tzy are determined (or tzy held
+  // at the guess with its prior); how honest their sigma is. Here the bias removed over every
+  // transition carries one shared error into sy, and a hand's sway in the rhythm of the poses
+  // would pass for bias unless the accelerometer's view of it is taken out of each hold's mean.
   std::vector<Vec3> dirs;
   for (int i = 0; i < 8; ++i) dirs.emplace_back(std::sin(i * M_PI / 4), 0, -std::cos(i * M_PI / 4));
   double sum_z2[2] = {0, 0};
   const int idx[2] = {7, 5};  // sy, tzy in gyro_misalign's order
   int runs = 0;
-  for (std::uint64_t seed = 100; seed < 120; ++seed) {
+  for (std::uint64_t seed = 100; seed < 150; ++seed) {
     GyroRun g = run(seed, dirs, 200, true);
     ASSERT_TRUE(g.result) << g.result.error().message;
     const Calibration& c = g.result->calibration;
+    if (std::getenv("IMUCAL_GYRO_TRANS")) {
+      std::printf("    seed %d determined:", (int)seed);
+      for (const auto& n : g.report.observability.determined) std::printf(" %s", n.c_str());
+      std::printf("\n");
+      for (int k = 0; k < 12; ++k) std::printf("      %d est %.5f truth %.5f sigma %.2g\n", k, c.params[k], g.truth[k], c.sigma[k]);
+    }
+    if (std::getenv("IMUCAL_GYRO_TRANS"))
+      for (const auto& t : g.report.transitions)
+        std::printf("    seed %d  %.2f..%.2f s rot %.2f axis %.3f %.3f %.3f before %.4f after %.4f deg\n", (int)seed, t.t_from_us * 1e-6,
+                    t.t_to_us * 1e-6, t.rotation_deg, t.axis.x(), t.axis.y(), t.axis.z(), t.error_before_deg, t.error_after_deg);
     for (int j = 0; j < 2; ++j) {
       const double z = (c.params[idx[j]] - g.truth[idx[j]]) / c.sigma[idx[j]];
       sum_z2[j] += z * z;
@@ -164,9 +177,9 @@ TEST(Gyro, RotationPoorSessionsKeepHonestSigmaForWhatTheyDetermine) {
   for (int j = 0; j < 2; ++j) {
     const double rms_z = std::sqrt(sum_z2[j] / runs);
     std::printf("  rotation-poor, %s: RMS of (estimate - truth)/sigma over %d seeds: %.2f\n", j == 0 ? "sy" : "tzy", runs, rms_z);
-    // Measured 2.6 (sy) and 1.3 (tzy): a few seeds are off by 4-6 sigma, errors of 0.1-0.2 deg in
-    // some transitions that no noise term here accounts for (issue #15 keeps this open).
-    EXPECT_LT(rms_z, 3.0);
+    // Measured 1.00 (sy), 1.03 (tzy) over 50 seeds; 2.6 and 1.3 (20 seeds) before the sway came
+    // out of the holds' mean rates (a few seeds off by 6 sigma).
+    EXPECT_LT(rms_z, 1.3);
     EXPECT_GT(rms_z, 0.5);
   }
 }

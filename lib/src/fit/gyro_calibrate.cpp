@@ -40,6 +40,7 @@ struct Pair {
   detail::GyroSegment seg;
   std::int64_t t_from_us = 0, t_to_us = 0;
   double bias_sigma_rps = 0;  // 1σ per axis of the bias removed over this transition (its middle)
+  Vec3 bias_sigma_axes = Vec3::Zero();  // the same, per axis (raw units)
 };
 
 struct HoldStats {
@@ -67,6 +68,49 @@ std::vector<HoldStats> hold_gyro(std::span<const Sample> gyro, std::span<const S
     }
     s.count = b - a;
     out.push_back(s);
+  }
+  return out;
+}
+
+// A hold's mean rate is the bias plus the hand's sway in that hold, and the sway of a person
+// holding still can repeat with the rhythm of the poses (each hold the same creep), which no
+// line through the holds averages out. The accelerometer sees the sway's tilt: the gravity
+// direction turns by −(g₀ × g₁) between the hold's first and last parts. That rate, in raw
+// units (÷ scale), comes off the mean rate between them; the turn about gravity itself is not
+// seen and stays in. Without a scale yet (scale 0), the plain means.
+std::vector<HoldStats> hold_gyro_sway_removed(std::span<const Sample> gyro, std::span<const StaticInterval> holds,
+                                              std::span<const Sample> accel, const Affine& cal, double scale) {
+  std::vector<HoldStats> out = hold_gyro(gyro, holds);
+  if (!(scale > 0)) return out;
+  for (std::size_t i = 0; i < holds.size(); ++i) {
+    const StaticInterval& h = holds[i];
+    const std::size_t n = h.last >= h.first ? h.last - h.first + 1 : 0;
+    if (n < 20 || h.last >= accel.size()) continue;
+    const double dt_s = static_cast<double>(h.t_end_us - h.t_begin_us) * 1e-6 / static_cast<double>(n - 1);
+    if (!(dt_s > 0)) continue;
+    // Off the ends, as for the hold's direction: the first and last instants of a move.
+    const std::size_t trim = std::min(n / 4, static_cast<std::size_t>(std::lround(0.2 / dt_s)));
+    const std::size_t w = std::min((n - 2 * trim) / 3, static_cast<std::size_t>(std::lround(0.3 / dt_s)));
+    if (w < 5) continue;
+    auto window = [&](std::size_t from, Vec3* dir, double* t_s) {
+      Vec3 sum = Vec3::Zero();
+      double ts = 0;
+      for (std::size_t k = from; k < from + w; ++k)
+        sum += cal.apply(accel[k].value), ts += static_cast<double>(accel[k].t_us - accel[h.first].t_us) * 1e-6;
+      *dir = sum.normalized(), *t_s = ts / static_cast<double>(w);
+    };
+    Vec3 g0, g1;
+    double t0_s, t1_s;
+    window(h.first + trim, &g0, &t0_s);
+    window(h.last - trim - w + 1, &g1, &t1_s);
+    if (!(t1_s > t0_s) || !g0.allFinite() || !g1.allFinite()) continue;
+    const Vec3 sway_rps = -g0.cross(g1) / (t1_s - t0_s);
+    const std::int64_t a_us = accel[h.first].t_us + static_cast<std::int64_t>(std::llround(t0_s * 1e6));
+    const std::int64_t b_us = accel[h.first].t_us + static_cast<std::int64_t>(std::llround(t1_s * 1e6));
+    const std::vector<StaticInterval> inner{StaticInterval{h.first, h.last, a_us, b_us}};
+    const HoldStats m = hold_gyro(gyro, inner).front();
+    if (m.count < 10) continue;
+    out[i].gyro_mean = m.gyro_mean - sway_rps / scale;
   }
   return out;
 }
@@ -203,8 +247,38 @@ Eigen::MatrixXd residual_meat(const std::vector<Pair>& pairs, const Eigen::Matri
   return es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
 }
 
+// The bias removed over every transition comes from one line through the same holds, so its
+// error is one error shared by all of them, not an independent one per transition: when the
+// board turns the same way each time (about one axis), that shared error looks exactly like a
+// scale error and no residual shows it. Its effect on the solution, Δ += G·δb with
+// G = −A⁻¹JΔᵀJb, goes into the covariance as G·Σb·Gᵀ ("consider" covariance).
+void add_common_bias(const std::vector<Pair>& pairs, const Mat3& M0, const Vec3& sigma_b, const Eigen::MatrixXd& J_full,
+                     const std::vector<int>& free, const Eigen::MatrixXd& A_inv, DeltaFit* f) {
+  if (!(sigma_b.array() > 0).any()) return;
+  Mat3 D;
+  D << f->delta[0], f->delta[1], f->delta[2], f->delta[3], f->delta[4], f->delta[5], f->delta[6], f->delta[7], f->delta[8];
+  const Mat3 M = (Mat3::Identity() + D) * M0;
+  const auto rows = static_cast<Eigen::Index>(3 * pairs.size());
+  if (J_full.rows() < rows) return;
+  Eigen::MatrixXd Jb(rows, 3);
+  for (int k = 0; k < 3; ++k) {
+    const double h = sigma_b(k) > 0 ? sigma_b(k) : 1e-9;
+    const Vec3 e = Vec3::Unit(k) * h;
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      const Vec3 d = (predicted(pairs[i], M, e) - predicted(pairs[i], M, -e)) / (2 * h * pairs[i].sigma_rad);
+      Jb.block<3, 1>(static_cast<Eigen::Index>(3 * i), k) = d;
+    }
+  }
+  Eigen::MatrixXd Jf(rows, static_cast<Eigen::Index>(free.size()));
+  for (std::size_t c = 0; c < free.size(); ++c) Jf.col(static_cast<Eigen::Index>(c)) = J_full.col(free[c]).head(rows);
+  const Eigen::MatrixXd G = -A_inv * Jf.transpose() * Jb;
+  const Eigen::MatrixXd add = G * sigma_b.cwiseAbs2().asDiagonal() * G.transpose();
+  for (std::size_t i = 0; i < free.size(); ++i)
+    for (std::size_t j = 0; j < free.size(); ++j) f->cov(free[i], free[j]) += add(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j));
+}
+
 // Fits Δ (M = (I + Δ) M0) with the entries in `held` fixed at 0.
-DeltaFit fit_delta(const std::vector<Pair>& pairs, const Mat3& M0, const Vec3& /*bias_removed*/, const std::vector<int>& held,
+DeltaFit fit_delta(const std::vector<Pair>& pairs, const Mat3& M0, const Vec3& common_bias_sigma, const std::vector<int>& held,
                    int max_iterations) {
   DeltaFit f;
   ceres::Problem problem;
@@ -255,6 +329,7 @@ DeltaFit fit_delta(const std::vector<Pair>& pairs, const Mat3& M0, const Vec3& /
       const double k = std::sqrt(white(i, i) / std::max(f.cov(free[i], free[i]), 1e-300));
       for (int j = 0; j < 9; ++j) f.cov(free[i], j) *= k, f.cov(j, free[i]) *= k;
     }
+  add_common_bias(pairs, M0, common_bias_sigma, full, free, sub_inv, &f);
   return f;
 }
 
@@ -341,9 +416,9 @@ LocalBias local_bias(const std::vector<HoldStats>& hs, std::span<const StaticInt
 // Consecutive holds, each pair with the gyro readings between them.
 std::vector<Pair> make_pairs(std::span<const Sample> accel, std::span<const Sample> gyro,
                              std::span<const StaticInterval> holds, const Affine& accel_cal, const GyroTaskOptions& o,
-                             double white_sigma, bool local_line) {
+                             double white_sigma, bool local_line, double scale) {
   std::vector<Pair> out;
-  const std::vector<HoldStats> all = hold_gyro(gyro, holds);
+  const std::vector<HoldStats> all = hold_gyro_sway_removed(gyro, holds, accel, accel_cal, scale);
   double mean_count = 0;
   for (const HoldStats& h : all) mean_count += static_cast<double>(h.count) / static_cast<double>(std::max<std::size_t>(1, all.size()));
   const double white_var = white_sigma * white_sigma / std::max(1.0, mean_count);
@@ -374,6 +449,7 @@ std::vector<Pair> make_pairs(std::span<const Sample> accel, std::span<const Samp
       lb.sigma_mid = Vec3::Constant(white_sigma * std::sqrt((1 / n0 + 1 / n1) / 4));
     }
     p.bias_sigma_rps = std::sqrt(lb.sigma_mid.squaredNorm() / 3);
+    p.bias_sigma_axes = lb.sigma_mid;
     const double t_lo = static_cast<double>(h0.t_end_us) * 1e-6, t_hi = static_cast<double>(h1.t_begin_us) * 1e-6;
     for (std::size_t k = a; k < b; ++k) {
       p.seg.raw.push_back(gyro[k].value - lb.at(std::clamp(static_cast<double>(gyro[k].t_us) * 1e-6, t_lo, t_hi)));
@@ -391,7 +467,7 @@ void compensate_sway(std::vector<Pair>* pairs, std::span<const Sample> accel, st
                      const Affine& accel_cal, double scale) {
   for (Pair& p : *pairs) {
     const std::vector<StaticInterval> both{p.from, p.to};
-    const std::vector<HoldStats> hs = hold_gyro(gyro, both);
+    const std::vector<HoldStats> hs = hold_gyro_sway_removed(gyro, both, accel, accel_cal, scale);
     const Vec3 d0 = hold_direction_at(accel, gyro, p.from, accel_cal, scale, hs[0].gyro_mean, p.from.t_end_us);
     const Vec3 d1 = hold_direction_at(accel, gyro, p.to, accel_cal, scale, hs[1].gyro_mean, p.to.t_begin_us);
     if (d0.allFinite() && d1.allFinite() && !d0.isZero() && !d1.isZero()) p.g_from = d0, p.g_to = d1;
@@ -618,7 +694,7 @@ struct Attempt {
 Attempt attempt_fit(std::span<const Sample> accel, std::span<const Sample> gyro, std::span<const StaticInterval> holds,
                     const Affine& accel_cal, const GyroTaskOptions& options, double sg, bool local_line) {
   Attempt a;
-  a.pairs = make_pairs(accel, gyro, holds, accel_cal, options, sg, local_line);
+  a.pairs = make_pairs(accel, gyro, holds, accel_cal, options, sg, local_line, 0.0);
   std::vector<Pair>& pairs = a.pairs;
   if (pairs.size() < 4) {
     a.error = fmt::format("the gyro needs rotations between at least 4 pairs of holds, got {} (of {} holds); "
@@ -627,9 +703,19 @@ Attempt attempt_fit(std::span<const Sample> accel, std::span<const Sample> gyro,
     return a;
   }
   double s0 = initial_scale(pairs, Vec3::Zero());
+  // Again with each hold's sway taken out of its mean rate (which needs a scale).
+  {
+    std::vector<Pair> again = make_pairs(accel, gyro, holds, accel_cal, options, sg, local_line, s0);
+    if (again.size() == pairs.size()) pairs = std::move(again), s0 = initial_scale(pairs, Vec3::Zero());
+  }
   // Each transition's σ also holds the gyro's angle random walk over its duration, and the
   // bias removed, known to bias_sigma per axis (over the transition it turns the direction by
   // T·e, two tangent axes of it).
+  Vec3 common_bias_sigma = Vec3::Zero();
+  if (local_line) {
+    for (const Pair& p : pairs) common_bias_sigma += p.bias_sigma_axes.cwiseAbs2() / static_cast<double>(pairs.size());
+    common_bias_sigma = common_bias_sigma.cwiseSqrt();
+  }
   for (Pair& p : pairs) {
     const double T = p.seg.t_s.back(), dt = T / static_cast<double>(p.seg.t_s.size() - 1);
     const double bias_var = 2 * T * T * (s0 * p.bias_sigma_rps) * (s0 * p.bias_sigma_rps);
@@ -639,7 +725,7 @@ Attempt attempt_fit(std::span<const Sample> accel, std::span<const Sample> gyro,
   compensate_sway(&pairs, accel, gyro, accel_cal, s0);
   s0 = initial_scale(pairs, Vec3::Zero());
   a.M0 = Mat3::Identity() * s0;
-  a.f = fit_delta(pairs, a.M0, Vec3::Zero(), {}, options.max_iterations);
+  a.f = fit_delta(pairs, a.M0, common_bias_sigma, {}, options.max_iterations);
   a.held = undetermined(a.f.info, a.f.chi2_per_dof);
   if (a.held.size() == 9) {
     a.error = "the rotations between the holds determine none of the gyro's scales and misalignments (each 1 sigma above 1 %); "
@@ -648,7 +734,7 @@ Attempt attempt_fit(std::span<const Sample> accel, std::span<const Sample> gyro,
   }
   if (!a.held.empty()) {
     const Eigen::Matrix<double, 9, 9> info_all = a.f.info;
-    a.f = fit_delta(pairs, a.M0, Vec3::Zero(), a.held, options.max_iterations);
+    a.f = fit_delta(pairs, a.M0, common_bias_sigma, a.held, options.max_iterations);
     add_held_prior(info_all, a.held, &a.f.cov);
   }
   Mat3 D;

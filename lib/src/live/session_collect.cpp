@@ -28,24 +28,21 @@ void Session::Impl::on_sample(SensorKind kind, std::int64_t device_us, const Vec
                               bool calibrated) {
   Stream& s = kind == SensorKind::kAccel ? accel : kind == SensorKind::kGyro ? gyro : mag;
   // Session time is the device's time made monotonic: a reboot restarts time_boot_ms at 0.
-  if (s.any && device_us + s.offset_us < s.last_device_us + s.offset_us - 500000) {
-    const std::int64_t last = s.last_device_us + s.offset_us;
-    s.offset_us = last - device_us + 10000;
-    if (kind == SensorKind::kAccel) {
-      event("the vehicle's clock restarted (reboot?): collected data kept, streams requested again");
-      if (opt.talk) {
-        stream_requests = 0;
-        request_streams();
-      }
+  bool restarted = false;
+  const std::int64_t t_us = s.clock.monotonic_us(device_us, &restarted);
+  if (restarted && kind == SensorKind::kAccel) {
+    event("the vehicle's clock restarted (reboot?): collected data kept, streams requested again");
+    if (opt.talk) {
+      stream_requests = 0;
+      request_streams();
     }
   }
-  s.last_device_us = device_us;
   s.any = true;
   s.calibrated = calibrated;
   s.source = source;
   s.latest_logged = v;
   Sample smp;
-  smp.t_us = device_us + s.offset_us;
+  smp.t_us = t_us;
   smp.id = SensorId{kind, 0};
   smp.value = v;
   if (phase == SessionPhase::kFinished) return;

@@ -10,6 +10,7 @@
 
 #include "imucal/mavlink.hpp"
 #include "imucal/mavlink_messages.hpp"
+#include "imucal/plugin/device_clock.hpp"
 #include "imucal/session.hpp"
 #include "imucal/static_detector.hpp"
 
@@ -87,7 +88,7 @@ struct Session::Impl {
     std::optional<FirmwareCalibration> decal;
     bool calibrated = false;       // the firmware calibrated it (needs decal)
     std::string source;
-    std::int64_t last_device_us = 0, offset_us = 0;
+    plugin::DeviceClock clock;     // the device's time, monotonic over reboots
     bool any = false;
     Vec3 latest_logged = Vec3::Zero();
   };

@@ -5,8 +5,10 @@
 #include <fmt/format.h>
 #include <cstring>
 #include <map>
+#include <set>
 #include <string>
 
+#include "imucal/plugin/device_clock.hpp"
 #include "imucal/plugin/mavlink_int16.hpp"
 #include "imucal/plugin/stream_checks.hpp"
 #include "imucal/plugin/stream_ids.hpp"
@@ -123,7 +125,7 @@ class TlogReader final : public Reader {
           pending_.emplace_back(f, static_cast<std::int64_t>(ts));
           pending_at_.push_back(offset_ + i);
         } else {
-          checks_.at(offset_ + i);
+          at(offset_ + i);
           handle(f, static_cast<std::int64_t>(ts));
           flush();
         }
@@ -155,11 +157,33 @@ class TlogReader final : public Reader {
     sink_.on_sample(s);
   }
 
-  void handle(const mavlink::Frame& f, std::int64_t t_us) {
+  void at(std::uint64_t position) {
+    position_ = position;
+    checks_.at(position);
+  }
+
+  // A sample's time is the vehicle's own (time_boot_ms / time_usec, monotonic over reboots), as
+  // in the live session: the record's timestamp is when the host received the frame, and a busy
+  // host receives a burst of frames at one time. A message whose first frame is stamped 0 (a
+  // sender that does not fill the field) keeps the record's time throughout.
+  std::int64_t sample_time_us(const mavlink::Frame& f, std::int64_t device_us, std::int64_t host_us) {
+    const auto [it, first] = host_clock_.try_emplace(std::make_tuple(f.sysid, f.compid, f.msgid), device_us == 0);
+    if (it->second) return host_us;
+    bool restarted = false;
+    const std::int64_t t = clocks_[std::make_pair(f.sysid, f.compid)].monotonic_us(device_us, &restarted);
+    if (restarted)
+      sink_.on_error(fmt::format("byte {}: the clock of system {} component {} restarted (a reboot); its samples "
+                                 "continue after the last ones before it", position_, f.sysid, f.compid), true);
+    return t;
+  }
+
+  void handle(const mavlink::Frame& f, std::int64_t host_us) {
     const auto& p = f.payload;
+    std::int64_t t_us = host_us;
     switch (f.msgid) {
       case 0: {  // HEARTBEAT: the autopilot's firmware (skip ground stations, type 6)
         const std::uint8_t type = p[4], ap = p[5];
+        if (type == 6) ground_stations_.insert(f.sysid);
         if (type != 6 && !fw_said_) {
           if (ap == 3) sink_.on_info("firmware", "ardupilot"), fw_said_ = true, ardupilot_ = true;
           if (ap == 12) sink_.on_info("firmware", "px4"), fw_said_ = true;
@@ -180,15 +204,22 @@ class TlogReader final : public Reader {
       case 244:  // MESSAGE_INTERVAL: interval_us int32 (-1 off, 0 default), message_id u16
         intervals_us_[std::make_pair(f.sysid, static_cast<std::uint32_t>(get<std::uint16_t>(p, 4)))] = get<std::int32_t>(p, 0);
         break;
+      case 2: {  // SYSTEM_TIME: the vehicle's UTC (from its GPS; 0 until it has one)
+        // A ground station sends its own (QGroundControl: system 255): not the vehicle's.
+        if (f.sysid == 255 || ground_stations_.count(f.sysid)) break;
+        const std::uint64_t unix_us = get<std::uint64_t>(p, 0);
+        if (unix_us >= 946684800000000ull && unix_us < 4102444800000000ull) utc_us_ = static_cast<std::int64_t>(unix_us);
+        break;
+      }
       case 24: {  // GPS_RAW_INT
         GeoFix g{t_us, get<std::int32_t>(p, 8) * 1e-7, get<std::int32_t>(p, 12) * 1e-7, get<std::int32_t>(p, 16) * 1e-3,
-                 p[28], "GPS_RAW_INT"};
+                 p[28], "GPS_RAW_INT", utc_us_};
         sink_.on_fix(g);
         break;
       }
       case 33: {  // GLOBAL_POSITION_INT
         GeoFix g{t_us, get<std::int32_t>(p, 4) * 1e-7, get<std::int32_t>(p, 8) * 1e-7, get<std::int32_t>(p, 12) * 1e-3,
-                 3, "GLOBAL_POSITION_INT"};
+                 3, "GLOBAL_POSITION_INT", utc_us_};
         if (g.lat_deg != 0 || g.lon_deg != 0) sink_.on_fix(g);
         break;
       }
@@ -197,6 +228,8 @@ class TlogReader final : public Reader {
         const std::size_t o = raw ? 8 : 4;
         const char* name = f.msgid == 26 ? "SCALED_IMU" : f.msgid == 27 ? "RAW_IMU" : f.msgid == 116 ? "SCALED_IMU2" : "SCALED_IMU3";
         const int inst = f.msgid == 116 ? 1 : f.msgid == 129 ? 2 : 0;
+        t_us = sample_time_us(f, raw ? static_cast<std::int64_t>(std::min<std::uint64_t>(get<std::uint64_t>(p, 0), plugin::DeviceClock::kMax_us))
+                                     : static_cast<std::int64_t>(get<std::uint32_t>(p, 0)) * 1000, host_us);
         Vec3 a, g, m;
         for (int k = 0; k < 3; ++k) {
           // mG, mrad/s, mgauss, each the midpoint of the firmware's truncation interval
@@ -219,6 +252,7 @@ class TlogReader final : public Reader {
         Vec3 g(get<float>(p, 20), get<float>(p, 24), get<float>(p, 28));
         Vec3 m(get<float>(p, 32), get<float>(p, 36), get<float>(p, 40));
         const std::uint16_t upd = get<std::uint16_t>(p, 60);
+        t_us = sample_time_us(f, static_cast<std::int64_t>(std::min<std::uint64_t>(get<std::uint64_t>(p, 0), plugin::DeviceClock::kMax_us)), host_us);
         if (upd & 0x7) emit(stream(f.sysid, f.compid, f.msgid, "HIGHRES_IMU", 0, SensorKind::kAccel, true), t_us, a);
         if (upd & 0x38) emit(stream(f.sysid, f.compid, f.msgid, "HIGHRES_IMU", 0, SensorKind::kGyro, true), t_us, g);
         if (upd & 0x1C0) emit(stream(f.sysid, f.compid, f.msgid, "HIGHRES_IMU", 0, SensorKind::kMag, true), t_us, m);
@@ -236,7 +270,7 @@ class TlogReader final : public Reader {
     at.swap(pending_at_);
     fw_said_ = true;
     for (std::size_t k = 0; k < p.size(); ++k) {
-      checks_.at(at[k]);
+      this->at(at[k]);
       handle(p[k].first, p[k].second);
     }
   }
@@ -248,6 +282,11 @@ class TlogReader final : public Reader {
   ReaderOptions opt_;
   std::vector<std::uint8_t> buf_;
   std::size_t offset_ = 0, first_bad_ = 0;
+  std::uint64_t position_ = 0;  // file offset of the record being handled
+  std::int64_t utc_us_ = 0;     // the last SYSTEM_TIME's UTC (a date for the fixes after it)
+  std::set<std::uint8_t> ground_stations_;  // systems whose HEARTBEAT says MAV_TYPE_GCS
+  std::map<std::tuple<std::uint8_t, std::uint8_t, std::uint32_t>, bool> host_clock_;  // (sys, comp, msgid) unstamped
+  std::map<std::pair<std::uint8_t, std::uint8_t>, plugin::DeviceClock> clocks_;  // (sys, comp)
   std::uint64_t frames_ = 0, bad_crc_ = 0, filtered_ = 0;
   bool fw_said_ = false, ardupilot_ = false;
   plugin::StreamIds<std::tuple<std::uint8_t, std::uint8_t, std::string, int>> streams_;
