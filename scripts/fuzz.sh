@@ -24,6 +24,13 @@ seed ulog ../shared/data/logs/ulog/*.ulg
 seed dataflash ../shared/data/logs/dataflash/*.bin
 seed tlog ../shared/data/logs/tlog/*.tlog
 seed psp ../shared/data/logs/psp/*.bin
+# Warm-ups (temperature, barometer, an applied INS_TCAL1) and a flight (ATT, BAT, GPS time)
+# reach the readers' thermal and flight paths without waiting for mutation to find them.
+./build-fuzz/tools/imucal-sim/imucal-sim --warmup 60 --rate 20 -o "$corpus/warm.ulg" >/dev/null 2>&1
+./build-fuzz/tools/imucal-sim/imucal-sim --warmup 60 --rate 20 --tcal-active -o "$corpus/warm.bin" >/dev/null 2>&1
+./build-fuzz/tools/imucal-sim/imucal-sim --flight 30 -o "$corpus/flight.bin" >/dev/null 2>&1
+seed ulog "$corpus/warm.ulg"
+seed dataflash "$corpus/warm.bin" "$corpus/flight.bin"
 ./build-fuzz/tools/imucal-sim/imucal-sim -o "$corpus/sim.csv" --tumble 2 >/dev/null 2>&1
 seed csv "$corpus/sim.csv" data/sample_session.csv
 awk -F, 'NR>1 && NR<400 {print $1, $2, $3, $4}' data/sample_session.csv > "$corpus/imutk.txt"

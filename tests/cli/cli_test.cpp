@@ -403,6 +403,8 @@ std::string px4_tlog(int n) {
   rec(1000, mavlink::encode(2, 0, 1, 1, 0, std::vector<std::uint8_t>{0, 0, 0, 0, 2, 12, 1, 3, 3}));
   for (int i = 0; i < n; ++i) {
     std::vector<std::uint8_t> p(22, 0);
+    const std::uint32_t time_boot_ms = 5000 + 10 * static_cast<std::uint32_t>(i);
+    std::memcpy(p.data(), &time_boot_ms, 4);
     const std::int16_t v[9] = {0, 0, -1000, 0, 0, 0, 200, 0, 400};
     std::memcpy(p.data() + 4, v, sizeof v);
     rec(2000 + 10000u * static_cast<std::uint64_t>(i), mavlink::encode(2, static_cast<std::uint8_t>(i), 1, 1, 26, p));

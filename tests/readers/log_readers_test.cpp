@@ -499,7 +499,8 @@ TEST(TlogWriteRead, SamplesCarryTheVehiclesTimeThroughBurstsAndReboots) {
     // The host received them ten at a time.
     rec(1700000000000000ull + 200000ull * (k / 10), mavlink::encode(2, static_cast<std::uint8_t>(k), 1, 1, 26, sc));
   }
-  // A sender that leaves time_boot_ms at 0 keeps the record's time (system 2).
+  // A sender that leaves time_boot_ms at 0 (system 2): its readings repeat one time, and all but
+  // the first are dropped, said in the warnings.
   for (int k = 0; k < 5; ++k) {
     std::vector<std::uint8_t> sc(22, 0);
     const std::int16_t v[9] = {10, -20, -1000, 1, 2, 3, 200, -100, 400};
@@ -524,8 +525,8 @@ TEST(TlogWriteRead, SamplesCarryTheVehiclesTimeThroughBurstsAndReboots) {
   std::vector<std::int64_t> got, unstamped;
   for (const Sample& s : b.samples())
     if (s.id.kind == SensorKind::kAccel) (s.id.instance == 0 ? got : unstamped).push_back(s.t_us);
-  ASSERT_EQ(unstamped.size(), 5u) << all_warnings(b);
-  for (std::size_t k = 0; k < 5; ++k) EXPECT_EQ(unstamped[k], 1700000010000000ll + 20000ll * static_cast<std::int64_t>(k));
+  EXPECT_EQ(unstamped.size(), 1u) << all_warnings(b);
+  EXPECT_NE(all_warnings(b).find("accel1 (SCALED_IMU): 4 readings whose time repeats"), std::string::npos) << all_warnings(b);
   ASSERT_EQ(got.size(), device_ms.size()) << all_warnings(b);
   for (std::size_t k = 0; k < 40; ++k) EXPECT_EQ(got[k], device_ms[k] * 1000);
   // After the reboot: 10 ms after the last sample before it, then the vehicle's spacing.

@@ -164,11 +164,9 @@ class TlogReader final : public Reader {
 
   // A sample's time is the vehicle's own (time_boot_ms / time_usec, monotonic over reboots), as
   // in the live session: the record's timestamp is when the host received the frame, and a busy
-  // host receives a burst of frames at one time. A message whose first frame is stamped 0 (a
-  // sender that does not fill the field) keeps the record's time throughout.
-  std::int64_t sample_time_us(const mavlink::Frame& f, std::int64_t device_us, std::int64_t host_us) {
-    const auto [it, first] = host_clock_.try_emplace(std::make_tuple(f.sysid, f.compid, f.msgid), device_us == 0);
-    if (it->second) return host_us;
+  // host receives a burst of frames at one time. (A sender that leaves the field at 0 gets all
+  // but its first reading dropped as repeating, and says so.)
+  std::int64_t sample_time_us(const mavlink::Frame& f, std::int64_t device_us) {
     bool restarted = false;
     const std::int64_t t = clocks_[std::make_pair(f.sysid, f.compid)].monotonic_us(device_us, &restarted);
     if (restarted)
@@ -229,7 +227,7 @@ class TlogReader final : public Reader {
         const char* name = f.msgid == 26 ? "SCALED_IMU" : f.msgid == 27 ? "RAW_IMU" : f.msgid == 116 ? "SCALED_IMU2" : "SCALED_IMU3";
         const int inst = f.msgid == 116 ? 1 : f.msgid == 129 ? 2 : 0;
         t_us = sample_time_us(f, raw ? static_cast<std::int64_t>(std::min<std::uint64_t>(get<std::uint64_t>(p, 0), plugin::DeviceClock::kMax_us))
-                                     : static_cast<std::int64_t>(get<std::uint32_t>(p, 0)) * 1000, host_us);
+                                     : static_cast<std::int64_t>(get<std::uint32_t>(p, 0)) * 1000);
         Vec3 a, g, m;
         for (int k = 0; k < 3; ++k) {
           // mG, mrad/s, mgauss, each the midpoint of the firmware's truncation interval
@@ -252,7 +250,7 @@ class TlogReader final : public Reader {
         Vec3 g(get<float>(p, 20), get<float>(p, 24), get<float>(p, 28));
         Vec3 m(get<float>(p, 32), get<float>(p, 36), get<float>(p, 40));
         const std::uint16_t upd = get<std::uint16_t>(p, 60);
-        t_us = sample_time_us(f, static_cast<std::int64_t>(std::min<std::uint64_t>(get<std::uint64_t>(p, 0), plugin::DeviceClock::kMax_us)), host_us);
+        t_us = sample_time_us(f, static_cast<std::int64_t>(std::min<std::uint64_t>(get<std::uint64_t>(p, 0), plugin::DeviceClock::kMax_us)));
         if (upd & 0x7) emit(stream(f.sysid, f.compid, f.msgid, "HIGHRES_IMU", 0, SensorKind::kAccel, true), t_us, a);
         if (upd & 0x38) emit(stream(f.sysid, f.compid, f.msgid, "HIGHRES_IMU", 0, SensorKind::kGyro, true), t_us, g);
         if (upd & 0x1C0) emit(stream(f.sysid, f.compid, f.msgid, "HIGHRES_IMU", 0, SensorKind::kMag, true), t_us, m);
@@ -285,7 +283,6 @@ class TlogReader final : public Reader {
   std::uint64_t position_ = 0;  // file offset of the record being handled
   std::int64_t utc_us_ = 0;     // the last SYSTEM_TIME's UTC (a date for the fixes after it)
   std::set<std::uint8_t> ground_stations_;  // systems whose HEARTBEAT says MAV_TYPE_GCS
-  std::map<std::tuple<std::uint8_t, std::uint8_t, std::uint32_t>, bool> host_clock_;  // (sys, comp, msgid) unstamped
   std::map<std::pair<std::uint8_t, std::uint8_t>, plugin::DeviceClock> clocks_;  // (sys, comp)
   std::uint64_t frames_ = 0, bad_crc_ = 0, filtered_ = 0;
   bool fw_said_ = false, ardupilot_ = false;
