@@ -233,3 +233,59 @@ TEST(Rotations, EnumMatchesHandWrittenMatrices) {
 
 }  // namespace
 }  // namespace imucal
+
+// The motor/power compensation the firmware added is undone at the reading's current or
+// throttle: PX4 m = R·S·(raw + p·c − off), p = throttle or current in kA (CAL_MAG_COMP_TYP 1, 2);
+// ArduPilot m = M·(s·(r + OFS)) + MOT·u in mGauss (COMPASS_MOTCT 1 throttle, 2 current in A).
+namespace imucal {
+namespace {
+
+TEST(Decalibrate, Px4PowerCompensationIsUndoneAtTheReadingsLoad) {
+  for (int typ : {1, 2}) {
+    ParamSet p{{"CAL_MAG0_XOFF", 0.1}, {"CAL_MAG0_YOFF", -0.2}, {"CAL_MAG0_ZOFF", 0.05}, {"CAL_MAG0_XSCALE", 1.05},
+               {"CAL_MAG0_YSCALE", 0.97}, {"CAL_MAG0_ZSCALE", 1.01}, {"CAL_MAG0_XODIAG", 0.02}, {"CAL_MAG0_YODIAG", -0.01},
+               {"CAL_MAG0_ZODIAG", 0.015}, {"CAL_MAG0_ROT", -1}, {"SENS_BOARD_ROT", 0}, {"CAL_MAG0_XCOMP", 3.5},
+               {"CAL_MAG0_YCOMP", -1.25}, {"CAL_MAG0_ZCOMP", 6.0}, {"CAL_MAG_COMP_TYP", static_cast<double>(typ)}};
+    auto fc = firmware_calibration(p, {SensorKind::kMag, 0});
+    ASSERT_TRUE(fc) << fc.error().message;
+    EXPECT_EQ(fc->comp_source, typ == 1 ? "throttle" : "current");
+    EXPECT_TRUE(fc->warnings.empty());
+    Mat3 S;
+    S << 1.05, 0.02, -0.01, 0.02, 0.97, 0.015, -0.01, 0.015, 1.01;
+    const Vec3 off(0.1, -0.2, 0.05), c(3.5, -1.25, 6.0);
+    for (const Vec3& raw : {Vec3(0.2, -0.1, 0.4), Vec3(-0.3, 0.25, 0.1)})
+      for (double u : {0.0, 0.6, 1.0, 32.0}) {
+        const double power = typ == 1 ? u : u / 1000.0;
+        const Vec3 logged = S * (raw + power * c - off);
+        EXPECT_LT((fc->to_raw(logged, u) - raw).norm(), 1e-12) << "typ " << typ << " u " << u;
+      }
+  }
+  auto second = firmware_calibration(ParamSet{{"CAL_MAG0_XOFF", 0}, {"CAL_MAG_COMP_TYP", 3}}, {SensorKind::kMag, 0});
+  ASSERT_TRUE(second);
+  EXPECT_TRUE(second->comp_source.empty());
+  ASSERT_EQ(second->warnings.size(), 1u);
+  EXPECT_NE(second->warnings[0].find("not undone"), std::string::npos);
+}
+
+TEST(Decalibrate, ArduPilotMotorCompensationIsUndoneAtTheReadingsLoad) {
+  for (int ct : {1, 2}) {
+    ParamSet p{{"COMPASS_OFS2_X", 120}, {"COMPASS_OFS2_Y", -35}, {"COMPASS_OFS2_Z", 60}, {"COMPASS_DIA2_X", 1.04},
+               {"COMPASS_DIA2_Y", 0.98}, {"COMPASS_DIA2_Z", 1.0}, {"COMPASS_ODI2_X", 0.01}, {"COMPASS_ODI2_Y", -0.02},
+               {"COMPASS_ODI2_Z", 0.03}, {"COMPASS_SCALE2", 1.1}, {"COMPASS_MOT2_X", 4.0}, {"COMPASS_MOT2_Y", -2.5},
+               {"COMPASS_MOT2_Z", 9.0}, {"COMPASS_MOTCT", static_cast<double>(ct)}, {"AHRS_ORIENTATION", 0}};
+    auto fc = firmware_calibration(p, {SensorKind::kMag, 1});
+    ASSERT_TRUE(fc) << fc.error().message;
+    EXPECT_EQ(fc->comp_source, ct == 1 ? "throttle" : "current");
+    Mat3 M;
+    M << 1.04, 0.01, -0.02, 0.01, 0.98, 0.03, -0.02, 0.03, 1.0;
+    const Vec3 ofs(120, -35, 60), mot(4.0, -2.5, 9.0);
+    for (const Vec3& raw_mG : {Vec3(200, -100, 400), Vec3(-300, 250, 100)})
+      for (double u : {0.0, 0.6, 1.0, 32.0}) {
+        const Vec3 m_mG = M * (1.1 * (raw_mG + ofs)) + mot * u;
+        EXPECT_LT((fc->to_raw(m_mG / 1000, u) - raw_mG / 1000).norm(), 1e-12) << "ct " << ct << " u " << u;
+      }
+  }
+}
+
+}  // namespace
+}  // namespace imucal

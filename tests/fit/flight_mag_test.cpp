@@ -36,8 +36,11 @@ struct Pulls {
 };
 
 FlightMagResult fit(const sim::FlightRecording& r, const sim::FlightSpec& s) {
-  FlightMagInput in{r.mag, r.attitude, r.current, s.field_ned_gauss};
+  FlightMagInput in{r.mag, r.attitude, r.current, s.field_ned_gauss, r.throttle};
   auto res = calibrate_mag_flight(in);
+  if (res) {
+    EXPECT_EQ(res->interference_source, s.interference);
+  }
   EXPECT_TRUE(res.has_value()) << (res ? "" : res.error().message);
   return res ? *res : FlightMagResult{};
 }
@@ -86,6 +89,23 @@ TEST(FlightMag, BankedTurnsDetermineEverything) {
   sim::FlightSpec s;
   s.bank_deg = 35, s.pitch_deg = 12, s.soft_iron_zz = true;
   check_pulls(s, 20, {});
+}
+
+// No current logged: the interference follows the throttle (gauss per unit throttle 0..1).
+TEST(FlightMag, ThrottleTakesTheCurrentsPlaceAndRecoversTheTruth) {
+  sim::FlightSpec s;
+  s.interference = "throttle";
+  check_pulls(s, 20, {"s_zz"});
+}
+
+TEST(FlightMag, CurrentIsPreferredOverThrottle) {
+  sim::FlightSpec s;
+  s.seed = 3;
+  const sim::FlightRecording r = sim::simulate_flight(s);
+  ASSERT_FALSE(r.current.empty());
+  ASSERT_FALSE(r.throttle.empty());
+  const FlightMagResult f = fit(r, s);
+  EXPECT_EQ(f.interference_source, "current");
 }
 
 TEST(FlightMag, RefusesWithoutAttitude) {

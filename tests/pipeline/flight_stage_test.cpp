@@ -9,8 +9,10 @@
 #include <fstream>
 
 #include "flight_log.hpp"
+#include "imucal/firmware_params.hpp"
 #include "imucal/gps_time.hpp"
 #include "imucal/pipeline.hpp"
+#include "pipeline/flight_fit.hpp"
 
 using namespace imucal;
 
@@ -28,7 +30,118 @@ std::string write_flight(const std::string& name, const sim::FlightSpec& s0, sim
   return path;
 }
 
+// The flight's magnetometer result read back through the pipeline (method forced).
+SensorResult flight_result(const std::string& path) {
+  Registry reg = Registry::with_builtins();
+  PipelineOptions o;
+  o.sensors = {SensorKind::kMag};
+  o.mag_method = "flight";
+  auto r = calibrate_input(reg, path, o);
+  EXPECT_TRUE(r) << r.error().message;
+  if (!r || r->calibrations.size() != 1) {
+    ADD_FAILURE() << (r && !r->failures.empty() ? r->failures[0].error.message : "no calibration");
+    return {};
+  }
+  return r->calibrations[0];
+}
+
+void expect_truth_within(double n_sigma, const SensorResult& m, const sim::FlightRecording& rec, const std::string& what) {
+  const std::vector<double> truth = rec.truth.params();
+  const Calibration& c = m.calibration;
+  ASSERT_EQ(c.params.size(), truth.size()) << what;
+  int free = 0;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    if (c.sigma[i] == 0) continue;  // held
+    ++free;
+    EXPECT_LT(std::abs(c.params[i] - truth[i]), n_sigma * c.sigma[i]) << what << ": " << c.param_names[i] << " " << c.params[i] << " truth " << truth[i];
+  }
+  EXPECT_GE(free, 10) << what;
+}
+
 }  // namespace
+
+// A log with several attitude estimates: the EKF's (core 0 of XKQ/NKF1: the simulator writes a
+// core 1 30° off in yaw), then ATT, then AHR2; the others 8° off in yaw. The same flight through
+// each source the reader takes gives the same fit (a wrong source or core would move it by far
+// more than its σ) and the truth (one seed: 4σ; the pulls over many seeds are in tests/fit).
+TEST(FlightStage, TakesTheBestAttitudeTheLogHolds) {
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"XKQ", "ATT", "AHR2"}, "XKQ"}, {{"NKF1", "AHR2"}, "NKF1"}, {{"ATT", "AHR2"}, "ATT"}, {{"AHR2"}, "AHR2"}};
+  std::vector<double> first;
+  for (const auto& [messages, want] : cases) {
+    sim::FlightSpec s;
+    s.seed = 11;
+    s.attitude_messages = messages;
+    sim::FlightRecording rec;
+    const SensorResult m = flight_result(write_flight("flight_att_" + want + ".bin", s, &rec));
+    ASSERT_TRUE(m.flight) << want;
+    EXPECT_EQ(m.flight->attitude_source, want);
+    expect_truth_within(4, m, rec, want);
+    const Calibration& c = m.calibration;
+    if (first.empty()) first = c.params;
+    ASSERT_EQ(c.params.size(), first.size());
+    for (std::size_t i = 0; i < first.size(); ++i)
+      EXPECT_LE(std::abs(c.params[i] - first[i]), 0.2 * c.sigma[i] + 1e-9) << want << " " << c.param_names[i];
+  }
+}
+
+// The preference is by source, not by fit: with ATT wrong and AHR2 right, ATT is still taken
+// (and said), and the fit shows it.
+TEST(FlightStage, AWrongPreferredAttitudeShowsInTheResiduals) {
+  sim::FlightSpec s;
+  s.seed = 12;
+  sim::FlightRecording rec;
+  s.attitude_messages = {"ATT", "AHR2"};
+  const SensorResult good = flight_result(write_flight("flight_att_good.bin", s, &rec));
+  s.attitude_messages = {"AHR2", "ATT"};
+  const SensorResult bad = flight_result(write_flight("flight_att_bad.bin", s, &rec));
+  ASSERT_TRUE(good.flight && bad.flight);
+  EXPECT_EQ(bad.flight->attitude_source, "ATT");
+  EXPECT_GT(bad.flight->rms_after_gauss, 2 * good.flight->rms_after_gauss);
+}
+
+// No current logged: CTUN's throttle carries the interference, per unit throttle.
+TEST(FlightStage, ThrottleInterferenceWithoutCurrent) {
+  for (std::uint32_t seed : {21u, 22u}) {
+    sim::FlightSpec s;
+    s.seed = seed;
+    s.interference = "throttle";
+    sim::FlightRecording rec;
+    const SensorResult m = flight_result(write_flight("flight_throttle.bin", s, &rec));
+    ASSERT_TRUE(m.flight);
+    EXPECT_EQ(m.flight->interference_source, "throttle");
+    expect_truth_within(3, m, rec, "throttle seed " + std::to_string(seed));
+  }
+}
+
+// A firmware's compensation in the logged stream is undone with the current at each reading
+// (interpolated), or left with a note when the log has no current.
+TEST(FlightStage, UndoFirmwareTakesTheCompensationOut) {
+  FirmwareCalibration fc;
+  fc.firmware = Firmware::kArduPilot;
+  fc.forward.M = Mat3::Identity() * 1.02;
+  fc.forward.b = Vec3(0.01, -0.02, 0.03);
+  fc.comp_source = "current";
+  fc.comp_logged_per_unit = Vec3(0.004, -0.002, 0.006);
+  Recording rec;
+  rec.current = {{0, 10.0}, {1000000, 30.0}};
+  const Vec3 raw(0.2, -0.1, 0.4);
+  std::vector<Sample> s;
+  for (std::int64_t t : {0LL, 250000LL, 1000000LL}) {
+    const double amps = 10.0 + 20.0 * static_cast<double>(t) / 1e6;
+    s.push_back(Sample{t, SensorId{SensorKind::kMag, 0}, fc.forward.apply(raw) + amps * fc.comp_logged_per_unit});
+  }
+  std::vector<std::string> notes;
+  detail::undo_firmware(rec, fc, &s, &notes);
+  for (const Sample& x : s) EXPECT_LT((x.value - raw).norm(), 1e-12) << x.t_us;
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes[0].find("undone"), std::string::npos);
+  rec.current.clear();
+  notes.clear();
+  detail::undo_firmware(rec, fc, &s, &notes);
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes[0].find("not undone"), std::string::npos);
+}
 
 TEST(FlightStage, AutoPicksTheFlightFitAndRecoversTheTruth) {
   sim::FlightSpec s;

@@ -9,13 +9,15 @@ namespace imucal::sim {
 
 std::vector<double> FlightTruth::params() const {
   return {b_gauss.x(), b_gauss.y(), b_gauss.z(), S(0, 0), S(1, 1), S(2, 2), S(0, 1), S(0, 2), S(1, 2),
-          k_gauss_per_a.x(), k_gauss_per_a.y(), k_gauss_per_a.z()};
+          k_gauss_per_unit.x(), k_gauss_per_unit.y(), k_gauss_per_unit.z()};
 }
 
 namespace {
 
 struct Motion {
   double roll_deg, pitch_deg, yaw_deg, current_a;
+  double throttle() const { return current_a / 40.0; }  // a 40 A vehicle: 0.2 .. 0.7 in flight
+  double u(const FlightSpec& s) const { return s.interference == "throttle" ? throttle() : current_a; }
 };
 
 // Legs of 12 s straight, then a full turn (alternating direction); throttle, and so current,
@@ -45,7 +47,9 @@ FlightTruth random_truth(const FlightSpec& s, std::mt19937& rng) {
   t.S(0, 2) = t.S(2, 0) = 0.03 * u(rng);
   t.S(1, 2) = t.S(2, 1) = 0.03 * u(rng);
   if (s.soft_iron_zz) t.S(2, 2) = 0.06 * u(rng);
-  t.k_gauss_per_a = Vec3(0.002 * u(rng), 0.002 * u(rng), 0.003 * u(rng));
+  // Per unit throttle 40 times per ampere: the same field at the same load.
+  const double per = s.interference == "throttle" ? 40.0 : 1.0;
+  t.k_gauss_per_unit = per * Vec3(0.002 * u(rng), 0.002 * u(rng), 0.003 * u(rng));
   t.lag_s = 0.02 + 0.08 * (u(rng) + 1) / 2;
   return t;
 }
@@ -57,6 +61,8 @@ FlightRecording simulate_flight(const FlightSpec& s) {
   std::normal_distribution<double> g(0.0, 1.0);
   FlightRecording r;
   r.truth = random_truth(s, rng);
+  r.attitude_messages = s.attitude_messages;
+  r.wrong_yaw_deg = s.wrong_yaw_deg;
   const Mat3 Minv = (Mat3::Identity() + r.truth.S).inverse();
   const auto n_mag = static_cast<std::size_t>(s.duration_s * s.mag_hz);
   for (std::size_t i = 0; i < n_mag; ++i) {
@@ -64,7 +70,7 @@ FlightRecording simulate_flight(const FlightSpec& s) {
     const Motion m = motion_at(s, t - r.truth.lag_s);           // measured lag earlier
     const Vec3 body = attitude_from_euler_deg(m.roll_deg, m.pitch_deg, m.yaw_deg).conjugate() * s.field_ned_gauss;
     const Vec3 noise(g(rng), g(rng), g(rng));
-    const Vec3 raw = Minv * (body - r.truth.k_gauss_per_a * m.current_a) - r.truth.b_gauss + s.mag_noise_gauss * noise;
+    const Vec3 raw = Minv * (body - r.truth.k_gauss_per_unit * m.u(s)) - r.truth.b_gauss + s.mag_noise_gauss * noise;
     r.mag.push_back(Sample{static_cast<std::int64_t>(std::llround(t * 1e6)), SensorId{SensorKind::kMag, 0}, raw});
   }
   const auto n_att = static_cast<std::size_t>((s.duration_s + 2.0) * s.att_hz);
@@ -74,13 +80,15 @@ FlightRecording simulate_flight(const FlightSpec& s) {
     const double rd = m.roll_deg + s.att_noise_deg * g(rng), pd = m.pitch_deg + s.att_noise_deg * g(rng),
                  yd = m.yaw_deg + s.att_noise_deg * g(rng);
     const std::int64_t t_us = std::llround(t * 1e6);
-    r.attitude.push_back(AttitudeSample{t_us, attitude_from_euler_deg(rd, pd, yd)});
+    r.attitude.push_back(AttitudeSample{t_us, attitude_from_euler_deg(rd, pd, yd), "sim"});
     r.roll_deg.push_back(rd), r.pitch_deg.push_back(pd), r.yaw_deg.push_back(std::fmod(yd + 360.0, 360.0));
   }
   const auto n_cur = static_cast<std::size_t>((s.duration_s + 2.0) * s.current_hz);
   for (std::size_t i = 0; i < n_cur; ++i) {
     const double t = static_cast<double>(i) / s.current_hz;
-    r.current.push_back(CurrentSample{std::llround(t * 1e6), motion_at(s, t).current_a});
+    const Motion m = motion_at(s, t);
+    if (s.interference != "throttle") r.current.push_back(CurrentSample{std::llround(t * 1e6), m.current_a});
+    r.throttle.push_back(ThrottleSample{std::llround(t * 1e6), m.throttle()});
   }
   return r;
 }

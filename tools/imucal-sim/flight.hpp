@@ -1,7 +1,8 @@
 #pragma once
 // A simulated flight for the compass's flight calibration: level legs and 360° turns, the
 // attitude as the autopilot logs it (with a little error), battery current that follows the
-// throttle, and a magnetometer with known hard iron, soft iron, current interference and lag.
+// throttle, and a magnetometer with known hard iron, soft iron, interference (per ampere of
+// current, or per unit of throttle) and lag.
 
 #include <cstdint>
 #include <string>
@@ -21,14 +22,23 @@ struct FlightSpec {
   double mag_noise_gauss = 0.003, att_noise_deg = 0.05;  ///< white noise (an EKF's attitude is smooth)
   bool soft_iron_zz = false;    ///< truth has s_zz (which level flight cannot determine: the z axis sees a constant field)
   Vec3 field_ned_gauss = Vec3(0.2345, 0.0521, -0.5203);  ///< Canberra, about 2015
+  /// What the interference follows: "current" (logged as BAT) or "throttle" (CTUN ThO; no
+  /// current logged).
+  std::string interference = "current";
+  /// The messages the attitude is logged as (ATT, AHR2, XKQ, XKF1, NKQ, NKF1): the first carries
+  /// the attitude the magnetometer saw, the others an estimate off by wrong_yaw_deg in yaw (so a
+  /// fit on the wrong one shows).
+  std::vector<std::string> attitude_messages{"ATT"};
+  double wrong_yaw_deg = 8;
   std::uint32_t seed = 1;
 };
 
-/// The errors the magnetometer was given: raw = (I+S)⁻¹(B_body − k·I) − b, stamped lag late.
+/// The errors the magnetometer was given: raw = (I+S)⁻¹(B_body − k·u) − b, stamped lag late; u
+/// the current (A) or the throttle (0..1).
 struct FlightTruth {
   Vec3 b_gauss = Vec3::Zero();
   Mat3 S = Mat3::Zero();
-  Vec3 k_gauss_per_a = Vec3::Zero();
+  Vec3 k_gauss_per_unit = Vec3::Zero();  ///< gauss per ampere, or per unit throttle
   double lag_s = 0;
   /// In the order of FlightMagResult::param_names: b_x b_y b_z s_xx s_yy s_zz s_xy s_xz s_yz k_x k_y k_z.
   std::vector<double> params() const;
@@ -38,8 +48,11 @@ struct FlightRecording {
   FlightTruth truth;
   std::vector<Sample> mag;               ///< raw, gauss
   std::vector<AttitudeSample> attitude;  ///< as logged
-  std::vector<CurrentSample> current;
+  std::vector<CurrentSample> current;    ///< empty when the interference follows the throttle
+  std::vector<ThrottleSample> throttle;  ///< always (the current follows it)
   std::vector<double> roll_deg, pitch_deg, yaw_deg;  ///< the logged attitude as Euler angles (ATT)
+  std::vector<std::string> attitude_messages;        ///< FlightSpec's, for the log writers
+  double wrong_yaw_deg = 0;
 };
 
 FlightRecording simulate_flight(const FlightSpec& spec);

@@ -1,8 +1,13 @@
 #include "flight_log.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <utility>
+#include <vector>
 #include <fmt/format.h>
 
+#include "imucal/flight_mag.hpp"
 #include "imucal/gps_time.hpp"
 #include "log_bytes.hpp"
 
@@ -11,6 +16,52 @@ namespace imucal::sim {
 namespace {
 
 std::int16_t mgauss(double gauss) { return static_cast<std::int16_t>(std::lround(gauss * 1000.0)); }
+std::int16_t centi(double deg) { return static_cast<std::int16_t>(std::lround(deg * 100.0)); }
+
+struct AttMsg {
+  const char* name;
+  std::uint8_t type, len;
+  const char* format;
+  const char* cols;
+};
+// ATT in float degrees; AHR2 and the EKF's Euler angles in centidegrees (their 'c'/'C' types);
+// the EKF's quaternion as floats; the EKF messages with the core column C.
+constexpr AttMsg kAttMsgs[] = {
+    {"ATT", 70, 35, "Qffffff", "TimeUS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw"},
+    {"AHR2", 74, 17, "QccC", "TimeUS,Roll,Pitch,Yaw"},
+    {"XKF1", 75, 18, "QBccC", "TimeUS,C,Roll,Pitch,Yaw"},
+    {"NKF1", 76, 18, "QBccC", "TimeUS,C,Roll,Pitch,Yaw"},
+    {"XKQ", 77, 28, "QBffff", "TimeUS,C,Q1,Q2,Q3,Q4"},
+    {"NKQ", 78, 28, "QBffff", "TimeUS,C,Q1,Q2,Q3,Q4"},
+};
+
+const AttMsg* att_msg(const std::string& name) {
+  for (const AttMsg& m : kAttMsgs)
+    if (name == m.name) return &m;
+  return nullptr;
+}
+
+// One attitude message at t; core 1 of the EKF messages is written too, 30° off in yaw (the
+// reader must take core 0).
+void put_attitude(DataflashOut& d, const AttMsg& m, std::uint64_t t_us, double roll, double pitch, double yaw) {
+  const std::string n = m.name;
+  for (int core = 0; core < (n == "ATT" || n == "AHR2" ? 1 : 2); ++core) {
+    const double y = std::fmod(yaw + 30.0 * core + 720.0, 360.0);
+    std::string p;
+    put<std::uint64_t>(p, t_us);
+    if (n != "ATT" && n != "AHR2") put<std::uint8_t>(p, static_cast<std::uint8_t>(core));
+    if (n == "ATT") {
+      put<float>(p, 0), put(p, static_cast<float>(roll)), put<float>(p, 0), put(p, static_cast<float>(pitch));
+      put<float>(p, 0), put(p, static_cast<float>(y));
+    } else if (n.find('Q') != std::string::npos) {
+      const Eigen::Quaterniond q = attitude_from_euler_deg(roll, pitch, y);
+      put(p, static_cast<float>(q.w())), put(p, static_cast<float>(q.x())), put(p, static_cast<float>(q.y())), put(p, static_cast<float>(q.z()));
+    } else {
+      put(p, centi(roll)), put(p, centi(pitch)), put(p, static_cast<std::uint16_t>(std::lround(y * 100.0)));
+    }
+    d.msg(m.type, p);
+  }
+}
 
 }  // namespace
 
@@ -18,7 +69,10 @@ std::string flight_dataflash(const FlightRecording& r, const FlightPlace& place)
   DataflashOut d;
   d.fmt(64, 31, "PARM", "QNf", "TimeUS,Name,Value");
   d.fmt(65, 75, "MSG", "QZ", "TimeUS,Message");
-  d.fmt(70, 35, "ATT", "Qffffff", "TimeUS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw");
+  std::vector<const AttMsg*> att;
+  for (const std::string& name : r.attitude_messages)
+    if (const AttMsg* m = att_msg(name)) att.push_back(m), d.fmt(m->type, m->len, m->name, m->format, m->cols);
+  d.fmt(79, 23, "CTUN", "Qfff", "TimeUS,ThI,ABst,ThO");
   d.fmt(71, 20, "BAT", "QBff", "TimeUS,Inst,Volt,Curr");
   d.fmt(72, 30, "MAG", "QBhhhhhhhhh", "TimeUS,I,MagX,MagY,MagZ,OfsX,OfsY,OfsZ,MOX,MOY,MOZ");
   d.fmt(73, 31, "GPS", "QBBIHLLf", "TimeUS,I,Status,GMS,GWk,Lat,Lng,Alt");
@@ -36,19 +90,23 @@ std::string flight_dataflash(const FlightRecording& r, const FlightPlace& place)
   param("COMPASS_OFS_X", 0), param("COMPASS_OFS_Y", 0), param("COMPASS_OFS_Z", 0);
   param("COMPASS_DEV_ID", 97539);
   // Time order across messages, as the autopilot writes them: merge by time.
-  std::size_t ia = 0, ib = 0, im = 0;
+  std::size_t ia = 0, ib = 0, im = 0, it = 0;
   std::int64_t next_gps_us = 0;
   const double gps_s = static_cast<double>(place.utc_us) * 1e-6 - 315964800.0 + gps_minus_utc_s(place.utc_us);
   while (im < r.mag.size()) {
     const std::int64_t ta = ia < r.attitude.size() ? r.attitude[ia].t_us : INT64_MAX, tb = ib < r.current.size() ? r.current[ib].t_us : INT64_MAX;
-    const std::int64_t tm = r.mag[im].t_us, t = std::min({ta, tb, tm});
+    const std::int64_t tt = it < r.throttle.size() ? r.throttle[it].t_us : INT64_MAX;
+    const std::int64_t tm = r.mag[im].t_us, t = std::min({ta, tb, tm, tt});
     std::string p;
     put<std::uint64_t>(p, static_cast<std::uint64_t>(t));
     if (t == ta) {
-      put<float>(p, 0), put(p, static_cast<float>(r.roll_deg[ia])), put<float>(p, 0), put(p, static_cast<float>(r.pitch_deg[ia]));
-      put<float>(p, 0), put(p, static_cast<float>(r.yaw_deg[ia]));
-      d.msg(70, p);
+      for (std::size_t k = 0; k < att.size(); ++k)
+        put_attitude(d, *att[k], static_cast<std::uint64_t>(t), r.roll_deg[ia], r.pitch_deg[ia], r.yaw_deg[ia] + (k == 0 ? 0.0 : r.wrong_yaw_deg));
       ++ia;
+    } else if (t == tt) {
+      put<float>(p, 0), put<float>(p, 0), put(p, static_cast<float>(r.throttle[it].throttle));
+      d.msg(79, p);
+      ++it;
     } else if (t == tb) {
       put<std::uint8_t>(p, 0), put<float>(p, 16.0f), put(p, static_cast<float>(r.current[ib].current_a));
       d.msg(71, p);
@@ -77,10 +135,86 @@ std::string flight_dataflash(const FlightRecording& r, const FlightPlace& place)
   return std::move(d.bytes());
 }
 
+std::string flight_ulog(const FlightRecording& r, const FlightPlace& place) {
+  UlogOut u;
+  const std::uint32_t mag_id = 396809;  // an IST8310 on I2C bus 3
+  u.key_value('I', "char[3] sys_name", "PX4");
+  u.param<std::int32_t>("int32_t", "CAL_MAG0_ID", static_cast<std::int32_t>(mag_id));
+  u.param<std::int32_t>("int32_t", "CAL_MAG0_ROT", -1);
+  u.param<std::int32_t>("int32_t", "SENS_BOARD_ROT", 0);
+  u.param<std::int32_t>("int32_t", "CAL_MAG_COMP_TYP", 0);
+  const bool thr = r.current.empty();
+  u.msg('F', "sensor_mag:uint64_t timestamp;uint64_t timestamp_sample;uint32_t device_id;float x;float y;float z;float temperature;"
+             "uint32_t error_count");
+  u.msg('F', "vehicle_attitude:uint64_t timestamp;uint64_t timestamp_sample;float[4] q");
+  u.msg('F', thr ? "actuator_motors:uint64_t timestamp;uint64_t timestamp_sample;float[12] control"
+                 : "battery_status:uint64_t timestamp;float voltage_v;float current_a");
+  u.msg('F', "vehicle_gps_position:uint64_t timestamp;uint64_t time_utc_usec;int32_t lat;int32_t lon;int32_t alt;uint8_t fix_type");
+  const char* topics[4] = {"sensor_mag", "vehicle_attitude", thr ? "actuator_motors" : "battery_status", "vehicle_gps_position"};
+  for (std::uint16_t i = 0; i < 4; ++i) {
+    std::string a(1, '\0');
+    put(a, i);
+    u.msg('A', a + topics[i]);
+  }
+  // Every data message with its time, then written in time order (as the logger does).
+  std::vector<std::pair<std::int64_t, std::string>> out;
+  auto data = [&](std::uint16_t id, std::int64_t t_us) {
+    std::string d;
+    put(d, id);
+    put<std::uint64_t>(d, static_cast<std::uint64_t>(t_us));
+    return d;
+  };
+  for (const Sample& m : r.mag) {
+    std::string d = data(0, m.t_us);
+    put<std::uint64_t>(d, static_cast<std::uint64_t>(m.t_us));
+    put(d, mag_id);
+    for (int a = 0; a < 3; ++a) put(d, static_cast<float>(m.value(a)));
+    put<float>(d, 35.0f), put<std::uint32_t>(d, 0);
+    out.emplace_back(m.t_us, std::move(d));
+  }
+  for (const AttitudeSample& a : r.attitude) {
+    std::string d = data(1, a.t_us);
+    put<std::uint64_t>(d, static_cast<std::uint64_t>(a.t_us));
+    const Eigen::Quaterniond& q = a.body_to_ned;
+    put(d, static_cast<float>(q.w())), put(d, static_cast<float>(q.x())), put(d, static_cast<float>(q.y())), put(d, static_cast<float>(q.z()));
+    out.emplace_back(a.t_us, std::move(d));
+  }
+  if (thr) {
+    for (const ThrottleSample& t : r.throttle) {
+      std::string d = data(2, t.t_us);
+      put<std::uint64_t>(d, static_cast<std::uint64_t>(t.t_us));
+      // A quad: the motors differ (yaw, roll control) about the mean throttle; the rest unused.
+      const double spread[4] = {0.03, -0.03, 0.02, -0.02};
+      for (int m = 0; m < 12; ++m) put(d, m < 4 ? static_cast<float>(t.throttle + spread[m]) : std::numeric_limits<float>::quiet_NaN());
+      out.emplace_back(t.t_us, std::move(d));
+    }
+  } else {
+    for (const CurrentSample& c : r.current) {
+      std::string d = data(2, c.t_us);
+      put<float>(d, 16.0f), put(d, static_cast<float>(c.current_a));
+      out.emplace_back(c.t_us, std::move(d));
+    }
+  }
+  const std::int64_t end_us = r.mag.empty() ? 0 : r.mag.back().t_us;
+  for (std::int64_t t = 0; t <= end_us; t += 200000) {  // 5 Hz fixes
+    std::string d = data(3, t);
+    put<std::uint64_t>(d, static_cast<std::uint64_t>(place.utc_us + t));
+    put(d, static_cast<std::int32_t>(std::lround(place.lat_deg * 1e7))), put(d, static_cast<std::int32_t>(std::lround(place.lon_deg * 1e7)));
+    put(d, static_cast<std::int32_t>(std::lround(place.alt_m * 1e3)));
+    put<std::uint8_t>(d, 3);
+    out.emplace_back(t, std::move(d));
+  }
+  std::stable_sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const auto& [t, d] : out) u.msg('D', d);
+  return std::move(u.bytes());
+}
+
 std::string flight_truth_json(const FlightRecording& r) {
   const char* names[] = {"b_x", "b_y", "b_z", "s_xx", "s_yy", "s_zz", "s_xy", "s_xz", "s_yz", "k_x", "k_y", "k_z"};
   const std::vector<double> p = r.truth.params();
-  std::string s = "{\n  \"model\": \"calibrated = M(raw + b) + k*current_a, M = I + S; b gauss, k gauss/A\",\n  \"params\": {";
+  const bool thr = r.current.empty();
+  std::string s = fmt::format("{{\n  \"model\": \"calibrated = M(raw + b) + k*{}, M = I + S; b gauss, k {}\",\n  \"interference\": \"{}\",\n  \"params\": {{",
+                              thr ? "throttle" : "current_a", thr ? "gauss per unit throttle" : "gauss/A", thr ? "throttle" : "current");
   for (std::size_t i = 0; i < p.size(); ++i) s += fmt::format("{}\"{}\": {:.9g}", i ? ", " : "", names[i], p[i]);
   return s + fmt::format("}},\n  \"lag_s\": {:.6f}\n}}\n", r.truth.lag_s);
 }

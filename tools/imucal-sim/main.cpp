@@ -113,6 +113,8 @@ struct SimArgs {
   std::vector<double> temp_range{10, 55};
   bool tcal_active = false;
   double flight_s = 0, flight_bank_deg = 2;
+  std::string flight_interference = "current";
+  std::vector<std::string> flight_attitude{"ATT"};
 };
 
 void declare_options(CLI::App& app, SimArgs& a) {
@@ -150,9 +152,18 @@ void declare_options(CLI::App& app, SimArgs& a) {
   app.add_option("--temp-range", a.temp_range, "warm-up: the chip's temperature from LO towards HI, degC")->expected(2)->capture_default_str();
   app.add_option("--weather", a.weather_pa_per_h, "warm-up: the room's pressure drifts by this many Pa per hour");
   app.add_option("--flight", a.flight_s,
-                 "instead: a flight of this many s (level legs, 360 deg turns) as an ArduPilot DataFlash log (-o *.bin): ATT, BAT, "
-                 "MAG (known hard/soft iron, current interference, lag) and GPS at --lat/--lon (default Canberra, 2015-11-21); --truth");
+                 "instead: a flight of this many s (level legs, 360 deg turns) as an ArduPilot DataFlash log (-o *.bin: the attitude "
+                 "messages, BAT, CTUN, MAG, GPS) or a PX4 ULog (-o *.ulg: vehicle_attitude, battery_status or actuator_motors, "
+                 "sensor_mag, vehicle_gps_position): known hard/soft iron, interference, lag; GPS at --lat/--lon (default "
+                 "Canberra, 2015-11-21); --truth");
   app.add_option("--flight-bank", a.flight_bank_deg, "flight: roll in the turns, degrees (level flight: a few)")->capture_default_str();
+  app.add_option("--flight-interference", a.flight_interference,
+                 "flight: the interference follows the battery current (BAT logged) or the throttle (CTUN ThO only, no current)")
+      ->check(CLI::IsMember({"current", "throttle"}))->capture_default_str();
+  app.add_option("--flight-attitude", a.flight_attitude,
+                 "flight: the messages the attitude is logged as (ATT, AHR2, XKF1, NKF1, XKQ, NKQ); the first carries the true "
+                 "attitude, the others one 8 deg off in yaw")
+      ->delimiter(',')->check(CLI::IsMember({"ATT", "AHR2", "XKF1", "NKF1", "XKQ", "NKQ"}))->capture_default_str();
   app.add_flag("--tcal-active", a.tcal_active, "warm-up, DataFlash: the firmware applied an (older) INS_TCAL1 correction to the logged IMU");
 }
 
@@ -160,6 +171,10 @@ int write_or_say(const std::string& path, const std::string& text);
 
 // --flight: a DataFlash log whose magnetometer sees the WMM vector of its place and date.
 int write_flight(const SimArgs& a) {
+  if (!(a.out.ends_with(".bin") || a.out.ends_with(".BIN") || a.out.ends_with(".ulg") || a.out.ends_with(".ulog"))) {
+    std::fprintf(stderr, "imucal-sim: --flight writes a DataFlash log (-o NAME.bin) or a ULog (-o NAME.ulg), not %s\n", a.out.c_str());
+    return 2;
+  }
   sim::FlightPlace place;
   if (a.lat) place.lat_deg = *a.lat;
   if (a.lon) place.lon_deg = *a.lon;
@@ -175,11 +190,14 @@ int write_flight(const SimArgs& a) {
   s.bank_deg = a.flight_bank_deg;
   s.pitch_deg = std::max(1.0, a.flight_bank_deg / 3);
   s.soft_iron_zz = a.flight_bank_deg >= 20;
+  s.interference = a.flight_interference;
+  s.attitude_messages = a.flight_attitude;
   s.field_ned_gauss = Vec3(f->X_nT, f->Y_nT, f->Z_nT) * 1e-5;
   const sim::FlightRecording r = sim::simulate_flight(s);
   if (!a.truth_out.empty())
     if (int rc = write_or_say(a.truth_out, sim::flight_truth_json(r)); rc != 0) return rc;
-  if (int rc = write_or_say(a.out, sim::flight_dataflash(r, place)); rc != 0) return rc;
+  const bool ulog = a.out.ends_with(".ulg") || a.out.ends_with(".ulog");
+  if (int rc = write_or_say(a.out, ulog ? sim::flight_ulog(r, place) : sim::flight_dataflash(r, place)); rc != 0) return rc;
   std::fprintf(stderr, "imucal-sim: wrote a %.0f s flight (%zu MAG, %zu ATT) to %s\n", a.flight_s, r.mag.size(), r.attitude.size(), a.out.c_str());
   return 0;
 }

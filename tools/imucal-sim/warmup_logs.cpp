@@ -7,38 +7,6 @@
 
 namespace imucal::sim {
 
-namespace {
-
-class UlogOut {
- public:
-  UlogOut() {
-    s_.assign("\x55\x4c\x6f\x67\x01\x12\x35\x01", 8);
-    put<std::uint64_t>(s_, 0);
-    msg('B', std::string(40, '\0'));
-  }
-  void msg(char type, const std::string& p) {
-    put<std::uint16_t>(s_, static_cast<std::uint16_t>(p.size()));
-    s_.push_back(type);
-    s_ += p;
-  }
-  void key_value(char type, const std::string& key, const std::string& value) {
-    std::string p(1, static_cast<char>(key.size()));
-    msg(type, p + key + value);
-  }
-  template <class T>
-  void param(const std::string& type, const std::string& name, T v) {
-    std::string b;
-    put(b, v);
-    key_value('P', type + " " + name, b);
-  }
-  std::string& bytes() { return s_; }
-
- private:
-  std::string s_;
-};
-
-}  // namespace
-
 std::string warmup_ulog(const WarmupRecording& w) {
   UlogOut u;
   const std::uint32_t imu_id = 2490378;

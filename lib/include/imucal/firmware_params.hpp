@@ -81,8 +81,17 @@ struct FirmwareCalibration {
   Affine forward;                    ///< logged = forward.M · (raw + forward.b)
   std::vector<std::string> used;     ///< parameters read
   std::vector<std::string> warnings; ///< terms that could not be undone (thermal, motor comp)
+  /// The firmware's motor/power compensation, u·c with u the battery current (A) or the throttle
+  /// (0..1): "current", "throttle" or "" (off). ArduPilot adds it to the corrected field
+  /// (COMPASS_MOT), PX4 to the raw reading before offsets and scale (CAL_MAGn_*COMP); in gauss
+  /// per unit of u, so that logged = forward.M · (raw + u·comp_raw + forward.b) + u·comp_logged.
+  std::string comp_source;
+  Vec3 comp_logged_per_unit = Vec3::Zero();
+  Vec3 comp_raw_per_unit = Vec3::Zero();
   /// raw = M⁻¹ · logged − b (the course's step 2).
   Vec3 to_raw(const Vec3& logged) const { return forward.invert(logged); }
+  /// The same with the compensation at u undone.
+  Vec3 to_raw(const Vec3& logged, double u) const { return forward.invert(logged - u * comp_logged_per_unit) - u * comp_raw_per_unit; }
 };
 
 /// Builds the firmware calibration of `sensor` (accel or mag) from parameters, with the

@@ -4,10 +4,11 @@
 /// each sample is the WMM vector (NED) turned into the body frame by the log's attitude, so no
 /// tumble is needed. Model, in the raw (decalibrated) frame:
 ///
-///   calibrated = M · (raw + b) + k · current_a,   M = I + S, S symmetric
+///   calibrated = M · (raw + b) + k · u,   M = I + S, S symmetric
 ///
-/// with b offsets (gauss), S soft iron (6 terms) and k the interference per ampere of battery
-/// current (gauss/A, ArduPilot's COMPASS_MOT convention: added after the soft iron).
+/// with b offsets (gauss), S soft iron (6 terms) and k the interference per unit of u: the
+/// battery current in amperes (gauss/A) or, when no current is logged, the throttle 0..1
+/// (gauss at full throttle); ArduPilot's COMPASS_MOT convention: added after the soft iron.
 
 #include <cstdint>
 #include <span>
@@ -36,22 +37,26 @@ struct FlightMagOptions {
   /// A parameter is determined when every direction of the information matrix it takes part in
   /// has a 1σ below its tolerance: offsets 2 mG, soft iron 0.005, interference 0.2 mG/A.
   double tol_offset_gauss = 0.002, tol_soft = 0.005, tol_current_gauss_per_a = 0.0002;
+  double tol_throttle_gauss = 0.005;  ///< interference per unit throttle (5 mG at full throttle)
   bool fit_lag = true;              ///< false: lag 0
 };
 
 /// What the flight gives: the magnetometer's raw readings (gauss, decalibrated), the log's
-/// attitude, the battery current (may be empty: no interference term) and the expected field.
+/// attitude, the battery current and the throttle (either may be empty; the current is taken
+/// when both are logged, neither: no interference term) and the expected field.
 struct FlightMagInput {
   std::span<const Sample> mag;
   std::span<const AttitudeSample> attitude;
   std::span<const CurrentSample> current;
   Vec3 field_ned_gauss = Vec3::Zero();  ///< the WMM vector at the flight's place and date
+  std::span<const ThrottleSample> throttle = {};
 };
 
 struct FlightMagResult {
   Affine affine;                          ///< M and b
-  Vec3 per_amp_gauss = Vec3::Zero();      ///< k, gauss per ampere
+  Vec3 per_unit_gauss = Vec3::Zero();     ///< k, gauss per ampere or per unit throttle
   bool has_current = false;               ///< the interference term was part of the model
+  std::string interference_source;        ///< "current", "throttle", or "" (none)
   double lag_s = 0;                       ///< magnetometer time minus attitude time
   /// All parameter names in model order: b_x b_y b_z s_xx s_yy s_zz s_xy s_xz s_yz [k_x k_y k_z].
   std::vector<std::string> param_names;

@@ -87,7 +87,9 @@ struct Recording {
   std::map<StreamKey, std::vector<TemperatureReading>> temperatures;  ///< per accel/gyro stream, time order (keep_samples)
   std::map<int, std::vector<BaroReading>> baros;          ///< per barometer instance (keep_samples)
   std::vector<AttitudeSample> attitude;                   ///< the vehicle's attitude, time order (keep_samples)
+  std::string attitude_source;                            ///< the message it came from (the log's best estimate)
   std::vector<CurrentSample> current;                     ///< battery current, time order (keep_samples)
+  std::vector<ThrottleSample> throttle;                   ///< motor throttle 0..1, time order (keep_samples)
   ParamSet params;                                        ///< the log's parameters
   std::map<std::string, std::string> log_info;            ///< firmware, version, board, ...
   std::size_t sample_count = 0;

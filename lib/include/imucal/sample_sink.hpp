@@ -69,10 +69,13 @@ class IMUCAL_EXPORT SampleSink {
   virtual void on_temperature(const TemperatureReading& reading) { (void)reading; }
   /// A barometer reading (pressure and its chip's temperature).
   virtual void on_baro(const BaroReading& reading) { (void)reading; }
-  /// The vehicle's attitude (ArduPilot ATT, PX4 vehicle_attitude), in time order.
+  /// The vehicle's attitude (ArduPilot XKQ/NKQ/XKF1/NKF1/EKF1/ATT/AHR2, PX4 vehicle_attitude),
+  /// in time order per source (AttitudeSample::source).
   virtual void on_attitude(const AttitudeSample& attitude) { (void)attitude; }
   /// The battery current (ArduPilot BAT/CURR, PX4 battery_status), amperes.
   virtual void on_current(const CurrentSample& current) { (void)current; }
+  /// The motors' throttle, 0..1 (ArduPilot CTUN, PX4 actuator_motors).
+  virtual void on_throttle(const ThrottleSample& throttle) { (void)throttle; }
   /// Metadata: "firmware" (px4, ardupilot), "version", "board", "sys_name", ...
   virtual void on_info(std::string_view key, std::string_view value) { (void)key, (void)value; }
   /// A parameter found in the source (firmware parameter or metadata).

@@ -62,8 +62,9 @@ struct PlotData {
 
 /// What a flight (vector) calibration of the compass found beside its calibration.
 struct FlightReport {
-  std::string interference_source;        ///< "current" (battery current), empty: none fitted
-  Vec3 per_unit = Vec3::Zero();           ///< interference, gauss per ampere (added after M)
+  std::string interference_source;        ///< "current" (battery current), "throttle" (0..1), empty: none fitted
+  Vec3 per_unit = Vec3::Zero();           ///< interference, gauss per ampere or per unit throttle (added after M)
+  std::string attitude_source;            ///< the log message of the attitude used ("XKQ", "ATT", "vehicle_attitude", ...)
   double lag_s = 0;                       ///< magnetometer time minus attitude time
   std::vector<std::string> determined;    ///< parameters the flight determined
   std::vector<std::string> undetermined;  ///< held at the log's own calibration

@@ -45,8 +45,15 @@ Expected<FirmwareCalibration> px4(const ParamSet& params, SensorId id) {
     S(0, 1) = S(1, 0) = L.get(pre + "XODIAG", 0);
     S(0, 2) = S(2, 0) = L.get(pre + "YODIAG", 0);
     S(1, 2) = S(2, 1) = L.get(pre + "ZODIAG", 0);
-    if (L.get("CAL_MAG_COMP_TYP", 0) != 0)
-      fc.warnings.push_back("CAL_MAG_COMP_TYP is set: power compensation (CAL_MAGn_*COMP) is not undone");
+    // raw + p·c, p the throttle (1) or battery 0/1's current in kA (2, 3); c in G or G/kA.
+    const int comp = plugin::saturate<int>(L.get("CAL_MAG_COMP_TYP", 0));
+    const Vec3 c(L.get(pre + "XCOMP", 0), L.get(pre + "YCOMP", 0), L.get(pre + "ZCOMP", 0));
+    if (comp == 1 || comp == 2) {
+      fc.comp_source = comp == 1 ? "throttle" : "current";
+      fc.comp_raw_per_unit = comp == 1 ? c : Vec3(c / 1000.0);
+    } else if (comp != 0) {
+      fc.warnings.push_back("CAL_MAG_COMP_TYP = " + std::to_string(comp) + " (the second battery's current): power compensation is not undone");
+    }
   } else if (id.kind == SensorKind::kAccel && L.get("TC_A_ENABLE", 0) != 0) {
     fc.warnings.push_back("TC_A_ENABLE is set: the thermal offset is not undone");
   } else if (id.kind == SensorKind::kGyro && L.get("TC_G_ENABLE", 0) != 0) {
@@ -111,8 +118,15 @@ Expected<FirmwareCalibration> ardupilot(const ParamSet& params, SensorId id) {
   M(1, 2) = M(2, 1) = L.get(odi + "Z", 0);
   double s = L.get(id.instance == 0 ? "COMPASS_SCALE" : "COMPASS_SCALE" + n, 0);
   if (!(s >= 1 / 1.5 && s <= 1.5)) s = 1;
-  if (L.get("COMPASS_MOTCT", 0) != 0)
-    fc.warnings.push_back("COMPASS_MOTCT is set: motor compensation is not undone");
+  // m = M·(s·(r + OFS)) + MOT·u, u the throttle (MOTCT 1) or the battery current in A (2); mGauss.
+  const int motct = plugin::saturate<int>(L.get("COMPASS_MOTCT", 0));
+  const std::string mot = "COMPASS_MOT" + n + "_";
+  if (motct == 1 || motct == 2) {
+    fc.comp_source = motct == 1 ? "throttle" : "current";
+    fc.comp_logged_per_unit = Vec3(L.get(mot + "X", 0), L.get(mot + "Y", 0), L.get(mot + "Z", 0)) / 1000.0;
+  } else if (motct != 0) {
+    fc.warnings.push_back("COMPASS_MOTCT = " + std::to_string(motct) + " (per-motor): motor compensation is not undone");
+  }
   const std::string ext = id.instance == 0 ? "COMPASS_EXTERNAL" : "COMPASS_EXTERN" + n;
   const std::string ori = id.instance == 0 ? "COMPASS_ORIENT" : "COMPASS_ORIENT" + n;
   const bool external = L.get(ext, 0) != 0;

@@ -196,11 +196,11 @@ void fill(const std::vector<FlightPoint>& pts, const Fit& fit, const Mask& free,
   }
   r->affine.M = M;
   r->affine.b = Vec3(p[0], p[1], p[2]);
-  r->per_amp_gauss = Vec3(p[9], p[10], p[11]);
+  r->per_unit_gauss = Vec3(p[9], p[10], p[11]);
   double before = 0, after = 0;
   for (const FlightPoint& f : pts) {
     before += (f.raw - f.expected).squaredNorm();
-    after += (r->affine.apply(f.raw) + r->per_amp_gauss * f.current_a - f.expected).squaredNorm();
+    after += (r->affine.apply(f.raw) + r->per_unit_gauss * f.current_a - f.expected).squaredNorm();
   }
   r->rms_before_gauss = std::sqrt(before / static_cast<double>(pts.size()));
   r->rms_after_gauss = std::sqrt(after / static_cast<double>(pts.size()));
@@ -211,8 +211,21 @@ void fill(const std::vector<FlightPoint>& pts, const Fit& fit, const Mask& free,
 
 }  // namespace
 
-Expected<FlightMagResult> calibrate_mag_flight(const FlightMagInput& in, const FlightMagOptions& o) {
+Expected<FlightMagResult> calibrate_mag_flight(const FlightMagInput& given, const FlightMagOptions& given_options) {
   FlightMagResult r;
+  // Without current the throttle takes its place (the same linear term, its own tolerance).
+  FlightMagInput in = given;
+  FlightMagOptions o = given_options;
+  std::vector<CurrentSample> throttle_as_u;
+  if (in.current.empty() && !in.throttle.empty()) {
+    for (const ThrottleSample& t : in.throttle)
+      if (std::isfinite(t.throttle)) throttle_as_u.push_back({t.t_us, t.throttle});
+    in.current = throttle_as_u;
+    o.tol_current_gauss_per_a = o.tol_throttle_gauss;
+    r.interference_source = "throttle";
+  } else if (!in.current.empty()) {
+    r.interference_source = "current";
+  }
   const detail::AttitudeTrack track(in.attitude);
   if (track.empty()) return make_error(ErrorCode::kInsufficientData, "flight calibration needs the log's attitude (none logged)");
   if (!in.field_ned_gauss.allFinite() || in.field_ned_gauss.norm() < 0.05)
@@ -224,6 +237,7 @@ Expected<FlightMagResult> calibrate_mag_flight(const FlightMagInput& in, const F
                                   "while turning faster than {:.2f} rad/s, {} outside the attitude's time)",
                                   idx.size(), r.dropped_fast, o.max_rate_rad_s, r.dropped_no_attitude));
   r.has_current = !in.current.empty();
+  if (!r.has_current) r.interference_source.clear();
   Mask free;
   free.fill(true);
   if (!r.has_current) free[9] = free[10] = free[11] = false;

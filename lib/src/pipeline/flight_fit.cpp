@@ -8,6 +8,7 @@
 #include <fmt/ranges.h>
 
 #include "imucal/flight_mag.hpp"
+#include "fit/flight_mag_data.hpp"
 
 namespace imucal::detail {
 
@@ -50,8 +51,9 @@ SensorResult as_sensor_result(const FlightMagResult& f, const PipelineRun& run, 
   res.summary.message = f.converged ? "converged" : "stopped at the iteration limit";
   res.warnings = f.warnings;
   FlightReport& fr = res.flight.emplace();
-  fr.interference_source = f.has_current ? "current" : "";
-  fr.per_unit = f.per_amp_gauss;
+  fr.interference_source = f.interference_source;
+  fr.per_unit = f.per_unit_gauss;
+  fr.attitude_source = run.recording.attitude_source;
   fr.lag_s = f.lag_s;
   fr.determined = f.determined;
   fr.undetermined = f.undetermined;
@@ -64,6 +66,27 @@ SensorResult as_sensor_result(const FlightMagResult& f, const PipelineRun& run, 
 
 }  // namespace
 
+void undo_firmware(const Recording& rec, const FirmwareCalibration& fc, std::vector<Sample>* samples, std::vector<std::string>* notes) {
+  if (fc.comp_source.empty()) {
+    for (Sample& s : *samples) s.value = fc.to_raw(s.value);
+    return;
+  }
+  // The compensation the firmware applied at each reading: the log's current or throttle then.
+  std::vector<CurrentSample> u;
+  if (fc.comp_source == "current") u = rec.current;
+  else
+    for (const ThrottleSample& t : rec.throttle) u.push_back({t.t_us, t.throttle});
+  if (u.empty()) {
+    notes->push_back("the firmware's " + fc.comp_source + "-based compensation is set but the log holds no " + fc.comp_source +
+                     ": it is not undone");
+    for (Sample& s : *samples) s.value = fc.to_raw(s.value);
+    return;
+  }
+  for (Sample& s : *samples) s.value = fc.to_raw(s.value, current_at(u, static_cast<double>(s.t_us)));
+  notes->push_back("the firmware's " + fc.comp_source + "-based compensation (" + (fc.firmware == Firmware::kPx4 ? "CAL_MAG_COMP_TYP" : "COMPASS_MOTCT") +
+                   ") undone with the log's " + fc.comp_source);
+}
+
 Expected<SensorResult> fit_mag_flight(const PipelineRun& run, const SensorPlan& plan, const std::string& why) {
   const std::string name = sensor_name(plan.id);
   if (!run.result.field)
@@ -71,13 +94,14 @@ Expected<SensorResult> fit_mag_flight(const PipelineRun& run, const SensorPlan& 
   if (run.options.mag.raw_unit != "gauss")
     return make_error(ErrorCode::kUnsupported, name + ": the flight fit needs readings in gauss, not " + run.options.mag.raw_unit);
   std::vector<Sample> raw = run.recording.stream(plan.id);
-  if (plan.decal)
-    for (Sample& s : raw) s.value = plan.decal->to_raw(s.value);
+  std::vector<std::string> notes;
+  if (plan.decal) undo_firmware(run.recording, *plan.decal, &raw, &notes);
   const ExpectedField& fe = *run.result.field;
-  FlightMagInput in{raw, run.recording.attitude, run.recording.current, Vec3(fe.X_nT, fe.Y_nT, fe.Z_nT) * 1e-5};
+  FlightMagInput in{raw, run.recording.attitude, run.recording.current, Vec3(fe.X_nT, fe.Y_nT, fe.Z_nT) * 1e-5, run.recording.throttle};
   auto f = calibrate_mag_flight(in);
   if (!f) return make_error(f.error().code, name + ": " + f.error().message);
   SensorResult res = as_sensor_result(*f, run, plan);
+  res.warnings.insert(res.warnings.end(), notes.begin(), notes.end());
   res.method_reason = why;
   Affine none;
   res.before = magnitude_residuals(raw, none, res.target.value);
@@ -94,6 +118,8 @@ Expected<SensorResult> fit_mag_by_method(const PipelineRun& run, const SensorPla
   auto res = calibrate_mag(*run.registry, run.recording.stream(plan.id), mo);
   if (res) {
     res->method_reason = method == "sphere" ? "--method sphere" : "the samples cover the sphere";
+    if (plan.decal && !plan.decal->comp_source.empty())
+      res->warnings.push_back("the firmware's " + plan.decal->comp_source + "-based compensation is not undone by the sphere fit (the flight fit undoes it)");
     return res;
   }
   const bool coverage = res.error().message.find("cover only part of the sphere") != std::string::npos;

@@ -3,10 +3,15 @@
 // and date, the log's attitude and battery current, and the sphere fit's fallback in auto.
 
 #include <string>
+#include <vector>
 
 #include "imucal/pipeline.hpp"
 
 namespace imucal::detail {
+
+/// The firmware calibration undone from `samples` (logged → raw), with its motor/power
+/// compensation at each reading's current or throttle; what was (not) undone goes to `notes`.
+void undo_firmware(const Recording& rec, const FirmwareCalibration& fc, std::vector<Sample>* samples, std::vector<std::string>* notes);
 
 /// The flight calibration of one magnetometer plan, as a SensorResult (method "flight",
 /// method_reason `why`).

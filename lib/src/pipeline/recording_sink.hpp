@@ -6,6 +6,7 @@
 #include <cmath>
 #include <map>
 #include <span>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -42,17 +43,33 @@ class RecordingSink final : public SampleBuffer {
     if (!v.empty() && r.t_us <= v.back().t_us) return;
     v.push_back(r);
   }
-  // One attitude and one current source: the first kind seen (ATT before AHR2, BAT before CURR
-  // in a log holding both would interleave two estimates).
+  // Every attitude source apart (ATT and AHR2 interleaved would be two estimates in one
+  // track); the best is chosen at the end (attitude_source_rank). One current source: the first
+  // battery message kind seen.
   void on_attitude(const AttitudeSample& a) override {
-    if (!keep_ || !a.body_to_ned.coeffs().allFinite() || (!attitude_.empty() && a.t_us <= attitude_.back().t_us)) return;
-    attitude_.push_back(a);
+    if (!keep_ || !a.body_to_ned.coeffs().allFinite()) return;
+    std::vector<AttitudeSample>& v = attitudes_[std::string(a.source)];
+    if (!v.empty() && a.t_us <= v.back().t_us) return;
+    v.push_back(a);
   }
   void on_current(const CurrentSample& c) override {
     if (!keep_ || !std::isfinite(c.current_a) || (!current_.empty() && c.t_us <= current_.back().t_us)) return;
     current_.push_back(c);
   }
-  std::vector<AttitudeSample>& attitude() { return attitude_; }
+  void on_throttle(const ThrottleSample& t) override {
+    if (!keep_ || !std::isfinite(t.throttle) || (!throttle_.empty() && t.t_us <= throttle_.back().t_us)) return;
+    throttle_.push_back(t);
+  }
+  /// The preferred attitude source's samples (moved out) and its name ("" when none).
+  std::pair<std::vector<AttitudeSample>, std::string> take_attitude() {
+    auto best = attitudes_.end();
+    for (auto it = attitudes_.begin(); it != attitudes_.end(); ++it)
+      if (it->second.size() >= 2 && (best == attitudes_.end() || attitude_source_rank(it->first) < attitude_source_rank(best->first)))
+        best = it;
+    if (best == attitudes_.end()) return {};
+    return {std::move(best->second), best->first};
+  }
+  std::vector<ThrottleSample>& throttle() { return throttle_; }
   std::vector<CurrentSample>& current() { return current_; }
   std::map<StreamKey, std::vector<TemperatureReading>>& temperatures() {
     for (auto& [k, a] : temp_avg_) flush(a);
@@ -105,8 +122,9 @@ class RecordingSink final : public SampleBuffer {
   std::map<StreamKey, StreamSummary> summaries_;
   std::map<StreamKey, std::vector<TemperatureReading>> temperatures_;
   std::map<int, std::vector<BaroReading>> baros_;
-  std::vector<AttitudeSample> attitude_;
+  std::map<std::string, std::vector<AttitudeSample>> attitudes_;
   std::vector<CurrentSample> current_;
+  std::vector<ThrottleSample> throttle_;
   std::vector<std::pair<StreamKey, std::vector<Sample>*>> recent_streams_;
   std::vector<std::pair<StreamKey, StreamSummary*>> recent_summaries_;
 };

@@ -1,6 +1,7 @@
 // Stage read: the input's streams, parameters, fixes and metadata into run.recording.
 
 #include <filesystem>
+#include <tuple>
 #include <fmt/format.h>
 
 #include "imucal/pipeline.hpp"
@@ -74,8 +75,9 @@ void keep_metadata(detail::RecordingSink& sink, Recording* rec) {
   rec->fixes = sink.fixes();
   rec->temperatures = std::move(sink.temperatures());
   rec->baros = std::move(sink.baros());
-  rec->attitude = std::move(sink.attitude());
+  std::tie(rec->attitude, rec->attitude_source) = sink.take_attitude();
   rec->current = std::move(sink.current());
+  rec->throttle = std::move(sink.throttle());
   rec->params = sink.params();
   rec->log_info = sink.info();
   rec->sample_count = sink.count();

@@ -1,6 +1,7 @@
 #include "plugins/readers/dataflash/dataflash.hpp"
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -318,7 +319,8 @@ class DataflashReader final : public Reader {
       sink_.on_sample(Sample{t, stream(n.size() > 3 ? n : "MAG", inst, SensorKind::kMag, false), raw_mG / 1000.0});
       return;
     }
-    if (n == "ATT" || n == "BAT" || n == "CURR") {
+    if (n == "ATT" || n == "BAT" || n == "CURR" || n == "AHR2" || n == "CTUN" || n == "EKF1" || n == "NKF1" || n == "XKF1" ||
+        n == "NKQ" || n == "XKQ" || n == "NKQ1" || n == "XKQ1") {
       flight_message(f, p);
       return;
     }
@@ -341,18 +343,45 @@ class DataflashReader final : public Reader {
     }
   }
 
-  // The vehicle's attitude (ATT: Euler angles in degrees; older logs store centidegrees, which
-  // num() scales) and the battery current (BAT: amperes as a float; Copter 3.x CURR: centiamperes
-  // in an integer column). Only the first battery (BAT instance 0).
+  // The message name as a string literal (AttitudeSample keeps a view of it).
+  static std::string_view flight_source(const std::string& n) {
+    for (std::string_view k : {"ATT", "AHR2", "XKF1", "NKF1", "EKF1", "XKQ", "NKQ", "XKQ1", "NKQ1", "CTUN", "BAT", "CURR"})
+      if (n == k) return k;
+    return {};
+  }
+
+  // The vehicle's attitude and the motors' load. Attitude: ATT, AHR2 and the EKF's Euler angles
+  // (XKF1/NKF1/EKF1: degrees; older logs store centidegrees, which num() scales) or its
+  // quaternion (XKQ/NKQ: Q1..Q4 = w, x, y, z, body to NED), core 0 only (the C column, or the
+  // "1" of the older per-core names); each tagged with its message so the pipeline keeps the
+  // best one. Battery current (BAT: amperes as a float; Copter 3.x CURR: centiamperes in an
+  // integer column), first battery only. Throttle: CTUN ThO (0..1), Copter 3.x ThrOut (0..1000).
   void flight_message(const Fmt& f, const std::uint8_t* p) {
     const std::int64_t t = time_us(f, p);
-    if (f.name == "ATT") {
+    const std::string_view source = flight_source(f.name);
+    if (source.empty()) return;
+    if (f.col("C") >= 0 && num(f, p, f.col("C")) != 0) return;  // another EKF core
+    if (source == "ATT" || source == "AHR2" || source == "XKF1" || source == "NKF1" || source == "EKF1") {
       const double r = num(f, p, f.col("Roll")), pi = num(f, p, f.col("Pitch")), y = num(f, p, f.col("Yaw"));
-      if (std::isfinite(r) && std::isfinite(pi) && std::isfinite(y)) sink_.on_attitude(AttitudeSample{t, attitude_from_euler_deg(r, pi, y)});
+      if (std::isfinite(r) && std::isfinite(pi) && std::isfinite(y))
+        sink_.on_attitude(AttitudeSample{t, attitude_from_euler_deg(r, pi, y), source});
+      return;
+    }
+    if (source.find('Q') != std::string_view::npos) {
+      const Eigen::Quaterniond q(num(f, p, f.col("Q1")), num(f, p, f.col("Q2")), num(f, p, f.col("Q3")), num(f, p, f.col("Q4")));
+      if (q.coeffs().allFinite() && q.norm() > 0.5) sink_.on_attitude(AttitudeSample{t, q.normalized(), source});
+      return;
+    }
+    if (source == "CTUN") {
+      const int c = f.col("ThO") >= 0 ? f.col("ThO") : f.col("ThrOut");
+      if (c < 0) return;
+      const char type = f.cols[static_cast<std::size_t>(c)].type;
+      const double thr = num(f, p, c) * (type == 'f' ? 1.0 : 0.001);
+      if (std::isfinite(thr)) sink_.on_throttle(ThrottleSample{t, std::clamp(thr, 0.0, 1.0)});
       return;
     }
     const int c = f.col("Curr");
-    const int inst = f.col("Inst") >= 0 ? f.col("Inst") : f.col("I");
+    const int inst = f.col("Inst") >= 0 ? f.col("Inst") : f.col("Instance") >= 0 ? f.col("Instance") : f.col("I");
     if (c < 0 || (inst >= 0 && num(f, p, inst) != 0)) return;
     const char type = f.cols[static_cast<std::size_t>(c)].type;
     const bool centi = type == 'h' || type == 'H' || type == 'i' || type == 'I';

@@ -1,5 +1,6 @@
 #include "plugins/readers/ulog/ulog.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
@@ -98,7 +99,7 @@ struct Topic {
   std::string name;
   int multi_id = 0;
   int size = 0;
-  enum Kind { kIgnore, kSensor, kCombined, kVehicleMag, kGps, kBaro, kAttitude, kBattery } kind = kIgnore;
+  enum Kind { kIgnore, kSensor, kCombined, kVehicleMag, kGps, kBaro, kAttitude, kBattery, kMotors } kind = kIgnore;
   SensorKind sensor = SensorKind::kAccel;
   bool calibrated = false;
   Slot t, t_sample, device_id, x, y, z, temp;            // sensor_*
@@ -106,6 +107,8 @@ struct Topic {
   Slot acc, gyr, mag, acc_rel, mag_rel;                  // sensor_combined arrays (first element)
   Slot lat, lon, alt, fix, lat_deg, lon_deg, alt_msl_m, utc;  // GPS
   Slot q, current;                                       // vehicle_attitude q[4], battery_status
+  Slot motors;                                           // actuator_motors control[n]
+  int motor_count = 0;
   std::optional<SensorId> ids[3];                        // accel, gyro, mag streams (created lazily)
 };
 
@@ -321,7 +324,7 @@ class UlogReader final : public Reader {
       for (const Field& fd : formats_[name].fields)
         if (fd.name == "magnetometer_ga" && fd.count == 3) t.mag = Slot{fd.offset, fd.type, type_code(fd.type)};
       if (!t.mag.ok()) t.kind = Topic::kIgnore;
-    } else if (name == "vehicle_attitude" || name == "battery_status") {
+    } else if (name == "vehicle_attitude" || name == "battery_status" || name == "actuator_motors") {
       subscribe_flight(t);
     } else if (name == "vehicle_gps_position" || name == "sensor_gps") {
       t.kind = Topic::kGps;
@@ -339,13 +342,18 @@ class UlogReader final : public Reader {
     last_topic_id_ = -1;
   }
 
-  // The vehicle's attitude (q: w, x, y, z, body to NED) and the first battery's current (A).
+  // The vehicle's attitude (q: w, x, y, z, body to NED), the first battery's current (A) and the
+  // throttle: the mean of actuator_motors' controls (0..1 each; NaN marks an unused motor).
   void subscribe_flight(Topic& t) {
     if (t.multi_id != 0) return;
     if (t.name == "vehicle_attitude") {
       for (const Field& fd : formats_[t.name].fields)
         if (fd.name == "q" && fd.count == 4) t.q = Slot{fd.offset, fd.type, type_code(fd.type)};
       if (t.q.ok()) t.kind = Topic::kAttitude;
+    } else if (t.name == "actuator_motors") {
+      for (const Field& fd : formats_[t.name].fields)
+        if (fd.name == "control" && fd.count >= 1) t.motors = Slot{fd.offset, fd.type, type_code(fd.type)}, t.motor_count = fd.count;
+      if (t.motors.ok()) t.kind = Topic::kMotors;
     } else {
       t.current = slot(t.name, "current_a");
       if (t.current.ok()) t.kind = Topic::kBattery;
@@ -357,8 +365,16 @@ class UlogReader final : public Reader {
       if (std::isfinite(a) && a >= 0) sink_.on_current(CurrentSample{t_us, a});  // -1: not measured
       return;
     }
+    if (t.kind == Topic::kMotors) {
+      double sum = 0;
+      int n = 0;
+      for (int i = 0; i < t.motor_count; ++i)
+        if (const double c = get(d, dn, t.motors, i); std::isfinite(c)) sum += c, ++n;
+      if (n > 0) sink_.on_throttle(ThrottleSample{t_us, std::clamp(sum / n, 0.0, 1.0)});
+      return;
+    }
     const Eigen::Quaterniond q(get(d, dn, t.q, 0), get(d, dn, t.q, 1), get(d, dn, t.q, 2), get(d, dn, t.q, 3));
-    if (q.coeffs().allFinite() && q.norm() > 0.5) sink_.on_attitude(AttitudeSample{t_us, q.normalized()});
+    if (q.coeffs().allFinite() && q.norm() > 0.5) sink_.on_attitude(AttitudeSample{t_us, q.normalized(), "vehicle_attitude"});
   }
 
   SensorId stream(Topic& t, int which, SensorKind kind, std::uint32_t device) {
@@ -447,7 +463,8 @@ class UlogReader final : public Reader {
         break;
       }
       case Topic::kAttitude:
-      case Topic::kBattery: flight_data(t, d, dn, t_us); break;
+      case Topic::kBattery:
+      case Topic::kMotors: flight_data(t, d, dn, t_us); break;
       case Topic::kGps: {
         GeoFix g;
         g.t_us = plugin::saturate<std::int64_t>(ts);

@@ -51,6 +51,7 @@ class IMUCAL_EXPORT StreamChecks final : public SampleSink {
   void on_baro(const BaroReading& r) override { out_.on_baro(r); }
   void on_attitude(const AttitudeSample& a) override { out_.on_attitude(a); }
   void on_current(const CurrentSample& c) override { out_.on_current(c); }
+  void on_throttle(const ThrottleSample& t) override { out_.on_throttle(t); }
   void on_info(std::string_view k, std::string_view v) override { out_.on_info(k, v); }
   void on_param(std::string_view n, double v) override { out_.on_param(n, v); }
   void on_error(std::string_view m, bool recoverable) override { out_.on_error(m, recoverable); }
