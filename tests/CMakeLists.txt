@@ -32,7 +32,7 @@ imucal_test(judge_test judge/orientation_test.cpp judge/field_test.cpp judge/fie
 imucal_test(firmware_test firmware/firmware_params_test.cpp)
 imucal_test(io_test io/output_file_test.cpp io/gps_time_test.cpp)
 imucal_test(readers_test readers/readers_test.cpp readers/log_readers_test.cpp readers/mat_reader_test.cpp)
-imucal_test(exporters_test exporters/export_test.cpp exporters/thermal_export_test.cpp)
+imucal_test(exporters_test exporters/export_test.cpp exporters/thermal_export_test.cpp exporters/interference_export_test.cpp)
 imucal_test(report_test report/result_text_test.cpp report/svg_plot_test.cpp)
 imucal_test(live_unit_test live/live_link_test.cpp live/session_safety_test.cpp)
 imucal_test(capi_test capi/c_api_test.cpp)

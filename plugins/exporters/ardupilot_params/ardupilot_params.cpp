@@ -31,6 +31,21 @@ Expected<std::string> gyro_lines(const SensorResult& s, const ExportOptions& o, 
   return out;
 }
 
+// COMPASS_MOTn_* and COMPASS_MOTCT from a flight fit's interference: the firmware adds
+// MOT·u to the corrected field (mGauss; u the current in A for MOTCT 2, the throttle 0..1 for
+// MOTCT 1), as the fit adds k·u after M, so MOT = 1000·k. MOTCT is one for all compasses.
+std::string motor_lines(const SensorResult& s, const std::string& n, std::string* motct) {
+  if (!s.flight || s.flight->interference_source.empty()) return {};
+  const std::string& src = s.flight->interference_source;
+  const std::string type = src == "throttle" ? "1" : "2";
+  std::string out;
+  if (!motct->empty() && *motct != type) out += "# COMPASS_MOT" + n + "_*: fitted per " + src + ", but COMPASS_MOTCT is already " + *motct + "\n";
+  if (motct->empty()) *motct = type;
+  const char* ax[3] = {"X", "Y", "Z"};
+  for (int i = 0; i < 3; ++i) out += "COMPASS_MOT" + n + "_" + ax[i] + "," + detail::num(1000 * s.flight->per_unit(i)) + "\n";
+  return out;
+}
+
 // p(T) about a new reference: the same polynomial, its coefficients by the binomial shift.
 Eigen::MatrixXd recentred(const ThermalPolynomial& p, double new_tref) {
   const double d = new_tref - p.tref_degc;
@@ -86,6 +101,7 @@ class ArduPilotExporter final : public Exporter {
                       "\n# ArduPilot convention: accel offsets subtracted; compass offsets added, mGauss.\n";
     int written = 0;
     std::set<std::string> slots;
+    std::string motct;  // "1" throttle, "2" current: set by the first compass with interference
     for (const SensorResult& s : r.calibrations) {
       if (s.calibration.sensor.kind == SensorKind::kGyro) {
         auto g = gyro_lines(s, o, &slots);
@@ -125,9 +141,11 @@ class ArduPilotExporter final : public Exporter {
         line("COMPASS_ODI" + n + "_Y", D(0, 2));
         line("COMPASS_ODI" + n + "_Z", D(1, 2));
         line(inst == 0 ? "COMPASS_SCALE" : "COMPASS_SCALE" + n, sc);
+        out += motor_lines(s, n, &motct);
       }
       ++written;
     }
+    if (!motct.empty()) out += "COMPASS_MOTCT," + motct + "\n";
     if (!r.thermal.empty()) {
       out += thermal_lines(r);
       ++written;

@@ -1,5 +1,6 @@
 #include "plugins/exporters/px4_params/px4_params.hpp"
 
+#include <Eigen/LU>
 #include <fmt/format.h>
 #include <memory>
 
@@ -64,6 +65,24 @@ std::string thermal_lines(const InputResult& r) {
   return out;
 }
 
+// CAL_MAGn_{X,Y,Z}COMP from a flight fit's interference. PX4 adds p·c to the raw reading
+// before offsets and scale, m = S·(raw + p·c − off), p the throttle 0..1 (CAL_MAG_COMP_TYP 1,
+// c in G) or battery 0's current in kA (2, c in G/kA); the fit adds k·u after M = S, so
+// c = S⁻¹·k·(u/p): S⁻¹·k for throttle, 1000·S⁻¹·k for current. COMP_TYP is one for all.
+std::string comp_lines(const SensorResult& s, const Mat3& S, const std::string& pre, std::string* comp_typ) {
+  if (!s.flight || s.flight->interference_source.empty()) return {};
+  const bool thr = s.flight->interference_source == "throttle";
+  const std::string type = thr ? "1" : "2";
+  std::string out;
+  if (!comp_typ->empty() && *comp_typ != type)
+    out += "# " + pre + "*COMP: fitted per " + s.flight->interference_source + ", but CAL_MAG_COMP_TYP is already " + *comp_typ + "\n";
+  if (comp_typ->empty()) *comp_typ = type;
+  const Vec3 c = S.inverse() * s.flight->per_unit * (thr ? 1.0 : 1000.0);
+  const char* ax[3] = {"X", "Y", "Z"};
+  for (int i = 0; i < 3; ++i) out += "1\t1\t" + pre + ax[i] + "COMP\t" + detail::num(c(i)) + "\t9\n";
+  return out;
+}
+
 class Px4Exporter final : public Exporter {
  public:
   std::string name() const override { return "px4"; }
@@ -74,6 +93,7 @@ class Px4Exporter final : public Exporter {
                       "# Vehicle-Id Component-Id Name Value Type\n";
     int written = 0;
     std::set<std::string> slots;
+    std::string comp_typ;  // "1" throttle, "2" current: set by the first compass with interference
     for (const SensorResult& s : r.calibrations) {
       if (s.calibration.sensor.kind == SensorKind::kGyro) {
         auto g = gyro_lines(s, o, &slots);
@@ -103,9 +123,11 @@ class Px4Exporter final : public Exporter {
         line("XODIAG", a.M(0, 1));
         line("YODIAG", a.M(0, 2));
         line("ZODIAG", a.M(1, 2));
+        out += comp_lines(s, a.M, pre, &comp_typ);
       }
       ++written;
     }
+    if (!comp_typ.empty()) out += "1\t1\tCAL_MAG_COMP_TYP\t" + comp_typ + "\t6\n";
     if (!r.thermal.empty()) {
       out += thermal_lines(r);
       ++written;
