@@ -76,7 +76,9 @@ void method_json(const SensorResult& s, json* j) {
     return;
   }
   const FlightReport& f = *s.flight;
-  (*j)["interference"] = f.interference_source.empty() ? json(nullptr) : json{{"source", f.interference_source}, {"per_unit", vec(f.per_unit)}, {"unit", "gauss/A"}};
+  const char* unit = f.interference_source == "throttle" ? "gauss/throttle" : "gauss/A";
+  (*j)["interference"] = f.interference_source.empty() ? json(nullptr) : json{{"source", f.interference_source}, {"per_unit", vec(f.per_unit)}, {"unit", unit}};
+  (*j)["attitude_source"] = f.attitude_source;
   (*j)["lag_s"] = f.lag_s;
   (*j)["determined"] = f.determined;
   (*j)["undetermined"] = f.undetermined;

@@ -15,11 +15,11 @@ void method_text(const SensorResult& s, std::back_insert_iterator<std::string> o
   fmt::format_to(out, "    method {}: {}\n", s.method, s.method_reason);
   if (!s.flight) return;
   const FlightReport& f = *s.flight;
-  fmt::format_to(out, "    flight: lag {:.3f} s; field vector residual RMS {:.4f} -> {:.4f} gauss; {} samples dropped for fast rotation\n",
-                 f.lag_s, f.rms_before_gauss, f.rms_after_gauss, f.dropped_fast);
+  fmt::format_to(out, "    flight: attitude from {}; lag {:.3f} s; field vector residual RMS {:.4f} -> {:.4f} gauss; {} samples dropped for fast rotation\n",
+                 f.attitude_source.empty() ? "?" : f.attitude_source, f.lag_s, f.rms_before_gauss, f.rms_after_gauss, f.dropped_fast);
   if (!f.interference_source.empty())
-    fmt::format_to(out, "    interference ({}): [{:.3f}, {:.3f}, {:.3f}] mGauss/A\n", f.interference_source, 1e3 * f.per_unit.x(),
-                   1e3 * f.per_unit.y(), 1e3 * f.per_unit.z());
+    fmt::format_to(out, "    interference ({}): [{:.3f}, {:.3f}, {:.3f}] {}\n", f.interference_source, 1e3 * f.per_unit.x(),
+                   1e3 * f.per_unit.y(), 1e3 * f.per_unit.z(), f.interference_source == "throttle" ? "mGauss at full throttle" : "mGauss/A");
   if (!f.undetermined.empty())
     fmt::format_to(out, "    not determined by the flight (held at the log's calibration): {}\n", fmt::join(f.undetermined, ", "));
 }
