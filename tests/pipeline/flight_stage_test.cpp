@@ -26,7 +26,8 @@ std::string write_flight(const std::string& name, const sim::FlightSpec& s0, sim
   s.field_ned_gauss = Vec3(f->X_nT, f->Y_nT, f->Z_nT) * 1e-5;
   *rec = sim::simulate_flight(s);
   const std::string path = std::string(IMUCAL_TEST_TMP) + "/" + name;
-  std::ofstream(path, std::ios::binary) << sim::flight_dataflash(*rec, place);
+  const bool ulog = name.ends_with(".ulg");
+  std::ofstream(path, std::ios::binary) << (ulog ? sim::flight_ulog(*rec, place) : sim::flight_dataflash(*rec, place));
   return path;
 }
 
@@ -111,6 +112,21 @@ TEST(FlightStage, ThrottleInterferenceWithoutCurrent) {
     ASSERT_TRUE(m.flight);
     EXPECT_EQ(m.flight->interference_source, "throttle");
     expect_truth_within(3, m, rec, "throttle seed " + std::to_string(seed));
+  }
+}
+
+// The same flights as PX4 logs them: vehicle_attitude, battery_status or actuator_motors.
+TEST(FlightStage, Px4UlogFlightWithCurrentOrThrottle) {
+  for (const std::string interference : {"current", "throttle"}) {
+    sim::FlightSpec s;
+    s.seed = 31;
+    s.interference = interference;
+    sim::FlightRecording rec;
+    const SensorResult m = flight_result(write_flight("flight_" + interference + ".ulg", s, &rec));
+    ASSERT_TRUE(m.flight) << interference;
+    EXPECT_EQ(m.flight->attitude_source, "vehicle_attitude");
+    EXPECT_EQ(m.flight->interference_source, interference);
+    expect_truth_within(3, m, rec, "ulog " + interference);
   }
 }
 
