@@ -324,7 +324,7 @@ class UlogReader final : public Reader {
       for (const Field& fd : formats_[name].fields)
         if (fd.name == "magnetometer_ga" && fd.count == 3) t.mag = Slot{fd.offset, fd.type, type_code(fd.type)};
       if (!t.mag.ok()) t.kind = Topic::kIgnore;
-    } else if (name == "vehicle_attitude" || name == "battery_status" || name == "actuator_motors") {
+    } else if (name == "vehicle_attitude" || name == "battery_status" || name == "actuator_motors" || name == "actuator_controls_0") {
       subscribe_flight(t);
     } else if (name == "vehicle_gps_position" || name == "sensor_gps") {
       t.kind = Topic::kGps;
@@ -343,17 +343,24 @@ class UlogReader final : public Reader {
   }
 
   // The vehicle's attitude (q: w, x, y, z, body to NED), the first battery's current (A) and the
-  // throttle: the mean of actuator_motors' controls (0..1 each; NaN marks an unused motor).
+  // throttle: the mean of actuator_motors' controls (0..1 each; NaN marks an unused motor), or
+  // older logs' actuator_controls_0 control[3].
   void subscribe_flight(Topic& t) {
     if (t.multi_id != 0) return;
     if (t.name == "vehicle_attitude") {
       for (const Field& fd : formats_[t.name].fields)
         if (fd.name == "q" && fd.count == 4) t.q = Slot{fd.offset, fd.type, type_code(fd.type)};
       if (t.q.ok()) t.kind = Topic::kAttitude;
-    } else if (t.name == "actuator_motors") {
+    } else if (t.name == "actuator_motors" || t.name == "actuator_controls_0") {
+      // Before actuator_motors (PX4 1.13): actuator_controls_0's control[3], the thrust command
+      // PX4's own power compensation took as throttle.
+      const bool controls = t.name == "actuator_controls_0";
       for (const Field& fd : formats_[t.name].fields)
-        if (fd.name == "control" && fd.count >= 1) t.motors = Slot{fd.offset, fd.type, type_code(fd.type)}, t.motor_count = fd.count;
+        if (fd.name == "control" && fd.count >= (controls ? 4 : 1))
+          t.motors = Slot{fd.offset + (controls ? 3 * code_size(type_code(fd.type)) : 0), fd.type, type_code(fd.type)},
+          t.motor_count = controls ? 1 : fd.count;
       if (t.motors.ok()) t.kind = Topic::kMotors;
+      motors_topic_ = motors_topic_ || (t.motors.ok() && !controls);
     } else {
       t.current = slot(t.name, "current_a");
       if (t.current.ok()) t.kind = Topic::kBattery;
@@ -366,6 +373,7 @@ class UlogReader final : public Reader {
       return;
     }
     if (t.kind == Topic::kMotors) {
+      if (motors_topic_ && t.name == "actuator_controls_0") return;  // actuator_motors is the better
       double sum = 0;
       int n = 0;
       for (int i = 0; i < t.motor_count; ++i)
@@ -582,6 +590,7 @@ class UlogReader final : public Reader {
   plugin::ChunkFeeder feeder_;
   std::uint64_t skip_to_ = 0;
   bool header_done_ = false, failed_ = false;
+  bool motors_topic_ = false;  // actuator_motors subscribed: actuator_controls_0 not taken
   int version_ = 0;
   std::vector<std::uint64_t> appended_;
   std::size_t next_append_ = 0;
