@@ -10,7 +10,8 @@
 
 /* 2: SampleSink::on_temperature and on_baro (thermal compensation). */
 /* 3: SampleSink::on_attitude and on_current (flight calibration of the compass). */
-#define IMUCAL_PLUGIN_ABI_VERSION 3u
+/* 4: SampleSink::on_throttle, AttitudeSample::source (the log's attitude estimates apart). */
+#define IMUCAL_PLUGIN_ABI_VERSION 4u
 
 #ifdef __cplusplus
 extern "C" {

@@ -7,7 +7,8 @@
 
 namespace imucal {
 
-Mat3 euler_deg(double roll, double pitch, double yaw);  // detail/rotations.cpp
+// In detail/rotations.cpp.
+Mat3 euler_deg(double roll, double pitch, double yaw);
 
 namespace {
 
