@@ -41,14 +41,14 @@ const AttMsg* att_msg(const std::string& name) {
   return nullptr;
 }
 
-// One attitude message at t; core 1 of the EKF messages is written too, 30° off in yaw (the
-// reader must take core 0).
+// One attitude message at t; core 1 of the EKF messages is written too, 2 ms later and 30° off
+// in yaw (the reader must take core 0: interleaved, the two would make one jagged track).
 void put_attitude(DataflashOut& d, const AttMsg& m, std::uint64_t t_us, double roll, double pitch, double yaw) {
   const std::string n = m.name;
   for (int core = 0; core < (n == "ATT" || n == "AHR2" ? 1 : 2); ++core) {
     const double y = std::fmod(yaw + 30.0 * core + 720.0, 360.0);
     std::string p;
-    put<std::uint64_t>(p, t_us);
+    put<std::uint64_t>(p, t_us + 2000u * static_cast<std::uint64_t>(core));
     if (n != "ATT" && n != "AHR2") put<std::uint8_t>(p, static_cast<std::uint8_t>(core));
     if (n == "ATT") {
       put<float>(p, 0), put(p, static_cast<float>(roll)), put<float>(p, 0), put(p, static_cast<float>(pitch));
