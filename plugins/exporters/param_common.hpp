@@ -1,12 +1,14 @@
 #pragma once
 // Shared by the firmware exporters: which calibrations can go to a firmware, and in what units.
 
+#include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
 #include <cstdint>
 #include <optional>
 #include <set>
 #include <string>
+#include <vector>
 
 #include "imucal/calibrate.hpp"
 #include "imucal/projection.hpp"
@@ -71,6 +73,16 @@ inline Expected<Projection> firmware_form(const SensorResult& s, const ExportOpt
                                                    " result is not symmetric (" + p.what + "). Use --project to accept that");
   }
   return p;
+}
+
+/// A flight fit's interference worth writing: fitted, and at least one axis determined by the
+/// flight (all held at 0 would overwrite the vehicle's own compensation with nothing).
+inline bool interference_to_export(const SensorResult& s) {
+  if (!s.flight || s.flight->interference_source.empty()) return false;
+  const std::vector<std::string>& d = s.flight->determined;
+  for (const char* k : {"k_x", "k_y", "k_z"})
+    if (std::find(d.begin(), d.end(), k) != d.end()) return true;
+  return false;
 }
 
 /// A gyroscope's offsets as the firmwares store them (rad/s, subtracted: corrected = raw − off),

@@ -32,6 +32,7 @@ SensorResult flight_result(int instance, const std::string& source, std::uint32_
   f.interference_source = source;
   const double per = source == "throttle" ? 0.08 : 0.002;  // about the same field at a 40 A vehicle's load
   f.per_unit = per * Vec3(u(rng), u(rng), u(rng));
+  f.determined = {"b_x", "b_y", "b_z", "s_xx", "s_yy", "s_zz", "s_xy", "s_xz", "s_yz", "k_x", "k_y", "k_z"};
   return s;
 }
 
@@ -132,6 +133,24 @@ TEST(InterferenceExport, NoInterferenceWritesNoCompensation) {
   EXPECT_FALSE(ap.count("COMPASS_MOT_X"));
   EXPECT_FALSE(px4.count("CAL_MAG_COMP_TYP"));
   EXPECT_FALSE(px4.count("CAL_MAG0_XCOMP"));
+}
+
+// Interference fitted but held (the flight did not determine it): the vehicle's own
+// compensation is not overwritten with zeros.
+TEST(InterferenceExport, UndeterminedInterferenceIsNotWritten) {
+  SensorResult s = flight_result(0, "current", 4);
+  s.flight->per_unit.setZero();
+  s.flight->determined = {"b_x", "b_y", "b_z"};
+  s.flight->undetermined = {"k_x", "k_y", "k_z"};
+  const Registry reg = Registry::with_builtins();
+  auto ap = (*reg.exporter("ardupilot"))->render(with({s}), {});
+  auto px4 = (*reg.exporter("px4"))->render(with({s}), {});
+  ASSERT_TRUE(ap && px4);
+  EXPECT_EQ(ap->find("COMPASS_MOTCT"), std::string::npos);
+  EXPECT_EQ(ap->find("COMPASS_MOT_X,"), std::string::npos);
+  EXPECT_NE(ap->find("did not determine the interference"), std::string::npos);
+  EXPECT_EQ(px4->find("CAL_MAG_COMP_TYP"), std::string::npos);
+  EXPECT_NE(px4->find("did not determine the interference"), std::string::npos);
 }
 
 // One COMPASS_MOTCT / CAL_MAG_COMP_TYP per vehicle: compasses fitted against different

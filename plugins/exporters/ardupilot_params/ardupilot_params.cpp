@@ -36,6 +36,7 @@ Expected<std::string> gyro_lines(const SensorResult& s, const ExportOptions& o, 
 // MOTCT 1), as the fit adds k·u after M, so MOT = 1000·k. MOTCT is one for all compasses.
 std::string motor_lines(const SensorResult& s, const std::string& n, std::string* motct) {
   if (!s.flight || s.flight->interference_source.empty()) return {};
+  if (!detail::interference_to_export(s)) return "# COMPASS_MOT" + n + "_*: the flight did not determine the interference; not written\n";
   const std::string& src = s.flight->interference_source;
   const std::string type = src == "throttle" ? "1" : "2";
   std::string out;

@@ -71,6 +71,7 @@ std::string thermal_lines(const InputResult& r) {
 // c = S⁻¹·k·(u/p): S⁻¹·k for throttle, 1000·S⁻¹·k for current. COMP_TYP is one for all.
 std::string comp_lines(const SensorResult& s, const Mat3& S, const std::string& pre, std::string* comp_typ) {
   if (!s.flight || s.flight->interference_source.empty()) return {};
+  if (!detail::interference_to_export(s)) return "# " + pre + "*COMP: the flight did not determine the interference; not written\n";
   const bool thr = s.flight->interference_source == "throttle";
   const std::string type = thr ? "1" : "2";
   std::string out;
