@@ -45,6 +45,14 @@ add_library(imucal_objects OBJECT
   src/pipeline/stage_dip.cpp
   src/pipeline/stage_judge.cpp
   src/pipeline/stage_plots.cpp
+  src/pipeline/stage_compasses.cpp
+  src/judge/sensor_rotations.cpp
+  src/judge/compass_match.cpp
+  src/judge/compass_rotation.cpp
+  src/judge/compass_consistency.cpp
+  src/judge/flight_heading.cpp
+  src/report/compass_json.cpp
+  src/report/flight_html.cpp
   src/pipeline/stage_result.cpp
   src/pipeline/calibrate_input.cpp
   src/pipeline/judged_result.cpp

@@ -28,7 +28,7 @@ imucal_test(course_test course/course_test.cpp)
 imucal_test(fit_test fit/flight_mag_test.cpp)
 imucal_test(detect_test detect/static_detector_test.cpp detect/rejected_readings_test.cpp)
 imucal_test(plugin_support_test plugin_support/algebraic_fit_test.cpp plugin_support/dual_test.cpp)
-imucal_test(judge_test judge/orientation_test.cpp judge/field_test.cpp judge/field_epochs_test.cpp judge/quality_test.cpp)
+imucal_test(judge_test judge/compass_check_test.cpp judge/orientation_test.cpp judge/field_test.cpp judge/field_epochs_test.cpp judge/quality_test.cpp)
 imucal_test(firmware_test firmware/firmware_params_test.cpp)
 imucal_test(io_test io/output_file_test.cpp io/gps_time_test.cpp)
 imucal_test(readers_test readers/readers_test.cpp readers/log_readers_test.cpp readers/mat_reader_test.cpp)
@@ -41,7 +41,7 @@ imucal_test(pipeline_test pipeline/read_stage_test.cpp pipeline/position_stage_t
             pipeline/decalibrate_stage_test.cpp pipeline/features_stage_test.cpp pipeline/fit_stage_test.cpp
             pipeline/dip_stage_test.cpp pipeline/judge_stage_test.cpp pipeline/plots_stage_test.cpp
             pipeline/result_stage_test.cpp pipeline/calibrate_input_test.cpp pipeline/gyro_stage_test.cpp
-            pipeline/thermal_stage_test.cpp pipeline/flight_stage_test.cpp)
+            pipeline/thermal_stage_test.cpp pipeline/flight_stage_test.cpp pipeline/compasses_stage_test.cpp)
 add_dependencies(pipeline_test imucal-batch)
 if(TARGET imucal-tui)
   imucal_test(tui_layout_test tui/screen_layout_test.cpp tui/progress_text_test.cpp ${PROJECT_SOURCE_DIR}/tools/imucal-tui/screen_layout.cpp

@@ -1,6 +1,7 @@
 // imucal-batch's text: the table of one input, its warnings, failures and, with -v, holds.
 
 #include "batch_text.hpp"
+#include "compass_text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -142,12 +143,17 @@ std::string result_text(const InputResult& r, const JobResult& jr, const JobOpti
       const char* from = q.inclination_source == "wmm"        ? "WMM"
                          : q.inclination_source == "measured" ? "measured dip, no position"
                                                               : "assumed: no position and no dip measured; the error is larger where the field dips";
-      t += fmt::format("    uncertainty: worst-case heading error {:.3g} deg (1 sigma) at inclination {:.1f} deg ({})\n",
-                       q.heading_error_deg, q.inclination_deg, from);
+      // The worst-case heading error is the sphere judge's figure from the sphere fit's σ; a
+      // flight fit's own figure is its heading against the log's yaw.
+      if (s.method != "flight")
+        t += fmt::format("    uncertainty: worst-case heading error {:.3g} deg (1 sigma) at inclination {:.1f} deg ({})\n",
+                         q.heading_error_deg, q.inclination_deg, from);
+      t += heading_text(s);
     }
     t += "    verdict: " + q.verdict + "\n";
     for (const auto& a : q.advice) t += "    advice: " + a + "\n";
   }
+  t += compasses_text(r);
   if (r.dip) {
     t += fmt::format("  dip: gravity-to-field angle {:.2f} +- {:.2f} deg over {} poses", r.dip->mean_deg, r.dip->spread_deg,
                      r.dip->poses);

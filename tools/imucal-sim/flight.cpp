@@ -3,6 +3,7 @@
 #include <cmath>
 #include <random>
 
+#include "imucal/compass_check.hpp"
 #include "imucal/flight_mag.hpp"
 
 namespace imucal::sim {
@@ -57,6 +58,7 @@ FlightRecording simulate_flight(const FlightSpec& s) {
   std::normal_distribution<double> g(0.0, 1.0);
   FlightRecording r;
   r.truth = random_truth(s, rng);
+  r.field_ned_gauss = s.field_ned_gauss;
   const Mat3 Minv = (Mat3::Identity() + r.truth.S).inverse();
   const auto n_mag = static_cast<std::size_t>(s.duration_s * s.mag_hz);
   for (std::size_t i = 0; i < n_mag; ++i) {
@@ -66,6 +68,25 @@ FlightRecording simulate_flight(const FlightSpec& s) {
     const Vec3 noise(g(rng), g(rng), g(rng));
     const Vec3 raw = Minv * (body - r.truth.k_gauss_per_a * m.current_a) - r.truth.b_gauss + s.mag_noise_gauss * noise;
     r.mag.push_back(Sample{static_cast<std::int64_t>(std::llround(t * 1e6)), SensorId{SensorKind::kMag, 0}, raw});
+  }
+  // Further compasses from their own generator, so the first one's data do not change.
+  for (int c = 1; c < s.compasses; ++c) {
+    std::mt19937 rc(s.seed * 1000003u + static_cast<std::uint32_t>(c));
+    ExtraCompass x;
+    x.truth = random_truth(s, rc);
+    x.rotation_id = c == 1 ? s.second_rotation_id : 0;
+    const SensorRotation* rot = ardupilot_rotation(x.rotation_id);
+    const Mat3 Rt = rot ? Mat3(rot->matrix().transpose()) : Mat3::Identity();
+    const Mat3 Mi = (Mat3::Identity() + x.truth.S).inverse();
+    for (const Sample& first : r.mag) {
+      const double t = static_cast<double>(first.t_us) * 1e-6;
+      const Motion m = motion_at(s, t - x.truth.lag_s);
+      const Vec3 body = attitude_from_euler_deg(m.roll_deg, m.pitch_deg, m.yaw_deg).conjugate() * s.field_ned_gauss;
+      const Vec3 noise(g(rc), g(rc), g(rc));
+      const Vec3 reading = Mi * (body - x.truth.k_gauss_per_a * m.current_a) - x.truth.b_gauss + s.mag_noise_gauss * noise;
+      x.mag.push_back(Sample{first.t_us, SensorId{SensorKind::kMag, c}, Rt * reading});
+    }
+    r.more.push_back(std::move(x));
   }
   const auto n_att = static_cast<std::size_t>((s.duration_s + 2.0) * s.att_hz);
   for (std::size_t i = 0; i < n_att; ++i) {

@@ -22,6 +22,8 @@ struct FlightSpec {
   bool soft_iron_zz = false;    ///< truth has s_zz (which level flight cannot determine: the z axis sees a constant field)
   Vec3 field_ned_gauss = Vec3(0.2345, 0.0521, -0.5203);  ///< Canberra, about 2015
   std::uint32_t seed = 1;
+  int compasses = 1;            ///< how many magnetometers (each with its own errors)
+  int second_rotation_id = 0;   ///< the second compass is mounted turned by this ArduPilot rotation (COMPASS_ORIENT2 stays 0)
 };
 
 /// The errors the magnetometer was given: raw = (I+S)⁻¹(B_body − k·I) − b, stamped lag late.
@@ -34,12 +36,22 @@ struct FlightTruth {
   std::vector<double> params() const;
 };
 
+/// A further compass: its own errors, and the rotation it is mounted with (what COMPASS_ORIENTn
+/// should say): logged = Rot(rotation_id)ᵀ · (the reading in the body frame).
+struct ExtraCompass {
+  FlightTruth truth;
+  int rotation_id = 0;
+  std::vector<Sample> mag;               ///< raw as logged, gauss (the first compass's times)
+};
+
 struct FlightRecording {
   FlightTruth truth;
+  std::vector<ExtraCompass> more;        ///< compasses 2, 3, ...
   std::vector<Sample> mag;               ///< raw, gauss
   std::vector<AttitudeSample> attitude;  ///< as logged
   std::vector<CurrentSample> current;
   std::vector<double> roll_deg, pitch_deg, yaw_deg;  ///< the logged attitude as Euler angles (ATT)
+  Vec3 field_ned_gauss = Vec3::Zero();   ///< the field the magnetometers saw (NED)
 };
 
 FlightRecording simulate_flight(const FlightSpec& spec);

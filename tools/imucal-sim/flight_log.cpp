@@ -35,6 +35,13 @@ std::string flight_dataflash(const FlightRecording& r, const FlightPlace& place)
   };
   param("COMPASS_OFS_X", 0), param("COMPASS_OFS_Y", 0), param("COMPASS_OFS_Z", 0);
   param("COMPASS_DEV_ID", 97539);
+  static constexpr double kDevIds[] = {97539, 263178, 590114, 658953};
+  for (std::size_t c = 0; c < r.more.size() && c + 1 < std::size(kDevIds); ++c) {
+    const std::string n = std::to_string(c + 2);
+    param("COMPASS_OFS" + n + "_X", 0), param("COMPASS_OFS" + n + "_Y", 0), param("COMPASS_OFS" + n + "_Z", 0);
+    param("COMPASS_DEV_ID" + n, kDevIds[c + 1]);
+    param("COMPASS_ORIENT" + n, 0);  // as the installer left it: the rotation the sim mounted it with is the truth
+  }
   // Time order across messages, as the autopilot writes them: merge by time.
   std::size_t ia = 0, ib = 0, im = 0;
   std::int64_t next_gps_us = 0;
@@ -58,6 +65,14 @@ std::string flight_dataflash(const FlightRecording& r, const FlightPlace& place)
       for (int a = 0; a < 3; ++a) put(p, mgauss(r.mag[im].value(a)));
       for (int a = 0; a < 6; ++a) put<std::int16_t>(p, 0);
       d.msg(72, p);
+      for (std::size_t c = 0; c < r.more.size(); ++c) {  // the other compasses at the same time, MAG instance c + 1
+        std::string q;
+        put<std::uint64_t>(q, static_cast<std::uint64_t>(t));
+        put<std::uint8_t>(q, static_cast<std::uint8_t>(c + 1));
+        for (int a = 0; a < 3; ++a) put(q, mgauss(r.more[c].mag[im].value(a)));
+        for (int a = 0; a < 6; ++a) put<std::int16_t>(q, 0);
+        d.msg(72, q);
+      }
       ++im;
     }
     if (t >= next_gps_us) {  // 5 Hz fixes
@@ -82,7 +97,21 @@ std::string flight_truth_json(const FlightRecording& r) {
   const std::vector<double> p = r.truth.params();
   std::string s = "{\n  \"model\": \"calibrated = M(raw + b) + k*current_a, M = I + S; b gauss, k gauss/A\",\n  \"params\": {";
   for (std::size_t i = 0; i < p.size(); ++i) s += fmt::format("{}\"{}\": {:.9g}", i ? ", " : "", names[i], p[i]);
-  return s + fmt::format("}},\n  \"lag_s\": {:.6f}\n}}\n", r.truth.lag_s);
+  s += fmt::format("}},\n  \"lag_s\": {:.6f}", r.truth.lag_s);
+  // Every compass (the first again), with the rotation it is mounted with (ArduPilot id: what
+  // COMPASS_ORIENTn should be), and the field the flight used.
+  s += ",\n  \"compasses\": [";
+  auto one = [&](const FlightTruth& t, int rotation_id, std::size_t k) {
+    const std::vector<double> q = t.params();
+    s += fmt::format("{}\n    {{\"instance\": {}, \"rotation_id\": {}, \"lag_s\": {:.6f}, \"params\": {{", k ? "," : "", k, rotation_id, t.lag_s);
+    for (std::size_t i = 0; i < q.size(); ++i) s += fmt::format("{}\"{}\": {:.9g}", i ? ", " : "", names[i], q[i]);
+    s += "}}";
+  };
+  one(r.truth, 0, 0);
+  for (std::size_t c = 0; c < r.more.size(); ++c) one(r.more[c].truth, r.more[c].rotation_id, c + 1);
+  s += fmt::format("\n  ],\n  \"field_ned_gauss\": [{:.9g}, {:.9g}, {:.9g}]\n}}\n", r.field_ned_gauss.x(), r.field_ned_gauss.y(),
+                   r.field_ned_gauss.z());
+  return s;
 }
 
 }  // namespace imucal::sim

@@ -113,6 +113,7 @@ struct SimArgs {
   std::vector<double> temp_range{10, 55};
   bool tcal_active = false;
   double flight_s = 0, flight_bank_deg = 2;
+  int flight_compasses = 1, flight_rotate = 0;
 };
 
 void declare_options(CLI::App& app, SimArgs& a) {
@@ -153,6 +154,12 @@ void declare_options(CLI::App& app, SimArgs& a) {
                  "instead: a flight of this many s (level legs, 360 deg turns) as an ArduPilot DataFlash log (-o *.bin): ATT, BAT, "
                  "MAG (known hard/soft iron, current interference, lag) and GPS at --lat/--lon (default Canberra, 2015-11-21); --truth");
   app.add_option("--flight-bank", a.flight_bank_deg, "flight: roll in the turns, degrees (level flight: a few)")->capture_default_str();
+  app.add_option("--flight-compasses", a.flight_compasses, "flight: this many compasses (MAG instances 0..n-1, each with its own errors)")
+      ->check(CLI::Range(1, 4))->capture_default_str();
+  app.add_option("--flight-rotate", a.flight_rotate,
+                 "flight: mount the second compass turned by this ArduPilot rotation (COMPASS_ORIENT value, 0-43) while the log "
+                 "keeps COMPASS_ORIENT2 = 0; --truth names it")
+      ->check(CLI::Range(0, 43))->capture_default_str();
   app.add_flag("--tcal-active", a.tcal_active, "warm-up, DataFlash: the firmware applied an (older) INS_TCAL1 correction to the logged IMU");
 }
 
@@ -176,6 +183,12 @@ int write_flight(const SimArgs& a) {
   s.pitch_deg = std::max(1.0, a.flight_bank_deg / 3);
   s.soft_iron_zz = a.flight_bank_deg >= 20;
   s.field_ned_gauss = Vec3(f->X_nT, f->Y_nT, f->Z_nT) * 1e-5;
+  if (a.flight_rotate != 0 && a.flight_compasses < 2) {
+    std::fprintf(stderr, "imucal-sim: --flight-rotate turns the second compass: give --flight-compasses 2 or more\n");
+    return 2;
+  }
+  s.compasses = a.flight_compasses;
+  s.second_rotation_id = a.flight_rotate;
   const sim::FlightRecording r = sim::simulate_flight(s);
   if (!a.truth_out.empty())
     if (int rc = write_or_say(a.truth_out, sim::flight_truth_json(r)); rc != 0) return rc;

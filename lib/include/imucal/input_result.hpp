@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "imucal/compass_check.hpp"
 #include "imucal/field_model.hpp"
 #include "imucal/sensor_result.hpp"
 #include "imucal/thermal.hpp"
@@ -52,6 +53,7 @@ struct InputResult {
   std::vector<ThermalResult> thermal;       ///< thermal offsets (a still warm-up, or --thermal on)
   std::vector<ThermalRefusal> thermal_refused;
   std::string thermal_reason;               ///< why the thermal fit ran; empty: it did not
+  std::optional<CompassReport> compasses;   ///< several compasses (or one in a flight): consistency, trust, priority, rotation
   std::vector<std::pair<std::string, double>> timings_ms;  ///< where the time went (stage or sensor, ms)
 };
 

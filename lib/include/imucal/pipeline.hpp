@@ -5,7 +5,7 @@
 /// that a host (the live Session, a ground station) can run the ones it needs on its own data.
 ///
 ///   read → position_and_date → select_streams → decalibrate → thermal → feature_points → fit
-///   → dip → judge → plot_data → result
+///   → dip → judge → plot_data → compasses → result
 
 #include <cstdint>
 #include <functional>
@@ -170,6 +170,10 @@ IMUCAL_EXPORT void judge(PipelineRun& run);
 IMUCAL_EXPORT void dip(PipelineRun& run);
 /// The report's figures (options.plots).
 IMUCAL_EXPORT void plot_data(PipelineRun& run);
+/// Every magnetometer's heading against the log's yaw, and the compasses checked against each
+/// other and the WMM vector (consistency, trust, priority, rotation); after plot_data, whose
+/// figures it extends with the flight's.
+IMUCAL_EXPORT void compasses(PipelineRun& run);
 /// Device ids and slots from the log, and the result.
 IMUCAL_EXPORT InputResult result(PipelineRun& run);
 }  // namespace stages

@@ -13,6 +13,7 @@
 #include "imucal/expected.hpp"
 #include "imucal/export.hpp"
 #include "imucal/feature_point.hpp"
+#include "imucal/flight_heading.hpp"
 #include "imucal/gyro_report.hpp"
 #include "imucal/quality.hpp"
 #include "imucal/rejected_readings.hpp"
@@ -58,6 +59,22 @@ struct PlotData {
   std::vector<double> pitch_g1_deg, roll_g1_deg;    ///< accel: the same points fitted with g = 1
   std::vector<Vec3> directions;                     ///< mag: calibrated unit directions (subsampled); a failed
                                                     ///< sensor's: raw directions about the centroid (mag) or raw (accel)
+  /// Flight (a log with attitude and the WMM vector): |field − WMM in the body frame| per sample,
+  /// as logged (the log's calibration) and with the new one, gauss.
+  std::vector<double> flight_t_s, flight_res_before, flight_res_after;
+  /// The heading from the field (tilt-compensated, true north) as logged and calibrated, and the
+  /// log's yaw, degrees.
+  std::vector<double> heading_t_s, heading_before_deg, heading_after_deg, heading_log_deg;
+  /// Interference: battery current (A) and the field error along the fitted interference
+  /// direction without the interference term (gauss), per sample.
+  std::vector<double> interference_current_a, interference_error_gauss;
+};
+
+/// The compass's heading against the log's yaw, with the log's own calibration and with the new one.
+struct HeadingReport {
+  HeadingStats before, after;
+  double declination_deg = 0;
+  std::string before_source;  ///< "log" (the field as logged, the log's calibration) or "raw" (the log applied none)
 };
 
 /// What a flight (vector) calibration of the compass found beside its calibration.
@@ -94,6 +111,7 @@ struct SensorResult {
   std::string method = "sphere";       ///< "sphere" (magnitude fit) or "flight" (vector fit, mag)
   std::string method_reason;           ///< why this method: forced, or what auto saw
   std::optional<FlightReport> flight;  ///< the flight fit's figures (method "flight")
+  std::optional<HeadingReport> heading;  ///< mag in a log with attitude and a position: heading against the log's yaw
   /// One paragraph: model, parameters ± 1σ, residuals before → after.
   IMUCAL_EXPORT std::string brief() const;
 };

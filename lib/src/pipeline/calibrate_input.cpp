@@ -74,6 +74,7 @@ Expected<InputResult> calibrate_input(const Registry& registry, const std::strin
   stages::dip(run);
   stages::judge(run);
   stages::plot_data(run);
+  stages::compasses(run);
   lap("judge and plot");
   InputResult result = stages::result(run);
   result.timings_ms = std::move(run.timings_ms);

@@ -9,6 +9,7 @@
 #include "imucal/orientation.hpp"
 #include "imucal/registry.hpp"
 #include "report/svg_plot.hpp"
+#include "report/flight_html.hpp"
 #include "report/thermal_html.hpp"
 
 namespace imucal {
@@ -296,6 +297,9 @@ std::string uncertainty_text(const SensorResult& s) {
     return "Uncertainty: worst-case tilt error " + fmt::format("{:.3g}", q.tilt_error_deg) + "&deg; (1&sigma;).";
   const std::string from = q.inclination_source == "wmm" ? "WMM" : q.inclination_source == "measured" ? "measured dip, no position"
                                                                                                        : "assumed, no position and no dip";
+  // The worst-case heading error is the sphere judge's, from a sphere fit's σ; a flight fit's
+  // heading figure is its heading against the log's yaw (below).
+  if (s.method == "flight") return "Method flight: " + xml_escape(s.method_reason) + ".";
   return "Uncertainty: worst-case heading error " + fmt::format("{:.3g}", q.heading_error_deg) + "&deg; (1&sigma;) at inclination " +
          fmt::format("{:.1f}", q.inclination_deg) + "&deg; (" + from + ").";
 }
@@ -380,6 +384,7 @@ std::string html_report(const InputResult& r) {
     } else {
       if (s.plot) o += sphere_figure(s.plot->directions, "Magnetometer directions", name + "-sphere-" + std::to_string(++fig));
       if (s.quality && s.quality->sphere) o += coverage_figure(*s.quality->sphere, name + "-coverage-" + std::to_string(++fig));
+      o += detail::flight_figures_html(s, name, &fig);
     }
     o += "<h3>Parameters</h3>\n" + param_table(s);
     if (s.quality) o += "<h3>Checks</h3>\n" + checks_table(*s.quality);
@@ -390,6 +395,7 @@ std::string html_report(const InputResult& r) {
          fmt::format("{:.2f}", r.dip->mean_deg - 90) + "&deg;" +
          (r.dip->expected_deg ? "; the WMM expects " + fmt::format("{:.2f}", *r.dip->expected_deg) + "&deg;" : std::string("")) + ".</p>\n";
   }
+  o += detail::compasses_section(r);
   o += detail::thermal_section(r, &fig);
   o += exports_section(r);
   for (const SensorFailure& fl : r.failures) o += failure_section(fl, &fig);

@@ -1,5 +1,6 @@
 #include <nlohmann/json.hpp>
 
+#include "report/compass_json.hpp"
 #include "report/thermal_json.hpp"
 
 #include "imucal/version.hpp"
@@ -83,6 +84,11 @@ void method_json(const SensorResult& s, json* j) {
   (*j)["flight"] = {{"rms_before_gauss", f.rms_before_gauss}, {"rms_after_gauss", f.rms_after_gauss}, {"dropped_fast", f.dropped_fast}};
 }
 
+// The heading against the log's yaw (a magnetometer in a log with attitude and a position).
+void heading_into(const SensorResult& s, json* j) {
+  if (s.heading) (*j)["heading"] = detail::heading_json(*s.heading);
+}
+
 json sensor_json(const SensorResult& s) {
   const Calibration& c = s.calibration;
   json j;
@@ -126,6 +132,7 @@ json sensor_json(const SensorResult& s) {
   j["poses_covered"] = s.poses_covered;
   j["samples_used"] = s.samples_used;
   method_json(s, &j);
+  heading_into(s, &j);
   json rej = json::array();
   for (const RejectedReadings& r : s.rejected) {
     json e = {{"sensor", std::string(to_string(r.sensor.kind))}, {"instance", r.sensor.instance}, {"count", r.count},
@@ -315,6 +322,7 @@ std::string to_json(const InputResult& r, int indent, bool* utf8_replaced) {
                          {"firmware", d.firmware}, {"values", values}, {"lines", lines}};
   }
   if (!r.thermal_reason.empty() || !r.thermal_refused.empty()) j["thermal"] = detail::thermal_json(r);
+  if (r.compasses) j["compasses"] = detail::compasses_json(*r.compasses);
   // Non-finite numbers (a rank-deficient condition) become null rather than invalid JSON;
   // invalid UTF-8 (type_error 316 would abort) is replaced, and said so.
   if (utf8_replaced != nullptr) *utf8_replaced = false;

@@ -1,0 +1,157 @@
+// Stage compasses: each magnetometer's heading against the log's yaw before (as logged) and
+// after (the new calibration), the flight figures of the report, and the compasses checked
+// against each other and the WMM vector (judge/compass_consistency.cpp).
+
+#include <algorithm>
+#include <cmath>
+
+#include "detail/robust_stats.hpp"
+#include "fit/flight_mag_data.hpp"
+#include "imucal/compass_check.hpp"
+#include "imucal/device_slot.hpp"
+#include "imucal/flight_heading.hpp"
+#include "imucal/pipeline.hpp"
+
+namespace imucal::stages {
+
+namespace {
+
+constexpr std::size_t kPlotPoints = 3000;
+
+// The new calibration on the decalibrated readings, with the flight's interference term.
+std::vector<Sample> calibrated_series(const PipelineRun& run, const SensorResult& s, std::vector<Sample>* raw_out) {
+  const SensorId id = s.calibration.sensor;
+  const std::vector<Sample>& v = run.recording.stream(id);
+  const FirmwareCalibration* fc = run.decal_of(id);
+  const bool interference = s.flight && !s.flight->interference_source.empty();
+  std::vector<Sample> out;
+  out.reserve(v.size());
+  raw_out->reserve(v.size());
+  for (const Sample& x : v) {
+    Sample raw = x;
+    if (fc) raw.value = fc->to_raw(x.value);
+    raw_out->push_back(raw);
+    Sample c = raw;
+    c.value = s.calibration.apply(raw.value);
+    // The reading was taken lag_s before its stamp (the flight fit's model): the current then.
+    if (interference)
+      c.value += s.flight->per_unit * detail::current_at(run.recording.current, static_cast<double>(x.t_us) - s.flight->lag_s * 1e6);
+    out.push_back(c);
+  }
+  return out;
+}
+
+// The log's compass rotation parameter for an ArduPilot slot (COMPASS_ORIENT, _ORIENT2, _ORIENT3).
+std::optional<int> orient_param(const ParamSet& p, int slot) {
+  const std::string name = slot <= 0 ? "COMPASS_ORIENT" : "COMPASS_ORIENT" + std::to_string(slot + 1);
+  auto it = p.find(name);
+  if (it == p.end() || !std::isfinite(it->second)) return std::nullopt;
+  return static_cast<int>(std::lround(it->second));
+}
+
+void flight_figures(const PipelineRun& run, const SensorResult& s, const std::vector<Sample>& logged, const std::vector<Sample>& cal,
+                    const std::vector<Sample>& raw, const CompassReference& ref, PlotData* pd) {
+  const double lag_us = (s.flight ? s.flight->lag_s : 0.0) * 1e6;
+  detail::AttitudeTrack track(ref.attitude);
+  if (track.empty() || cal.empty()) return;
+  const std::size_t stride = detail::subsample_stride(cal.size(), kPlotPoints);
+  const bool interference = s.flight && !s.flight->interference_source.empty() && s.flight->per_unit.norm() > 0;
+  const Vec3 k_dir = interference ? Vec3(s.flight->per_unit.normalized()) : Vec3::Zero();
+  for (std::size_t i = 0; i < cal.size(); i += stride) {
+    const double t = static_cast<double>(cal[i].t_us) - lag_us;
+    if (t < track.first_us() || t > track.last_us()) continue;
+    const Vec3 e = track.at(t).conjugate() * ref.field_ned_gauss;
+    const double ts = static_cast<double>(cal[i].t_us - cal.front().t_us) * 1e-6;
+    pd->flight_t_s.push_back(ts);
+    pd->flight_res_before.push_back((logged[i].value - e).norm());
+    pd->flight_res_after.push_back((cal[i].value - e).norm());
+    if (interference) {
+      pd->interference_current_a.push_back(detail::current_at(run.recording.current, t));
+      pd->interference_error_gauss.push_back((e - s.calibration.apply(raw[i].value)).dot(k_dir));
+    }
+  }
+}
+
+// A compass whose fit failed: its readings as logged and decalibrated, for the check alone.
+CompassInput failed_input(const PipelineRun& run, const SensorFailure& f) {
+  CompassInput c;
+  c.id = f.sensor;
+  const FirmwareCalibration* fc = run.decal_of(f.sensor);
+  c.calibrated = run.recording.stream(f.sensor);
+  c.raw = c.calibrated;
+  if (fc)
+    for (Sample& x : c.raw) x.value = fc->to_raw(x.value);
+  const std::string& m = f.error.message;
+  c.failed = m.substr(0, std::min(m.find(';'), m.find(" (")));  // the reason, without the advice
+  return c;
+}
+
+// The firmware slot and device id: the stream's, else (ArduPilot, whose MAG instance is the
+// compass slot) the instance's COMPASS_DEV_ID*.
+void find_device(const Recording& rec, std::optional<Firmware> fw, CompassInput* c) {
+  if (!fw) return;
+  if (auto it = rec.info.find(stream_key(c->id)); it != rec.info.end()) {
+    const StreamInfo& si = it->second;
+    if (auto d = find_device_slot(rec.params, *fw, c->id.kind, si.device_id, si.calibrated ? log_slot(rec, si) : -1))
+      c->device_id = d->device_id, c->slot = d->slot;
+  }
+  if (c->slot < 0 && *fw == Firmware::kArduPilot) {
+    c->slot = c->id.instance;
+    auto it = rec.params.find(device_id_param(*fw, SensorKind::kMag, c->slot));
+    if (c->device_id == 0 && it != rec.params.end() && it->second > 0) c->device_id = static_cast<std::uint32_t>(it->second);
+  }
+}
+
+}  // namespace
+
+void compasses(PipelineRun& run) {
+  InputResult& r = run.result;
+  const Recording& rec = run.recording;
+  std::optional<CompassReference> ref;
+  if (r.field && !rec.attitude.empty()) ref = CompassReference{rec.attitude, Vec3(r.field->X_nT, r.field->Y_nT, r.field->Z_nT) * 1e-5};
+  const std::optional<Firmware> fw = rec.firmware_kind();
+  std::vector<CompassInput> inputs;
+  for (SensorResult& s : r.calibrations) {
+    if (s.calibration.sensor.kind != SensorKind::kMag || s.calibration.calibrated_unit != "gauss") continue;
+    const SensorId id = s.calibration.sensor;
+    CompassInput c;
+    c.id = id;
+    c.calibrated = calibrated_series(run, s, &c.raw);
+    if (c.calibrated.empty()) continue;
+    c.lag_s = s.flight ? s.flight->lag_s : 0.0;
+    c.fit_rms_gauss = s.flight ? s.flight->rms_after_gauss : s.after.rms;
+    find_device(rec, fw, &c);
+    if (ref) {
+      HeadingReport h;
+      h.declination_deg = r.field->D_deg;
+      h.before_source = run.decal_of(id) ? "log" : "raw";
+      HeadingSeries before, after;
+      const bool plots = s.plot.has_value();
+      h.before = heading_against_yaw(rec.stream(id), rec.attitude, h.declination_deg, c.lag_s, plots ? &before : nullptr, kPlotPoints);
+      h.after = heading_against_yaw(c.calibrated, rec.attitude, h.declination_deg, c.lag_s, plots ? &after : nullptr, kPlotPoints);
+      if (h.after.n > 0) s.heading = h;
+      if (plots) {
+        s.plot->heading_t_s = after.t_s;
+        s.plot->heading_after_deg = after.heading_deg;
+        s.plot->heading_log_deg = after.log_yaw_deg;
+        s.plot->heading_before_deg = before.heading_deg;
+        flight_figures(run, s, rec.stream(id), c.calibrated, c.raw, *ref, &*s.plot);
+      }
+    }
+    inputs.push_back(std::move(c));
+  }
+  for (const SensorFailure& f : r.failures)
+    if (f.sensor.kind == SensorKind::kMag && run.options.mag.raw_unit == "gauss" && !rec.stream(f.sensor).empty()) {
+      inputs.push_back(failed_input(run, f));
+      find_device(rec, fw, &inputs.back());
+    }
+  std::sort(inputs.begin(), inputs.end(), [](const CompassInput& a, const CompassInput& b) { return a.id.instance < b.id.instance; });
+  for (CompassInput& c : inputs)
+    if (fw == Firmware::kArduPilot)
+      if (auto o = orient_param(rec.params, c.slot >= 0 ? c.slot : c.id.instance)) c.orient_id = *o, c.orient_known = true;
+  if (inputs.size() < 2 && !(ref && inputs.size() == 1)) return;
+  const std::string firmware = fw == Firmware::kArduPilot ? "ardupilot" : fw == Firmware::kPx4 ? "px4" : "";
+  r.compasses = check_compasses(inputs, ref, firmware);
+}
+
+}  // namespace imucal::stages
