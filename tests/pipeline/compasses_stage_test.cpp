@@ -128,7 +128,7 @@ TEST(CompassesStage, HeadingChangeEqualsTheTruths) {
       sb += eb, qb += eb * eb, sa += ea, qa += ea * ea, ++n;
     }
     const double mean_b = sb / n, rms_b = std::sqrt(qb / n), rms_a = std::sqrt(qa / n);
-    EXPECT_EQ(m.heading->before_source, "raw");
+    EXPECT_EQ(m.heading->before_source, "log");  // the sim logs COMPASS_OFS* = 0: the log's calibration is none
     EXPECT_NEAR(m.heading->before.mean_deg, mean_b, 0.2 + 0.02 * std::abs(mean_b)) << "seed " << seed;
     EXPECT_NEAR(m.heading->before.rms_deg, rms_b, 0.2 + 0.02 * rms_b) << "seed " << seed;
     EXPECT_NEAR(m.heading->after.rms_deg, rms_a, 0.3) << "seed " << seed;

@@ -1,6 +1,7 @@
 """The compass check on the real ArduPilot flight (Copter 3.3, three compasses), recomputed
 independently: pymavlink reads MAG/MAG2/MAG3, CURR; each compass's calibration from imucal's JSON
-is applied to the raw readings (logged field minus the logged offsets), and ArduPilot's three
+is applied to the raw readings (the logged field with ArduPilot's correction, COMPASS_DIA*/ODI* and
+the logged offsets, undone), and ArduPilot's three
 figures (3-D angle, XY angle, XY length difference) between every pair of compasses, at the
 nearest-in-time samples, must match the `compasses.pairs` imucal reports."""
 import json
@@ -15,18 +16,33 @@ from conftest import BATCH, shared
 mavutil = pytest.importorskip("pymavlink.mavutil")
 
 
+def soft_iron(params, sfx):  # ArduPilot's COMPASS_DIA*/ODI* matrix (all-zero diagonal counts as 1)
+    d = [params.get(f"COMPASS_DIA{sfx}_{a}", 1.0) for a in "XYZ"]
+    if not any(d):
+        d = [1.0, 1.0, 1.0]
+    o = [params.get(f"COMPASS_ODI{sfx}_{a}", 0.0) for a in "XYZ"]
+    return np.array([[d[0], o[0], o[1]], [o[0], d[1], o[2]], [o[1], o[2], d[2]]])
+
+
 def read_log(path):
+    """Raw readings by ArduPilot's formula m = M·(raw + Ofs) + MOfs, so raw = M⁻¹(m − MOfs) − Ofs
+    (COMPASS_SCALE is not in this log), with M from the log's PARM messages."""
     m = mavutil.mavlink_connection(path)
-    cur, mags = [], {"MAG": [], "MAG2": [], "MAG3": []}
+    cur, params, mags = [], {}, {"MAG": [], "MAG2": [], "MAG3": []}
     while True:
-        x = m.recv_match(type=["CURR", "MAG", "MAG2", "MAG3"])
+        x = m.recv_match(type=["PARM", "CURR", "MAG", "MAG2", "MAG3"])
         if x is None:
             return np.array(cur), {k: (np.array([t for t, _ in v]), np.array([r for _, r in v])) for k, v in mags.items()}
-        if x.get_type() == "CURR":
+        t = x.get_type()
+        if t == "PARM":
+            params[x.Name] = x.Value
+        elif t == "CURR":
             cur.append((x.TimeMS * 1e-3, x.Curr * 0.01))  # centiamperes in Copter 3.3
         else:
-            raw = (np.array([x.MagX, x.MagY, x.MagZ], float) - np.array([x.OfsX, x.OfsY, x.OfsZ], float)) / 1000
-            mags[x.get_type()].append((x.TimeMS * 1e-3, raw))
+            M = soft_iron(params, t[3:])
+            mo = np.array([getattr(x, f"MOfs{a}", 0) for a in "XYZ"], float)
+            raw = np.linalg.solve(M, np.array([x.MagX, x.MagY, x.MagZ], float) - mo) - np.array([x.OfsX, x.OfsY, x.OfsZ], float)
+            mags[t].append((x.TimeMS * 1e-3, raw / 1000))
 
 
 def figures(a, b):

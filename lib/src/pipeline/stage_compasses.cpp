@@ -72,15 +72,49 @@ void flight_figures(const PipelineRun& run, const SensorResult& s, const std::ve
   }
 }
 
+// The field as the firmware had it in flight. A calibrated stream is that already; ArduPilot's
+// MAG, whose raw the reader recovered, gets the log's COMPASS_OFS*, DIA*, ODI*, SCALE* and, for
+// COMPASS_MOTCT = 2, MOT*·current back (m = M·s·(raw + OFS) + MOT·I). Empty: neither (the raw
+// readings are the "before").
+std::vector<Sample> as_flown(const PipelineRun& run, SensorId id) {
+  const Recording& rec = run.recording;
+  if (run.decal_of(id)) return rec.stream(id);
+  if (rec.firmware_kind() != Firmware::kArduPilot) return {};
+  const std::string sfx = id.instance == 0 ? "" : std::to_string(id.instance + 1);
+  auto p = [&](const std::string& n, double dflt) {
+    auto it = rec.params.find(n);
+    return it == rec.params.end() || !std::isfinite(it->second) ? dflt : it->second;
+  };
+  if (rec.params.find("COMPASS_OFS" + sfx + "_X") == rec.params.end()) return {};
+  const Vec3 ofs(p("COMPASS_OFS" + sfx + "_X", 0), p("COMPASS_OFS" + sfx + "_Y", 0), p("COMPASS_OFS" + sfx + "_Z", 0));
+  Mat3 M = Mat3::Identity();
+  M(0, 0) = p("COMPASS_DIA" + sfx + "_X", 1), M(1, 1) = p("COMPASS_DIA" + sfx + "_Y", 1), M(2, 2) = p("COMPASS_DIA" + sfx + "_Z", 1);
+  if (M.diagonal().isZero()) M.diagonal().setOnes();  // ArduPilot treats all-zero as 1
+  M(0, 1) = M(1, 0) = p("COMPASS_ODI" + sfx + "_X", 0);
+  M(0, 2) = M(2, 0) = p("COMPASS_ODI" + sfx + "_Y", 0);
+  M(1, 2) = M(2, 1) = p("COMPASS_ODI" + sfx + "_Z", 0);
+  double sc = p("COMPASS_SCALE" + sfx, 0);
+  if (!(sc >= 1 / 1.5 && sc <= 1.5)) sc = 1;
+  const std::string mo = id.instance == 0 ? "COMPASS_MOT" : "COMPASS_MOT" + sfx;
+  const Vec3 mot = p("COMPASS_MOTCT", 0) == 2 ? Vec3(Vec3(p(mo + "_X", 0), p(mo + "_Y", 0), p(mo + "_Z", 0)) * 1e-3) : Vec3(Vec3::Zero());
+  std::vector<Sample> out = rec.stream(id);
+  for (Sample& x : out) {
+    x.value = M * (sc * (x.value + ofs * 1e-3));
+    if (!mot.isZero()) x.value += mot * detail::current_at(rec.current, static_cast<double>(x.t_us));
+  }
+  return out;
+}
+
 // A compass whose fit failed: its readings as logged and decalibrated, for the check alone.
 CompassInput failed_input(const PipelineRun& run, const SensorFailure& f) {
   CompassInput c;
   c.id = f.sensor;
   const FirmwareCalibration* fc = run.decal_of(f.sensor);
-  c.calibrated = run.recording.stream(f.sensor);
-  c.raw = c.calibrated;
+  c.raw = run.recording.stream(f.sensor);
   if (fc)
     for (Sample& x : c.raw) x.value = fc->to_raw(x.value);
+  c.calibrated = as_flown(run, f.sensor);
+  if (c.calibrated.empty()) c.calibrated = c.raw;
   const std::string& m = f.error.message;
   c.failed = m.substr(0, std::min(m.find(';'), m.find(" (")));  // the reason, without the advice
   return c;
@@ -124,10 +158,12 @@ void compasses(PipelineRun& run) {
     if (ref) {
       HeadingReport h;
       h.declination_deg = r.field->D_deg;
-      h.before_source = run.decal_of(id) ? "log" : "raw";
+      std::vector<Sample> flown = as_flown(run, id);
+      h.before_source = flown.empty() ? "raw" : "log";
+      const std::vector<Sample>& logged = flown.empty() ? rec.stream(id) : flown;
       HeadingSeries before, after;
       const bool plots = s.plot.has_value();
-      h.before = heading_against_yaw(rec.stream(id), rec.attitude, h.declination_deg, c.lag_s, plots ? &before : nullptr, kPlotPoints);
+      h.before = heading_against_yaw(logged, rec.attitude, h.declination_deg, c.lag_s, plots ? &before : nullptr, kPlotPoints);
       h.after = heading_against_yaw(c.calibrated, rec.attitude, h.declination_deg, c.lag_s, plots ? &after : nullptr, kPlotPoints);
       if (h.after.n > 0) s.heading = h;
       if (plots) {
@@ -135,7 +171,7 @@ void compasses(PipelineRun& run) {
         s.plot->heading_after_deg = after.heading_deg;
         s.plot->heading_log_deg = after.log_yaw_deg;
         s.plot->heading_before_deg = before.heading_deg;
-        flight_figures(run, s, rec.stream(id), c.calibrated, c.raw, *ref, &*s.plot);
+        flight_figures(run, s, logged, c.calibrated, c.raw, *ref, &*s.plot);
       }
     }
     inputs.push_back(std::move(c));
