@@ -1,5 +1,8 @@
+// The report's flight figures and the compass check (issue 14 items 4 and 6).
+
 #include "report/flight_html.hpp"
 
+#include <cmath>
 #include <fmt/format.h>
 
 #include "imucal/pipeline.hpp"
@@ -40,11 +43,17 @@ std::string flight_figures_html(const SensorResult& s, const std::string& name, 
     plot.line(p.flight_t_s, mgauss(p.flight_res_after), "new calibration", "#2471a3");
     o += "<figure>" + plot.render(fig_id(name, "flight-residual", fig)) + "</figure>\n";
   }
-  if (!p.heading_t_s.empty()) {
-    SvgPlot plot(name + ": heading from the compass against the log's yaw", "time (s)", "heading (deg)");
-    plot.line(p.heading_t_s, p.heading_log_deg, "log's yaw (ATT)", "#555555");
-    if (p.heading_before_deg.size() == p.heading_t_s.size()) plot.line(p.heading_t_s, p.heading_before_deg, "compass, as logged", "#c0392b");
-    plot.line(p.heading_t_s, p.heading_after_deg, "compass, new calibration", "#2471a3");
+  if (!p.heading_t_s.empty() && p.heading_after_deg.size() == p.heading_t_s.size() && p.heading_log_deg.size() == p.heading_t_s.size()) {
+    // The difference, not the two headings: they wrap at 360 and differ by a few degrees.
+    auto minus_yaw = [&](const std::vector<double>& h) {
+      std::vector<double> d(h.size());
+      for (std::size_t i = 0; i < h.size(); ++i) d[i] = std::remainder(h[i] - p.heading_log_deg[i], 360.0);
+      return d;
+    };
+    SvgPlot plot(name + ": compass heading (tilt-compensated, true north) minus the log's yaw", "time (s)", "heading - yaw (deg)");
+    if (p.heading_before_deg.size() == p.heading_t_s.size()) plot.line(p.heading_t_s, minus_yaw(p.heading_before_deg), "as logged", "#c0392b");
+    plot.line(p.heading_t_s, minus_yaw(p.heading_after_deg), "new calibration", "#2471a3");
+    plot.hline(0, "", "#555555");
     o += "<figure>" + plot.render(fig_id(name, "heading", fig)) + "</figure>\n";
   }
   if (!p.interference_current_a.empty() && s.flight) {
