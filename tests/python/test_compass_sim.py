@@ -18,7 +18,11 @@ def test_rotated_compass_found_and_reported(tmp_path, seed, rotation):
                     "-o", str(log), "--truth", str(truth)], check=True, capture_output=True)
     t = json.load(open(truth))
     assert [c["rotation_id"] for c in t["compasses"]] == [0, rotation]
-    subprocess.run([BATCH, "--sensors", "mag", "--json", str(out), "--report", str(html), str(log)], capture_output=True)
+    text = subprocess.run([BATCH, "--sensors", "mag", "--json", str(out), "--report", str(html), str(log)], capture_output=True,
+                          text=True).stdout
+    # A flight fit prints its heading against the log's yaw, not the sphere judge's worst case.
+    assert "worst-case heading error" not in text and "heading against the log's yaw" in text
+    assert "WRONG ROTATION" in text and f"COMPASS_ORIENT2 = {rotation} " in text
     r = json.load(open(out))
     comp = r["compasses"]
     rot = {x["sensor"]: x for x in comp["rotations"]}
@@ -31,6 +35,7 @@ def test_rotated_compass_found_and_reported(tmp_path, seed, rotation):
     assert "COMPASS_USE2 = 0" in comp["suggestions"]
     mag0 = next(c for c in r["calibrations"] if c["instance"] == 0)
     assert mag0["heading"]["after"]["rms_deg"] < mag0["heading"]["before"]["rms_deg"]
+    assert mag0["method"] == "flight" and mag0["quality"]["heading_error_deg"] is None
     page = html.read_text()
     for fig in ("mag0-flight-residual", "mag0-heading", "mag0-interference"):
         assert f'data-figure="{fig}-' in page

@@ -182,7 +182,9 @@ json sensor_json(const SensorResult& s) {
       qj["tilt_error_deg"] = q.tilt_error_deg;
       qj["faces_covered"] = q.faces_covered;
     } else {
-      qj["heading_error_deg"] = q.heading_error_deg;
+      // The sphere judge's worst case from the σ; a flight fit's σ do not bound its heading (that
+      // is its `heading` against the log's yaw), so null there.
+      qj["heading_error_deg"] = s.method == "flight" ? json(nullptr) : json(q.heading_error_deg);
       qj["inclination_deg"] = q.inclination_deg;
       qj["inclination_source"] = q.inclination_source;
     }
