@@ -101,6 +101,16 @@ TEST(CompassCheck, CurrentOrientIsComposedIntoTheSuggestion) {
   EXPECT_EQ(*rep.rotations[1].suggested_orient_id, 4);
 }
 
+TEST(CompassCheck, CustomOrientGetsNoListedSuggestion) {
+  const auto att = turning_flight(60);
+  std::vector<CompassInput> in{compass(0, att, 0, 1), compass(1, att, 2, 5)};
+  in[1].slot = 1, in[1].orient_id = 101, in[1].orient_known = true;
+  const CompassReport rep = check_compasses(in, CompassReference{att, kField}, "ardupilot");
+  EXPECT_TRUE(rep.rotations[1].wrong);
+  EXPECT_FALSE(rep.rotations[1].suggested_orient_id);
+  EXPECT_NE(rep.rotations[1].suggestion.find("custom COMPASS_ORIENT2 = 101"), std::string::npos) << rep.rotations[1].suggestion;
+}
+
 TEST(CompassCheck, ArduPilotsLimitsBetweenCompasses) {
   const auto att = turning_flight(60);
   // Without a reference: a compass turned by YAW_45 is 45 deg off in XY and its XY difference is

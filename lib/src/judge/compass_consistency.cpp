@@ -89,8 +89,12 @@ RotationCheck rotation_of(const CompassInput& c, std::span<const CompassInput> a
   if (!rc.wrong) return rc;
   const SensorRotation* cur = ardupilot_rotation(c.orient_id);
   const SensorRotation* rel = ardupilot_rotation(rc.best_relative_id);
-  const Mat3 want = rel->matrix() * (cur ? cur->matrix() : Mat3::Identity());
   const int slot = slot_of(c);
+  if (!cur) {  // a custom rotation (100+): say what to add to it
+    rc.suggestion = fmt::format("rotate by {} after the custom COMPASS_ORIENT{} = {}", rel->name, ap_suffix(slot), c.orient_id);
+    return rc;
+  }
+  const Mat3 want = rel->matrix() * cur->matrix();
   if (const SensorRotation* s = ardupilot_rotation_of(want)) {
     rc.suggested_orient_id = s->id;
     rc.suggestion = fmt::format("COMPASS_ORIENT{} = {} ({})", ap_suffix(slot), s->id, s->name);
