@@ -170,7 +170,9 @@ CompassReport check_compasses(std::span<const CompassInput> compasses, const std
     const CompassRank& k = r.ranking[order[p]];
     if (k.device_id) r.suggestions.push_back(fmt::format("COMPASS_PRIO{}_ID = {}", p + 1, k.device_id));
   }
-  if (ap && !order.empty()) r.suggestions.push_back(fmt::format("COMPASS_PRIMARY = {} (ArduPilot 4.0 and older; COMPASS_PRIOn_ID came with 4.1)", slot_of(compasses[order.front()])));
+  if (ap && !order.empty())
+    r.suggestions.push_back(
+        fmt::format("COMPASS_PRIMARY = {} (ArduPilot 4.0 and older; COMPASS_PRIOn_ID came with 4.1)", slot_of(compasses[order.front()])));
   for (std::size_t i = 0; i < r.ranking.size(); ++i) {
     const CompassRank& k = r.ranking[i];
     const int slot = slot_of(compasses[i]);
