@@ -31,6 +31,8 @@ struct FlightSpec {
   std::vector<std::string> attitude_messages{"ATT"};
   double wrong_yaw_deg = 8;
   std::uint32_t seed = 1;
+  int compasses = 1;            ///< how many magnetometers (each with its own errors)
+  int second_rotation_id = 0;   ///< the second compass is mounted turned by this ArduPilot rotation (COMPASS_ORIENT2 stays 0)
 };
 
 /// The errors the magnetometer was given: raw = (I+S)⁻¹(B_body − k·u) − b, stamped lag late; u
@@ -44,8 +46,17 @@ struct FlightTruth {
   std::vector<double> params() const;
 };
 
+/// A further compass: its own errors, and the rotation it is mounted with (what COMPASS_ORIENTn
+/// should say): logged = Rot(rotation_id)ᵀ · (the reading in the body frame).
+struct ExtraCompass {
+  FlightTruth truth;
+  int rotation_id = 0;
+  std::vector<Sample> mag;               ///< raw as logged, gauss (the first compass's times)
+};
+
 struct FlightRecording {
   FlightTruth truth;
+  std::vector<ExtraCompass> more;        ///< compasses 2, 3, ...
   std::vector<Sample> mag;               ///< raw, gauss
   std::vector<AttitudeSample> attitude;  ///< as logged
   std::vector<CurrentSample> current;    ///< empty when the interference follows the throttle
@@ -53,6 +64,7 @@ struct FlightRecording {
   std::vector<double> roll_deg, pitch_deg, yaw_deg;  ///< the logged attitude as Euler angles (ATT)
   std::vector<std::string> attitude_messages;        ///< FlightSpec's, for the log writers
   double wrong_yaw_deg = 0;
+  Vec3 field_ned_gauss = Vec3::Zero();   ///< the field the magnetometers saw (NED)
 };
 
 FlightRecording simulate_flight(const FlightSpec& spec);

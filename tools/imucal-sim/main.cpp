@@ -115,6 +115,7 @@ struct SimArgs {
   double flight_s = 0, flight_bank_deg = 2;
   std::string flight_interference = "current";
   std::vector<std::string> flight_attitude{"ATT"};
+  int flight_compasses = 1, flight_rotate = 0;
 };
 
 void declare_options(CLI::App& app, SimArgs& a) {
@@ -164,6 +165,12 @@ void declare_options(CLI::App& app, SimArgs& a) {
                  "flight: the messages the attitude is logged as (ATT, AHR2, XKF1, NKF1, XKQ, NKQ); the first carries the true "
                  "attitude, the others one 8 deg off in yaw")
       ->delimiter(',')->check(CLI::IsMember({"ATT", "AHR2", "XKF1", "NKF1", "XKQ", "NKQ"}))->capture_default_str();
+  app.add_option("--flight-compasses", a.flight_compasses, "flight: this many compasses (MAG instances 0..n-1, each with its own errors)")
+      ->check(CLI::Range(1, 4))->capture_default_str();
+  app.add_option("--flight-rotate", a.flight_rotate,
+                 "flight: mount the second compass turned by this ArduPilot rotation (COMPASS_ORIENT value, 0-43) while the log "
+                 "keeps COMPASS_ORIENT2 = 0; --truth names it")
+      ->check(CLI::Range(0, 43))->capture_default_str();
   app.add_flag("--tcal-active", a.tcal_active, "warm-up, DataFlash: the firmware applied an (older) INS_TCAL1 correction to the logged IMU");
 }
 
@@ -193,6 +200,12 @@ int write_flight(const SimArgs& a) {
   s.interference = a.flight_interference;
   s.attitude_messages = a.flight_attitude;
   s.field_ned_gauss = Vec3(f->X_nT, f->Y_nT, f->Z_nT) * 1e-5;
+  if (a.flight_rotate != 0 && a.flight_compasses < 2) {
+    std::fprintf(stderr, "imucal-sim: --flight-rotate turns the second compass: give --flight-compasses 2 or more\n");
+    return 2;
+  }
+  s.compasses = a.flight_compasses;
+  s.second_rotation_id = a.flight_rotate;
   const sim::FlightRecording r = sim::simulate_flight(s);
   if (!a.truth_out.empty())
     if (int rc = write_or_say(a.truth_out, sim::flight_truth_json(r)); rc != 0) return rc;
