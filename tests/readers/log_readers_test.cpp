@@ -490,6 +490,15 @@ TEST(TlogWriteRead, SamplesCarryTheVehiclesTimeThroughBurstsAndReboots) {
   std::vector<std::int64_t> device_ms;
   for (int k = 0; k < 40; ++k) device_ms.push_back(60000 + 20 * k);  // 50 Hz
   for (int k = 0; k < 20; ++k) device_ms.push_back(300 + 20 * k);    // after a reboot
+  {  // A HIGHRES_IMU 2 s newer than the SCALED_IMU backlog after it: each message keeps its own order.
+    std::vector<std::uint8_t> hi(62, 0);
+    const std::uint64_t tu = 62000000;
+    std::memcpy(hi.data(), &tu, 8);
+    const float az = -9.8f;
+    std::memcpy(hi.data() + 16, &az, 4);
+    hi[60] = 0x07;
+    rec(1699999999000000ull, mavlink::encode(2, 200, 1, 1, 105, hi));
+  }
   for (std::size_t k = 0; k < device_ms.size(); ++k) {
     std::vector<std::uint8_t> sc(22, 0);  // SCALED_IMU: time_boot_ms, then int16 fields
     const auto ms = static_cast<std::uint32_t>(device_ms[k]);
@@ -522,17 +531,25 @@ TEST(TlogWriteRead, SamplesCarryTheVehiclesTimeThroughBurstsAndReboots) {
   ASSERT_EQ(b.fixes().size(), 1u);
   EXPECT_EQ(b.fixes()[0].utc_us, static_cast<std::int64_t>(unix_us));
   EXPECT_NEAR(b.fixes()[0].lat_deg, 47.397742, 1e-9);
-  std::vector<std::int64_t> got, unstamped;
-  for (const Sample& s : b.samples())
-    if (s.id.kind == SensorKind::kAccel) (s.id.instance == 0 ? got : unstamped).push_back(s.t_us);
+  std::vector<std::int64_t> got, unstamped, hires;
+  int scaled_seen = 0;
+  for (const StreamInfo& st : b.streams()) {
+    if (st.id.kind != SensorKind::kAccel) continue;
+    std::vector<std::int64_t>& into = st.source == "HIGHRES_IMU" ? hires : scaled_seen++ == 0 ? got : unstamped;
+    for (const Sample& x : b.samples())
+      if (x.id == st.id) into.push_back(x.t_us);
+  }
+  EXPECT_EQ(hires.size(), 1u);
   EXPECT_EQ(unstamped.size(), 1u) << all_warnings(b);
-  EXPECT_NE(all_warnings(b).find("accel1 (SCALED_IMU): 4 readings whose time repeats"), std::string::npos) << all_warnings(b);
+  EXPECT_NE(all_warnings(b).find("accel2 (SCALED_IMU): 4 readings whose time repeats"), std::string::npos) << all_warnings(b);
   ASSERT_EQ(got.size(), device_ms.size()) << all_warnings(b);
   for (std::size_t k = 0; k < 40; ++k) EXPECT_EQ(got[k], device_ms[k] * 1000);
   // After the reboot: 10 ms after the last sample before it, then the vehicle's spacing.
   const std::int64_t last = device_ms[39] * 1000;
   for (std::size_t k = 40; k < got.size(); ++k) EXPECT_EQ(got[k], last + 10000 + (device_ms[k] - device_ms[40]) * 1000);
-  EXPECT_NE(all_warnings(b).find("restarted (a reboot)"), std::string::npos) << all_warnings(b);
+  const std::string w = all_warnings(b);
+  EXPECT_NE(w.find("restarted (a reboot) in SCALED_IMU"), std::string::npos) << w;
+  EXPECT_EQ(w.find("restarted"), w.rfind("restarted")) << w;  // once: the backlog is not a reboot
 }
 
 }  // namespace

@@ -168,10 +168,14 @@ class TlogReader final : public Reader {
   // but its first reading dropped as repeating, and says so.)
   std::int64_t sample_time_us(const mavlink::Frame& f, std::int64_t device_us) {
     bool restarted = false;
-    const std::int64_t t = clocks_[std::make_pair(f.sysid, f.compid)].monotonic_us(device_us, &restarted);
-    if (restarted)
-      sink_.on_error(fmt::format("byte {}: the clock of system {} component {} restarted (a reboot); its samples "
-                                 "continue after the last ones before it", position_, f.sysid, f.compid), true);
+    // One clock per message: a vehicle sends each message in time order, but not the messages in
+    // order with each other (a backlog of one after another's newer frames).
+    const std::int64_t t = clocks_[std::make_tuple(f.sysid, f.compid, f.msgid)].monotonic_us(device_us, &restarted);
+    if (restarted) {
+      const mavlink::MessageInfo* m = mavlink::message_info(f.msgid);
+      sink_.on_error(fmt::format("byte {}: the clock of system {} component {} restarted (a reboot) in {}; its samples "
+                                 "continue after the last ones before it", position_, f.sysid, f.compid, m ? m->name : "?"), true);
+    }
     return t;
   }
 
@@ -283,7 +287,7 @@ class TlogReader final : public Reader {
   std::uint64_t position_ = 0;  // file offset of the record being handled
   std::int64_t utc_us_ = 0;     // the last SYSTEM_TIME's UTC (a date for the fixes after it)
   std::set<std::uint8_t> ground_stations_;  // systems whose HEARTBEAT says MAV_TYPE_GCS
-  std::map<std::pair<std::uint8_t, std::uint8_t>, plugin::DeviceClock> clocks_;  // (sys, comp)
+  std::map<std::tuple<std::uint8_t, std::uint8_t, std::uint32_t>, plugin::DeviceClock> clocks_;  // (sys, comp, msgid)
   std::uint64_t frames_ = 0, bad_crc_ = 0, filtered_ = 0;
   bool fw_said_ = false, ardupilot_ = false;
   plugin::StreamIds<std::tuple<std::uint8_t, std::uint8_t, std::string, int>> streams_;
