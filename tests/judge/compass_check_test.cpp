@@ -20,7 +20,7 @@ std::vector<AttitudeSample> turning_flight(double seconds) {
   std::vector<AttitudeSample> a;
   for (double t = 0; t <= seconds; t += 0.04)
     a.push_back({static_cast<std::int64_t>(std::llround(t * 1e6)),
-                 attitude_from_euler_deg(3 * std::sin(t / 5), 2 * std::sin(t / 7), std::fmod(6 * t, 360.0))});
+                 attitude_from_euler_deg(3 * std::sin(t / 5), 2 * std::sin(t / 7), std::fmod(6 * t, 360.0)), "ATT"});
   return a;
 }
 

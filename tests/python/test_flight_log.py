@@ -78,3 +78,25 @@ def test_flight_calibration_beats_the_logs_own(tmp_path):
         rms_log, rms_new = (1000 * math.sqrt(np.mean(np.square(e))) for e in (e_log, e_new))
         print(f"{msg}: |field - WMM in body| RMS {rms_log:.1f} mG (log's calibration) -> {rms_new:.1f} mG (flight), {len(e_new)} samples")
         assert rms_new < rms_log
+
+
+def test_exports_carry_the_logs_compass_device_ids(tmp_path):
+    # COMPASS_DEV_ID* as the log's PARM messages give them (pymavlink), one per compass slot.
+    path = shared("logs", "dataflash", "apm_copter_log171.bin")
+    subprocess.run([BATCH, "-q", "--sensors", "mag", "--export", "ardupilot", "--out", str(tmp_path), path], check=True,
+                   capture_output=True)
+    m = mavutil.mavlink_connection(path)
+    want = {}
+    while True:
+        x = m.recv_match(type=["PARM"])
+        if x is None:
+            break
+        if x.Name.startswith("COMPASS_DEV_ID") and x.Value > 0:
+            want[x.Name] = int(x.Value)
+    assert len(want) == 3, want
+    got = {}
+    for line in open(tmp_path / "apm_copter_log171.param"):
+        if line.startswith("COMPASS_DEV_ID"):
+            k, v = line.strip().split(",")
+            got[k] = int(float(v))
+    assert got == want

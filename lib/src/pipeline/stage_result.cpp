@@ -18,7 +18,10 @@ void attach_devices(const Recording& rec, InputResult* r) {
   for (SensorResult& s : r->calibrations) {
     for (const StreamInfo& si : rec.stream_list) {
       if (!(si.id == s.calibration.sensor)) continue;
-      s.device = find_device_slot(rec.params, fw, si.id.kind, si.device_id, si.calibrated ? log_slot(rec, si) : -1);
+      // ArduPilot logs its compasses corrected and the reader recovers the raw (the stream then
+      // reads raw): MAG, MAG2, MAG3 are still compass slots 0, 1, 2.
+      const bool slot_known = si.calibrated || (fw == Firmware::kArduPilot && si.id.kind == SensorKind::kMag);
+      s.device = find_device_slot(rec.params, fw, si.id.kind, si.device_id, slot_known ? log_slot(rec, si) : -1);
       if (s.device) s.device->source = si.source + (si.source_instance ? " #" + std::to_string(si.source_instance) : "") + ": " + s.device->source;
     }
   }
