@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
@@ -17,9 +18,23 @@ void method_text(const SensorResult& s, std::back_insert_iterator<std::string> o
   const FlightReport& f = *s.flight;
   fmt::format_to(out, "    flight: attitude from {}; lag {:.3f} s; field vector residual RMS {:.4f} -> {:.4f} gauss; {} samples dropped for fast rotation\n",
                  f.attitude_source.empty() ? "?" : f.attitude_source, f.lag_s, f.rms_before_gauss, f.rms_after_gauss, f.dropped_fast);
-  if (!f.interference_source.empty())
-    fmt::format_to(out, "    interference ({}): [{:.3f}, {:.3f}, {:.3f}] {}\n", f.interference_source, 1e3 * f.per_unit.x(),
-                   1e3 * f.per_unit.y(), 1e3 * f.per_unit.z(), f.interference_source == "throttle" ? "mGauss at full throttle" : "mGauss/A");
+  if (!f.interference_source.empty()) {
+    // A term the flight did not determine is held, not measured as zero.
+    std::string axes;
+    const char* names[3] = {"k_x", "k_y", "k_z"};
+    int held = 0;
+    for (int i = 0; i < 3; ++i) {
+      const bool h = std::find(f.undetermined.begin(), f.undetermined.end(), names[i]) != f.undetermined.end();
+      held += h;
+      axes += (i ? ", " : "") + (h ? std::string("held") : fmt::format("{:.3f}", 1e3 * f.per_unit(i)));
+    }
+    if (held == 3)
+      fmt::format_to(out, "    interference ({}): not determined by the flight; not exported (the vehicle keeps its own)\n",
+                     f.interference_source);
+    else
+      fmt::format_to(out, "    interference ({}): [{}] {}\n", f.interference_source, axes,
+                     f.interference_source == "throttle" ? "mGauss at full throttle" : "mGauss/A");
+  }
   if (!f.undetermined.empty())
     fmt::format_to(out, "    not determined by the flight (held at the log's calibration): {}\n", fmt::join(f.undetermined, ", "));
 }
