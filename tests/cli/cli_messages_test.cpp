@@ -108,7 +108,8 @@ TEST(CliMessages, FailuresNameTheSensorOnceWithoutConditionNumbers) {
   if (!test::shared_data_present()) GTEST_SKIP() << "shared data absent";
   // A static bench log: rank-deficient magnetometer, thin raw streams.
   EXPECT_EQ(batch(std::string(IMUCAL_SHARED_DATA) + "/logs/ulog/px4_cubeorange_small.ulg", &out), 1);
-  EXPECT_NE(failure("mag0").find("cannot determine"), std::string::npos);
+  // A log whose attitude never turned: the field took one direction in the body frame.
+  EXPECT_NE(failure("mag0").find("cover only part of the sphere (by the log's attitude"), std::string::npos);
   EXPECT_NE(failure("accel1").find("accel1 (sensor_accel): FAILED: 6 samples"), std::string::npos);
 }
 

@@ -36,7 +36,8 @@ struct Pulls {
 };
 
 FlightMagResult fit(const sim::FlightRecording& r, const sim::FlightSpec& s) {
-  FlightMagInput in{r.mag, r.attitude, r.current, s.field_ned_gauss, r.throttle};
+  FlightMagInput in;
+  in.mag = r.mag, in.attitude = r.attitude, in.current = r.current, in.field_ned_gauss = s.field_ned_gauss, in.throttle = r.throttle;
   auto res = calibrate_mag_flight(in);
   if (res) {
     EXPECT_EQ(res->interference_source, s.interference);
@@ -111,7 +112,8 @@ TEST(FlightMag, CurrentIsPreferredOverThrottle) {
 TEST(FlightMag, RefusesWithoutAttitude) {
   sim::FlightSpec s;
   const sim::FlightRecording r = sim::simulate_flight(s);
-  FlightMagInput in{r.mag, {}, r.current, s.field_ned_gauss};
+  FlightMagInput in;
+  in.mag = r.mag, in.current = r.current, in.field_ned_gauss = s.field_ned_gauss;
   auto res = calibrate_mag_flight(in);
   ASSERT_FALSE(res.has_value());
   EXPECT_NE(res.error().message.find("attitude"), std::string::npos);
@@ -122,7 +124,50 @@ TEST(FlightMag, ConstantCurrentLeavesTheInterferenceUndetermined) {
   s.bank_deg = 35, s.pitch_deg = 12, s.soft_iron_zz = true;
   sim::FlightRecording r = sim::simulate_flight(s);
   for (CurrentSample& c : r.current) c.current_a = 15;
+  r.throttle.clear();
   const FlightMagResult f = fit(r, s);
   for (const char* k : {"k_x", "k_y", "k_z"})
     EXPECT_NE(std::find(f.undetermined.begin(), f.undetermined.end(), k), f.undetermined.end()) << k;
+}
+
+// A current sensor that logs 0 A throughout: the logged throttle carries the load instead. The
+// simulator's throttle is current/40, so the truth per unit throttle is 40 × the truth per A.
+TEST(FlightMag, ACurrentThatNeverChangesGivesWayToTheThrottle) {
+  sim::FlightSpec s;
+  s.seed = 5;
+  sim::FlightRecording r = sim::simulate_flight(s);
+  for (CurrentSample& c : r.current) c.current_a = 0;
+  FlightMagInput in;
+  in.mag = r.mag, in.attitude = r.attitude, in.current = r.current, in.field_ned_gauss = s.field_ned_gauss, in.throttle = r.throttle;
+  auto f = calibrate_mag_flight(in);
+  ASSERT_TRUE(f.has_value()) << f.error().message;
+  EXPECT_EQ(f->interference_source, "throttle");
+  const std::vector<double> truth = r.truth.params();
+  for (std::size_t i = 9; i < 12; ++i) EXPECT_NEAR(f->params[i], 40 * truth[i], 4 * f->sigma[i]) << f->param_names[i];
+}
+
+// What level flight cannot see stays at the log's own calibration, not at identity.
+TEST(FlightMag, HeldTermsStayAtTheLogsCalibration) {
+  sim::FlightSpec s;
+  s.seed = 2;
+  const sim::FlightRecording r = sim::simulate_flight(s);
+  FlightMagInput in;
+  in.mag = r.mag, in.attitude = r.attitude, in.current = r.current, in.field_ned_gauss = s.field_ned_gauss, in.throttle = r.throttle;
+  Affine logged;
+  logged.M(2, 2) = 1.05, logged.M(0, 1) = logged.M(1, 0) = 0.01;
+  logged.b = Vec3(0.1, -0.2, 0.05);
+  in.log_calibration = logged;
+  auto f = calibrate_mag_flight(in);
+  ASSERT_TRUE(f.has_value()) << f.error().message;
+  ASSERT_EQ(f->undetermined, std::vector<std::string>{"s_zz"});
+  EXPECT_TRUE(f->held_at_log);
+  EXPECT_NEAR(f->params[5], 0.05, 1e-12);
+  EXPECT_NEAR(f->affine.M(2, 2), 1.05, 1e-12);
+  // A log calibration with a rotation in M cannot be held by a symmetric soft iron: identity.
+  logged.M = Eigen::AngleAxisd(0.3, Vec3::UnitZ()).toRotationMatrix();
+  in.log_calibration = logged;
+  auto g = calibrate_mag_flight(in);
+  ASSERT_TRUE(g.has_value());
+  EXPECT_FALSE(g->held_at_log);
+  EXPECT_DOUBLE_EQ(g->params[5], 0.0);
 }

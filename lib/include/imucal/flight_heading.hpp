@@ -28,7 +28,7 @@ IMUCAL_EXPORT double tilt_compensated_heading_deg(const Vec3& field_body, const 
 IMUCAL_EXPORT double yaw_deg_of(const Eigen::Quaterniond& body_to_ned);
 
 /// Each field sample's heading error against the attitude at its time minus lag_s (samples
-/// outside the attitude's span are skipped). `t_s`, `error_deg`, `log_yaw_deg`, when not null,
+/// outside the attitude's span are skipped; a long flight is evenly thinned to 100000 samples). `t_s`, `error_deg`, `log_yaw_deg`, when not null,
 /// get the per-sample series (time from the first field sample).
 struct HeadingSeries {
   std::vector<double> t_s, error_deg, heading_deg, log_yaw_deg;

@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <span>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,7 @@ struct FlightMagOptions {
   double tol_offset_gauss = 0.002, tol_soft = 0.005, tol_current_gauss_per_a = 0.0002;
   double tol_throttle_gauss = 0.005;  ///< interference per unit throttle (5 mG at full throttle)
   bool fit_lag = true;              ///< false: lag 0
+  unsigned threads = 1;             ///< the lag search's solves in parallel
 };
 
 /// What the flight gives: the magnetometer's raw readings (gauss, decalibrated), the log's
@@ -50,6 +52,11 @@ struct FlightMagInput {
   std::span<const CurrentSample> current;
   Vec3 field_ned_gauss = Vec3::Zero();  ///< the WMM vector at the flight's place and date
   std::span<const ThrottleSample> throttle = {};
+  /// The log's own calibration, where the flight's undetermined terms are held: calibrated =
+  /// M·(raw + b) + k·u with M symmetric (a log whose M holds a rotation is held at identity).
+  std::optional<Affine> log_calibration;
+  Vec3 log_per_unit = Vec3::Zero();  ///< the log's k, gauss per unit of log_per_unit_source
+  std::string log_per_unit_source;   ///< "current", "throttle" or "" (none applied)
 };
 
 struct FlightMagResult {
@@ -60,19 +67,26 @@ struct FlightMagResult {
   double lag_s = 0;                       ///< magnetometer time minus attitude time
   /// All parameter names in model order: b_x b_y b_z s_xx s_yy s_zz s_xy s_xz s_yz [k_x k_y k_z].
   std::vector<std::string> param_names;
-  std::vector<double> params;             ///< their values (held ones at 0)
+  std::vector<double> params;             ///< their values (held ones at the log's calibration)
   std::vector<double> sigma;              ///< 1σ (0 for the held ones)
   std::vector<std::string> determined;    ///< fitted from the flight
-  std::vector<std::string> undetermined;  ///< held at the log's own calibration (identity/zero)
+  std::vector<std::string> undetermined;  ///< held at the log's own calibration (or none: identity/zero)
+  bool held_at_log = false;               ///< the held terms are the log's calibration (else identity/zero)
   double rms_before_gauss = 0;            ///< |raw − expected| (vector), RMS over samples used
   double rms_after_gauss = 0;             ///< |calibrated − expected|
   std::size_t samples_used = 0;
   int iterations = 0;                     ///< Ceres iterations of the final fit
+  std::vector<double> cost_history;       ///< the final fit's cost per iteration (mean robust cost per sample)
   bool converged = false;                 ///< Ceres ended on a tolerance (not the iteration limit)
   std::size_t dropped_fast = 0;           ///< dropped for fast rotation
   std::size_t dropped_no_attitude = 0;    ///< outside the attitude's time span
   std::vector<std::string> warnings;
 };
+
+/// The interference input of a flight: the current when it varies, else the throttle; each
+/// sample's u. `source` gets "current", "throttle" or "" (neither).
+IMUCAL_EXPORT std::vector<CurrentSample> interference_input(std::span<const CurrentSample> current, std::span<const ThrottleSample> throttle,
+                                                            std::string* source);
 
 /// The flight calibration. Errors (kInsufficientData) say what is missing.
 IMUCAL_EXPORT Expected<FlightMagResult> calibrate_mag_flight(const FlightMagInput& input, const FlightMagOptions& options = {});

@@ -27,4 +27,21 @@ void parallel_chunks(std::size_t n, unsigned threads, Fn&& fn) {
   for (auto& th : pool) th.join();
 }
 
+/// Calls fn(k) for every k in [0, n) on up to `threads` threads (tasks of similar cost).
+template <class Fn>
+void parallel_tasks(std::size_t n, unsigned threads, Fn&& fn) {
+  const std::size_t workers = std::min<std::size_t>(std::max(1u, threads), n);
+  if (workers <= 1) {
+    for (std::size_t k = 0; k < n; ++k) fn(k);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (std::size_t w = 1; w < workers; ++w)
+    pool.emplace_back([&fn, w, n, workers] {
+      for (std::size_t k = w; k < n; k += workers) fn(k);
+    });
+  for (std::size_t k = 0; k < n; k += workers) fn(k);
+  for (auto& th : pool) th.join();
+}
+
 }  // namespace imucal::detail

@@ -11,6 +11,7 @@
 #include "imucal/plugin/algebraic_fit.hpp"
 #include "detail/parallel.hpp"
 #include "detail/robust_stats.hpp"
+#include "detail/sphere_coverage.hpp"
 #include "imucal/plugin/weighted_problem.hpp"
 #include "imucal/orientation.hpp"
 
@@ -543,19 +544,10 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
 
   // Coverage: a fit on a cap of the sphere is refused, not returned. (A strided subsample
   // of at most 100000 directions measures the spread as well as all of them.)
-  Mat3 S = Mat3::Zero();
-  Vec3 mean_dir = Vec3::Zero();
+  detail::SpreadSum spread_sum;
   const std::size_t stride = detail::subsample_stride(raw.size(), 100000);
-  std::size_t used = 0;
-  for (std::size_t i = 0; i < raw.size(); i += stride, ++used) {
-    const Vec3 u = a.apply(raw[i]).normalized();
-    mean_dir += u;
-    S += u * u.transpose();
-  }
-  mean_dir /= static_cast<double>(used);
-  S /= static_cast<double>(used);
-  const Mat3 C = S - mean_dir * mean_dir.transpose();
-  const double min_spread = Eigen::SelfAdjointEigenSolver<Mat3>(C).eigenvalues().minCoeff();
+  for (std::size_t i = 0; i < raw.size(); i += stride) spread_sum.add(a.apply(raw[i]));
+  const detail::DirectionSpread spread = spread_sum.spread();
   std::vector<Vec3> dirs;
   for (std::size_t i = 0; i < raw.size(); i += std::max<std::size_t>(1, raw.size() / 2000)) dirs.push_back(a.apply(raw[i]));
   res.distinct_orientations = count_distinct_directions(dirs, 15.0);
@@ -564,11 +556,11 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
     if (res.calibration.param_names[k][0] == 'b') sigma_b = std::max(sigma_b, res.calibration.sigma[k]);
   }
   const double rel_sigma_b = sigma_b / (normalized ? 1.0 : in.target);
-  if (mean_dir.norm() > 0.6 || min_spread < 0.01 || rel_sigma_b > 0.05) {
+  if (spread.is_cap() || rel_sigma_b > 0.05) {
     return make_error(ErrorCode::kInsufficientData,
                       fmt::format("magnetometer samples cover only part of the sphere (mean direction length {:.3g}, smallest "
                                   "spread {:.3g}, offset 1-sigma {:.3g} % of the field); tumble the board through all orientations",
-                                  mean_dir.norm(), min_spread, 100 * rel_sigma_b));
+                                  spread.mean_length, spread.min_spread, 100 * rel_sigma_b));
   }
   return res;
 }

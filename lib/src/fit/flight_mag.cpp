@@ -6,11 +6,13 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <map>
 #include <ceres/ceres.h>
 #include <Eigen/Eigenvalues>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "detail/parallel.hpp"
 #include "fit/flight_mag_data.hpp"
 
 namespace imucal {
@@ -67,8 +69,10 @@ struct Fit {
   double cost = 0;  // mean robust cost per sample
   int iterations = 0;
   bool converged = false;
+  std::vector<double> cost_history;  // per iteration, mean per sample
 };
 
+// The held terms stay at `start`'s values (the log's calibration).
 Fit solve(const std::vector<FlightPoint>& pts, const Mask& free, double huber, Params start) {
   ceres::Problem::Options po;
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -78,7 +82,7 @@ Fit solve(const std::vector<FlightPoint>& pts, const Mask& free, double huber, P
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Residual, 3, kParams>(new Residual{&f}), &loss, start.data());
   std::vector<int> held;
   for (int i = 0; i < kParams; ++i)
-    if (!free[static_cast<std::size_t>(i)]) held.push_back(i), start[static_cast<std::size_t>(i)] = 0;
+    if (!free[static_cast<std::size_t>(i)]) held.push_back(i);
   if (!held.empty()) problem.SetManifold(start.data(), new ceres::SubsetManifold(kParams, held));
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_QR;
@@ -88,8 +92,10 @@ Fit solve(const std::vector<FlightPoint>& pts, const Mask& free, double huber, P
   so.num_threads = 1;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
-  return {start, summary.final_cost / static_cast<double>(std::max<std::size_t>(pts.size(), 1)),
-          static_cast<int>(summary.iterations.size()), summary.termination_type == ceres::CONVERGENCE};
+  const double per = 1.0 / static_cast<double>(std::max<std::size_t>(pts.size(), 1));
+  Fit fit{start, summary.final_cost * per, static_cast<int>(summary.iterations.size()), summary.termination_type == ceres::CONVERGENCE, {}};
+  for (const ceres::IterationSummary& it : summary.iterations) fit.cost_history.push_back(it.cost * per);
+  return fit;
 }
 
 // Huber-weighted JᵀJ over all 12 parameters, and the residual variance per component.
@@ -141,8 +147,8 @@ Mask determine(const Eigen::MatrixXd& A, double var, Mask free, const FlightMagO
   return free;
 }
 
-// The lag of least cost: a grid over ±max_lag_s, then a parabola through the best and its
-// neighbours.
+// The lag of least cost: a grid over ±max_lag_s at three steps, then the steps around its best,
+// then a parabola through the best and its neighbours; the solves of a round run in parallel.
 double search_lag(const FlightMagInput& in, const detail::AttitudeTrack& track, const std::vector<std::size_t>& idx,
                   const Mask& free, const Params& start, const FlightMagOptions& o) {
   std::vector<std::size_t> few = idx;
@@ -151,18 +157,28 @@ double search_lag(const FlightMagInput& in, const detail::AttitudeTrack& track, 
     for (std::size_t k = 0; k < 4000; ++k) t.push_back(idx[k * idx.size() / 4000]);
     few = std::move(t);
   }
-  std::vector<double> lags, costs;
   const int n = static_cast<int>(std::floor(o.max_lag_s / o.lag_step_s));
-  for (int i = -n; i <= n; ++i) {
-    const double lag = i * o.lag_step_s;
-    lags.push_back(lag);
-    costs.push_back(solve(detail::flight_points(in, track, few, lag), free, o.huber_gauss, start).cost);
-  }
-  const std::size_t k = static_cast<std::size_t>(std::min_element(costs.begin(), costs.end()) - costs.begin());
-  if (k == 0 || k + 1 == costs.size()) return lags[k];
-  const double c0 = costs[k - 1], c1 = costs[k], c2 = costs[k + 1];
+  std::map<int, double> cost;  // by lag in steps
+  auto evaluate = [&](std::vector<int> steps) {
+    std::erase_if(steps, [&](int i) { return i < -n || i > n || cost.count(i); });
+    std::vector<double> c(steps.size());
+    detail::parallel_tasks(steps.size(), o.threads, [&](std::size_t k) {
+      c[k] = solve(detail::flight_points(in, track, few, steps[k] * o.lag_step_s), free, o.huber_gauss, start).cost;
+    });
+    for (std::size_t k = 0; k < steps.size(); ++k) cost[steps[k]] = c[k];
+  };
+  std::vector<int> coarse;
+  for (int i = -n; i <= n; ++i)
+    if (i % 3 == 0 || i == -n || i == n) coarse.push_back(i);
+  evaluate(coarse);
+  auto best = [&] { return std::min_element(cost.begin(), cost.end(), [](auto& a, auto& b) { return a.second < b.second; })->first; };
+  const int kc = best();
+  evaluate({kc - 2, kc - 1, kc + 1, kc + 2});
+  const int k = best();
+  if (!cost.count(k - 1) || !cost.count(k + 1)) return k * o.lag_step_s;  // the search's edge
+  const double c0 = cost[k - 1], c1 = cost[k], c2 = cost[k + 1];
   const double den = c0 - 2 * c1 + c2;
-  return den > 0 ? lags[k] + 0.5 * o.lag_step_s * (c0 - c2) / den : lags[k];
+  return den > 0 ? (k + 0.5 * (c0 - c2) / den) * o.lag_step_s : k * o.lag_step_s;
 }
 
 // Covariance of the free parameters (zero rows and columns for the held ones).
@@ -209,23 +225,40 @@ void fill(const std::vector<FlightPoint>& pts, const Fit& fit, const Mask& free,
   r->converged = fit.converged;
 }
 
+// The log's calibration as parameters (held terms stay there); zero (identity) without one or
+// when its M is not a symmetric soft iron (it holds a rotation the model cannot express).
+Params log_params(const FlightMagInput& in, const std::string& source, bool* held_at_log) {
+  Params p{};
+  *held_at_log = false;
+  if (!in.log_calibration) return p;
+  const Mat3& M = in.log_calibration->M;
+  if (!M.allFinite() || (M - M.transpose()).norm() > 1e-9 * M.norm() || (M - Mat3::Identity()).norm() > 0.5) return p;
+  const Vec3& b = in.log_calibration->b;
+  p = {b.x(), b.y(), b.z(), M(0, 0) - 1, M(1, 1) - 1, M(2, 2) - 1, M(0, 1), M(0, 2), M(1, 2), 0, 0, 0};
+  if (!source.empty() && source == in.log_per_unit_source)
+    for (int i = 0; i < 3; ++i) p[static_cast<std::size_t>(9 + i)] = in.log_per_unit[i];
+  *held_at_log = true;
+  return p;
+}
+
+std::vector<std::size_t> evenly(const std::vector<std::size_t>& idx, std::size_t n) {
+  if (idx.size() <= n) return idx;
+  std::vector<std::size_t> out;
+  for (std::size_t k = 0; k < n; ++k) out.push_back(idx[k * idx.size() / n]);
+  return out;
+}
+
 }  // namespace
 
 Expected<FlightMagResult> calibrate_mag_flight(const FlightMagInput& given, const FlightMagOptions& given_options) {
   FlightMagResult r;
-  // Without current the throttle takes its place (the same linear term, its own tolerance).
+  // The interference follows the current, or the throttle when no current varies (the same
+  // linear term, its own tolerance).
   FlightMagInput in = given;
   FlightMagOptions o = given_options;
-  std::vector<CurrentSample> throttle_as_u;
-  if (in.current.empty() && !in.throttle.empty()) {
-    for (const ThrottleSample& t : in.throttle)
-      if (std::isfinite(t.throttle)) throttle_as_u.push_back({t.t_us, t.throttle});
-    in.current = throttle_as_u;
-    o.tol_current_gauss_per_a = o.tol_throttle_gauss;
-    r.interference_source = "throttle";
-  } else if (!in.current.empty()) {
-    r.interference_source = "current";
-  }
+  const std::vector<CurrentSample> u = interference_input(given.current, given.throttle, &r.interference_source);
+  in.current = u;
+  if (r.interference_source == "throttle") o.tol_current_gauss_per_a = o.tol_throttle_gauss;
   const detail::AttitudeTrack track(in.attitude);
   if (track.empty()) return make_error(ErrorCode::kInsufficientData, "flight calibration needs the log's attitude (none logged)");
   if (!in.field_ned_gauss.allFinite() || in.field_ned_gauss.norm() < 0.05)
@@ -237,28 +270,40 @@ Expected<FlightMagResult> calibrate_mag_flight(const FlightMagInput& given, cons
                                   "while turning faster than {:.2f} rad/s, {} outside the attitude's time)",
                                   idx.size(), r.dropped_fast, o.max_rate_rad_s, r.dropped_no_attitude));
   r.has_current = !in.current.empty();
-  if (!r.has_current) r.interference_source.clear();
   Mask free;
   free.fill(true);
   if (!r.has_current) free[9] = free[10] = free[11] = false;
+  const Params start = log_params(in, r.interference_source, &r.held_at_log);
+  // The first fit, which only says what the flight determines, on a subsample; the information
+  // on every kept sample.
+  Fit fit = solve(detail::flight_points(in, track, evenly(idx, 4000), 0.0), free, o.huber_gauss, start);
   std::vector<FlightPoint> pts = detail::flight_points(in, track, idx, 0.0);
-  Fit fit = solve(pts, free, o.huber_gauss, Params{});
   const auto [A0, var0] = information(pts, fit.p, o.huber_gauss, 12);
   Mask held = determine(A0, var0, free, o);
+  for (std::size_t i = 0; i < kParams; ++i)
+    if (!held[i]) fit.p[i] = start[i];
   if (o.fit_lag) {
     r.lag_s = search_lag(in, track, idx, held, fit.p, o);
     pts = detail::flight_points(in, track, idx, r.lag_s);
+    if (std::abs(r.lag_s) >= o.max_lag_s - 1e-9)
+      r.warnings.push_back(fmt::format("the lag search ended at its edge ({:+.2f} s): the attitude and the magnetometer do not agree at any "
+                                       "lag within ±{:.2f} s (the wrong attitude source or position?); the result is doubtful",
+                                       r.lag_s, o.max_lag_s));
   }
   fit = solve(pts, held, o.huber_gauss, fit.p);
   // The lag and the holds move the solution a little: the holds once more at the final point.
   auto [A, var] = information(pts, fit.p, o.huber_gauss, static_cast<int>(std::count(held.begin(), held.end(), true)));
   if (Mask again = determine(A, var, held, o); again != held) {
     held = again;
+    for (std::size_t i = 0; i < kParams; ++i)
+      if (!held[i]) fit.p[i] = start[i];
     fit = solve(pts, held, o.huber_gauss, fit.p);
   }
   fill(pts, fit, held, o, &r);
+  r.cost_history = fit.cost_history;
   if (!r.undetermined.empty())
-    r.warnings.push_back(fmt::format("the flight does not determine {}; held at the log's own calibration", fmt::join(r.undetermined, ", ")));
+    r.warnings.push_back(fmt::format("the flight does not determine {}; held at {}", fmt::join(r.undetermined, ", "),
+                                     r.held_at_log ? "the log's own calibration" : "no correction (identity, zero: the log has none the model can hold)"));
   return r;
 }
 

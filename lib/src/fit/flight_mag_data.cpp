@@ -14,6 +14,25 @@ Eigen::Quaterniond attitude_from_euler_deg(double roll_deg, double pitch_deg, do
                             AngleAxisd(roll_deg * kDeg, Vec3::UnitX()));
 }
 
+std::vector<CurrentSample> interference_input(std::span<const CurrentSample> current, std::span<const ThrottleSample> throttle,
+                                              std::string* source) {
+  // A current that never changes (a sensor logging 0 A, a bench supply) determines nothing: the
+  // throttle, when logged, carries the load instead.
+  double lo = INFINITY, hi = -INFINITY;
+  for (const CurrentSample& c : current)
+    if (std::isfinite(c.current_a)) lo = std::min(lo, c.current_a), hi = std::max(hi, c.current_a);
+  const bool current_varies = hi - lo > 0.5;
+  std::vector<CurrentSample> u;
+  if (!current.empty() && (current_varies || throttle.empty())) {
+    *source = "current";
+    return {current.begin(), current.end()};
+  }
+  for (const ThrottleSample& t : throttle)
+    if (std::isfinite(t.throttle)) u.push_back({t.t_us, t.throttle});
+  *source = u.empty() ? "" : "throttle";
+  return u;
+}
+
 }  // namespace imucal
 
 namespace imucal::detail {
@@ -39,23 +58,68 @@ Eigen::Quaterniond AttitudeTrack::at(double t_us) const {
   return q_[i].slerp(f, q_[i + 1]);
 }
 
-double AttitudeTrack::max_rate_rad_s(double t0_us, double t1_us) const {
+double AttitudeTrack::max_rate_rad_s(double t0_us, double t1_us, std::size_t* hint) const {
+  // A flight's every reading asks about a few intervals: their rates are worked out once.
+  if (rate_rad_s_.empty()) {
+    rate_rad_s_.resize(q_.size() - 1);
+    for (std::size_t i = 0; i + 1 < q_.size(); ++i) rate_rad_s_[i] = q_[i].angularDistance(q_[i + 1]) / ((t_us_[i + 1] - t_us_[i]) * 1e-6);
+  }
+  const std::size_t last = t_us_.size() - 2;
+  std::size_t i = 0;
+  if (hint && *hint <= last && t_us_[*hint] <= t0_us) {
+    i = *hint;
+    for (int k = 0; k < 64 && i < last && t_us_[i + 1] <= t0_us; ++k) ++i;
+    if (i < last && t_us_[i + 1] <= t0_us) i = interval(t0_us);
+  } else {
+    i = interval(t0_us);
+  }
+  if (hint) *hint = i;
   double r = 0;
-  for (std::size_t i = interval(t0_us), end = interval(t1_us); i <= end; ++i)
-    r = std::max(r, q_[i].angularDistance(q_[i + 1]) / ((t_us_[i + 1] - t_us_[i]) * 1e-6));
+  for (; i <= last; ++i) {
+    r = std::max(r, rate_rad_s_[i]);
+    if (t_us_[i + 1] > t1_us) break;
+  }
   return r;
 }
 
-double current_at(std::span<const CurrentSample> cur, double t_us) {
-  if (cur.empty()) return 0;
-  auto it = std::lower_bound(cur.begin(), cur.end(), t_us, [](const CurrentSample& c, double t) { return static_cast<double>(c.t_us) < t; });
-  if (it == cur.begin()) return cur.front().current_a;
-  if (it == cur.end()) return cur.back().current_a;
-  const CurrentSample& b = *it;
-  const CurrentSample& a = *(it - 1);
+namespace {
+
+double interpolate(std::span<const CurrentSample> cur, std::size_t next, double t_us) {
+  if (next == 0) return cur.front().current_a;
+  if (next == cur.size()) return cur.back().current_a;
+  const CurrentSample& b = cur[next];
+  const CurrentSample& a = cur[next - 1];
   const double span = static_cast<double>(b.t_us - a.t_us);
   const double f = span > 0 ? (t_us - static_cast<double>(a.t_us)) / span : 0.0;
   return a.current_a + f * (b.current_a - a.current_a);
+}
+
+std::size_t first_at_or_after(std::span<const CurrentSample> cur, double t_us) {
+  return static_cast<std::size_t>(std::lower_bound(cur.begin(), cur.end(), t_us, [](const CurrentSample& c, double t) {
+                                    return static_cast<double>(c.t_us) < t;
+                                  }) -
+                                  cur.begin());
+}
+
+}  // namespace
+
+double current_at(std::span<const CurrentSample> cur, double t_us) {
+  if (cur.empty()) return 0;
+  return interpolate(cur, first_at_or_after(cur, t_us), t_us);
+}
+
+double LoadCursor::at(double t_us) {
+  if (cur_.empty()) return 0;
+  std::size_t j = next_;
+  if (j > cur_.size() || (j > 0 && static_cast<double>(cur_[j - 1].t_us) >= t_us)) {
+    j = first_at_or_after(cur_, t_us);  // time went back
+  } else {
+    int steps = 0;
+    while (j < cur_.size() && static_cast<double>(cur_[j].t_us) < t_us && ++steps < 64) ++j;
+    if (j < cur_.size() && static_cast<double>(cur_[j].t_us) < t_us) j = first_at_or_after(cur_, t_us);
+  }
+  next_ = j;
+  return interpolate(cur_, j, t_us);
 }
 
 std::vector<std::size_t> flight_selection(const FlightMagInput& in, const AttitudeTrack& track, const FlightMagOptions& o,
@@ -63,6 +127,7 @@ std::vector<std::size_t> flight_selection(const FlightMagInput& in, const Attitu
   std::vector<std::size_t> idx;
   const double margin_us = o.fit_lag ? o.max_lag_s * 1e6 : 0.0;
   const double lo = track.first_us() + margin_us, hi = track.last_us() - margin_us;
+  std::size_t hint = 0;
   for (std::size_t i = 0; i < in.mag.size(); ++i) {
     const double t = static_cast<double>(in.mag[i].t_us);
     if (t < lo || t > hi || !in.mag[i].value.allFinite()) {
@@ -70,7 +135,7 @@ std::vector<std::size_t> flight_selection(const FlightMagInput& in, const Attitu
       continue;
     }
     // The rate around the reading, over the lag search's window, so no lag sees a fast turn.
-    if (track.max_rate_rad_s(t - margin_us, t + margin_us) > o.max_rate_rad_s) {
+    if (track.max_rate_rad_s(t - margin_us, t + margin_us, &hint) > o.max_rate_rad_s) {
       ++result->dropped_fast;
       continue;
     }

@@ -25,17 +25,31 @@ class AttitudeTrack {
   double last_us() const { return t_us_.back(); }
   /// Slerp between the two neighbouring samples; t inside [first_us, last_us].
   Eigen::Quaterniond at(double t_us) const;
-  /// The fastest turn rate over the intervals touching [t0, t1], rad/s.
-  double max_rate_rad_s(double t0_us, double t1_us) const;
+  /// The fastest turn rate over the intervals touching [t0, t1], rad/s. `hint` (optional): the
+  /// interval found for the previous, earlier query, so a pass in time order walks, not searches.
+  double max_rate_rad_s(double t0_us, double t1_us, std::size_t* hint = nullptr) const;
 
  private:
   std::size_t interval(double t_us) const;
   std::vector<double> t_us_;
   std::vector<Eigen::Quaterniond> q_;
+  mutable std::vector<double> rate_rad_s_;  // per interval, computed at the first max_rate_rad_s()
 };
 
 /// Linear interpolation of the current (held at the ends); 0 when there is none.
 double current_at(std::span<const CurrentSample> cur, double t_us);
+
+/// current_at() for a pass over readings in time order: each query walks on from the last one
+/// instead of searching (the same values).
+class LoadCursor {
+ public:
+  explicit LoadCursor(std::span<const CurrentSample> cur) : cur_(cur) {}
+  double at(double t_us);
+
+ private:
+  std::span<const CurrentSample> cur_;
+  std::size_t next_ = 0;  // the first sample at or after the last query's time
+};
 
 /// The magnetometer samples a flight fit uses: inside the attitude span with room for the lag
 /// search, not during fast rotation, evenly thinned to max_samples. Counts go to `result`.

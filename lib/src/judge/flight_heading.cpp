@@ -40,9 +40,13 @@ HeadingStats heading_against_yaw(std::span<const Sample> field, std::span<const 
   HeadingStats st;
   detail::AttitudeTrack track(attitude);
   if (track.empty() || field.empty()) return st;
-  const std::size_t stride = detail::subsample_stride(field.size(), series_points);
+  // Mean and RMS over at most kMaxSamples evenly spread readings: a long flight's millions add
+  // nothing to two averages but time. The plotted series is a subset of those.
+  constexpr std::size_t kMaxSamples = 100000;
+  const std::size_t every = detail::subsample_stride(field.size(), kMaxSamples);
+  const std::size_t stride = every * detail::subsample_stride(field.size() / every + 1, series_points);
   double sum = 0, ss = 0;
-  for (std::size_t i = 0; i < field.size(); ++i) {
+  for (std::size_t i = 0; i < field.size(); i += every) {
     const double t = static_cast<double>(field[i].t_us) - lag_s * 1e6;
     if (t < track.first_us() || t > track.last_us() || !field[i].value.allFinite()) continue;
     const Eigen::Quaterniond q = track.at(t);

@@ -386,10 +386,15 @@ void mag_coverage_checks(const Judging& j, std::span<const Vec3> raw, Quality* q
   // its solver's eigenvalue error, which this replaces).
   q->sphere->fit_error_pct = 100 * j.r.after.rms / j.t_fit;
   const SphereCoverage& s = *q->sphere;
-  add(q, "gaps", kImucal, s.gaps_pct, "%", "< 15 (MotionCal's Send Cal)", s.gaps_pct < 15,
+  // A flight fit matches the field's vector, not its size over a sphere: its coverage is shown,
+  // not judged (what the flight determined is its own report).
+  const bool flight = j.r.method == "flight";
+  auto limit = [&](const char* sphere_limit) { return flight ? std::string("display only (flight fit)") : std::string(sphere_limit); };
+  add(q, "gaps", kImucal, s.gaps_pct, "%", limit("< 15 (MotionCal's Send Cal)"), flight || s.gaps_pct < 15,
       "gaps " + fmt::format("{:.1f}", s.gaps_pct) + " %");
-  add(q, "variance", kImucal, s.variance_pct, "%", "< 4.5", s.variance_pct < 4.5, "variance " + fmt::format("{:.2f}", s.variance_pct) + " %");
-  add(q, "wobble", kImucal, s.wobble_pct, "%", "< 4", s.wobble_pct < 4, "wobble " + fmt::format("{:.2f}", s.wobble_pct) + " %");
+  add(q, "variance", kImucal, s.variance_pct, "%", limit("< 4.5"), flight || s.variance_pct < 4.5,
+      "variance " + fmt::format("{:.2f}", s.variance_pct) + " %");
+  add(q, "wobble", kImucal, s.wobble_pct, "%", limit("< 4"), flight || s.wobble_pct < 4, "wobble " + fmt::format("{:.2f}", s.wobble_pct) + " %");
   add(q, "fit_error", kImucal, s.fit_error_pct, "%", "< 5", s.fit_error_pct < 5, "fit error " + fmt::format("{:.2f}", s.fit_error_pct) + " %");
   add(q, "geodesic", Firmware::kArduPilot, s.geodesic_hit, "of 80", "display only", true,
       std::to_string(s.geodesic_hit) + " of 80 sections hit");
@@ -468,7 +473,7 @@ void judge_mag(const Judging& j, std::span<const Vec3> raw, Quality* q) {
     const double perp = worst_direction_error_deg(*j.model, j.cal.params, j.cal.covariance, j.sphere, j.t_fit);
     q->heading_error_deg = perp / std::max(0.05, std::cos(q->inclination_deg / kDeg));
   }
-  fill_gaps_advice(*q->sphere, q->inclination_deg, q);
+  if (j.r.method != "flight") fill_gaps_advice(*q->sphere, q->inclination_deg, q);
 }
 
 // One line: what each firmware would say, and imucal's own failures.

@@ -4,21 +4,31 @@
 #include "pipeline/flight_fit.hpp"
 
 #include <cmath>
+#include <optional>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
 #include "imucal/flight_mag.hpp"
+#include "detail/robust_stats.hpp"
+#include "detail/sphere_coverage.hpp"
 #include "fit/flight_mag_data.hpp"
+#include "pipeline/log_calibration.hpp"
 
 namespace imucal::detail {
 
 namespace {
 
-Residuals magnitude_residuals(const std::vector<Sample>& mag, const Affine& a, double target) {
+// |M·(raw + b) + k·u(t − lag)| − target: the flight's interference is part of its calibration.
+Residuals magnitude_residuals(const std::vector<Sample>& mag, const Affine& a, double target, const std::vector<CurrentSample>& u = {},
+                              const Vec3& k = Vec3::Zero(), double lag_s = 0) {
   Residuals r;
   double ss = 0;
+  const bool interference = !u.empty() && !k.isZero();
+  LoadCursor load(u);
   for (const Sample& s : mag) {
-    const double e = a.apply(s.value).norm() - target;
+    Vec3 c = a.apply(s.value);
+    if (interference) c += k * load.at(static_cast<double>(s.t_us) - lag_s * 1e6);
+    const double e = c.norm() - target;
     ss += e * e;
     r.max = std::max(r.max, std::abs(e));
   }
@@ -47,6 +57,8 @@ SensorResult as_sensor_result(const FlightMagResult& f, const PipelineRun& run, 
   res.summary.sigma = f.sigma;
   res.summary.covariance = c.covariance;
   res.summary.iterations = f.iterations;
+  res.summary.cost_history = f.cost_history;
+  res.summary.final_cost = f.cost_history.empty() ? 0 : f.cost_history.back();
   res.summary.termination = f.converged ? Termination::kConverged : Termination::kMaxIterations;
   res.summary.message = f.converged ? "converged" : "stopped at the iteration limit";
   res.warnings = f.warnings;
@@ -63,6 +75,8 @@ SensorResult as_sensor_result(const FlightMagResult& f, const PipelineRun& run, 
   res.method = "flight";
   return res;
 }
+
+bool is_coverage_refusal(const Error& e) { return e.message.find("cover only part of the sphere") != std::string::npos; }
 
 }  // namespace
 
@@ -82,7 +96,8 @@ void undo_firmware(const Recording& rec, const FirmwareCalibration& fc, std::vec
     for (Sample& s : *samples) s.value = fc.to_raw(s.value);
     return;
   }
-  for (Sample& s : *samples) s.value = fc.to_raw(s.value, current_at(u, static_cast<double>(s.t_us)));
+  LoadCursor load(u);
+  for (Sample& s : *samples) s.value = fc.to_raw(s.value, load.at(static_cast<double>(s.t_us)));
   notes->push_back("the firmware's " + fc.comp_source + "-based compensation (" + (fc.firmware == Firmware::kPx4 ? "CAL_MAG_COMP_TYP" : "COMPASS_MOTCT") +
                    ") undone with the log's " + fc.comp_source);
 }
@@ -97,17 +112,60 @@ Expected<SensorResult> fit_mag_flight(const PipelineRun& run, const SensorPlan& 
   std::vector<std::string> notes;
   if (plan.decal) undo_firmware(run.recording, *plan.decal, &raw, &notes);
   const ExpectedField& fe = *run.result.field;
-  FlightMagInput in{raw, run.recording.attitude, run.recording.current, Vec3(fe.X_nT, fe.Y_nT, fe.Z_nT) * 1e-5, run.recording.throttle};
-  auto f = calibrate_mag_flight(in);
+  FlightMagInput in;
+  in.mag = raw, in.attitude = run.recording.attitude, in.current = run.recording.current, in.throttle = run.recording.throttle;
+  in.field_ned_gauss = Vec3(fe.X_nT, fe.Y_nT, fe.Z_nT) * 1e-5;
+  if (auto logged = log_mag_calibration(run, plan.id)) {
+    in.log_calibration = logged->affine;
+    in.log_per_unit = logged->per_unit;
+    in.log_per_unit_source = logged->source;
+  }
+  FlightMagOptions fo;
+  fo.threads = run.options.mag.solver_options.threads;
+  auto f = calibrate_mag_flight(in, fo);
   if (!f) return make_error(f.error().code, name + ": " + f.error().message);
   SensorResult res = as_sensor_result(*f, run, plan);
   res.warnings.insert(res.warnings.end(), notes.begin(), notes.end());
   res.method_reason = why;
   Affine none;
+  std::string source;
+  const std::vector<CurrentSample> u = interference_input(run.recording.current, run.recording.throttle, &source);
   res.before = magnitude_residuals(raw, none, res.target.value);
-  res.after = magnitude_residuals(raw, res.calibration.affine, res.target.value);
+  res.after = magnitude_residuals(raw, res.calibration.affine, res.target.value, u, f->per_unit_gauss, f->lag_s);
   if (plan.decal) res.autopilot = magnitude_residuals(run.recording.stream(plan.id), none, res.target.value);
   return res;
+}
+
+// Auto after the sphere fit's refusal: the flight fit, when the flight turned enough.
+Expected<SensorResult> flight_after_refusal(const PipelineRun& run, const SensorPlan& plan, const Error& refusal);
+
+// The directions the field took in the body frame by the log's attitude, over the
+// magnetometer's time: a cap (the refusal the sphere fit would give), or nothing.
+std::optional<Error> attitude_cap(const PipelineRun& run, const SensorPlan& plan) {
+  const std::vector<Sample>& mag = run.recording.stream(plan.id);
+  const std::vector<AttitudeSample>& att = run.recording.attitude;
+  if (att.size() < 2 || mag.empty() || !run.result.field) return std::nullopt;
+  // Only an attitude that covers the readings' time says where they pointed.
+  const double mag_span = static_cast<double>(mag.back().t_us - mag.front().t_us);
+  const double both = static_cast<double>(std::min(mag.back().t_us, att.back().t_us) - std::max(mag.front().t_us, att.front().t_us));
+  if (!(both >= 0.9 * mag_span)) return std::nullopt;
+  const ExpectedField& fe = *run.result.field;
+  const Vec3 field_ned(fe.X_nT, fe.Y_nT, fe.Z_nT);
+  detail::SpreadSum sum;
+  const std::size_t stride = detail::subsample_stride(att.size(), 20000);
+  std::size_t used = 0;
+  for (std::size_t i = 0; i < att.size(); i += stride) {
+    if (att[i].t_us < mag.front().t_us || att[i].t_us > mag.back().t_us) continue;
+    sum.add(att[i].body_to_ned.conjugate() * field_ned);
+    ++used;
+  }
+  if (used < 100) return std::nullopt;
+  const detail::DirectionSpread s = sum.spread();
+  if (!s.is_cap()) return std::nullopt;
+  return Error{ErrorCode::kInsufficientData,
+               fmt::format("magnetometer samples cover only part of the sphere (by the log's attitude, the field's direction in the "
+                           "body frame: mean direction length {:.3g}, smallest spread {:.3g}); tumble the board through all orientations",
+                           s.mean_length, s.min_spread)};
 }
 
 Expected<SensorResult> fit_mag_by_method(const PipelineRun& run, const SensorPlan& plan) {
@@ -115,24 +173,41 @@ Expected<SensorResult> fit_mag_by_method(const PipelineRun& run, const SensorPla
   if (method == "flight") return fit_mag_flight(run, plan, "--method flight");
   MagTaskOptions mo = run.options.mag;
   mo.decalibrate = plan.decal;
-  auto res = calibrate_mag(*run.registry, run.recording.stream(plan.id), mo);
+  const std::vector<Sample>& all = run.recording.stream(plan.id);
+  // A flight whose attitude turned the field through a cap only: no sphere fit is needed to see
+  // that the readings cover a cap (through millions of readings it would take seconds).
+  if (method != "sphere")
+    if (auto cap = attitude_cap(run, plan)) return flight_after_refusal(run, plan, *cap);
+  auto res = calibrate_mag(*run.registry, all, mo);
   if (res) {
     res->method_reason = method == "sphere" ? "--method sphere" : "the samples cover the sphere";
     if (plan.decal && !plan.decal->comp_source.empty())
       res->warnings.push_back("the firmware's " + plan.decal->comp_source + "-based compensation is not undone by the sphere fit (the flight fit undoes it)");
     return res;
   }
-  const bool coverage = res.error().message.find("cover only part of the sphere") != std::string::npos;
-  if (method == "sphere" || !coverage || run.recording.attitude.empty()) return res;
+  if (method == "sphere" || !is_coverage_refusal(res.error()) || run.recording.attitude.empty()) return res;
+  return flight_after_refusal(run, plan, res.error());
+}
+
+Expected<SensorResult> flight_after_refusal(const PipelineRun& run, const SensorPlan& plan, const Error& refusal) {
   auto flight = fit_mag_flight(run, plan, "the samples cover only part of the sphere and the log holds attitude");
   // Auto wants a flight that turned: a log standing still determines the offsets alone (they
   // then absorb every error of attitude and model), which is no calibration to offer unasked.
+  // Readings that do not follow the attitude at all (a compass mounted turned, or another
+  // vehicle's attitude) leave nothing determined for a different reason than a still vehicle.
+  if (flight && flight->flight->determined.size() < 6 && flight->flight->rms_after_gauss > 0.1 * flight->target.value)
+    return make_error(refusal.code, refusal.message + fmt::format("; the flight fit was tried too, and the readings do not follow the log's "
+                                                                  "attitude (vector residual {:.0f} mG after the fit, {:.0f} % of the "
+                                                                  "field): a compass mounted turned (see the compass check) or the wrong "
+                                                                  "attitude",
+                                                                  flight->flight->rms_after_gauss * 1000,
+                                                                  100 * flight->flight->rms_after_gauss / flight->target.value));
   if (flight && flight->flight->determined.size() < 6)
-    return make_error(res.error().code, res.error().message + fmt::format("; the flight fit was tried too and determines only {} (the "
+    return make_error(refusal.code, refusal.message + fmt::format("; the flight fit was tried too and determines only {} (the "
                                                                           "vehicle hardly turned; --method flight forces it)",
                                                                           fmt::join(flight->flight->determined, ", ")));
   if (flight) return flight;
-  return make_error(res.error().code, res.error().message + "; the flight fit was tried too: " + flight.error().message);
+  return make_error(refusal.code, refusal.message + "; the flight fit was tried too: " + flight.error().message);
 }
 
 }  // namespace imucal::detail

@@ -11,6 +11,7 @@
 #include "imucal/device_slot.hpp"
 #include "imucal/flight_heading.hpp"
 #include "imucal/pipeline.hpp"
+#include "pipeline/log_calibration.hpp"
 
 namespace imucal::stages {
 
@@ -18,12 +19,23 @@ namespace {
 
 constexpr std::size_t kPlotPoints = 3000;
 
+// The load the interference follows: the battery current (A) or the throttle (0..1).
+std::vector<CurrentSample> load_of(const Recording& rec, const std::string& source) {
+  if (source == "current") return rec.current;
+  std::vector<CurrentSample> u;
+  if (source == "throttle")
+    for (const ThrottleSample& t : rec.throttle) u.push_back({t.t_us, t.throttle});
+  return u;
+}
+
 // The new calibration on the decalibrated readings, with the flight's interference term.
 std::vector<Sample> calibrated_series(const PipelineRun& run, const SensorResult& s, std::vector<Sample>* raw_out) {
   const SensorId id = s.calibration.sensor;
   const std::vector<Sample>& v = run.recording.stream(id);
   const FirmwareCalibration* fc = run.decal_of(id);
   const bool interference = s.flight && !s.flight->interference_source.empty();
+  const std::vector<CurrentSample> u = interference ? load_of(run.recording, s.flight->interference_source) : std::vector<CurrentSample>{};
+  detail::LoadCursor load(u);
   std::vector<Sample> out;
   out.reserve(v.size());
   raw_out->reserve(v.size());
@@ -35,7 +47,7 @@ std::vector<Sample> calibrated_series(const PipelineRun& run, const SensorResult
     c.value = s.calibration.apply(raw.value);
     // The reading was taken lag_s before its stamp (the flight fit's model): the current then.
     if (interference)
-      c.value += s.flight->per_unit * detail::current_at(run.recording.current, static_cast<double>(x.t_us) - s.flight->lag_s * 1e6);
+      c.value += s.flight->per_unit * load.at(static_cast<double>(x.t_us) - s.flight->lag_s * 1e6);
     out.push_back(c);
   }
   return out;
@@ -57,6 +69,7 @@ void flight_figures(const PipelineRun& run, const SensorResult& s, const std::ve
   const std::size_t stride = detail::subsample_stride(cal.size(), kPlotPoints);
   const bool interference = s.flight && !s.flight->interference_source.empty() && s.flight->per_unit.norm() > 0;
   const Vec3 k_dir = interference ? Vec3(s.flight->per_unit.normalized()) : Vec3::Zero();
+  const std::vector<CurrentSample> u = interference ? load_of(run.recording, s.flight->interference_source) : std::vector<CurrentSample>{};
   for (std::size_t i = 0; i < cal.size(); i += stride) {
     const double t = static_cast<double>(cal[i].t_us) - lag_us;
     if (t < track.first_us() || t > track.last_us()) continue;
@@ -66,41 +79,26 @@ void flight_figures(const PipelineRun& run, const SensorResult& s, const std::ve
     pd->flight_res_before.push_back((logged[i].value - e).norm());
     pd->flight_res_after.push_back((cal[i].value - e).norm());
     if (interference) {
-      pd->interference_current_a.push_back(detail::current_at(run.recording.current, t));
+      pd->interference_current_a.push_back(detail::current_at(u, t));
       pd->interference_error_gauss.push_back((e - s.calibration.apply(raw[i].value)).dot(k_dir));
     }
   }
 }
 
 // The field as the firmware had it in flight. A calibrated stream is that already; ArduPilot's
-// MAG, whose raw the reader recovered, gets the log's COMPASS_OFS*, DIA*, ODI*, SCALE* and, for
-// COMPASS_MOTCT = 2, MOT*·current back (m = M·s·(raw + OFS) + MOT·I). Empty: neither (the raw
-// readings are the "before").
+// MAG, whose raw the reader recovered, gets the log's COMPASS_OFS*, DIA*, ODI*, SCALE* and
+// MOT*·u back (log_calibration.hpp). Empty: neither (the raw readings are the "before").
 std::vector<Sample> as_flown(const PipelineRun& run, SensorId id) {
   const Recording& rec = run.recording;
   if (run.decal_of(id)) return rec.stream(id);
-  if (rec.firmware_kind() != Firmware::kArduPilot) return {};
-  const std::string sfx = id.instance == 0 ? "" : std::to_string(id.instance + 1);
-  auto p = [&](const std::string& n, double dflt) {
-    auto it = rec.params.find(n);
-    return it == rec.params.end() || !std::isfinite(it->second) ? dflt : it->second;
-  };
-  if (rec.params.find("COMPASS_OFS" + sfx + "_X") == rec.params.end()) return {};
-  const Vec3 ofs(p("COMPASS_OFS" + sfx + "_X", 0), p("COMPASS_OFS" + sfx + "_Y", 0), p("COMPASS_OFS" + sfx + "_Z", 0));
-  Mat3 M = Mat3::Identity();
-  M(0, 0) = p("COMPASS_DIA" + sfx + "_X", 1), M(1, 1) = p("COMPASS_DIA" + sfx + "_Y", 1), M(2, 2) = p("COMPASS_DIA" + sfx + "_Z", 1);
-  if (M.diagonal().isZero()) M.diagonal().setOnes();  // ArduPilot treats all-zero as 1
-  M(0, 1) = M(1, 0) = p("COMPASS_ODI" + sfx + "_X", 0);
-  M(0, 2) = M(2, 0) = p("COMPASS_ODI" + sfx + "_Y", 0);
-  M(1, 2) = M(2, 1) = p("COMPASS_ODI" + sfx + "_Z", 0);
-  double sc = p("COMPASS_SCALE" + sfx, 0);
-  if (!(sc >= 1 / 1.5 && sc <= 1.5)) sc = 1;
-  const std::string mo = id.instance == 0 ? "COMPASS_MOT" : "COMPASS_MOT" + sfx;
-  const Vec3 mot = p("COMPASS_MOTCT", 0) == 2 ? Vec3(Vec3(p(mo + "_X", 0), p(mo + "_Y", 0), p(mo + "_Z", 0)) * 1e-3) : Vec3(Vec3::Zero());
+  const auto logged = detail::log_mag_calibration(run, id);
+  if (!logged) return {};
+  const std::vector<CurrentSample> u = load_of(rec, logged->source);
   std::vector<Sample> out = rec.stream(id);
+  detail::LoadCursor load(u);
   for (Sample& x : out) {
-    x.value = M * (sc * (x.value + ofs * 1e-3));
-    if (!mot.isZero()) x.value += mot * detail::current_at(rec.current, static_cast<double>(x.t_us));
+    x.value = logged->affine.apply(x.value);
+    if (!u.empty()) x.value += logged->per_unit * load.at(static_cast<double>(x.t_us));
   }
   return out;
 }

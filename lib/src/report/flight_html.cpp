@@ -57,13 +57,15 @@ std::string flight_figures_html(const SensorResult& s, const std::string& name, 
     o += "<figure>" + plot.render(fig_id(name, "heading", fig)) + "</figure>\n";
   }
   if (!p.interference_current_a.empty() && s.flight) {
-    SvgPlot plot(name + ": interference against battery current (field error along the fitted direction, without the interference term)",
-                 "current (A)", "error (mGauss)");
+    const bool throttle = s.flight->interference_source == "throttle";
+    SvgPlot plot(name + ": interference against " + (throttle ? "throttle" : "battery current") +
+                     " (field error along the fitted direction, without the interference term)",
+                 throttle ? "throttle (0-1)" : "current (A)", "error (mGauss)");
     plot.points(p.interference_current_a, mgauss(p.interference_error_gauss), "measured", "#7f8c8d");
     double lo = 1e300, hi = -1e300;
     for (double a : p.interference_current_a) lo = std::min(lo, a), hi = std::max(hi, a);
     const double k = 1e3 * s.flight->per_unit.norm();
-    plot.line({lo, hi}, {k * lo, k * hi}, fmt::format("fitted, {:.3f} mGauss/A", k), "#2471a3");
+    plot.line({lo, hi}, {k * lo, k * hi}, fmt::format("fitted, {:.3f} mGauss/{}", k, throttle ? "throttle" : "A"), "#2471a3");
     o += "<figure>" + plot.render(fig_id(name, "interference", fig)) + "</figure>\n";
   }
   return o;
