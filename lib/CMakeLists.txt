@@ -41,6 +41,8 @@ add_library(imucal_objects OBJECT
   src/report/thermal_html.cpp
   src/pipeline/stage_features.cpp
   src/pipeline/flight_fit.cpp
+  src/pipeline/combine_match.cpp
+  src/pipeline/combine_inputs.cpp
   src/pipeline/stage_fit.cpp
   src/pipeline/stage_dip.cpp
   src/pipeline/stage_judge.cpp

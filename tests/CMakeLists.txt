@@ -25,7 +25,7 @@ imucal_test(contract_test contract/model_contract_test.cpp contract/solver_contr
 imucal_test(recovery_test recovery/recovery_test.cpp recovery/efficiency_test.cpp recovery/hand_session_test.cpp recovery/gyro_test.cpp)
 imucal_test(course_test course/course_test.cpp)
 # One test program per area of lib/src (and of plugins/: readers, exporters).
-imucal_test(fit_test fit/flight_mag_test.cpp)
+imucal_test(fit_test fit/flight_mag_test.cpp fit/flight_combine_test.cpp)
 imucal_test(detect_test detect/static_detector_test.cpp detect/rejected_readings_test.cpp)
 imucal_test(plugin_support_test plugin_support/algebraic_fit_test.cpp plugin_support/dual_test.cpp)
 imucal_test(judge_test judge/compass_check_test.cpp judge/orientation_test.cpp judge/field_test.cpp judge/field_epochs_test.cpp judge/quality_test.cpp)
@@ -41,7 +41,8 @@ imucal_test(pipeline_test pipeline/read_stage_test.cpp pipeline/position_stage_t
             pipeline/decalibrate_stage_test.cpp pipeline/features_stage_test.cpp pipeline/fit_stage_test.cpp
             pipeline/dip_stage_test.cpp pipeline/judge_stage_test.cpp pipeline/plots_stage_test.cpp
             pipeline/result_stage_test.cpp pipeline/calibrate_input_test.cpp pipeline/gyro_stage_test.cpp
-            pipeline/thermal_stage_test.cpp pipeline/flight_stage_test.cpp pipeline/compasses_stage_test.cpp)
+            pipeline/thermal_stage_test.cpp pipeline/flight_stage_test.cpp pipeline/compasses_stage_test.cpp
+            pipeline/combine_test.cpp)
 add_dependencies(pipeline_test imucal-batch)
 if(TARGET imucal-tui)
   imucal_test(tui_layout_test tui/screen_layout_test.cpp tui/progress_text_test.cpp ${PROJECT_SOURCE_DIR}/tools/imucal-tui/screen_layout.cpp
@@ -49,7 +50,7 @@ if(TARGET imucal-tui)
   target_include_directories(tui_layout_test PRIVATE ${PROJECT_SOURCE_DIR}/tools/imucal-tui)
   target_link_libraries(tui_layout_test PRIVATE fmt::fmt)
 endif()
-imucal_test(cli_test cli/cli_test.cpp cli/cli_safety_test.cpp cli/cli_messages_test.cpp)
+imucal_test(cli_test cli/cli_test.cpp cli/cli_safety_test.cpp cli/cli_messages_test.cpp cli/cli_combine_test.cpp)
 add_dependencies(cli_test imucal-batch)
 
 # Python tests (independent implementations from PyPI, installed by scripts/test.sh into .venv).

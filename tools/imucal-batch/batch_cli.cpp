@@ -28,6 +28,8 @@ Examples:
   imucal-batch --accel-model misalign --gyro-file xsens_gyro.mat xsens_acc.mat
                                                   imu_tk's Xsens recording in raw counts
   imucal-batch --out results/ --jobs 2 logs/*.csv many files, one <stem>.json each
+  imucal-batch --combine --sensors mag --export ardupilot flight1.bin flight2.bin flight3.bin
+                                                  one compass fit from three flights of one vehicle
 
 Exit status: 0 every input calibrated, 1 some input or sensor failed (the others are
 still processed and written), 2 usage error.
@@ -73,7 +75,10 @@ Expected<void> check_ranges(const CliArgs& a, const CLI::App& app) {
   if (app.count("--decal-instance") > 0 && a.decal_file.empty()) return bad("--decal-instance goes with --decal-params");
   if (app.count("--decal-sysid") > 0 && a.decal_file.empty()) return bad("--decal-sysid goes with --decal-params");
   if (app.count("--alt-m") > 0 && !a.lat) return bad("--alt-m goes with --lat and --lon (a log's GPS gives its own height)");
-  if (!a.json_file.empty() && a.inputs.size() != 1) return bad("--json takes a single input; use --out DIR for several");
+  if (a.combine && a.inputs.size() < 2) return bad("--combine joins several logs of one vehicle into one fit: give two or more");
+  if (a.combine && (a.list || !a.export_samples.empty()))
+    return bad(std::string("--combine calibrates several logs together; ") + (a.list ? "--list" : "--export-samples") + " reads each on its own: drop one");
+  if (!a.json_file.empty() && a.inputs.size() != 1 && !a.combine) return bad("--json takes a single input (or --combine); use --out DIR for several");
   if (a.jobs < 1) return bad("--jobs must be at least 1");
   return {};
 }
@@ -190,6 +195,9 @@ void declare_options(CLI::App& app, CliArgs& a, const std::string& readers) {
   app.add_option("--sysid", a.sysid, "tlog: only frames from this MAVLink system id");
   app.add_option("--compid", a.compid, "tlog: only frames from this MAVLink component id");
   app.add_option("--report", a.report, "write a self-contained HTML report (several inputs: one page each plus this summary)");
+  app.add_flag("--combine", a.combine,
+               "join several logs of one vehicle into one magnetometer flight fit: one result per compass (matched by device id), "
+               "written once as <first-stem>-combined (--sensors mag; the flight method)");
   app.add_flag("--list", a.list, "print what each file holds (streams, rates, raw or calibrated) without calibrating");
   app.add_option("--export-samples", a.export_samples,
                  "write the raw samples as imucal CSV and exit (single input): the firmware's calibration undone, instance n "

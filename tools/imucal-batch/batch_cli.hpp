@@ -17,7 +17,7 @@ struct CliArgs {
   std::string out_dir, json_file, mag_unit = "gauss", channels, var, format, decal_file, gyro_file, initial = "auto";
   double gravity = kStandardGravity_mps2, field_gauss = 0, robust_scale = 0, period_s = 0, min_hold_s = 1.0, window_s = 1.0;
   int jobs = 1, decal_instance = 0, decal_sysid = -1, max_iter = 200, sysid = -1, compid = -1;
-  bool quiet = false, verbose = false, show_version = false, project = false, list = false;
+  bool quiet = false, verbose = false, show_version = false, project = false, list = false, combine = false;
   std::optional<double> lat, lon;
   double alt_m = 0;
   std::string date, field_query, field_model = "wmm", report, export_samples, export_as = "raw", thermal = "auto", method = "auto";

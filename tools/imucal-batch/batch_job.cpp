@@ -4,6 +4,8 @@
 #include "batch_job.hpp"
 
 #include <filesystem>
+#include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "batch_list.hpp"
 #include "batch_text.hpp"
@@ -75,8 +77,8 @@ JobResult list_job(const Registry& registry, const std::string& path, const JobO
   return jr;
 }
 
-// Firmware parameter files next to the input's name (or in --export-dir).
-void write_exports(const Registry& registry, const std::string& path, const JobOptions& options, JobResult* jr) {
+// Firmware parameter files named by `stem` (the input's, or a combined result's), in --export-dir.
+void write_exports(const Registry& registry, const std::string& stem, const JobOptions& options, JobResult* jr) {
   for (const std::string& e : options.exports) {
     auto ex = registry.exporter(e);
     if (!ex) {
@@ -89,7 +91,7 @@ void write_exports(const Registry& registry, const std::string& path, const JobO
       continue;
     }
     const std::string out = (std::filesystem::path(options.export_dir.empty() ? "." : options.export_dir) /
-                             (std::filesystem::path(path).stem().string() + (*ex)->file_extension())).string();
+                             (stem + (*ex)->file_extension())).string();
     if (auto w = write_file_atomic(out, *text); !w) jr->export_errors.push_back(w.error().message);
     else jr->exported.push_back(out);
   }
@@ -109,7 +111,28 @@ JobResult run_job(const Registry& registry, const std::string& path, const JobOp
     return jr;
   }
   jr.result = std::move(*result);
-  write_exports(registry, path, options, &jr);
+  write_exports(registry, std::filesystem::path(path).stem().string(), options, &jr);
+  jr.text += result_text(jr.result, jr, options);
+  return jr;
+}
+
+std::string combined_stem(const std::vector<std::string>& paths) {
+  return (paths.empty() ? std::string("none") : std::filesystem::path(paths[0]).stem().string()) + "-combined";
+}
+
+JobResult run_combined_job(const Registry& registry, const std::vector<std::string>& paths, const JobOptions& options,
+                           const std::function<void(const std::string&)>& status) {
+  JobResult jr;
+  auto result = calibrate_combined(registry, paths, pipeline_options(options, status));
+  if (!result) {
+    jr.fatal = result.error().message;
+    jr.result.input = paths.empty() ? std::string() : paths[0];
+    jr.result.combined_inputs = paths;
+    return jr;
+  }
+  jr.result = std::move(*result);
+  write_exports(registry, combined_stem(paths), options, &jr);
+  jr.text += fmt::format("combined {} logs of one vehicle: {}\n", paths.size(), fmt::join(paths, ", "));
   jr.text += result_text(jr.result, jr, options);
   return jr;
 }

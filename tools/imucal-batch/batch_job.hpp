@@ -57,4 +57,12 @@ struct JobResult {
 JobResult run_job(const Registry& registry, const std::string& path, const JobOptions& options,
                   const std::function<void(const std::string&)>& status = {});
 
+/// --combine: every input into one result (the library's calibrate_combined), exports written
+/// once as <first stem>-combined.
+JobResult run_combined_job(const Registry& registry, const std::vector<std::string>& paths, const JobOptions& options,
+                           const std::function<void(const std::string&)>& status = {});
+
+/// "<first input's stem>-combined": the name a combined result's files take.
+std::string combined_stem(const std::vector<std::string>& paths);
+
 }  // namespace imucal::batch

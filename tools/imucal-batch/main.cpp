@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "batch_cli.hpp"
+#include "batch_combine.hpp"
 #include "batch_run.hpp"
 
 namespace fs = std::filesystem;
@@ -97,6 +98,7 @@ int main(int argc, char** argv) {
   const Registry registry = std::move(loading);
   auto jo = batch::job_options(a, app, registry);
   if (!jo) return usage_error(jo.error().message);
+  if (a.combine) return batch::run_combine(registry, a, *jo);
   auto json_paths = batch::json_paths(a);
   if (!json_paths) return usage_error(json_paths.error().message);
   if (a.report == "-" && a.inputs.size() != 1) return usage_error("--report - takes a single input (several write one page each)");

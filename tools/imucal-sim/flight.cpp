@@ -35,7 +35,7 @@ Motion motion_at(const FlightSpec& s, double t) {
   const double ease = turning * std::sin(M_PI * (in - 12.0) / turn_s);
   const double roll = dir * s.bank_deg * ease + 0.3 * s.bank_deg * std::sin(2 * M_PI * t / 7.3);
   const double pitch = s.pitch_deg * std::sin(2 * M_PI * t / 11.0);
-  const double current = 14.0 + 6.0 * std::sin(2 * M_PI * t / 37.0) + 8.0 * ease;
+  const double current = 14.0 + s.load_swing * (6.0 * std::sin(2 * M_PI * t / 37.0) + 8.0 * ease);
   return {roll, pitch, std::fmod(yaw + 3600.0, 360.0), current};
 }
 
@@ -47,7 +47,7 @@ FlightTruth random_truth(const FlightSpec& s, std::mt19937& rng) {
   t.S(0, 1) = t.S(1, 0) = 0.03 * u(rng);
   t.S(0, 2) = t.S(2, 0) = 0.03 * u(rng);
   t.S(1, 2) = t.S(2, 1) = 0.03 * u(rng);
-  if (s.soft_iron_zz) t.S(2, 2) = 0.06 * u(rng);
+  if (s.soft_iron_zz || s.vehicle_seed != 0) t.S(2, 2) = 0.06 * u(rng);  // a vehicle's iron does not depend on how it flies
   // Per unit throttle 40 times per ampere: the same field at the same load.
   const double per = s.interference == "throttle" ? 40.0 : 1.0;
   t.k_gauss_per_unit = per * Vec3(0.002 * u(rng), 0.002 * u(rng), 0.003 * u(rng));
@@ -61,7 +61,13 @@ FlightRecording simulate_flight(const FlightSpec& s) {
   std::mt19937 rng(s.seed);
   std::normal_distribution<double> g(0.0, 1.0);
   FlightRecording r;
-  r.truth = random_truth(s, rng);
+  if (s.vehicle_seed != 0) {
+    std::mt19937 vehicle(s.vehicle_seed);
+    r.truth = random_truth(s, vehicle);
+  } else {
+    r.truth = random_truth(s, rng);
+  }
+  r.mag_device_id = s.mag_device_id;
   r.attitude_messages = s.attitude_messages;
   r.wrong_yaw_deg = s.wrong_yaw_deg;
   r.field_ned_gauss = s.field_ned_gauss;
@@ -79,7 +85,8 @@ FlightRecording simulate_flight(const FlightSpec& s) {
   for (int c = 1; c < s.compasses; ++c) {
     std::mt19937 rc(s.seed * 1000003u + static_cast<std::uint32_t>(c));
     ExtraCompass x;
-    x.truth = random_truth(s, rc);
+    std::mt19937 vc(s.vehicle_seed * 1000003u + static_cast<std::uint32_t>(c));
+    x.truth = random_truth(s, s.vehicle_seed != 0 ? vc : rc);
     x.rotation_id = c == 1 ? s.second_rotation_id : 0;
     const SensorRotation* rot = ardupilot_rotation(x.rotation_id);
     const Mat3 Rt = rot ? Mat3(rot->matrix().transpose()) : Mat3::Identity();

@@ -33,6 +33,11 @@ struct FlightSpec {
   std::uint32_t seed = 1;
   int compasses = 1;            ///< how many magnetometers (each with its own errors)
   int second_rotation_id = 0;   ///< the second compass is mounted turned by this ArduPilot rotation (COMPASS_ORIENT2 stays 0)
+  /// Several flights of one vehicle (--combine): the compasses' errors (with s_zz, whatever the
+  /// flight) from this seed, the motion's noise from `seed`; 0: the errors from `seed` too.
+  std::uint32_t vehicle_seed = 0;
+  double load_swing = 1;        ///< how much throttle and current vary (0: a steady load, 1: climbs and turns)
+  std::uint32_t mag_device_id = 0;  ///< the first compass's device id in the log (0: the writer's default)
 };
 
 /// The errors the magnetometer was given: raw = (I+S)⁻¹(B_body − k·u) − b, stamped lag late; u
@@ -65,6 +70,7 @@ struct FlightRecording {
   std::vector<std::string> attitude_messages;        ///< FlightSpec's, for the log writers
   double wrong_yaw_deg = 0;
   Vec3 field_ned_gauss = Vec3::Zero();   ///< the field the magnetometers saw (NED)
+  std::uint32_t mag_device_id = 0;       ///< FlightSpec's
 };
 
 FlightRecording simulate_flight(const FlightSpec& spec);

@@ -88,7 +88,7 @@ std::string flight_dataflash(const FlightRecording& r, const FlightPlace& place)
     d.msg(64, p);
   };
   param("COMPASS_OFS_X", 0), param("COMPASS_OFS_Y", 0), param("COMPASS_OFS_Z", 0);
-  param("COMPASS_DEV_ID", 97539);
+  param("COMPASS_DEV_ID", r.mag_device_id ? static_cast<double>(r.mag_device_id) : 97539.0);
   static constexpr double kDevIds[] = {97539, 263178, 590114, 658953};
   for (std::size_t c = 0; c < r.more.size() && c + 1 < std::size(kDevIds); ++c) {
     const std::string n = std::to_string(c + 2);
@@ -152,7 +152,7 @@ std::string flight_dataflash(const FlightRecording& r, const FlightPlace& place)
 
 std::string flight_ulog(const FlightRecording& r, const FlightPlace& place) {
   UlogOut u;
-  const std::uint32_t mag_id = 396809;  // an IST8310 on I2C bus 3
+  const std::uint32_t mag_id = r.mag_device_id ? r.mag_device_id : 396809;  // default: an IST8310 on I2C bus 3
   u.key_value('I', "char[3] sys_name", "PX4");
   u.param<std::int32_t>("int32_t", "CAL_MAG0_ID", static_cast<std::int32_t>(mag_id));
   u.param<std::int32_t>("int32_t", "CAL_MAG0_ROT", -1);

@@ -116,6 +116,8 @@ struct SimArgs {
   std::string flight_interference = "current";
   std::vector<std::string> flight_attitude{"ATT"};
   int flight_compasses = 1, flight_rotate = 0;
+  std::uint32_t flight_vehicle = 0, flight_device_id = 0;
+  std::string flight_load = "varying";
 };
 
 void declare_options(CLI::App& app, SimArgs& a) {
@@ -171,6 +173,15 @@ void declare_options(CLI::App& app, SimArgs& a) {
                  "flight: mount the second compass turned by this ArduPilot rotation (COMPASS_ORIENT value, 0-43) while the log "
                  "keeps COMPASS_ORIENT2 = 0; --truth names it")
       ->check(CLI::Range(0, 43))->capture_default_str();
+  app.add_option("--flight-vehicle", a.flight_vehicle,
+                 "flight: the compasses' errors (hard/soft iron with s_zz, interference, lag) from this seed and the noise from "
+                 "--seed: several flights of one vehicle, for imucal-batch --combine (0: the errors from --seed)")->capture_default_str();
+  app.add_option("--flight-load", a.flight_load,
+                 "flight: varying (throttle and current follow climbs and turns) or steady (a constant load: the interference "
+                 "is not observable)")->check(CLI::IsMember({"varying", "steady"}))->capture_default_str();
+  app.add_option("--flight-device-id", a.flight_device_id,
+                 "flight: the first compass's device id (COMPASS_DEV_ID, or CAL_MAG0_ID and sensor_mag's device_id; 0: the default)")
+      ->capture_default_str();
   app.add_flag("--tcal-active", a.tcal_active, "warm-up, DataFlash: the firmware applied an (older) INS_TCAL1 correction to the logged IMU");
 }
 
@@ -206,6 +217,9 @@ int write_flight(const SimArgs& a) {
   }
   s.compasses = a.flight_compasses;
   s.second_rotation_id = a.flight_rotate;
+  s.vehicle_seed = a.flight_vehicle;
+  s.load_swing = a.flight_load == "steady" ? 0.0 : 1.0;
+  s.mag_device_id = a.flight_device_id;
   const sim::FlightRecording r = sim::simulate_flight(s);
   if (!a.truth_out.empty())
     if (int rc = write_or_say(a.truth_out, sim::flight_truth_json(r)); rc != 0) return rc;

@@ -77,4 +77,13 @@ struct FlightMagResult {
 /// The flight calibration. Errors (kInsufficientData) say what is missing.
 IMUCAL_EXPORT Expected<FlightMagResult> calibrate_mag_flight(const FlightMagInput& input, const FlightMagOptions& options = {});
 
+/// Several flights of one magnetometer pooled into one fit (--combine): each flight keeps its
+/// own attitude, field vector, current or throttle and lag (`lags_s[i]`, e.g. its own fit's);
+/// offsets, soft iron and interference are shared, so a term one flight leaves undetermined is
+/// determined when another observes it. The interference follows the current when every flight
+/// logs it, else the throttle when every flight logs that, else none (a warning says so).
+/// lag_s of the result is the first flight's.
+IMUCAL_EXPORT Expected<FlightMagResult> calibrate_mag_flights(std::span<const FlightMagInput> inputs, std::span<const double> lags_s,
+                                                              const FlightMagOptions& options = {});
+
 }  // namespace imucal

@@ -41,7 +41,8 @@ struct ThermalRefusal {
 /// Everything imucal-batch produces for one input file.
 struct InputResult {
   std::string imucal_version;
-  std::string input;    ///< path as given
+  std::string input;    ///< path as given (--combine: the first input, the reference of the figures)
+  std::vector<std::string> combined_inputs;  ///< --combine: every input pooled into this result, in order
   std::string format;   ///< reader name
   std::vector<std::string> warnings;
   std::vector<SensorResult> calibrations;

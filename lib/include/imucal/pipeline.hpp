@@ -194,6 +194,15 @@ IMUCAL_EXPORT int log_slot(const Recording& recording, const StreamInfo& stream)
 IMUCAL_EXPORT Expected<InputResult> calibrate_input(const Registry& registry, const std::string& path,
                                                     const PipelineOptions& options);
 
+/// Several logs of one vehicle into one result (imucal-batch --combine): each compass matched
+/// across the logs (device id, else instance; an error names the file that differs), its flight
+/// data of every log (each with its own WMM vector, attitude, lag and calibration undone)
+/// pooled into one flight fit. Magnetometers and the flight method only (accel, gyro, --method
+/// sphere and --decal-params are refused). The heading, compass check and plots are the first
+/// log's; InputResult::combined_inputs and FlightReport::inputs name every log.
+IMUCAL_EXPORT Expected<InputResult> calibrate_combined(const Registry& registry, const std::vector<std::string>& paths,
+                                                       const PipelineOptions& options);
+
 /// One fit a host made from its own data (vectors, feature points), judged and returned as a
 /// result document by the judge and result stages. `raw_mag`: a magnetometer's raw readings the
 /// fit used (the judge's coverage and residuals); an accelerometer's points are in the fit.

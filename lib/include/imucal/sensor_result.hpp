@@ -77,6 +77,20 @@ struct HeadingReport {
   std::string before_source;  ///< "log" (the field as logged, the log's calibration) or "raw" (the log applied none)
 };
 
+/// One log of a combined flight fit (--combine): what it brought, and what it determined alone.
+struct FlightLogPart {
+  std::string input;                     ///< the log's path as given
+  std::uint32_t device_id = 0;           ///< the compass's device id in that log (0: none logged)
+  int instance = 0;                      ///< its instance (stream) in that log
+  std::string attitude_source;           ///< the log's attitude message
+  std::string field_model;               ///< the WMM epoch of its place and date
+  Vec3 field_ned_gauss = Vec3::Zero();   ///< the field vector there
+  double lag_s = 0;                      ///< its own lag (its fit alone)
+  std::size_t samples_used = 0;          ///< its samples in its fit alone
+  std::vector<std::string> determined_alone;  ///< what it determined alone
+  std::vector<double> sigma_alone;       ///< 1σ alone, in the combined fit's parameter order (0: held)
+};
+
 /// What a flight (vector) calibration of the compass found beside its calibration.
 struct FlightReport {
   std::string interference_source;        ///< "current" (battery current), "throttle" (0..1), empty: none fitted
@@ -87,6 +101,7 @@ struct FlightReport {
   std::vector<std::string> undetermined;  ///< held at the log's own calibration
   double rms_before_gauss = 0, rms_after_gauss = 0;  ///< |reading − WMM in body|, raw and calibrated
   std::size_t dropped_fast = 0;           ///< samples dropped for fast rotation
+  std::vector<FlightLogPart> inputs;      ///< --combine: every log pooled into this fit (empty: one log)
 };
 
 /// One sensor's calibration and everything needed to judge it.

@@ -262,4 +262,62 @@ Expected<FlightMagResult> calibrate_mag_flight(const FlightMagInput& given, cons
   return r;
 }
 
+// The tail of calibrate_mag_flight on the points of every flight, each at its own lag.
+Expected<FlightMagResult> calibrate_mag_flights(std::span<const FlightMagInput> given, std::span<const double> lags_s,
+                                                const FlightMagOptions& given_options) {
+  if (given.empty() || given.size() != lags_s.size())
+    return make_error(ErrorCode::kInvalidArgument, "pooled flight calibration: one lag per flight, and at least one flight");
+  FlightMagResult r;
+  FlightMagOptions o = given_options;
+  bool all_current = true, all_throttle = true;
+  for (const FlightMagInput& in : given) all_current = all_current && !in.current.empty(), all_throttle = all_throttle && !in.throttle.empty();
+  // One k for all: every flight must carry the same kind of u (amperes and throttle differ).
+  std::vector<std::vector<CurrentSample>> u(given.size());
+  if (!all_current && all_throttle) {
+    for (std::size_t j = 0; j < given.size(); ++j)
+      for (const ThrottleSample& t : given[j].throttle)
+        if (std::isfinite(t.throttle)) u[j].push_back({t.t_us, t.throttle});
+    o.tol_current_gauss_per_a = o.tol_throttle_gauss;
+  } else if (all_current) {
+    for (std::size_t j = 0; j < given.size(); ++j) u[j].assign(given[j].current.begin(), given[j].current.end());
+  } else {
+    r.warnings.push_back("some flight logs neither current nor throttle: the pooled fit has no interference term");
+  }
+  r.has_current = all_current || all_throttle;
+  r.interference_source = all_current ? "current" : all_throttle ? "throttle" : "";
+  std::vector<FlightPoint> pts;
+  for (std::size_t j = 0; j < given.size(); ++j) {
+    FlightMagInput in = given[j];
+    in.current = u[j];
+    const detail::AttitudeTrack track(in.attitude);
+    if (track.empty()) return make_error(ErrorCode::kInsufficientData, fmt::format("flight {}: no attitude logged", j + 1));
+    if (!in.field_ned_gauss.allFinite() || in.field_ned_gauss.norm() < 0.05)
+      return make_error(ErrorCode::kInsufficientData, fmt::format("flight {}: no expected field vector", j + 1));
+    FlightMagResult part;
+    const std::vector<std::size_t> idx = detail::flight_selection(in, track, o, &part);
+    r.dropped_fast += part.dropped_fast, r.dropped_no_attitude += part.dropped_no_attitude;
+    const std::vector<FlightPoint> p = detail::flight_points(in, track, idx, lags_s[j]);
+    pts.insert(pts.end(), p.begin(), p.end());
+  }
+  if (pts.size() < 100)
+    return make_error(ErrorCode::kInsufficientData, fmt::format("pooled flight calibration: {} samples with attitude and slow rotation (need 100)", pts.size()));
+  Mask free;
+  free.fill(true);
+  if (!r.has_current) free[9] = free[10] = free[11] = false;
+  Fit fit = solve(pts, free, o.huber_gauss, Params{});
+  const auto [A0, var0] = information(pts, fit.p, o.huber_gauss, 12);
+  Mask held = determine(A0, var0, free, o);
+  fit = solve(pts, held, o.huber_gauss, fit.p);
+  auto [A, var] = information(pts, fit.p, o.huber_gauss, static_cast<int>(std::count(held.begin(), held.end(), true)));
+  if (Mask again = determine(A, var, held, o); again != held) {
+    held = again;
+    fit = solve(pts, held, o.huber_gauss, fit.p);
+  }
+  r.lag_s = lags_s[0];
+  fill(pts, fit, held, o, &r);
+  if (!r.undetermined.empty())
+    r.warnings.push_back(fmt::format("the flights together do not determine {}; held at the log's own calibration", fmt::join(r.undetermined, ", ")));
+  return r;
+}
+
 }  // namespace imucal

@@ -359,6 +359,11 @@ std::string html_report(const InputResult& r) {
   std::string o = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>imucal report: " + xml_escape(r.input) +
                   "</title>\n" + kStyle + "</head><body>\n<h1>imucal report</h1>\n<p>Input <code>" + xml_escape(r.input) +
                   "</code> (" + xml_escape(r.format) + "), imucal " + xml_escape(r.imucal_version) + ".</p>\n";
+  if (!r.combined_inputs.empty()) {  // --combine: every log in the fit; the figures are the first's
+    o += "<p>Combined from " + std::to_string(r.combined_inputs.size()) + " logs of one vehicle:";
+    for (const std::string& in : r.combined_inputs) o += " <code>" + xml_escape(in) + "</code>";
+    o += ". The figures along the flight are the first log's.</p>\n";
+  }
   if (r.field) {
     o += "<p>Field (" + xml_escape(r.field->model) + ", " + xml_escape(r.field->date) + "): F " + fmt::format("{:.0f}", r.field->F_nT) +
          " nT, inclination " + fmt::format("{:.2f}", r.field->I_deg) + "&deg;; normal gravity " + fmt::format("{:.5f}", r.field->g_mps2) + " m/s&sup2;.</p>\n";

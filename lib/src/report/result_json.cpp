@@ -84,6 +84,17 @@ void method_json(const SensorResult& s, json* j) {
   (*j)["determined"] = f.determined;
   (*j)["undetermined"] = f.undetermined;
   (*j)["flight"] = {{"rms_before_gauss", f.rms_before_gauss}, {"rms_after_gauss", f.rms_after_gauss}, {"dropped_fast", f.dropped_fast}};
+  if (f.inputs.empty()) return;
+  // --combine: every log pooled into this fit, and what it determined alone.
+  json parts = json::array();
+  for (const FlightLogPart& p : f.inputs) {
+    json sigma = json::object();
+    for (std::size_t k = 0; k < p.sigma_alone.size() && k < s.calibration.param_names.size(); ++k) sigma[s.calibration.param_names[k]] = p.sigma_alone[k];
+    parts.push_back({{"input", p.input}, {"instance", p.instance}, {"device_id", p.device_id}, {"attitude_source", p.attitude_source},
+                     {"field_model", p.field_model}, {"field_ned_gauss", vec(p.field_ned_gauss)}, {"lag_s", p.lag_s},
+                     {"samples_used", p.samples_used}, {"determined_alone", p.determined_alone}, {"sigma_alone", sigma}});
+  }
+  (*j)["combined"] = parts;
 }
 
 // The heading against the log's yaw (a magnetometer in a log with attitude and a position).
@@ -289,6 +300,7 @@ std::string to_json(const InputResult& r, int indent, bool* utf8_replaced) {
   json j;
   j["imucal_version"] = r.imucal_version;
   j["input"] = r.input;
+  if (!r.combined_inputs.empty()) j["combined_inputs"] = r.combined_inputs;  // --combine
   j["format"] = r.format;
   j["warnings"] = r.warnings;
   json cals = json::array();

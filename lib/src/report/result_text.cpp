@@ -37,6 +37,15 @@ void method_text(const SensorResult& s, std::back_insert_iterator<std::string> o
   }
   if (!f.undetermined.empty())
     fmt::format_to(out, "    not determined by the flight (held at the log's calibration): {}\n", fmt::join(f.undetermined, ", "));
+  // --combine: what each log brought, and what it would have determined alone.
+  for (const FlightLogPart& p : f.inputs) {
+    std::vector<std::string> held;
+    for (const std::string& n : f.determined)
+      if (std::find(p.determined_alone.begin(), p.determined_alone.end(), n) == p.determined_alone.end()) held.push_back(n);
+    fmt::format_to(out, "    from {}: {}{}, attitude {}, {}, lag {:.3f} s, {} samples; alone it {}\n", p.input, "mag" + std::to_string(p.instance),
+                   p.device_id ? fmt::format(" (id {})", p.device_id) : "", p.attitude_source, p.field_model, p.lag_s, p.samples_used,
+                   held.empty() ? std::string("determines the same") : fmt::format("leaves {} undetermined", fmt::join(held, ", ")));
+  }
 }
 
 bool same_units(const Calibration& c) { return c.raw_unit == c.calibrated_unit; }
