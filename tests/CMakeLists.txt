@@ -42,7 +42,7 @@ imucal_test(pipeline_test pipeline/read_stage_test.cpp pipeline/position_stage_t
             pipeline/dip_stage_test.cpp pipeline/judge_stage_test.cpp pipeline/plots_stage_test.cpp
             pipeline/result_stage_test.cpp pipeline/calibrate_input_test.cpp pipeline/gyro_stage_test.cpp
             pipeline/thermal_stage_test.cpp pipeline/flight_stage_test.cpp pipeline/compasses_stage_test.cpp
-            pipeline/combine_test.cpp)
+            pipeline/combine_test.cpp pipeline/throttle_fallback_test.cpp)
 add_dependencies(pipeline_test imucal-batch)
 if(TARGET imucal-tui)
   imucal_test(tui_layout_test tui/screen_layout_test.cpp tui/progress_text_test.cpp ${PROJECT_SOURCE_DIR}/tools/imucal-tui/screen_layout.cpp

@@ -186,8 +186,14 @@ py::dict stream_dict(const SensorId& id, StreamArrays&& a, const std::vector<Str
   return d;
 }
 
+// SampleBuffer and the motors' throttle (the flight fit's interference when no current is logged).
+struct LogBuffer final : SampleBuffer {
+  std::vector<ThrottleSample> throttle;
+  void on_throttle(const ThrottleSample& t) override { throttle.push_back(t); }
+};
+
 py::dict read_log_py(const std::string& path, const std::string& format) {
-  SampleBuffer buf;
+  LogBuffer buf;
   std::map<std::pair<int, int>, StreamArrays> by;
   bool none = true;
   auto f = without_gil([&] {
@@ -214,6 +220,10 @@ py::dict read_log_py(const std::string& path, const std::string& format) {
     fixes.append(d);
   }
   out["fixes"] = fixes;
+  std::vector<std::int64_t> tt;
+  std::vector<double> tv;
+  for (const ThrottleSample& t : buf.throttle) tt.push_back(t.t_us), tv.push_back(t.throttle);
+  out["throttle"] = py::dict(py::arg("t_us") = tt, py::arg("throttle") = tv);
   out["warnings"] = py::cast(buf.warnings());
   return out;
 }
@@ -386,7 +396,8 @@ PYBIND11_MODULE(_imucal, m) {
         "Calibrates a recorded file as imucal-batch does; the result document (dict) of docs/json-schema.md. Options by name: "
         "sensors=['accel', 'mag'], format, accel_model, mag_model, lat_deg and lon_deg, alt_m, date, gravity_mps2, field_gauss.");
   m.def("read_log", &read_log_py, py::arg("path"), py::arg("format") = "",
-        "Reads any log imucal-batch reads: {format, streams: [{sensor, instance, source, calibrated, t_us, values}], params, info, fixes, warnings}.");
+        "Reads any log imucal-batch reads: {format, streams: [{sensor, instance, source, calibrated, t_us, values}], params, info, fixes, "
+        "throttle: {t_us, throttle}, warnings}.");
   m.def("expected_field", &expected_field_py, py::arg("lat_deg"), py::arg("lon_deg"), py::arg("alt_m") = 0.0, py::arg("date") = py::none(),
         py::arg("field_model") = "wmm",
         "The field of the date's WMM epoch (field_model \"wmmhr\": with the crustal field) and normal gravity: F_nT, H_nT, "

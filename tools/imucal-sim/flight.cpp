@@ -68,6 +68,7 @@ FlightRecording simulate_flight(const FlightSpec& s) {
     r.truth = random_truth(s, rng);
   }
   r.mag_device_id = s.mag_device_id;
+  r.throttle_log = s.throttle_log;
   r.attitude_messages = s.attitude_messages;
   r.wrong_yaw_deg = s.wrong_yaw_deg;
   r.field_ned_gauss = s.field_ned_gauss;

@@ -38,6 +38,9 @@ struct FlightSpec {
   std::uint32_t vehicle_seed = 0;
   double load_swing = 1;        ///< how much throttle and current vary (0: a steady load, 1: climbs and turns)
   std::uint32_t mag_device_id = 0;  ///< the first compass's device id in the log (0: the writer's default)
+  /// Where the throttle is logged (no current): "" the default (CTUN ThO, PX4 actuator_motors),
+  /// "RCOU" (the motors' PWM, no CTUN) or "actuator_outputs" (PX4: PWM, no actuator_motors).
+  std::string throttle_log;
 };
 
 /// The errors the magnetometer was given: raw = (I+S)⁻¹(B_body − k·u) − b, stamped lag late; u
@@ -71,6 +74,7 @@ struct FlightRecording {
   double wrong_yaw_deg = 0;
   Vec3 field_ned_gauss = Vec3::Zero();   ///< the field the magnetometers saw (NED)
   std::uint32_t mag_device_id = 0;       ///< FlightSpec's
+  std::string throttle_log;              ///< FlightSpec's
 };
 
 FlightRecording simulate_flight(const FlightSpec& spec);

@@ -63,6 +63,15 @@ void put_attitude(DataflashOut& d, const AttMsg& m, std::uint64_t t_us, double r
   }
 }
 
+// RCOU: the motors (1-4) differ about the throttle (yaw and roll control), mean the throttle.
+constexpr double kMotPwmMin = 1100, kMotPwmMax = 1900;
+std::uint16_t rcou_pwm(int ch, double throttle) {
+  const double spread[4] = {0.03, -0.03, 0.02, -0.02};
+  if (ch == 13) return 1500;
+  if (ch > 4) return 0;
+  return static_cast<std::uint16_t>(std::lround(kMotPwmMin + (kMotPwmMax - kMotPwmMin) * (throttle + spread[ch - 1])));
+}
+
 }  // namespace
 
 std::string flight_dataflash(const FlightRecording& r, const FlightPlace& place) {
@@ -72,7 +81,9 @@ std::string flight_dataflash(const FlightRecording& r, const FlightPlace& place)
   std::vector<const AttMsg*> att;
   for (const std::string& name : r.attitude_messages)
     if (const AttMsg* m = att_msg(name)) att.push_back(m), d.fmt(m->type, m->len, m->name, m->format, m->cols);
-  d.fmt(79, 23, "CTUN", "Qfff", "TimeUS,ThI,ABst,ThO");
+  const bool rcou = r.throttle_log == "RCOU";
+  if (rcou) d.fmt(80, 39, "RCOU", "QHHHHHHHHHHHHHH", "TimeUS,C1,C2,C3,C4,C5,C6,C7,C8,C9,C10,C11,C12,C13,C14");
+  else d.fmt(79, 23, "CTUN", "Qfff", "TimeUS,ThI,ABst,ThO");
   d.fmt(71, 20, "BAT", "QBff", "TimeUS,Inst,Volt,Curr");
   d.fmt(72, 30, "MAG", "QBhhhhhhhhh", "TimeUS,I,MagX,MagY,MagZ,OfsX,OfsY,OfsZ,MOX,MOY,MOZ");
   d.fmt(73, 31, "GPS", "QBBIHLLf", "TimeUS,I,Status,GMS,GWk,Lat,Lng,Alt");
@@ -88,6 +99,11 @@ std::string flight_dataflash(const FlightRecording& r, const FlightPlace& place)
     d.msg(64, p);
   };
   param("COMPASS_OFS_X", 0), param("COMPASS_OFS_Y", 0), param("COMPASS_OFS_Z", 0);
+  if (rcou) {  // a quad on outputs 1-4, a servo on 13 (not a motor), over MOT_PWM_MIN..MAX
+    for (int ch = 1; ch <= 4; ++ch) param("SERVO" + std::to_string(ch) + "_FUNCTION", 32 + ch);
+    param("SERVO13_FUNCTION", 1);
+    param("MOT_PWM_MIN", kMotPwmMin), param("MOT_PWM_MAX", kMotPwmMax);
+  }
   param("COMPASS_DEV_ID", r.mag_device_id ? static_cast<double>(r.mag_device_id) : 97539.0);
   static constexpr double kDevIds[] = {97539, 263178, 590114, 658953};
   for (std::size_t c = 0; c < r.more.size() && c + 1 < std::size(kDevIds); ++c) {
@@ -110,6 +126,10 @@ std::string flight_dataflash(const FlightRecording& r, const FlightPlace& place)
       for (std::size_t k = 0; k < att.size(); ++k)
         put_attitude(d, *att[k], static_cast<std::uint64_t>(t), r.roll_deg[ia], r.pitch_deg[ia], r.yaw_deg[ia] + (k == 0 ? 0.0 : r.wrong_yaw_deg));
       ++ia;
+    } else if (t == tt && rcou) {
+      for (int ch = 1; ch <= 14; ++ch) put(p, rcou_pwm(ch, r.throttle[it].throttle));
+      d.msg(80, p);
+      ++it;
     } else if (t == tt) {
       put<float>(p, 0), put<float>(p, 0), put(p, static_cast<float>(r.throttle[it].throttle));
       d.msg(79, p);
@@ -159,13 +179,24 @@ std::string flight_ulog(const FlightRecording& r, const FlightPlace& place) {
   u.param<std::int32_t>("int32_t", "SENS_BOARD_ROT", 0);
   u.param<std::int32_t>("int32_t", "CAL_MAG_COMP_TYP", 0);
   const bool thr = r.current.empty();
+  const bool outputs = thr && r.throttle_log == "actuator_outputs";
+  if (outputs) {  // a quad on main outputs 1-4 over PWM_MAIN_MINn..MAXn, a servo on 5
+    for (int i = 1; i <= 4; ++i) {
+      u.param<std::int32_t>("int32_t", "PWM_MAIN_FUNC" + std::to_string(i), 100 + i);
+      u.param<std::int32_t>("int32_t", "PWM_MAIN_MIN" + std::to_string(i), 1100);
+      u.param<std::int32_t>("int32_t", "PWM_MAIN_MAX" + std::to_string(i), 1900);
+    }
+    u.param<std::int32_t>("int32_t", "PWM_MAIN_FUNC5", 201);
+  }
   u.msg('F', "sensor_mag:uint64_t timestamp;uint64_t timestamp_sample;uint32_t device_id;float x;float y;float z;float temperature;"
              "uint32_t error_count");
   u.msg('F', "vehicle_attitude:uint64_t timestamp;uint64_t timestamp_sample;float[4] q");
-  u.msg('F', thr ? "actuator_motors:uint64_t timestamp;uint64_t timestamp_sample;float[12] control"
-                 : "battery_status:uint64_t timestamp;float voltage_v;float current_a");
+  u.msg('F', outputs ? "actuator_outputs:uint64_t timestamp;uint32_t noutputs;float[16] output"
+           : thr     ? "actuator_motors:uint64_t timestamp;uint64_t timestamp_sample;float[12] control"
+                     : "battery_status:uint64_t timestamp;float voltage_v;float current_a");
   u.msg('F', "vehicle_gps_position:uint64_t timestamp;uint64_t time_utc_usec;int32_t lat;int32_t lon;int32_t alt;uint8_t fix_type");
-  const char* topics[4] = {"sensor_mag", "vehicle_attitude", thr ? "actuator_motors" : "battery_status", "vehicle_gps_position"};
+  const char* topics[4] = {"sensor_mag", "vehicle_attitude", outputs ? "actuator_outputs" : thr ? "actuator_motors" : "battery_status",
+                           "vehicle_gps_position"};
   for (std::uint16_t i = 0; i < 4; ++i) {
     std::string a(1, '\0');
     put(a, i);
@@ -194,7 +225,15 @@ std::string flight_ulog(const FlightRecording& r, const FlightPlace& place) {
     put(d, static_cast<float>(q.w())), put(d, static_cast<float>(q.x())), put(d, static_cast<float>(q.y())), put(d, static_cast<float>(q.z()));
     out.emplace_back(a.t_us, std::move(d));
   }
-  if (thr) {
+  if (outputs) {
+    for (const ThrottleSample& t : r.throttle) {
+      std::string d = data(2, t.t_us);
+      put<std::uint32_t>(d, 5);
+      const double spread[4] = {0.03, -0.03, 0.02, -0.02};
+      for (int m = 0; m < 16; ++m) put(d, m < 4 ? static_cast<float>(1100 + 800 * (t.throttle + spread[m])) : m == 4 ? 1500.0f : 0.0f);
+      out.emplace_back(t.t_us, std::move(d));
+    }
+  } else if (thr) {
     for (const ThrottleSample& t : r.throttle) {
       std::string d = data(2, t.t_us);
       put<std::uint64_t>(d, static_cast<std::uint64_t>(t.t_us));

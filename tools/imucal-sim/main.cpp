@@ -117,7 +117,7 @@ struct SimArgs {
   std::vector<std::string> flight_attitude{"ATT"};
   int flight_compasses = 1, flight_rotate = 0;
   std::uint32_t flight_vehicle = 0, flight_device_id = 0;
-  std::string flight_load = "varying";
+  std::string flight_load = "varying", flight_throttle_log = "default";
 };
 
 void declare_options(CLI::App& app, SimArgs& a) {
@@ -179,6 +179,11 @@ void declare_options(CLI::App& app, SimArgs& a) {
   app.add_option("--flight-load", a.flight_load,
                  "flight: varying (throttle and current follow climbs and turns) or steady (a constant load: the interference "
                  "is not observable)")->check(CLI::IsMember({"varying", "steady"}))->capture_default_str();
+  app.add_option("--flight-throttle-log", a.flight_throttle_log,
+                 "flight, --flight-interference throttle: where the throttle is logged: default (CTUN ThO; PX4 actuator_motors), "
+                 "RCOU (the motors' PWM, no CTUN; SERVO1-4_FUNCTION motors, MOT_PWM_MIN/MAX 1100/1900) or actuator_outputs (PX4: "
+                 "PWM, no actuator_motors; PWM_MAIN_FUNC1-4 motors, PWM_MAIN_MIN/MAXn 1100/1900)")
+      ->check(CLI::IsMember({"default", "RCOU", "actuator_outputs"}))->capture_default_str();
   app.add_option("--flight-device-id", a.flight_device_id,
                  "flight: the first compass's device id (COMPASS_DEV_ID, or CAL_MAG0_ID and sensor_mag's device_id; 0: the default)")
       ->capture_default_str();
@@ -220,6 +225,13 @@ int write_flight(const SimArgs& a) {
   s.vehicle_seed = a.flight_vehicle;
   s.load_swing = a.flight_load == "steady" ? 0.0 : 1.0;
   s.mag_device_id = a.flight_device_id;
+  s.throttle_log = a.flight_throttle_log == "default" ? "" : a.flight_throttle_log;
+  const bool ulog_out = a.out.ends_with(".ulg") || a.out.ends_with(".ulog");
+  if (!s.throttle_log.empty() && (a.flight_interference != "throttle" || (s.throttle_log == "RCOU") == ulog_out)) {
+    std::fprintf(stderr, "imucal-sim: --flight-throttle-log %s goes with --flight-interference throttle and a %s output\n", s.throttle_log.c_str(),
+                 s.throttle_log == "RCOU" ? "DataFlash (-o NAME.bin)" : "ULog (-o NAME.ulg)");
+    return 2;
+  }
   const sim::FlightRecording r = sim::simulate_flight(s);
   if (!a.truth_out.empty())
     if (int rc = write_or_say(a.truth_out, sim::flight_truth_json(r)); rc != 0) return rc;

@@ -60,6 +60,63 @@ std::string cstr(const std::uint8_t* p, std::size_t n) {
   return std::string(reinterpret_cast<const char*>(p), k);
 }
 
+// The throttle from RCOU when the log has no CTUN throttle: the mean PWM of the motor channels
+// (SERVOn_FUNCTION 33..40 or 82..85, Motor1..12; without SERVOn_FUNCTION, as Copter 3.x, the
+// first four: a quad), kept until the end, then over the motors' range: MOT_PWM_MIN/MAX, else
+// RC3_MIN/MAX (what ArduPilot takes when those are 0), else 1000..2000 µs; said in a warning.
+class RcouThrottle {
+ public:
+  /// `column(c)`: the message's value in column c (NaN for -1).
+  template <class Column>
+  void add(const Fmt& f, std::int64_t t_us, const std::map<std::string, double>& params, Column column) {
+    if (cols_.empty()) plan(f, params);
+    double sum = 0;
+    int n = 0;
+    for (int c : cols_)
+      if (const double pwm = column(c); std::isfinite(pwm) && pwm > 0) sum += pwm, ++n;
+    if (n > 0) pwm_.emplace_back(t_us, sum / n);
+  }
+
+  void emit(const std::map<std::string, double>& params, SampleSink& sink) const {
+    if (pwm_.empty()) return;
+    auto par = [&](const char* n) {
+      auto it = params.find(n);
+      return it == params.end() || !std::isfinite(it->second) ? 0.0 : it->second;
+    };
+    double lo = par("MOT_PWM_MIN"), hi = par("MOT_PWM_MAX");
+    std::string from = "MOT_PWM_MIN/MAX";
+    if (!(lo > 0 && hi > lo)) lo = par("RC3_MIN"), hi = par("RC3_MAX"), from = "RC3_MIN/MAX (MOT_PWM_MIN/MAX not set)";
+    if (!(lo > 0 && hi > lo)) lo = 1000, hi = 2000, from = "the default (neither MOT_PWM_MIN/MAX nor RC3_MIN/MAX set)";
+    for (const auto& [t, pwm] : pwm_) sink.on_throttle(ThrottleSample{t, std::clamp((pwm - lo) / (hi - lo), 0.0, 1.0)});
+    sink.on_error(fmt::format("throttle from RCOU (no CTUN throttle logged): the mean of channels {} ({}), PWM {:.0f}..{:.0f} us from {}",
+                              which_, servo_functions_ ? "SERVOn_FUNCTION motors" : "no SERVOn_FUNCTION: the first four, a quad", lo, hi, from),
+                  true);
+  }
+
+ private:
+  void plan(const Fmt& f, const std::map<std::string, double>& params) {
+    for (int ch = 1; ch <= 16; ++ch) {
+      auto it = params.find("SERVO" + std::to_string(ch) + "_FUNCTION");
+      if (it == params.end()) continue;
+      servo_functions_ = true;
+      const int fn = static_cast<int>(std::lround(it->second));
+      if ((fn >= 33 && fn <= 40) || (fn >= 82 && fn <= 85)) chans_.push_back(ch);
+    }
+    if (!servo_functions_) chans_ = {1, 2, 3, 4};
+    for (int ch : chans_) {
+      const int c = f.col("C" + std::to_string(ch)) >= 0 ? f.col("C" + std::to_string(ch)) : f.col("Ch" + std::to_string(ch));
+      cols_.push_back(c);
+      which_ += (which_.empty() ? "" : ",") + std::to_string(ch);
+    }
+    if (cols_.empty()) cols_.push_back(-1);  // no motor channel: planned, nothing taken
+  }
+
+  std::vector<int> chans_, cols_;
+  std::string which_;
+  bool servo_functions_ = false;
+  std::vector<std::pair<std::int64_t, double>> pwm_;
+};
+
 class DataflashReader final : public Reader {
  public:
   DataflashReader(SampleSink& sink, const ReaderOptions& o) : checks_(sink), sink_(checks_), opt_(o) {}
@@ -93,6 +150,7 @@ class DataflashReader final : public Reader {
       sink_.on_error("MAG is logged corrected in whole milligauss: raw recovered with the logged offsets and COMPASS_* "
                      "parameters, +-0.5 mGauss quantisation",
                      true);
+    if (!ctun_throttle_) rcou_.emit(params_, sink_);
     if (formats_.size() <= 1) sink_.on_error("no FMT messages: not a DataFlash log", false);
     checks_.finish();
   }
@@ -320,7 +378,7 @@ class DataflashReader final : public Reader {
       return;
     }
     if (n == "ATT" || n == "BAT" || n == "CURR" || n == "AHR2" || n == "CTUN" || n == "EKF1" || n == "NKF1" || n == "XKF1" ||
-        n == "NKQ" || n == "XKQ" || n == "NKQ1" || n == "XKQ1") {
+        n == "NKQ" || n == "XKQ" || n == "NKQ1" || n == "XKQ1" || n == "RCOU") {
       flight_message(f, p);
       return;
     }
@@ -345,7 +403,7 @@ class DataflashReader final : public Reader {
 
   // The message name as a string literal (AttitudeSample keeps a view of it).
   static std::string_view flight_source(const std::string& n) {
-    for (std::string_view k : {"ATT", "AHR2", "XKF1", "NKF1", "EKF1", "XKQ", "NKQ", "XKQ1", "NKQ1", "CTUN", "BAT", "CURR"})
+    for (std::string_view k : {"ATT", "AHR2", "XKF1", "NKF1", "EKF1", "XKQ", "NKQ", "XKQ1", "NKQ1", "CTUN", "BAT", "CURR", "RCOU"})
       if (n == k) return k;
     return {};
   }
@@ -372,12 +430,16 @@ class DataflashReader final : public Reader {
       if (q.coeffs().allFinite() && q.norm() > 0.5) sink_.on_attitude(AttitudeSample{t, q.normalized(), source});
       return;
     }
+    if (source == "RCOU") {
+      if (!ctun_throttle_) rcou_.add(f, t, params_, [&](int c) { return num(f, p, c); });
+      return;
+    }
     if (source == "CTUN") {
       const int c = f.col("ThO") >= 0 ? f.col("ThO") : f.col("ThrOut");
       if (c < 0) return;
       const char type = f.cols[static_cast<std::size_t>(c)].type;
       const double thr = num(f, p, c) * (type == 'f' ? 1.0 : 0.001);
-      if (std::isfinite(thr)) sink_.on_throttle(ThrottleSample{t, std::clamp(thr, 0.0, 1.0)});
+      if (std::isfinite(thr)) sink_.on_throttle(ThrottleSample{t, std::clamp(thr, 0.0, 1.0)}), ctun_throttle_ = true;
       return;
     }
     const int c = f.col("Curr");
@@ -400,6 +462,8 @@ class DataflashReader final : public Reader {
   plugin::StreamIds<std::tuple<std::string, int, int>> streams_;
   std::uint64_t resyncs_ = 0, skipped_ = 0, first_bad_ = 0;
   bool in_bad_ = false, mag_seen_ = false, fw_said_ = false, at_end_ = false;
+  bool ctun_throttle_ = false;  // CTUN's throttle logged: RCOU not needed
+  RcouThrottle rcou_;
 };
 
 bool probe(std::span<const std::byte> head) {

@@ -8,6 +8,8 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <tuple>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -99,7 +101,7 @@ struct Topic {
   std::string name;
   int multi_id = 0;
   int size = 0;
-  enum Kind { kIgnore, kSensor, kCombined, kVehicleMag, kGps, kBaro, kAttitude, kBattery, kMotors } kind = kIgnore;
+  enum Kind { kIgnore, kSensor, kCombined, kVehicleMag, kGps, kBaro, kAttitude, kBattery, kMotors, kOutputs } kind = kIgnore;
   SensorKind sensor = SensorKind::kAccel;
   bool calibrated = false;
   Slot t, t_sample, device_id, x, y, z, temp;            // sensor_*
@@ -109,6 +111,8 @@ struct Topic {
   Slot q, current;                                       // vehicle_attitude q[4], battery_status
   Slot motors;                                           // actuator_motors control[n]
   int motor_count = 0;
+  Slot outputs;                                          // actuator_outputs output[n] (PWM, µs)
+  int output_count = 0;
   std::optional<SensorId> ids[3];                        // accel, gyro, mag streams (created lazily)
 };
 
@@ -144,6 +148,7 @@ class UlogReader final : public Reader {
                          std::to_string(feeder_.pending()) + " bytes) dropped",
                      true);
     }
+    if (output_throttles_ > 0) sink_.on_error(outputs_note_, true);
     if (dropouts_ > 0) {
       sink_.on_error(std::to_string(dropouts_) + " dropouts (" + std::to_string(dropout_ms_) +
                          " ms of data lost); rates and holds are not computed across them",
@@ -324,7 +329,8 @@ class UlogReader final : public Reader {
       for (const Field& fd : formats_[name].fields)
         if (fd.name == "magnetometer_ga" && fd.count == 3) t.mag = Slot{fd.offset, fd.type, type_code(fd.type)};
       if (!t.mag.ok()) t.kind = Topic::kIgnore;
-    } else if (name == "vehicle_attitude" || name == "battery_status" || name == "actuator_motors" || name == "actuator_controls_0") {
+    } else if (name == "vehicle_attitude" || name == "battery_status" || name == "actuator_motors" || name == "actuator_controls_0" ||
+               name == "actuator_outputs") {
       subscribe_flight(t);
     } else if (name == "vehicle_gps_position" || name == "sensor_gps") {
       t.kind = Topic::kGps;
@@ -361,6 +367,11 @@ class UlogReader final : public Reader {
           t.motor_count = controls ? 1 : fd.count;
       if (t.motors.ok()) t.kind = Topic::kMotors;
       motors_topic_ = motors_topic_ || (t.motors.ok() && !controls);
+      controls_topic_ = controls_topic_ || (t.motors.ok() && controls);
+    } else if (t.name == "actuator_outputs") {
+      for (const Field& fd : formats_[t.name].fields)
+        if (fd.name == "output" && fd.count >= 1) t.outputs = Slot{fd.offset, fd.type, type_code(fd.type)}, t.output_count = fd.count;
+      if (t.outputs.ok()) t.kind = Topic::kOutputs;
     } else {
       t.current = slot(t.name, "current_a");
       if (t.current.ok()) t.kind = Topic::kBattery;
@@ -370,6 +381,10 @@ class UlogReader final : public Reader {
     if (t.kind == Topic::kBattery) {
       const double a = get(d, dn, t.current);
       if (std::isfinite(a) && a >= 0) sink_.on_current(CurrentSample{t_us, a});  // -1: not measured
+      return;
+    }
+    if (t.kind == Topic::kOutputs) {
+      if (!motors_topic_ && !controls_topic_) output_throttle(t, d, dn, t_us);
       return;
     }
     if (t.kind == Topic::kMotors) {
@@ -383,6 +398,49 @@ class UlogReader final : public Reader {
     }
     const Eigen::Quaterniond q(get(d, dn, t.q, 0), get(d, dn, t.q, 1), get(d, dn, t.q, 2), get(d, dn, t.q, 3));
     if (q.coeffs().allFinite() && q.norm() > 0.5) sink_.on_attitude(AttitudeSample{t_us, q.normalized(), "vehicle_attitude"});
+  }
+
+  // Neither actuator_motors nor actuator_controls_0: the throttle from the motors' PWM in
+  // actuator_outputs (main outputs, instance 0): the outputs whose PWM_MAIN_FUNCn is a motor
+  // (101..112), else outputs 1..4 (a quad); each over its range PWM_MAIN_MINn/MAXn, else
+  // PWM_MAIN_MIN/MAX, else PWM_MIN/MAX (older PX4), else 1000..2000 µs; the mean of the motors.
+  void output_throttle(const Topic& t, const std::uint8_t* d, std::size_t dn, std::int64_t t_us) {
+    if (motor_outputs_.empty()) plan_motor_outputs(t.output_count);
+    double sum = 0;
+    int n = 0;
+    for (const auto& [i, lo, hi] : motor_outputs_)
+      if (const double pwm = i < 0 ? std::nan("") : get(d, dn, t.outputs, i); std::isfinite(pwm) && pwm > 0) sum += std::clamp((pwm - lo) / (hi - lo), 0.0, 1.0), ++n;
+    if (n > 0) sink_.on_throttle(ThrottleSample{t_us, sum / n}), ++output_throttles_;
+  }
+
+  void plan_motor_outputs(int count) {
+    auto par = [&](const std::string& n) {
+      auto it = pwm_params_.find(n);
+      return it == pwm_params_.end() ? -1.0 : it->second;
+    };
+    bool funcs = false;
+    for (int i = 0; i < count; ++i) {
+      const double f = par("PWM_MAIN_FUNC" + std::to_string(i + 1));
+      funcs = funcs || f >= 0;
+      if (f >= 101 && f <= 112) motor_outputs_.push_back({i, 0, 0});
+    }
+    if (!funcs)
+      for (int i = 0; i < std::min(count, 4); ++i) motor_outputs_.push_back({i, 0, 0});
+    std::string range;
+    for (auto& [i, lo, hi] : motor_outputs_) {
+      const std::string k = std::to_string(i + 1);
+      std::string from = "PWM_MAIN_MIN" + k + "/MAX" + k;
+      lo = par("PWM_MAIN_MIN" + k), hi = par("PWM_MAIN_MAX" + k);
+      if (!(lo > 0 && hi > lo)) lo = par("PWM_MAIN_MIN"), hi = par("PWM_MAIN_MAX"), from = "PWM_MAIN_MIN/MAX";
+      if (!(lo > 0 && hi > lo)) lo = par("PWM_MIN"), hi = par("PWM_MAX"), from = "PWM_MIN/MAX";
+      if (!(lo > 0 && hi > lo)) lo = 1000, hi = 2000, from = "the default";
+      if (range.empty()) range = fmt::format("{:.0f}..{:.0f} us ({})", lo, hi, from);
+    }
+    std::string which;
+    for (const auto& m : motor_outputs_) which += (which.empty() ? "" : ",") + std::to_string(std::get<0>(m) + 1);
+    outputs_note_ = fmt::format("throttle from actuator_outputs (no actuator_motors or actuator_controls_0): outputs {} ({}), PWM {}", which,
+                                funcs ? "PWM_MAIN_FUNCn motors" : "no PWM_MAIN_FUNCn: the first four, a quad", range);
+    if (motor_outputs_.empty()) motor_outputs_.push_back({-1, 1000, 2000});  // none: planned, nothing taken
   }
 
   SensorId stream(Topic& t, int which, SensorKind kind, std::uint32_t device) {
@@ -472,7 +530,8 @@ class UlogReader final : public Reader {
       }
       case Topic::kAttitude:
       case Topic::kBattery:
-      case Topic::kMotors: flight_data(t, d, dn, t_us); break;
+      case Topic::kMotors:
+      case Topic::kOutputs: flight_data(t, d, dn, t_us); break;
       case Topic::kGps: {
         GeoFix g;
         g.t_us = plugin::saturate<std::int64_t>(ts);
@@ -511,6 +570,7 @@ class UlogReader final : public Reader {
     const std::size_t vn = n - 1 - kl;
     if (param) {
       if ((type == "int32_t" || type == "float") && vn >= 4) sink_.on_param(name, read_num(v, type));
+      if ((type == "int32_t" || type == "float") && vn >= 4 && name.rfind("PWM_", 0) == 0) pwm_params_[name] = read_num(v, type);
       return;
     }
     if (type.rfind("char[", 0) == 0) {
@@ -591,6 +651,11 @@ class UlogReader final : public Reader {
   std::uint64_t skip_to_ = 0;
   bool header_done_ = false, failed_ = false;
   bool motors_topic_ = false;  // actuator_motors subscribed: actuator_controls_0 not taken
+  bool controls_topic_ = false;  // actuator_controls_0 subscribed: actuator_outputs not taken
+  std::map<std::string, double> pwm_params_;  // PWM_* (actuator_outputs' motors and range)
+  std::vector<std::tuple<int, double, double>> motor_outputs_;  // output index, PWM min, max
+  std::string outputs_note_;
+  std::size_t output_throttles_ = 0;
   int version_ = 0;
   std::vector<std::uint64_t> appended_;
   std::size_t next_append_ = 0;
