@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include <fmt/format.h>
+
 #include "flight_log.hpp"
 #include "imucal/gps_time.hpp"
 #include "imucal/imucal.hpp"

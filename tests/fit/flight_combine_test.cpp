@@ -71,9 +71,14 @@ TEST(FlightCombine, TwoFlightsEachMissingATermTogetherDetermineAllAndHitTheTruth
                    truth[i], f->sigma[i], fa->sigma[i], fb->sigma[i], z);
       ss += z * z, ++n, max_abs = std::max(max_abs, std::abs(z));
       beyond3 += std::abs(z) > 3;
-      // A term either flight determined alone is known better from both.
-      for (const FlightMagResult* alone : {&*fa, &*fb})
-        if (alone->sigma[i] > 0) ++compared, smaller += f->sigma[i] < alone->sigma[i];
+      // A term either flight determined alone is known better from both. Not the offsets that
+      // trade against a term that flight held (b_z against s_zz, b against k): their σ alone is
+      // conditional on the held value, whose error goes into them as bias instead.
+      for (const FlightMagResult* alone : {&*fa, &*fb}) {
+        const std::string& name = f->param_names[i];
+        const bool traded = (name == "b_z" && has(alone->undetermined, "s_zz")) || (name[0] == 'b' && has(alone->undetermined, "k_z"));
+        if (alone->sigma[i] > 0 && !traded) ++compared, smaller += f->sigma[i] < alone->sigma[i];
+      }
     }
   }
   const double rms = std::sqrt(ss / n);
@@ -84,6 +89,7 @@ TEST(FlightCombine, TwoFlightsEachMissingATermTogetherDetermineAllAndHitTheTruth
   EXPECT_GT(rms, 0.6);
   EXPECT_LT(rms, 1.5);
   EXPECT_EQ(smaller, compared);
+  EXPECT_EQ(compared, 20 * (11 + 9));
 }
 
 // Amperes and throttle are different units: a pool where one flight logs no current follows

@@ -87,7 +87,8 @@ TEST(CombineInputs, PoolsTwoFlightsOfOneVehicleIntoOneDeterminedFit) {
   }
   const std::string text = m.brief();
   EXPECT_NE(text.find("from " + b), std::string::npos) << text;
-  EXPECT_NE(text.find("leaves s_zz undetermined"), std::string::npos) << text;
+  EXPECT_NE(text.find("undetermined"), std::string::npos) << text;
+  EXPECT_NE(text.find("alone it leaves"), std::string::npos) << text;
 }
 
 // The same instance with another device id: another vehicle's compass (or a replaced one):

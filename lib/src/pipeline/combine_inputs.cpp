@@ -4,6 +4,7 @@
 // vector, attitude, current or throttle, and its lag from its own fit) are pooled into one fit.
 // The figures along a flight (heading, compass check, plots) are the first log's.
 
+#include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -165,9 +166,11 @@ Expected<InputResult> calibrate_combined(const Registry& registry, const std::ve
   std::vector<std::string> notes;
   if (auto c = check_options(paths, &o, &notes); !c) return c.error();
   std::vector<PipelineRun> runs;
+  PipelineOptions quiet = o;
+  quiet.status = nullptr;  // one line per log, not each stage's
   for (const std::string& path : paths) {
-    if (o.status) o.status("reading " + path);
-    auto run = prepare(registry, path, o);
+    if (o.status) o.status(fmt::format("reading {} ({} of {})", path, runs.size() + 1, paths.size()));
+    auto run = prepare(registry, path, quiet);
     if (!run) return run.error();
     runs.push_back(std::move(*run));
   }
@@ -191,8 +194,11 @@ Expected<InputResult> calibrate_combined(const Registry& registry, const std::ve
   ref.result.calibrations = std::move(results);
   ref.result.combined_inputs = paths;
   ref.result.warnings.insert(ref.result.warnings.begin(), notes.begin(), notes.end());
+  // The other logs' warnings, each once (the same reader note of every log is said by the first).
   for (std::size_t r = 1; r < runs.size(); ++r)
-    for (const std::string& w : runs[r].result.warnings) ref.result.warnings.push_back(runs[r].recording.path + ": " + w);
+    for (const std::string& w : runs[r].result.warnings)
+      if (std::find(ref.result.warnings.begin(), ref.result.warnings.end(), w) == ref.result.warnings.end())
+        ref.result.warnings.push_back(runs[r].recording.path + ": " + w);
   stages::judge(ref);
   stages::plot_data(ref);
   stages::compasses(ref);

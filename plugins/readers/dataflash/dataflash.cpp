@@ -6,6 +6,10 @@
 #include <cstring>
 #include <map>
 #include <string>
+#include <utility>
+#include <vector>
+
+#include <fmt/format.h>
 
 #include "imucal/flight_mag.hpp"
 #include "imucal/gps_time.hpp"
@@ -67,8 +71,8 @@ std::string cstr(const std::uint8_t* p, std::size_t n) {
 class RcouThrottle {
  public:
   /// `column(c)`: the message's value in column c (NaN for -1).
-  template <class Column>
-  void add(const Fmt& f, std::int64_t t_us, const std::map<std::string, double>& params, Column column) {
+  template <class ColumnValue>
+  void add(const Fmt& f, std::int64_t t_us, const std::map<std::string, double>& params, ColumnValue column) {
     if (cols_.empty()) plan(f, params);
     double sum = 0;
     int n = 0;
