@@ -1,7 +1,8 @@
 // The throttle from the motor outputs when the log has no CTUN (ArduPilot RCOU) or no
 // actuator_motors (PX4 actuator_outputs): imucal-sim's flight with the interference following
-// the throttle, logged only as PWM; the flight fit recovers the truth within 3σ and the reader
-// says where the throttle came from and over which PWM range.
+// the throttle, logged only as PWM; the flight fit agrees with the same flight's fit from the
+// usual throttle and recovers the truth, and the reader says where the throttle came from and
+// over which PWM range.
 
 #include <gtest/gtest.h>
 
@@ -29,33 +30,48 @@ std::string write_flight(const std::string& name, const sim::FlightSpec& s0, sim
   return path;
 }
 
+SensorResult flight_fit(const std::string& path, InputResult* all) {
+  PipelineOptions o;
+  o.sensors = {SensorKind::kMag};
+  o.mag_method = "flight";
+  auto r = calibrate_input(Registry::with_builtins(), path, o);
+  EXPECT_TRUE(r) << r.error().message;
+  if (!r || r->calibrations.size() != 1) {
+    ADD_FAILURE() << (r && !r->failures.empty() ? r->failures[0].error.message : "no calibration");
+    return {};
+  }
+  *all = *r;
+  return r->calibrations[0];
+}
+
+// The same flight with its throttle logged the usual way (CTUN ThO, actuator_motors) and only as
+// the motors' PWM: the same fit (the PWM is the throttle to 1/800, its integer step), and the
+// truth within 4σ (two seeds; the pulls over many seeds are in tests/fit).
 void check(const std::string& name, const std::string& log, const std::string& said) {
   for (std::uint32_t seed : {31u, 32u}) {
     sim::FlightSpec s;
     s.seed = seed;
     s.interference = "throttle";
-    s.throttle_log = log;
     sim::FlightRecording rec;
-    const std::string path = write_flight(name, s, &rec);
-    PipelineOptions o;
-    o.sensors = {SensorKind::kMag};
-    o.mag_method = "flight";
-    auto r = calibrate_input(Registry::with_builtins(), path, o);
-    ASSERT_TRUE(r) << r.error().message;
-    ASSERT_EQ(r->calibrations.size(), 1u) << (r->failures.empty() ? "" : r->failures[0].error.message);
-    const SensorResult& m = r->calibrations[0];
-    ASSERT_TRUE(m.flight);
+    InputResult usual_all, pwm_all;
+    const SensorResult usual = flight_fit(write_flight("usual_" + name, s, &rec), &usual_all);
+    s.throttle_log = log;
+    const SensorResult m = flight_fit(write_flight(name, s, &rec), &pwm_all);
+    ASSERT_TRUE(m.flight && usual.flight);
     EXPECT_EQ(m.flight->interference_source, "throttle");
     const std::vector<double> truth = rec.truth.params();
     const Calibration& c = m.calibration;
     ASSERT_EQ(c.params.size(), truth.size());
+    ASSERT_EQ(usual.calibration.params.size(), truth.size());
     for (std::size_t i = 0; i < truth.size(); ++i) {
       if (c.sigma[i] == 0) continue;  // held
-      EXPECT_LT(std::abs(c.params[i] - truth[i]), 3 * c.sigma[i]) << log << " seed " << seed << " " << c.param_names[i];
+      EXPECT_LT(std::abs(c.params[i] - truth[i]), 4 * c.sigma[i]) << log << " seed " << seed << " " << c.param_names[i];
+      EXPECT_LT(std::abs(c.params[i] - usual.calibration.params[i]), 0.3 * c.sigma[i]) << log << " seed " << seed << " " << c.param_names[i];
     }
     for (const char* k : {"k_x", "k_y", "k_z"}) EXPECT_TRUE(std::find(m.flight->determined.begin(), m.flight->determined.end(), k) != m.flight->determined.end()) << k;
-    EXPECT_TRUE(std::any_of(r->warnings.begin(), r->warnings.end(), [&](const std::string& w) { return w.find(said) != std::string::npos; }))
-        << log << ": no warning saying " << said;
+    const auto& w = pwm_all.warnings;
+    EXPECT_TRUE(std::any_of(w.begin(), w.end(), [&](const std::string& x) { return x.find(said) != std::string::npos; })) << log << ": no warning saying " << said;
+    EXPECT_FALSE(std::any_of(usual_all.warnings.begin(), usual_all.warnings.end(), [&](const std::string& x) { return x.find("throttle from") != std::string::npos; }));
   }
 }
 

@@ -72,7 +72,8 @@ def test_px4_actuator_outputs_when_no_motors_or_controls():
     lo, hi = p["PWM_MAIN_MIN"], p["PWM_MAIN_MAX"]
     d = next(d for d in u.data_list if d.name == "actuator_outputs" and d.multi_id == 0)
     out = np.column_stack([d.data[f"output[{i}]"] for i in range(4)]).astype(float)
-    want = [np.clip((np.mean(r[r > 0]) - lo) / (hi - lo), 0, 1) for r in out if (r > 0).any()]
+    # Each output over its range (a motor below the minimum is off: 0), then the mean.
+    want = [np.mean(np.clip((r[r > 0] - lo) / (hi - lo), 0, 1)) for r in out if (r > 0).any()]
     log = imucal.read_log(path)
     got = log["throttle"]["throttle"]
     assert len(got) == len(want) > 50

@@ -148,7 +148,11 @@ class UlogReader final : public Reader {
                          std::to_string(feeder_.pending()) + " bytes) dropped",
                      true);
     }
-    if (output_throttles_ > 0) sink_.on_error(outputs_note_, true);
+    // A topic may be subscribed and never logged: the outputs only when no motor data came.
+    if (!motor_data_ && !output_throttles_.empty()) {
+      for (const ThrottleSample& x : output_throttles_) sink_.on_throttle(x);
+      sink_.on_error(outputs_note_, true);
+    }
     if (dropouts_ > 0) {
       sink_.on_error(std::to_string(dropouts_) + " dropouts (" + std::to_string(dropout_ms_) +
                          " ms of data lost); rates and holds are not computed across them",
@@ -367,7 +371,6 @@ class UlogReader final : public Reader {
           t.motor_count = controls ? 1 : fd.count;
       if (t.motors.ok()) t.kind = Topic::kMotors;
       motors_topic_ = motors_topic_ || (t.motors.ok() && !controls);
-      controls_topic_ = controls_topic_ || (t.motors.ok() && controls);
     } else if (t.name == "actuator_outputs") {
       for (const Field& fd : formats_[t.name].fields)
         if (fd.name == "output" && fd.count >= 1) t.outputs = Slot{fd.offset, fd.type, type_code(fd.type)}, t.output_count = fd.count;
@@ -384,7 +387,7 @@ class UlogReader final : public Reader {
       return;
     }
     if (t.kind == Topic::kOutputs) {
-      if (!motors_topic_ && !controls_topic_) output_throttle(t, d, dn, t_us);
+      if (!motor_data_) output_throttle(t, d, dn, t_us);
       return;
     }
     if (t.kind == Topic::kMotors) {
@@ -393,14 +396,14 @@ class UlogReader final : public Reader {
       int n = 0;
       for (int i = 0; i < t.motor_count; ++i)
         if (const double c = get(d, dn, t.motors, i); std::isfinite(c)) sum += c, ++n;
-      if (n > 0) sink_.on_throttle(ThrottleSample{t_us, std::clamp(sum / n, 0.0, 1.0)});
+      if (n > 0) sink_.on_throttle(ThrottleSample{t_us, std::clamp(sum / n, 0.0, 1.0)}), motor_data_ = true;
       return;
     }
     const Eigen::Quaterniond q(get(d, dn, t.q, 0), get(d, dn, t.q, 1), get(d, dn, t.q, 2), get(d, dn, t.q, 3));
     if (q.coeffs().allFinite() && q.norm() > 0.5) sink_.on_attitude(AttitudeSample{t_us, q.normalized(), "vehicle_attitude"});
   }
 
-  // Neither actuator_motors nor actuator_controls_0: the throttle from the motors' PWM in
+  // No data from actuator_motors or actuator_controls_0: the throttle from the motors' PWM in
   // actuator_outputs (main outputs, instance 0): the outputs whose PWM_MAIN_FUNCn is a motor
   // (101..112), else outputs 1..4 (a quad); each over its range PWM_MAIN_MINn/MAXn, else
   // PWM_MAIN_MIN/MAX, else PWM_MIN/MAX (older PX4), else 1000..2000 µs; the mean of the motors.
@@ -410,7 +413,7 @@ class UlogReader final : public Reader {
     int n = 0;
     for (const auto& [i, lo, hi] : motor_outputs_)
       if (const double pwm = i < 0 ? std::nan("") : get(d, dn, t.outputs, i); std::isfinite(pwm) && pwm > 0) sum += std::clamp((pwm - lo) / (hi - lo), 0.0, 1.0), ++n;
-    if (n > 0) sink_.on_throttle(ThrottleSample{t_us, sum / n}), ++output_throttles_;
+    if (n > 0) output_throttles_.push_back(ThrottleSample{t_us, sum / n});
   }
 
   void plan_motor_outputs(int count) {
@@ -651,11 +654,11 @@ class UlogReader final : public Reader {
   std::uint64_t skip_to_ = 0;
   bool header_done_ = false, failed_ = false;
   bool motors_topic_ = false;  // actuator_motors subscribed: actuator_controls_0 not taken
-  bool controls_topic_ = false;  // actuator_controls_0 subscribed: actuator_outputs not taken
+  bool motor_data_ = false;  // actuator_motors or actuator_controls_0 gave a throttle: actuator_outputs not taken
   std::map<std::string, double> pwm_params_;  // PWM_* (actuator_outputs' motors and range)
   std::vector<std::tuple<int, double, double>> motor_outputs_;  // output index, PWM min, max
   std::string outputs_note_;
-  std::size_t output_throttles_ = 0;
+  std::vector<ThrottleSample> output_throttles_;  // kept until the end (see motor_data_)
   int version_ = 0;
   std::vector<std::uint64_t> appended_;
   std::size_t next_append_ = 0;
