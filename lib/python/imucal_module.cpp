@@ -258,6 +258,20 @@ py::object calibrate_file_py(const std::string& path, const py::kwargs& options)
   return from_json(*doc);
 }
 
+// imucal-batch --combine: several logs of one vehicle into one result document.
+py::object calibrate_combined_py(const std::vector<std::string>& paths, const py::kwargs& options) {
+  const std::string json = py::module_::import("json").attr("dumps")(options).cast<std::string>();
+  auto o = pipeline_options_from_json(json);
+  if (!o) raise(o.error());
+  auto doc = without_gil([&]() -> Expected<std::string> {
+    auto r = calibrate_combined(registry(), paths, *o);
+    if (!r) return r.error();
+    return to_json(*r);
+  });
+  if (!doc) raise(doc.error());
+  return from_json(*doc);
+}
+
 // The session, holding its registry and the last result.
 class PySession {
   // f(session) without the GIL (a fit in poll or finish does not stop other Python threads)
@@ -395,6 +409,9 @@ PYBIND11_MODULE(_imucal, m) {
   m.def("calibrate_file", &calibrate_file_py, py::arg("path"),
         "Calibrates a recorded file as imucal-batch does; the result document (dict) of docs/json-schema.md. Options by name: "
         "sensors=['accel', 'mag'], format, accel_model, mag_model, lat_deg and lon_deg, alt_m, date, gravity_mps2, field_gauss.");
+  m.def("calibrate_combined", &calibrate_combined_py, py::arg("paths"),
+        "Several logs of one vehicle into one magnetometer flight fit per compass (imucal-batch --combine); the result "
+        "document, with combined_inputs and each calibration's combined list. Options as calibrate_file.");
   m.def("read_log", &read_log_py, py::arg("path"), py::arg("format") = "",
         "Reads any log imucal-batch reads: {format, streams: [{sensor, instance, source, calibrated, t_us, values}], params, info, fixes, "
         "throttle: {t_us, throttle}, warnings}.");
