@@ -7,6 +7,7 @@ imucal-batch's JSON (docs/json-schema.md).
     r["calibrations"][0]["M"], r["calibrations"][0]["b"]     # calibrated = M (raw + b)
 
     r = imucal.calibrate_file("flight.ulg", lat_deg=47.4, lon_deg=8.5)  # as imucal-batch does
+    r = imucal.calibrate_combined(["f1.bin", "f2.bin"], sensors=["mag"])  # imucal-batch --combine
     log = imucal.read_log("flight.ulg")                     # any format imucal-batch reads
     s = imucal.Session()                                     # a live session for your link
     s.feed(data, now_us); link.write(s.poll(now_us)); s.snapshot()["instruction"]
@@ -22,6 +23,7 @@ from ._imucal import (  # noqa: F401
     Session,
     calibrate_accel,
     calibrate_accel_points,
+    calibrate_combined,
     calibrate_file,
     calibrate_mag,
     expected_field,
