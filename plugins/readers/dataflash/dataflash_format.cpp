@@ -32,7 +32,7 @@ bool numbered(const std::string& n, std::string_view base) {
 }
 
 std::string_view flight_source(const std::string& n) {
-  for (std::string_view k : {"ATT", "BAT", "CURR", "AHR2", "CTUN", "EKF1", "NKF1", "XKF1", "NKQ", "XKQ", "NKQ1", "XKQ1"})
+  for (std::string_view k : {"ATT", "BAT", "CURR", "AHR2", "CTUN", "EKF1", "NKF1", "XKF1", "NKQ", "XKQ", "NKQ1", "XKQ1", "RCOU"})
     if (n == k) return k;
   return {};
 }
