@@ -40,6 +40,9 @@ struct ReaderOptions {
   int mavlink_compid = -1;
   /// Threads a reader may use to parse one large chunk (CSV); 0 = hardware concurrency.
   unsigned threads = 0;
+  /// Size of the whole input in bytes when known (read_file sets it; 0: unknown), so that a
+  /// reader can size its hints from the file, not from its first chunk.
+  std::uint64_t input_bytes = 0;
   IMUCAL_EXPORT bool is_valid(std::string* why) const;
 };
 

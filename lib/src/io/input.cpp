@@ -143,7 +143,9 @@ Expected<std::string> read_file(const Registry& registry, const std::string& pat
     info = *r;
   }
   sink.on_format(info->name);
-  auto reader = info->create(sink, options);
+  ReaderOptions sized = options;
+  sized.input_bytes = static_cast<std::uint64_t>(st.st_size);
+  auto reader = info->create(sink, sized);
   // Readers take any chunking (they keep a partial record between calls).
   while (*n > 0) {
     reader->feed(std::span<const std::byte>(buf.data(), *n));

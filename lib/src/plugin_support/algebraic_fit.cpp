@@ -1,9 +1,13 @@
 #include "imucal/plugin/algebraic_fit.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <string>
+#include <vector>
 
+#include "detail/parallel.hpp"
 #include "detail/robust_stats.hpp"
 
 namespace imucal::plugin {
@@ -61,9 +65,46 @@ void unpack(const Eigen::VectorXd& th, QuadricFamily family, Mat3* A, Vec3* g, d
   }
 }
 
+// Upper triangle of Σ row rowᵀ over points[lo, hi): plain arrays and a fixed term count per
+// family, so that the compiler unrolls and vectorises the 55 products of the general family.
+template <int kTerms>
+void scatter_terms(const Vec3* pts, std::size_t lo, std::size_t hi, const Vec3& mean, double inv, QuadricFamily family,
+                   double* up) {
+  double acc[kTerms * (kTerms + 1) / 2] = {};
+  Row row;
+  for (std::size_t i = lo; i < hi; ++i) {
+    design_row((pts[i] - mean) * inv, family, &row);
+    int idx = 0;
+    for (int r = 0; r < kTerms; ++r)
+      for (int c = r; c < kTerms; ++c) acc[idx++] += row(r) * row(c);
+  }
+  for (int k = 0; k < kTerms * (kTerms + 1) / 2; ++k) up[k] = acc[k];
+}
+
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void scatter(const Vec3* pts, std::size_t lo, std::size_t hi, const Vec3& mean, double inv, QuadricFamily family,
+             double* up) {
+  switch (family) {
+    case QuadricFamily::kSphere: return scatter_terms<5>(pts, lo, hi, mean, inv, family, up);
+    case QuadricFamily::kAxisAligned: return scatter_terms<7>(pts, lo, hi, mean, inv, family, up);
+    case QuadricFamily::kGeneral: return scatter_terms<10>(pts, lo, hi, mean, inv, family, up);
+  }
+}
+
+int terms_of(QuadricFamily family) {
+  switch (family) {
+    case QuadricFamily::kSphere: return 5;
+    case QuadricFamily::kAxisAligned: return 7;
+    case QuadricFamily::kGeneral: return 10;
+  }
+  return 10;
+}
+
 }  // namespace
 
-Expected<Affine> fit_quadric(std::span<const Vec3> points, QuadricFamily family, double target) {
+Expected<Affine> fit_quadric(std::span<const Vec3> points, QuadricFamily family, double target, unsigned threads) {
   const int need = min_points(family);
   if (static_cast<int>(points.size()) < need) {
     return make_error(ErrorCode::kInsufficientData,
@@ -85,16 +126,17 @@ Expected<Affine> fit_quadric(std::span<const Vec3> points, QuadricFamily family,
   }
   // Scatter matrix of the design rows: upper triangle, by hand (a 10×10 rank update per
   // point through Eigen's generic path costs several times more).
-  double up[55] = {};
-  Row row;
-  int n_terms = 0;
+  const int n_terms = terms_of(family);
   const double inv = 1.0 / scale;
-  for (const Vec3& p : points) {
-    n_terms = design_row((p - mean) * inv, family, &row);
-    int idx = 0;
-    for (int r = 0; r < n_terms; ++r)
-      for (int c = r; c < n_terms; ++c) up[idx++] += row(r) * row(c);
-  }
+  const unsigned nt = std::max(1u, threads);
+  std::vector<std::array<double, 55>> parts(nt);
+  detail::parallel_chunks(points.size(), nt, [&](unsigned t, std::size_t lo, std::size_t hi) {
+    parts[t].fill(0.0);
+    scatter(points.data(), lo, hi, mean, inv, family, parts[t].data());
+  });
+  double up[55] = {};
+  for (const auto& q : parts)
+    for (int k = 0; k < 55; ++k) up[k] += q[k];
   Eigen::Matrix<double, kMaxTerms, kMaxTerms> S = Eigen::Matrix<double, kMaxTerms, kMaxTerms>::Zero();
   {
     int idx = 0;

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "imucal/plugin/stream_checks.hpp"
+#include "plugins/readers/csv/decimal.hpp"
 #include "imucal/plugin/text_parse.hpp"
 #include "imucal/registry.hpp"
 
@@ -59,6 +60,12 @@ struct ChunkOut {
   std::vector<std::int32_t> sample_line;
   std::int64_t line_base = 0;
   std::vector<std::pair<std::int64_t, std::string>> problems;  // (line, message)
+  void clear() {
+    lines = rows = line_base = 0;
+    samples.clear();
+    sample_line.clear();
+    problems.clear();
+  }
 };
 
 class CsvReader final : public Reader {
@@ -136,20 +143,22 @@ class CsvReader final : public Reader {
       if (map_[0] == kNoColumn) {
         sink_.on_error("no t column: samples are numbered at an assumed 100 Hz", true);
       }
-      wanted_.assign(static_cast<std::size_t>(n_cols_), false);
-      if (map_[0] != kNoColumn) wanted_[map_[0]] = true;
+      wanted_.assign(static_cast<std::size_t>(n_cols_), 0);
+      if (map_[0] != kNoColumn) wanted_[map_[0]] = 1;
       for (int g = 0; g < 3; ++g)
         if (map_[1 + 3 * g] != kNoColumn && (opt_.sensors & (1u << g)))
-          for (int a = 0; a < 3; ++a) wanted_[map_[1 + 3 * g + a]] = true;
+          for (int a = 0; a < 3; ++a) wanted_[map_[1 + 3 * g + a]] = 1;
       header_done_ = true;
       if (nl == std::string_view::npos) return;
       text.remove_prefix(nl + 1);
     }
     if (text.empty()) return;
     if (!hinted_ && text.size() > (1u << 20)) {
-      // Rows ≈ bytes / length of the first data line.
+      // Rows ≈ bytes (of the whole input when known) / length of the first data line: one
+      // allocation per stream instead of a vector doubling through the file.
       const auto nl = text.find('\n');
-      if (nl != std::string_view::npos && nl > 0) sink_.on_size_hint(text.size() / (nl + 1) + 16);
+      const std::uint64_t bytes = std::max<std::uint64_t>(text.size(), opt_.input_bytes);
+      if (nl != std::string_view::npos && nl > 0) sink_.on_size_hint(static_cast<std::size_t>(bytes / (nl + 1) + 16));
       hinted_ = true;
     }
     // Split on newline boundaries for parallel parsing of big chunks.
@@ -165,7 +174,9 @@ class CsvReader final : public Reader {
       start = cut + 1;
     }
     parts.push_back(text.substr(start));
-    std::vector<ChunkOut> outs(parts.size());
+    if (outs_.size() < parts.size()) outs_.resize(parts.size());
+    for (std::size_t k = 0; k < parts.size(); ++k) outs_[k].clear();
+    const std::span<ChunkOut> outs(outs_.data(), parts.size());
     // Each worker numbers its lines from 1 and counts them; the offsets are fixed up after.
     auto work = [&](std::size_t k) { parse_chunk(parts[k], 1, last_unterminated && k + 1 == parts.size(), &outs[k]); };
     if (parts.size() == 1) {
@@ -197,19 +208,17 @@ class CsvReader final : public Reader {
     while (true) {
       if (nf >= 64 || nf >= n_cols_) return false;
       if (!wanted_[nf]) {
-        // A column nobody asked for: skip to its end without decoding it.
-        const void* c = std::memchr(p, ',', static_cast<std::size_t>(end - p));
+        // A column nobody asked for: skip to its end without decoding it (fields are short:
+        // a plain loop beats a memchr call per field).
+        while (p < end && *p != ',') ++p;
         ++nf;
-        if (c == nullptr) {
-          p = end;
-          break;
-        }
-        p = static_cast<const char*>(c) + 1;
+        if (p == end) break;
+        ++p;
         continue;
       }
       while (p < end && *p == ' ') ++p;
       if (p < end && *p == '+') ++p;
-      const auto [q, ec] = std::from_chars(p, end, v[nf]);
+      const auto [q, ec] = csv::parse_decimal(p, end, &v[nf]);
       if (ec != std::errc() || q == p || !std::isfinite(v[nf])) return false;
       p = q;
       while (p < end && *p == ' ') ++p;
@@ -351,8 +360,6 @@ class CsvReader final : public Reader {
     index_ += o.rows;
     sink_.on_samples(std::span<const Sample>(o.samples.data(), keep));
     for (; pit != o.problems.end(); ++pit) report(pit->first, pit->second);
-    o.samples = {};
-    o.sample_line = {};
   }
 
   void report(std::int64_t line, const std::string& msg) {
@@ -367,7 +374,8 @@ class CsvReader final : public Reader {
   bool hinted_ = false;
   bool failed_ = false;
   ColumnMap map_{};
-  std::vector<bool> wanted_;
+  std::vector<char> wanted_;  // by column: decoded (char, not the bit-packed vector<bool>: read per field)
+  std::vector<ChunkOut> outs_;  // kept between chunks: their buffers are reused, not faulted in anew
   int n_cols_ = 0;
   std::int64_t line_ = 0;
   std::int64_t index_ = 0;

@@ -20,7 +20,7 @@ class EllipsoidLsq final : public Solver {
     if (auto ok = plugin::check_problem(problem); !ok) return ok.error();
     const auto family = problem.model->num_params() <= 6 ? plugin::QuadricFamily::kAxisAligned
                                                          : plugin::QuadricFamily::kGeneral;
-    auto fit = plugin::fit_quadric(problem.points, family, problem.target);
+    auto fit = plugin::fit_quadric(problem.points, family, problem.target, options.threads);
     if (!fit) return make_error(fit.error().code, "ellipsoid_lsq: " + fit.error().message);
     SolveSummary s;
     s.params = problem.model->from_affine(*fit);
