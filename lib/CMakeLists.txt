@@ -98,8 +98,20 @@ target_compile_definitions(imucal_objects PRIVATE imucal_EXPORTS
   IMUCAL_INSTALL_MAGNETIC_DIR="${CMAKE_INSTALL_FULL_DATADIR}/imucal/magnetic")
 set_target_properties(imucal_objects PROPERTIES CXX_VISIBILITY_PRESET hidden
                       VISIBILITY_INLINES_HIDDEN ON)
+# matio is loaded by the .mat reader when it first reads a file (plugins/readers/mat/matio_lazy.cpp),
+# not at every start: only its headers and its soname here.
+find_library(IMUCAL_MATIO_LIBRARY NAMES matio HINTS ${MATIO_LIBRARY_DIRS})
+set(IMUCAL_MATIO_SONAME "libmatio.so")
+if(IMUCAL_MATIO_LIBRARY AND CMAKE_OBJDUMP)
+  execute_process(COMMAND ${CMAKE_OBJDUMP} -p ${IMUCAL_MATIO_LIBRARY} OUTPUT_VARIABLE _matio_dump ERROR_QUIET)
+  if(_matio_dump MATCHES "SONAME[ \t]+([^ \t\r\n]+)")
+    set(IMUCAL_MATIO_SONAME "${CMAKE_MATCH_1}")
+  endif()
+endif()
+target_include_directories(imucal_objects PRIVATE ${MATIO_INCLUDE_DIRS})
+target_compile_definitions(imucal_objects PRIVATE IMUCAL_MATIO_SONAME="${IMUCAL_MATIO_SONAME}")
 target_link_libraries(imucal_objects PUBLIC Eigen3::Eigen
-  PRIVATE Ceres::ceres PkgConfig::MATIO PkgConfig::LIBUSB ${GeographicLib_LIBRARIES} ${CMAKE_DL_LIBS} nlohmann_json::nlohmann_json fmt::fmt Threads::Threads
+  PRIVATE Ceres::ceres PkgConfig::LIBUSB ${GeographicLib_LIBRARIES} ${CMAKE_DL_LIBS} nlohmann_json::nlohmann_json fmt::fmt Threads::Threads
           imucal_warnings)
 generate_export_header(imucal_objects BASE_NAME imucal
   EXPORT_FILE_NAME ${CMAKE_CURRENT_BINARY_DIR}/include/imucal/export.hpp)

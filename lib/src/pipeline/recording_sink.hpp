@@ -26,7 +26,7 @@ class RecordingSink final : public SampleBuffer {
   // a second, and the thermometer's own noise averages out). Kept for listings too.
   void on_temperature(const TemperatureReading& r) override {
     if (!std::isfinite(r.temp_degc)) return;
-    TempAverage& a = temp_avg_[stream_key(r.id)];
+    TempAverage& a = slot(temp_avg_, recent_temps_, stream_key(r.id));  // a reading per sample: no map look-up
     if (a.seen && r.t_us <= a.last_us) return;
     a.seen = true;
     if (a.n == 0) a.first_us = r.t_us, a.id = r.id;
@@ -127,6 +127,7 @@ class RecordingSink final : public SampleBuffer {
   std::vector<ThrottleSample> throttle_;
   std::vector<std::pair<StreamKey, std::vector<Sample>*>> recent_streams_;
   std::vector<std::pair<StreamKey, StreamSummary*>> recent_summaries_;
+  std::vector<std::pair<StreamKey, TempAverage*>> recent_temps_;
 };
 
 }  // namespace imucal::detail

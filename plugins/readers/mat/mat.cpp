@@ -1,7 +1,6 @@
 #include "plugins/readers/mat/mat.hpp"
 
 #include <fmt/format.h>
-#include <matio.h>
 #include <sys/mman.h>
 #include <unistd.h>
 
@@ -13,6 +12,7 @@
 #include <string>
 
 #include "imucal/registry.hpp"
+#include "plugins/readers/mat/matio_lazy.hpp"
 
 namespace imucal {
 namespace {
@@ -74,42 +74,46 @@ class MatReader final : public Reader {
   MatReader(SampleSink& sink, const ReaderOptions& o) : sink_(sink), opt_(o) {}
   void feed(std::span<const std::byte> bytes) override { buf_.insert(buf_.end(), bytes.begin(), bytes.end()); }
   void finish() override {
+    std::string why;
+    m_ = matio::api(&why);
+    if (m_ == nullptr) return fail(why);
     std::string path, temp;
     const int fd = buffer_file(buf_, &path, &temp);
     if (fd < 0) return fail("cannot buffer the file for matio (in memory, or in $TMPDIR for a 7.3 file)");
-    Mat_LogInitFunc("imucal", [](int, char*) {});  // matio's own messages stay quiet
-    mat_t* mat = Mat_Open(path.c_str(), MAT_ACC_RDONLY);
+    m_->LogInitFunc("imucal", [](int, char*) {});  // matio's own messages stay quiet
+    mat_t* mat = m_->Open(path.c_str(), MAT_ACC_RDONLY);
     if (mat == nullptr) {
       ::close(fd);
       if (!temp.empty()) ::unlink(temp.c_str());
       return fail("matio cannot open this as a MATLAB file (damaged or truncated?)");
     }
     read(mat);
-    Mat_Close(mat);
+    m_->Close(mat);
     ::close(fd);
     if (!temp.empty()) ::unlink(temp.c_str());
   }
 
  private:
   void fail(const std::string& why) { sink_.on_error(why, false); }
+  const matio::Api* m_ = nullptr;
 
   void read(mat_t* mat) {
     matvar_t* var = nullptr;
     if (!opt_.mat_variable.empty()) {
-      var = Mat_VarRead(mat, opt_.mat_variable.c_str());
+      var = m_->VarRead(mat, opt_.mat_variable.c_str());
       if (var == nullptr) return fail("no variable '" + opt_.mat_variable + "' in the file");
       if (!is_3xn(var)) {
-        Mat_VarFree(var);
+        m_->VarFree(var);
         return fail("variable '" + opt_.mat_variable + "' is not a real 3xN, Nx3 or time-first Nx4 matrix");
       }
     } else {
       std::vector<std::string> names;
       std::string list;
       matvar_t* info = nullptr;
-      while ((info = Mat_VarReadNextInfo(mat)) != nullptr) {
+      while ((info = m_->VarReadNextInfo(mat)) != nullptr) {
         if (is_3xn(info)) names.emplace_back(info->name ? info->name : "");
         list += std::string(list.empty() ? "" : ", ") + (info->name ? info->name : "?");
-        Mat_VarFree(info);
+        m_->VarFree(info);
       }
       std::string pick;
       for (const char* want : {"accraw", "magraw", "mag", "acc", "accel", "data"}) {
@@ -121,7 +125,7 @@ class MatReader final : public Reader {
         return fail(names.empty() ? "no real 3xN, Nx3 or time-first Nx4 matrix in the file (variables: " + list + ")"
                                   : "several 3xN matrices (" + list + "); name one with --var");
       }
-      var = Mat_VarRead(mat, pick.c_str());
+      var = m_->VarRead(mat, pick.c_str());
       if (var == nullptr) return fail("cannot read variable '" + pick + "'");
     }
     std::string name = var->name ? var->name : "";
@@ -131,7 +135,7 @@ class MatReader final : public Reader {
     } else if (lower(name).find("mag") != std::string::npos) {
       kind = SensorKind::kMag;
     } else if (lower(name).find("acc") == std::string::npos) {
-      Mat_VarFree(var);
+      m_->VarFree(var);
       return fail("cannot tell whether '" + name + "' holds accelerometer or magnetometer data; say --sensors accel|mag");
     }
     if (var->class_type != MAT_C_DOUBLE) {
@@ -160,7 +164,7 @@ class MatReader final : public Reader {
     };
     auto elem = [&](std::size_t k, std::size_t a) { return columns ? at(a, k) : at(k, a); };
     if (var->data == nullptr || n == 0) {
-      Mat_VarFree(var);
+      m_->VarFree(var);
       return fail("variable '" + name + "' is empty");
     }
     if (!timed && kind == SensorKind::kAccel && n > kMaxHandPoses)
@@ -173,7 +177,7 @@ class MatReader final : public Reader {
       // Time first: it must rise (else the 4 numbers are not [t x y z]).
       for (std::size_t k = 1; k < n; ++k)
         if (!(elem(k, 0) >= elem(k - 1, 0))) {
-          Mat_VarFree(var);
+          m_->VarFree(var);
           return fail(fmt_time_error(name, k, elem(k - 1, 0), elem(k, 0)));
         }
     }
@@ -194,7 +198,7 @@ class MatReader final : public Reader {
       }
     }
     sink_.on_param("mat_variable_columns", static_cast<double>(n));
-    Mat_VarFree(var);
+    m_->VarFree(var);
   }
 
   SampleSink& sink_;

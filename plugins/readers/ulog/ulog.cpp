@@ -59,13 +59,13 @@ constexpr auto kCodeSize = [] {
   return s;
 }();
 
-int code_size(T t) { return t < T::kCount ? kCodeSize[static_cast<std::size_t>(t)] : 0; }
+inline int code_size(T t) { return t < T::kCount ? kCodeSize[static_cast<std::size_t>(t)] : 0; }
 
 // 0 for a type that is not basic (a nested format).
 int basic_size(std::string_view t) { return code_size(type_code(t)); }
 
 // Decoding without string compares: this runs for every field of every sample.
-double read_code(const std::uint8_t* p, T t) {
+[[gnu::always_inline]] inline double read_code(const std::uint8_t* p, T t) {
   auto rd = [&](auto v) {
     std::memcpy(&v, p, sizeof v);
     return static_cast<double>(v);
@@ -392,7 +392,8 @@ class UlogReader final : public Reader {
     return *t.ids[which];
   }
 
-  double get(const std::uint8_t* p, std::size_t n, const Slot& s, int index = 0) const {
+  // Inlined: it runs for every field of every message (a call per field was a fifth of --list).
+  [[gnu::always_inline]] double get(const std::uint8_t* p, std::size_t n, const Slot& s, int index = 0) const {
     if (!s.ok()) return NAN;
     const std::size_t es = static_cast<std::size_t>(code_size(s.code));
     const std::size_t o = static_cast<std::size_t>(s.offset) + es * static_cast<std::size_t>(index);
@@ -427,13 +428,14 @@ class UlogReader final : public Reader {
     const double tss = t.t_sample.ok() ? get(d, dn, t.t_sample) : ts;
     const std::int64_t t_us = plugin::saturate<std::int64_t>(std::isfinite(tss) && tss > 0 ? tss : ts);
     // Non-finite readings and time out of order are counted and dropped by checks_.
-    auto emit = [&](SensorId id, std::int64_t tt, const Vec3& v) { sink_.on_sample(Sample{tt, id, v}); };
+    // Straight to checks_ (a final class: no virtual call for every sample).
+    auto emit = [&](SensorId id, std::int64_t tt, const Vec3& v) { checks_.on_sample(Sample{tt, id, v}); };
     switch (t.kind) {
       case Topic::kSensor: {
         const double dev = t.device_id.ok() ? get(d, dn, t.device_id) : 0;
         const SensorId id = stream(t, 0, t.sensor, std::isfinite(dev) ? plugin::saturate<std::uint32_t>(dev) : 0);
         emit(id, t_us, Vec3(get(d, dn, t.x), get(d, dn, t.y), get(d, dn, t.z)));
-        if (t.temp.ok()) sink_.on_temperature(TemperatureReading{t_us, id, get(d, dn, t.temp)});
+        if (t.temp.ok()) checks_.on_temperature(TemperatureReading{t_us, id, get(d, dn, t.temp)});
         break;
       }
       case Topic::kBaro: {
