@@ -20,7 +20,7 @@ best() {  # prints the best wall time in ms of a command
 }
 row() {  # file, reference label, reference command...
   local f=$1 label=$2; shift 2
-  local mb; mb=$(awk "BEGIN{printf \"%.1f\", $(stat -c %s "$f")/1e6}")
+  local mb; mb=$(awk "BEGIN{printf \"%.1f\", $(stat -L -c %s "$f")/1e6}")
   local ours theirs
   ours=$(best "$BATCH" -q --list "$f")
   theirs=$(best "$@")

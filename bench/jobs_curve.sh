@@ -18,7 +18,11 @@ while IFS= read -r f; do files+=("$f"); done < <(find "$LOGS" -type f \( -name '
 (( ${#files[@]} > 0 )) || { echo "no logs in $LOGS" >&2; exit 1; }
 inputs=()
 for r in $(seq "$R"); do
-  for f in "${files[@]}"; do ln -s "$(realpath "$f")" "$TMP/in/r${r}_$(basename "$f")"; inputs+=("$TMP/in/r${r}_$(basename "$f")"); done
+  i=0
+  for f in "${files[@]}"; do  # numbered: ardusub_small.bin and .tlog would share a result name
+    i=$((i + 1)); l="$TMP/in/r${r}_${i}_$(basename "$f")"
+    ln -s "$(realpath "$f")" "$l"; inputs+=("$l")
+  done
 done
 best_ms() {
   local best=999999999 s e d
