@@ -10,6 +10,8 @@ PY=.venv/bin/python
 mkdir -p "$B/bench-data"
 BIG="$B/bench-data/synthetic_500mb.ulg"
 [[ -f $BIG ]] || "$B/tools/imucal-sim/imucal-sim" -o "$BIG" --ulog-mb 500
+MID="$B/bench-data/synthetic_51mb.ulg"  # issue 16's 51 MB ULog
+[[ -f $MID ]] || "$B/tools/imucal-sim/imucal-sim" -o "$MID" --ulog-mb 51
 best() {  # prints the best wall time in ms of a command
   local best=999999999 s e d
   for _ in $(seq "$N"); do
@@ -28,8 +30,8 @@ row() {  # file, reference label, reference command...
     printf "%-36s %8.1f MB  imucal %7d ms %8.0f MB/s   %-9s %8d ms %7.1f MB/s   ratio %6.1fx\n",
            f, mb, o, mb/(o/1000), l, t, mb/(t/1000), t/o }'
 }
-echo "best of $N whole-process runs"
-for f in "$BIG" ../shared/data/logs/ulog/px4_auavx21_sample.ulg ../shared/data/logs/ulog/px4_sitl_tagged_defaults.ulg; do
+echo "best of $N whole-process runs; $(uptime | sed 's/.*load/load/')"
+for f in "$BIG" "$MID" ../shared/data/logs/ulog/px4_auavx21_sample.ulg ../shared/data/logs/ulog/px4_sitl_tagged_defaults.ulg; do
   [[ -f $f ]] && row "$f" pyulog $PY -c "import sys; from pyulog import ULog; ULog(sys.argv[1])" "$f"
 done
 for f in ../shared/data/logs/tlog/ardusub_baddata.tlog; do

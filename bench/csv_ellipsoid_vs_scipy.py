@@ -14,6 +14,7 @@ The CSV is imucal-sim's (t,ax..az,gx..gz,mx..mz); needs numpy and scipy (bench/r
 """
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -53,12 +54,17 @@ def scipy_fit(path):
 
 
 def best_ms(cmd, runs):
+    """Best wall time and the CPU time (user + sys) of that run, ms: under load the wall time of a
+    two-threaded process suffers more than a one-threaded one's, the CPU time much less."""
     best = None
     for _ in range(runs):
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
         dt = (time.perf_counter() - t0) * 1000
-        best = dt if best is None else min(best, dt)
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime) * 1000
+        best = (dt, cpu) if best is None or dt < best[0] else best
     return best
 
 
@@ -84,9 +90,9 @@ def main():
     load = os.getloadavg()
     print(f"{os.path.basename(csv)} ({mb:.0f} MB, {a.rows} rows), best of {a.runs} (scipy best of {max(1, min(a.runs, 2))}), "
           f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
-    print(f"  imucal-batch --sensors mag --solver ellipsoid_lsq  {ours:8.0f} ms")
-    print(f"  numpy.loadtxt + scipy least_squares(method='lm')   {theirs:8.0f} ms")
-    print(f"  ratio {theirs / ours:.1f}x")
+    print(f"  imucal-batch --sensors mag --solver ellipsoid_lsq  {ours[0]:8.0f} ms wall {ours[1]:8.0f} ms CPU")
+    print(f"  numpy.loadtxt + scipy least_squares(method='lm')   {theirs[0]:8.0f} ms wall {theirs[1]:8.0f} ms CPU")
+    print(f"  ratio {theirs[0] / ours[0]:.1f}x wall, {theirs[1] / ours[1]:.1f}x CPU")
 
 
 if __name__ == "__main__":
