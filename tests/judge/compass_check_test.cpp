@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -144,6 +145,59 @@ TEST(CompassCheck, TooFewSamplesIsNoVerdict) {
   const CompassReport rep = check_compasses(in, CompassReference{att, kField}, "");
   EXPECT_FALSE(rep.rotations[1].wrong);
   EXPECT_LT(rep.rotations[1].samples, 10u);
+}
+
+bool suggests(const CompassReport& r, const std::string& prefix) {
+  return std::any_of(r.suggestions.begin(), r.suggestions.end(), [&](const std::string& s) { return s.rfind(prefix, 0) == 0; });
+}
+
+TEST(CompassCheck, NotCalibratedHereIsNoVerdictNeverUseZero) {
+  // Both compasses see the field exactly (consistent with the WMM and each other) but were not
+  // calibrated here (a 4-sample log): no verdict, and nothing to disable.
+  const auto att = turning_flight(60);
+  std::vector<CompassInput> in{compass(0, att, 0, 1), compass(1, att, 0, 2)};
+  for (CompassInput& c : in) c.failed = "4 samples at 9.88 Hz, too few to calibrate";
+  for (const bool with_ref : {true, false}) {
+    const CompassReport rep = with_ref ? check_compasses(in, CompassReference{att, kField}, "") : check_compasses(in, std::nullopt, "");
+    for (const CompassRank& k : rep.ranking) {
+      EXPECT_FALSE(k.judged);
+      EXPECT_FALSE(k.trusted);
+      EXPECT_EQ(k.priority, 0);
+      EXPECT_NE(k.why.find("too few to calibrate"), std::string::npos) << k.why;
+    }
+    EXPECT_FALSE(suggests(rep, "COMPASS_USE")) << with_ref;
+    EXPECT_FALSE(suggests(rep, "CAL_MAG")) << with_ref;
+    EXPECT_FALSE(suggests(rep, "COMPASS_PRIO")) << with_ref;
+  }
+  // Without the WMM vector, a calibrated compass beside one compared as logged has nothing
+  // calibrated to be judged against: no verdict for it either.
+  in[0].failed.clear();
+  const CompassReport one = check_compasses(in, std::nullopt, "ardupilot");
+  EXPECT_FALSE(one.ranking[0].judged);
+  EXPECT_NE(one.ranking[0].why.find("no WMM vector"), std::string::npos) << one.ranking[0].why;
+  EXPECT_FALSE(suggests(one, "COMPASS_USE"));
+}
+
+TEST(CompassCheck, FourCompassesSuggestOnlyArduPilotsThreeSlots) {
+  const auto att = turning_flight(60);
+  std::vector<CompassInput> in;
+  for (int i = 0; i < 4; ++i) {
+    in.push_back(compass(i, att, 0, 10 + static_cast<unsigned>(i)));
+    in.back().slot = i, in.back().device_id = 1000 + static_cast<std::uint32_t>(i);
+  }
+  in[3].raw = in[0].raw;  // mag3 mounted turned by YAW_90: the rotation search still names it
+  for (Sample& x : in[3].raw) x.value = ardupilot_rotation(2)->matrix().transpose() * x.value;
+  in[3].calibrated = in[3].raw;
+  const CompassReport rep = check_compasses(in, CompassReference{att, kField}, "ardupilot");
+  for (int n = 1; n <= 3; ++n) EXPECT_TRUE(suggests(rep, "COMPASS_PRIO" + std::to_string(n) + "_ID = ")) << n;
+  for (const std::string& s : rep.suggestions) {
+    EXPECT_EQ(s.find("COMPASS_PRIO4"), std::string::npos) << s;
+    EXPECT_EQ(s.find("COMPASS_USE4"), std::string::npos) << s;
+    EXPECT_EQ(s.find("COMPASS_ORIENT4"), std::string::npos) << s;
+  }
+  EXPECT_TRUE(rep.rotations[3].wrong);
+  EXPECT_FALSE(rep.ranking[3].trusted);
+  EXPECT_TRUE(std::any_of(rep.notes.begin(), rep.notes.end(), [](const std::string& n) { return n.find("fourth") != std::string::npos; }));
 }
 
 TEST(FlightHeading, EqualsTheYawForTheExactFieldAndShiftsWithAYawError) {

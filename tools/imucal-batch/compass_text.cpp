@@ -51,9 +51,15 @@ std::string compasses_text(const InputResult& r) {
       t += fmt::format("    {}: rotation as mounted fits best of the listed rotations ({:.0f} mG RMS, the next {:.0f} mG)\n", sensor_name(rc.id),
                        1e3 * rc.rms_current_gauss, 1e3 * (rc.best_relative_id == 0 ? rc.rms_second_gauss : rc.rms_best_gauss));
   }
-  for (const CompassRank& k : c.ranking)
-    t += fmt::format("    {}: {}{}, {:.0f} mG RMS against the reference: {}\n", sensor_name(k.id), k.trusted ? "trusted" : "NOT TRUSTED",
-                     k.priority ? fmt::format(", priority {}", k.priority) : "", 1e3 * k.quality_gauss, k.why);
+  for (const CompassRank& k : c.ranking) {
+    if (!k.judged) {  // why says which: not calibrated here, or nothing to compare it with
+      t += fmt::format("    {}: {}\n", sensor_name(k.id), k.why);
+      continue;
+    }
+    t += fmt::format("    {}: {}{}, {:.0f} mG RMS {}: {}\n", sensor_name(k.id), k.trusted ? "trusted" : "NOT TRUSTED",
+                     k.priority ? fmt::format(", priority {}", k.priority) : "", 1e3 * k.quality_gauss,
+                     c.reference == "wmm" ? "against the WMM vector" : "fit residual", k.why);
+  }
   if (!c.suggestions.empty()) {
     t += "    suggest:";
     for (std::size_t i = 0; i < c.suggestions.size(); ++i) t += (i ? "; " : " ") + c.suggestions[i];

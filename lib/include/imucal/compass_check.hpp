@@ -103,8 +103,11 @@ struct CompassRank {
   std::uint32_t device_id = 0;
   int slot = -1;
   bool trusted = false;
-  int priority = 0;                   ///< 1 = first; 0: not to be used
-  double quality_gauss = 0;           ///< RMS vector error against the reference (or the fit's residual)
+  /// False: no verdict (not calibrated here, or nothing calibrated to compare it with): neither
+  /// trusted nor to be disabled, and no parameter is suggested for it.
+  bool judged = true;
+  int priority = 0;                   ///< 1 = first; 0: not to be used (or not judged)
+  double quality_gauss = 0;           ///< RMS vector error against the WMM vector (reference "wmm"), else the fit's residual
   std::string why;
 };
 

@@ -18,6 +18,7 @@ namespace {
 
 constexpr std::size_t kMaxPairs = 5000;
 constexpr std::int64_t kMaxGapUs = 50000;  // samples of two compasses this close count as one moment
+constexpr int kArduPilotSlots = 3;          // COMPASS_OFS..OFS3, USE..USE3, PRIO1..3_ID, ORIENT..ORIENT3
 
 SpreadStats spread(std::vector<double> v) {
   SpreadStats s;
@@ -90,6 +91,12 @@ RotationCheck rotation_of(const CompassInput& c, std::span<const CompassInput> a
   const SensorRotation* cur = ardupilot_rotation(c.orient_id);
   const SensorRotation* rel = ardupilot_rotation(rc.best_relative_id);
   const int slot = slot_of(c);
+  if (slot >= kArduPilotSlots) {  // ArduPilot has no COMPASS_ORIENT4: the rotation in words, PX4's CAL_MAG3_ROT
+    rc.suggestion = fmt::format("rotate by {} (ArduPilot has no rotation parameter for a fourth compass)", rel->name);
+    const SensorRotation* s = cur ? ardupilot_rotation_of(rel->matrix() * cur->matrix()) : nullptr;
+    if (px4 && s && s->id <= 40) rc.suggested_orient_id = s->id, rc.suggestion += fmt::format("; PX4 CAL_MAG{}_ROT = {}", slot, s->id);
+    return rc;
+  }
   if (!cur) {  // a custom rotation (100+): say what to add to it
     rc.suggestion = fmt::format("rotate by {} after the custom COMPASS_ORIENT{} = {}", rel->name, ap_suffix(slot), c.orient_id);
     return rc;
@@ -119,6 +126,13 @@ CompassReport check_compasses(std::span<const CompassInput> compasses, const std
   const bool ap = firmware.empty() || firmware == "ardupilot", px4 = firmware.empty() || firmware == "px4";
   for (const CompassInput& c : compasses) r.rotations.push_back(rotation_of(c, compasses, reference, th, px4));
 
+  // Without the WMM vector a compass is judged against the other compasses calibrated here; one
+  // not calibrated here (compared as logged) gets no verdict either way.
+  std::size_t calibrated = 0;
+  for (const CompassInput& c : compasses) calibrated += c.failed.empty() ? 1 : 0;
+  auto is_calibrated = [&](SensorId id) {
+    return std::any_of(compasses.begin(), compasses.end(), [&](const CompassInput& c) { return c.id == id && c.failed.empty(); });
+  };
   for (std::size_t i = 0; i < compasses.size(); ++i) {
     const CompassInput& c = compasses[i];
     CompassRank k;
@@ -127,8 +141,11 @@ CompassReport check_compasses(std::span<const CompassInput> compasses, const std
     k.trusted = true;
     std::vector<std::string> why;
     if (!c.failed.empty()) {
-      k.trusted = false;
-      why.push_back("not calibrated here (" + c.failed + "); compared as logged");
+      k.trusted = false, k.judged = false;
+      why.push_back("no verdict: not calibrated here (" + c.failed + ")");
+    } else if (!reference && calibrated < 2) {
+      k.trusted = false, k.judged = false;
+      why.push_back("no verdict: no WMM vector (no attitude or position) and no other compass calibrated here to compare it with");
     }
     if (r.rotations[i].wrong) {
       k.trusted = false;
@@ -136,19 +153,21 @@ CompassReport check_compasses(std::span<const CompassInput> compasses, const std
     }
     if (reference && r.vs_reference[i].samples && !r.vs_reference[i].consistent) {
       k.trusted = false;
-      why.push_back(fmt::format("inconsistent with the WMM vector in {:.0f} % of the flight", 100 * r.vs_reference[i].fail_fraction));
+      why.push_back(fmt::format("{}inconsistent with the WMM vector in {:.0f} % of the flight", k.judged ? "" : "as logged, ",
+                                100 * r.vs_reference[i].fail_fraction));
     }
-    // Against the others: inconsistent with most of them (with one other, the worse of the two).
+    // Against the others calibrated here: inconsistent with most of them (with one other, the worse of the two).
     std::size_t against = 0, others = 0;
     for (const CompassComparison& p : r.pairs) {
-      if (!(p.a == c.id || p.b == c.id) || p.samples == 0) continue;
+      if (!(p.a == c.id || p.b == c.id) || p.samples == 0 || !is_calibrated(p.a) || !is_calibrated(p.b)) continue;
       ++others;
       if (!p.consistent) ++against;
     }
-    if (!reference && others >= 2 && against * 2 > others) {
+    if (k.judged && !reference && others >= 2 && against * 2 > others) {
       k.trusted = false;
       why.push_back(fmt::format("inconsistent with {} of {} other compasses", against, others));
     }
+    if (!k.judged) k.trusted = false;
     k.why = why.empty() ? "consistent" : fmt::format("{}", fmt::join(why, "; "));
     r.ranking.push_back(k);
   }
@@ -166,23 +185,32 @@ CompassReport check_compasses(std::span<const CompassInput> compasses, const std
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return r.ranking[a].quality_gauss < r.ranking[b].quality_gauss; });
   for (std::size_t p = 0; p < order.size(); ++p) r.ranking[order[p]].priority = static_cast<int>(p) + 1;
 
+  // ArduPilot calibrates three compasses (COMPASS_DEV_ID4..8 only list further detected ones):
+  // COMPASS_PRIO1..3_ID, COMPASS_USE..USE3, COMPASS_PRIMARY 0..2.
+  int ap_prio = 0;
   for (std::size_t p = 0; p < order.size() && ap; ++p) {
     const CompassRank& k = r.ranking[order[p]];
-    if (k.device_id) r.suggestions.push_back(fmt::format("COMPASS_PRIO{}_ID = {}", p + 1, k.device_id));
+    if (k.device_id && slot_of(compasses[order[p]]) < kArduPilotSlots && ap_prio < kArduPilotSlots)
+      r.suggestions.push_back(fmt::format("COMPASS_PRIO{}_ID = {}", ++ap_prio, k.device_id));
   }
-  if (ap && !order.empty())
+  const auto ap_first = std::find_if(order.begin(), order.end(), [&](std::size_t i) { return slot_of(compasses[i]) < kArduPilotSlots; });
+  if (ap && ap_first != order.end())
     r.suggestions.push_back(
-        fmt::format("COMPASS_PRIMARY = {} (ArduPilot 4.0 and older; COMPASS_PRIOn_ID came with 4.1)", slot_of(compasses[order.front()])));
+        fmt::format("COMPASS_PRIMARY = {} (ArduPilot 4.0 and older; COMPASS_PRIOn_ID came with 4.1)", slot_of(compasses[*ap_first])));
   for (std::size_t i = 0; i < r.ranking.size(); ++i) {
     const CompassRank& k = r.ranking[i];
     const int slot = slot_of(compasses[i]);
-    if (!k.trusted && ap) r.suggestions.push_back(fmt::format("COMPASS_USE{} = 0", ap_suffix(slot)));
+    if (!k.judged) continue;  // no verdict, no parameter
+    if (!k.trusted && ap && slot < kArduPilotSlots) r.suggestions.push_back(fmt::format("COMPASS_USE{} = 0", ap_suffix(slot)));
     if (px4) {
       static constexpr int kPrio[] = {100, 75, 50, 25};
       const int prio = k.trusted ? kPrio[std::min(k.priority - 1, 3)] : 0;
       r.suggestions.push_back(fmt::format("CAL_MAG{}_PRIO = {}", slot, prio));
     }
   }
+  if (ap && std::any_of(compasses.begin(), compasses.end(), [](const CompassInput& c) { return slot_of(c) >= kArduPilotSlots; }))
+    r.notes.push_back("ArduPilot calibrates three compasses (COMPASS_DEV_ID..ID3; COMPASS_DEV_ID4..8 only list further detected ones): "
+                      "no COMPASS_ parameter is suggested for a fourth");
   for (const RotationCheck& rc : r.rotations)
     if (rc.wrong) r.suggestions.push_back(rc.suggestion);
   if (std::any_of(r.rotations.begin(), r.rotations.end(), [](const RotationCheck& rc) { return rc.wrong; }))

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "detail/robust_stats.hpp"
 #include "fit/flight_mag_data.hpp"
@@ -105,6 +106,16 @@ std::vector<Sample> as_flown(const PipelineRun& run, SensorId id) {
   return out;
 }
 
+// Why a fit failed, without the advice: "4 samples at 9.88 Hz, too few to calibrate" from
+// "mag0 (MAG): 4 samples at 9.88 Hz, too few to calibrate: enable raw IMU logging (...)".
+std::string failure_reason(const SensorFailure& f) {
+  std::string m = f.error.message;
+  const std::string label = sensor_name(f.sensor);
+  if (m.rfind(label, 0) == 0 && m.find(": ") != std::string::npos) m = m.substr(m.find(": ") + 2);  // the stream's label
+  m = m.substr(0, std::min({m.find(';'), m.find(" ("), m.find(": ")}));
+  return m.empty() ? "its fit failed" : m;
+}
+
 // A compass whose fit failed: its readings as logged and decalibrated, for the check alone.
 CompassInput failed_input(const PipelineRun& run, const SensorFailure& f) {
   CompassInput c;
@@ -115,8 +126,7 @@ CompassInput failed_input(const PipelineRun& run, const SensorFailure& f) {
     for (Sample& x : c.raw) x.value = fc->to_raw(x.value);
   c.calibrated = as_flown(run, f.sensor);
   if (c.calibrated.empty()) c.calibrated = c.raw;
-  const std::string& m = f.error.message;
-  c.failed = m.substr(0, std::min(m.find(';'), m.find(" (")));  // the reason, without the advice
+  c.failed = failure_reason(f);
   return c;
 }
 
@@ -134,6 +144,36 @@ void find_device(const Recording& rec, std::optional<Firmware> fw, CompassInput*
     auto it = rec.params.find(device_id_param(*fw, SensorKind::kMag, c->slot));
     if (c->device_id == 0 && it != rec.params.end() && it->second > 0) c->device_id = static_cast<std::uint32_t>(it->second);
   }
+}
+
+// The device id of a compass: the firmware's (find_device), else the stream's own.
+std::uint32_t device_of(const Recording& rec, const CompassInput& c) {
+  if (c.device_id != 0) return c.device_id;
+  auto it = rec.info.find(stream_key(c.id));
+  return it == rec.info.end() ? 0 : it->second.device_id;
+}
+
+// One physical compass logged twice (PX4's vehicle_magnetometer beside the sensor_mag it comes
+// from, same device id) is checked once: the stream calibrated here, else the one with more
+// readings. Each dropped stream gets a note naming the one kept.
+std::vector<std::string> one_per_device(const Recording& rec, std::vector<CompassInput>* inputs) {
+  std::vector<std::string> notes;
+  std::vector<CompassInput> kept;
+  for (CompassInput& c : *inputs) {
+    const std::uint32_t dev = device_of(rec, c);
+    auto same = dev == 0 ? kept.end() : std::find_if(kept.begin(), kept.end(), [&](const CompassInput& k) { return device_of(rec, k) == dev; });
+    if (same == kept.end()) {
+      kept.push_back(std::move(c));
+      continue;
+    }
+    const bool better = (c.failed.empty() && !same->failed.empty()) ||
+                        (c.failed.empty() == same->failed.empty() && c.calibrated.size() > same->calibrated.size());
+    if (better) std::swap(*same, c);
+    notes.push_back(sensor_name(c.id) + " and " + sensor_name(same->id) + " are one compass (device id " + std::to_string(dev) +
+                    "), logged twice: checked once, as " + sensor_name(same->id));
+  }
+  *inputs = std::move(kept);
+  return notes;
 }
 
 }  // namespace
@@ -181,6 +221,7 @@ void compasses(PipelineRun& run) {
       inputs.push_back(failed_input(run, f));
       find_device(rec, fw, &inputs.back());
     }
+  const std::vector<std::string> twice = one_per_device(rec, &inputs);
   std::sort(inputs.begin(), inputs.end(), [](const CompassInput& a, const CompassInput& b) { return a.id.instance < b.id.instance; });
   for (CompassInput& c : inputs)
     if (fw == Firmware::kArduPilot)
@@ -188,6 +229,7 @@ void compasses(PipelineRun& run) {
   if (inputs.size() < 2 && !(ref && inputs.size() == 1)) return;
   const std::string firmware = fw == Firmware::kArduPilot ? "ardupilot" : fw == Firmware::kPx4 ? "px4" : "";
   r.compasses = check_compasses(inputs, ref, firmware);
+  r.compasses->notes.insert(r.compasses->notes.begin(), twice.begin(), twice.end());
 }
 
 }  // namespace imucal::stages

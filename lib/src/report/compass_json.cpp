@@ -51,7 +51,7 @@ nlohmann::ordered_json compasses_json(const CompassReport& r) {
   for (const CompassComparison& c : r.vs_reference) vs.push_back(comparison(c));
   for (const RotationCheck& c : r.rotations) rots.push_back(rotation(c));
   for (const CompassRank& k : r.ranking)
-    rank.push_back({{"sensor", name(k.id)}, {"device_id", k.device_id}, {"slot", k.slot}, {"trusted", k.trusted},
+    rank.push_back({{"sensor", name(k.id)}, {"device_id", k.device_id}, {"slot", k.slot}, {"trusted", k.trusted}, {"judged", k.judged},
                     {"priority", k.priority}, {"quality_gauss", k.quality_gauss}, {"why", k.why}});
   const CompassThresholds& t = r.thresholds;
   return {{"reference", r.reference},
