@@ -65,9 +65,11 @@ std::string gyro_text(const GyroReport& g) {
 }
 
 // Where the field's date came from, in words.
-std::string date_source_text(const std::string& source) {
-  if (source.rfind("gps:", 0) == 0) return "from the GPS time (" + source.substr(4) + ")";
-  if (source == "today") return "today: no --date and no GPS time in the input";
+std::string date_source_text(const ExpectedField& f) {
+  const std::string& source = f.date_source;
+  if (source == "gps:GPS") return "from the log's GPS time";
+  if (source.rfind("gps:", 0) == 0) return "from the GPS time in " + source.substr(4);
+  if (source == "today") return "today's date: no --date, and " + (f.date_reason.empty() ? std::string("no GPS time in the input") : f.date_reason);
   return "from --date";
 }
 
@@ -119,7 +121,7 @@ std::string result_text(const InputResult& r, const JobResult& jr, const JobOpti
   if (r.field) {
     t += fmt::format("  field ({} at {:.5f}, {:.5f}, {:.0f} m, {} {}): F {:.0f} nT, I {:.2f} deg, D {:.2f} deg; g {:.5f} m/s^2\n",
                      r.field->model, r.position->lat_deg, r.position->lon_deg, r.position->alt_m, r.field->date,
-                     date_source_text(r.field->date_source), r.field->F_nT, r.field->I_deg, r.field->D_deg, r.field->g_mps2);
+                     date_source_text(*r.field), r.field->F_nT, r.field->I_deg, r.field->D_deg, r.field->g_mps2);
   } else if (!r.calibrations.empty() || !r.failures.empty()) {  // a warm-up alone needs no field
     t += std::string("  field: no WMM (no position given: --lat/--lon)") +
          (wants_mag ? "; magnetometer normalised to its mean norm\n" : "\n");
@@ -127,7 +129,11 @@ std::string result_text(const InputResult& r, const JobResult& jr, const JobOpti
   for (const SensorResult& s : r.calibrations) {
     t += s.brief();
     if (s.gyro) t += gyro_text(*s.gyro);
-    if (s.device && s.device->slot >= 0)
+    if (s.device && s.device->slot >= 3 && s.device->firmware == Firmware::kArduPilot && s.calibration.sensor.kind == SensorKind::kMag)
+      t += fmt::format("    ardupilot: no calibration slot: ArduPilot calibrates three compasses; {} = {} only lists this one as a "
+                       "further detected device, so --export ardupilot leaves it out\n",
+                       device_id_param(Firmware::kArduPilot, SensorKind::kMag, s.device->slot), s.device->device_id);
+    else if (s.device && s.device->slot >= 0)
       t += fmt::format("    {} slot {} ({} = {}; {})\n", to_string(s.device->firmware), s.device->slot,
                        device_id_param(s.device->firmware, s.calibration.sensor.kind, s.device->slot), s.device->device_id,
                        s.device->source);

@@ -19,7 +19,7 @@ struct DeviceSlot {
   Firmware firmware = Firmware::kPx4;  ///< whose numbering device_id and slot are in
   std::uint32_t device_id = 0;         ///< the driver's device id (0: unknown)
   int slot = -1;                       ///< calibration slot, 0-based (CAL_ACC0, INS_ACC / COMPASS_*); -1 unknown
-  std::string source;                  ///< how it was found, for the report ("sensor_accel device_id, CAL_ACC0_ID")
+  std::string source;                  ///< how it was found, for the report ("the stream's device id, which CAL_ACC0_ID holds")
 };
 
 /// The parameter that holds the device id of `slot` (0-based): PX4 `CAL_ACC0_ID`,

@@ -44,25 +44,25 @@ std::optional<DeviceSlot> find_device_slot(const ParamSet& params, Firmware firm
   DeviceSlot d;
   d.firmware = firmware;
   d.device_id = stream_device_id;
-  if (d.device_id != 0) {
-    d.source = "device id of the stream";
-  } else if (calibrated_slot >= 0) {
+  bool id_from_slot = false;
+  if (d.device_id == 0 && calibrated_slot >= 0) {
     // The stream carries no id (DataFlash IMU, tlog RAW_IMU): the slot that calibrated it has one.
-    if (auto v = id_value(params, device_id_param(firmware, kind, calibrated_slot)); v && *v != 0) {
-      d.device_id = *v;
-      d.source = device_id_param(firmware, kind, calibrated_slot) + " of the slot that calibrated the stream";
-    }
+    if (auto v = id_value(params, device_id_param(firmware, kind, calibrated_slot)); v && *v != 0) d.device_id = *v, id_from_slot = true;
   }
+  // How it was found, in plain words ("the stream's device id, which CAL_MAG0_ID holds").
   d.slot = slot_of_device(params, firmware, kind, d.device_id);
-  if (d.slot >= 0) {
-    d.source += (d.source.empty() ? "" : ", ") + ("slot " + device_id_param(firmware, kind, d.slot) + " in the log");
+  if (id_from_slot) {
+    d.source = "no device id in the stream, so the id of the slot whose calibration the log applied to it";
+  } else if (d.slot >= 0) {
+    d.source = "the stream's device id, which " + device_id_param(firmware, kind, d.slot) + " holds";
   } else if (calibrated_slot >= 0) {
     d.slot = calibrated_slot;
-    d.source += (d.source.empty() ? "" : ", ") + std::string("slot that calibrated the stream");
+    d.source = std::string(d.device_id ? "the stream's device id is in no id parameter" : "the stream has no device id") +
+               "; the slot whose calibration the log applied to it";
   } else if (d.device_id != 0) {
     for (int k = 0; k < 4 && d.slot < 0; ++k)
       if (id_value(params, device_id_param(firmware, kind, k)) == 0u) d.slot = k;
-    if (d.slot >= 0) d.source += ", first free slot in the log";
+    d.source = "the stream's device id is in no id parameter" + std::string(d.slot >= 0 ? "; the first free slot in the log" : "");
   }
   if (d.device_id == 0 && d.slot < 0) return std::nullopt;
   return d;

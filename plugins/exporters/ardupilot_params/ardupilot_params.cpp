@@ -93,6 +93,14 @@ std::string thermal_lines(const InputResult& r) {
   return out;
 }
 
+// ArduPilot calibrates three compasses (COMPASS_OFS..OFS3); COMPASS_DEV_ID4..8 only list
+// further detected devices, which the firmware does not use: a fourth is said, not written.
+std::string fourth_compass_note(const SensorResult& s, const detail::SlotChoice& slot) {
+  return fmt::format("# mag{}{}: not exported: ArduPilot calibrates three compasses (COMPASS_OFS..OFS3_*); a fourth is only "
+                     "listed as a detected device (COMPASS_DEV_ID4..8) and not used\n",
+                     s.calibration.sensor.instance, slot.device_id ? fmt::format(" (device id {})", *slot.device_id) : "");
+}
+
 class ArduPilotExporter final : public Exporter {
  public:
   std::string name() const override { return "ardupilot"; }
@@ -113,6 +121,10 @@ class ArduPilotExporter final : public Exporter {
       }
       const detail::SlotChoice slot = detail::export_slot(s, Firmware::kArduPilot);
       const int inst = slot.slot;
+      if (inst > 2 && s.calibration.sensor.kind == SensorKind::kMag) {
+        out += fourth_compass_note(s, slot);
+        continue;
+      }
       if (inst < 0 || inst > 2) return make_error(ErrorCode::kUnsupported, "ArduPilot parameters cover instances 0..2 only");
       auto p = detail::firmware_form(s, o, "ArduPilot");
       if (!p) return p.error();
