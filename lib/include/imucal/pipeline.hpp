@@ -17,6 +17,7 @@
 #include <utility>
 #include <vector>
 
+#include "imucal/device_slot.hpp"
 #include "imucal/calibrate.hpp"
 #include "imucal/dip.hpp"
 #include "imucal/input_result.hpp"
@@ -189,6 +190,10 @@ IMUCAL_EXPORT Expected<PipelineOptions> pipeline_options_from_json(std::string_v
 
 /// The calibration slot whose parameters the firmware applied to a calibrated stream.
 IMUCAL_EXPORT int log_slot(const Recording& recording, const StreamInfo& stream);
+
+/// A sensor's firmware slot and device id from the log (nothing when the firmware or the
+/// stream is unknown); `source` names how it was found, after the stream's name.
+IMUCAL_EXPORT std::optional<DeviceSlot> stream_device(const Recording& recording, SensorId id);
 
 /// Every stage on one input: what imucal-batch prints and writes, as a result.
 IMUCAL_EXPORT Expected<InputResult> calibrate_input(const Registry& registry, const std::string& path,

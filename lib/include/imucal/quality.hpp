@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "imucal/device_slot.hpp"
 #include "imucal/calibration.hpp"
 #include "imucal/export.hpp"
 #include "imucal/field_model.hpp"
@@ -75,6 +76,9 @@ struct QualityContext {
   /// Without a position: the inclination the run measured (dip angle − 90°), degrees.
   std::optional<double> measured_inclination_deg;
   const Registry* registry = nullptr;  ///< for the advisor's model (misalign observability)
+  /// The sensor's firmware slot from the log: the check messages name its parameters
+  /// (CAL_MAG1_XOFF, COMPASS_OFS2_X); without it, the sensor's instance.
+  std::optional<DeviceSlot> device;
 };
 
 /// Computes coverage, checks, uncertainty in degrees and advice for one calibrated sensor.

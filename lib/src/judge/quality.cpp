@@ -311,6 +311,14 @@ void accel_coverage_checks(const Judging& j, Quality* q) {
       "information condition " + fmt::format("{:.3g}", r.summary.condition));
 }
 
+// The sensor's slot in `fw`'s numbering (the log's, else its instance), for the parameter names.
+int slot_in(const Judging& j, Firmware fw) {
+  const std::optional<DeviceSlot>& d = j.ctx.device;
+  return d && d->firmware == fw && d->slot >= 0 ? d->slot : j.cal.sensor.instance;
+}
+// ArduPilot's instance suffix: "" for slot 0, else slot + 1 (COMPASS_OFS2_X, INS_ACC3OFFS_X).
+std::string ap_n(int slot) { return slot <= 0 ? std::string() : std::to_string(slot + 1); }
+
 // ArduPilot: mean squared residual < 0.1 (m/s²)², |offset| <= g, scale 0.8 .. 1.2; PX4: |offset| <= g, scale > 0.
 void accel_firmware_checks(const Judging& j, Quality* q) {
   const double g = j.r.target.value;
@@ -321,13 +329,14 @@ void accel_firmware_checks(const Judging& j, Quality* q) {
     const char ax = static_cast<char>('x' + i);
     const double off = -j.a.b(i), k = j.a.M(i, i);
     const std::string xs(1, ax), X(1, static_cast<char>(std::toupper(ax)));
+    const std::string ap = "INS_ACC" + ap_n(slot_in(j, Firmware::kArduPilot)), px = "CAL_ACC" + std::to_string(slot_in(j, Firmware::kPx4));
     add(q, "offset_" + xs, Firmware::kArduPilot, off, "m/s^2", "|offset| <= " + fmt::format("{:.5g}", g), std::abs(off) <= g,
-        "INS_ACCOFFS_" + X + " " + fmt::format("{:.4g}", off));
+        ap + "OFFS_" + X + " " + fmt::format("{:.4g}", off));
     add(q, "scale_" + xs, Firmware::kArduPilot, k, "", "0.8 .. 1.2", k >= 0.8 && k <= 1.2,
-        "INS_ACCSCAL_" + X + " " + fmt::format("{:.4g}", k));
+        ap + "SCAL_" + X + " " + fmt::format("{:.4g}", k));
     add(q, "offset_" + xs, Firmware::kPx4, off, "m/s^2", "|offset| <= " + fmt::format("{:.5g}", g), std::abs(off) <= g,
-        "CAL_ACC0_" + X + "OFF " + fmt::format("{:.4g}", off));
-    add(q, "scale_" + xs, Firmware::kPx4, k, "", "> 0", k > 0, "CAL_ACC0_" + X + "SCALE " + fmt::format("{:.4g}", k));
+        px + "_" + X + "OFF " + fmt::format("{:.4g}", off));
+    add(q, "scale_" + xs, Firmware::kPx4, k, "", "> 0", k > 0, px + "_" + X + "SCALE " + fmt::format("{:.4g}", k));
   }
 }
 
@@ -424,9 +433,9 @@ void mag_offset_checks(const Judging& j, Quality* q) {
     const double ofs_mG = 1000 * a.b(i);
     const std::string X(1, static_cast<char>('X' + i)), x(1, static_cast<char>('x' + i));
     add(q, "offset_" + x, Firmware::kArduPilot, ofs_mG, "mGauss", "|OFS| < 1800 (COMPASS_OFFS_MAX)",
-        std::abs(ofs_mG) < 1800, "COMPASS_OFS_" + X + " " + fmt::format("{:.0f}", ofs_mG) + " mGauss");
-    add(q, "offset_" + x, Firmware::kPx4, -a.b(i), "gauss", "|OFF| < 1.3 (saturation warning)",
-        std::abs(a.b(i)) < 1.3, "CAL_MAG0_" + X + "OFF " + fmt::format("{:.3f}", -a.b(i)) + " G");
+        std::abs(ofs_mG) < 1800, "COMPASS_OFS" + ap_n(slot_in(j, Firmware::kArduPilot)) + "_" + X + " " + fmt::format("{:.0f}", ofs_mG) + " mGauss");
+    add(q, "offset_" + x, Firmware::kPx4, -a.b(i), "gauss", "|OFF| < 1.3 (saturation warning)", std::abs(a.b(i)) < 1.3,
+        "CAL_MAG" + std::to_string(slot_in(j, Firmware::kPx4)) + "_" + X + "OFF " + fmt::format("{:.3f}", -a.b(i)) + " G");
   }
   const Mat3 Ms = a.M * (j.cal.normalized ? j.r.target.mean_norm : 1.0);
   const double sc = std::cbrt(Ms.determinant());

@@ -28,8 +28,11 @@ void judge(PipelineRun& run) {
   qc.field = r.field;
   qc.registry = run.registry;
   if (r.dip) qc.measured_inclination_deg = r.dip->mean_deg - 90;
-  for (SensorResult& s : r.calibrations)
-    if (s.calibration.sensor.kind != SensorKind::kGyro) s.quality = assess(s, raw_readings(run, s), qc);
+  for (SensorResult& s : r.calibrations) {
+    if (s.calibration.sensor.kind == SensorKind::kGyro) continue;
+    qc.device = s.device ? s.device : stream_device(run.recording, s.calibration.sensor);  // the messages name its slot
+    s.quality = assess(s, raw_readings(run, s), qc);
+  }
 }
 
 }  // namespace imucal::stages
