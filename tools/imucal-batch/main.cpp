@@ -54,11 +54,36 @@ FilePlan plan_files(const Registry& registry, const std::vector<std::string>& in
 }
 
 // Before any work: no output overwrites an input or another output, and each can be written.
-int check_files(const FilePlan& plan) {
+int check_files(const FilePlan& plan, const std::string& report, std::size_t inputs) {
+  if (!report.empty() && inputs > 1)  // the pages go beside the index: never beside /dev/null
+    if (auto d = check_derivable({"--report", report}, "with several inputs the report writes one page each beside it"); !d)
+      return usage_error(d.error().message);
   if (auto d = check_distinct_outputs(plan.inputs, plan.outputs); !d) return usage_error(d.error().message);
   for (const NamedPath& o : plan.outputs)
     if (auto w = check_writable(o.path); !w) return usage_error(o.role + ": " + w.error().message);
   return 0;
+}
+
+// What the run did, counted truthfully: inputs done in full, and (calibrating) the sensors of
+// all inputs calibrated and failed, and the exports refused ("0 of 1 input in full: 2 of 3
+// sensors calibrated" when one compass failed).
+std::string summary_line(const batch::CliArgs& a, const std::vector<batch::JobResult>& results) {
+  std::size_t full = 0, sensors = 0, failed = 0, thermal = 0, exports = 0;
+  for (const auto& r : results) {
+    full += r.ok() ? 1 : 0;
+    sensors += r.result.calibrations.size();
+    thermal += r.result.thermal.size();
+    exports += r.export_errors.size();
+    for (const SensorFailure& f : r.result.failures) failed += f.error.message.rfind("nothing to calibrate", 0) == 0 ? 0 : 1;
+  }
+  const std::string inputs = fmt::format("{} of {} input{}", full, a.inputs.size(), a.inputs.size() == 1 ? "" : "s");
+  if (a.list) return "imucal-batch: " + inputs + " listed";
+  if (!a.export_samples.empty()) return "imucal-batch: " + inputs + " exported";
+  std::string t = "imucal-batch: " + inputs + " calibrated in full";
+  if (sensors + failed > 0) t += fmt::format(": {} of {} sensor{} calibrated", sensors, sensors + failed, sensors + failed == 1 ? "" : "s");
+  if (thermal > 0) t += fmt::format("{} {} thermal fit{}", sensors + failed > 0 ? "," : ":", thermal, thermal == 1 ? "" : "s");
+  if (exports > 0) t += fmt::format("; {} export{} refused", exports, exports == 1 ? "" : "s");
+  return t;
 }
 
 // The built-in readers, as --help and --format name them.
@@ -101,7 +126,7 @@ int main(int argc, char** argv) {
   if (!json_paths) return usage_error(json_paths.error().message);
   if (a.report == "-" && a.inputs.size() != 1) return usage_error("--report - takes a single input (several write one page each)");
   const FilePlan plan = plan_files(registry, a.inputs, *json_paths, a.out_dir.empty() ? "--json" : "--out", a.decal_file, a.report, *jo);
-  if (int rc = check_files(plan); rc != 0) return rc;
+  if (int rc = check_files(plan, a.report, a.inputs.size()); rc != 0) return rc;
   // With an output on stdout the tables go to stderr, so that stdout holds the file alone.
   bool any_stdout = false;
   for (const NamedPath& o : plan.outputs) any_stdout = any_stdout || o.path == "-";
@@ -110,10 +135,6 @@ int main(int argc, char** argv) {
   std::size_t calibrated = 0;
   for (const auto& r : results) calibrated += r.ok() ? 1 : 0;
   ok = ok && calibrated == results.size();
-  if (!a.quiet) {
-    // What the run did: --list lists, --export-samples exports, otherwise calibrates.
-    const char* did = a.list ? "listed" : !a.export_samples.empty() ? "exported" : "calibrated";
-    std::cerr << fmt::format("imucal-batch: {} of {} input{} {}\n", calibrated, a.inputs.size(), a.inputs.size() == 1 ? "" : "s", did);
-  }
+  if (!a.quiet) std::cerr << summary_line(a, results) << "\n";
   return ok ? 0 : 1;
 }

@@ -88,10 +88,14 @@ SampleExportResult export_samples(const std::map<StreamKey, std::vector<Sample>>
     if (!src.empty() || !how.empty()) what += " (" + src + (src.empty() || how.empty() ? "" : ", ") + how + ")";
     said[k.second] += (said[k.second].empty() ? "" : "; ") + what;
   }
-  if (o.path == "-" && rows.size() > 1) {
-    out.errors.push_back(fmt::format("--export-samples -: the input has {} sensor instances, which go to one file each; give a file name",
-                                     rows.size()));
-    return out;
+  if (rows.size() > 1) {  // NAME.1.csv beside NAME: never beside /dev/null or into stdout
+    if (auto d = check_derivable({"--export-samples", o.path},
+                                 fmt::format("the input has {} sensor instances, which go to one file each ({})", rows.size(),
+                                             instance_path(o.path == "-" ? "samples.csv" : o.path, 1)));
+        !d) {
+      out.errors.push_back(d.error().message);
+      return out;
+    }
   }
   std::vector<NamedPath> ins, outs;
   for (const std::string& i : o.inputs) ins.push_back({"input", i});

@@ -34,6 +34,11 @@ struct NamedPath {
   std::string path;
 };
 
+/// Refuses to derive further file names from `given` (`what`: "one file per sensor instance,
+/// NAME.1.csv beside it") when it names an existing file that is not a regular one (/dev/null,
+/// a FIFO, a directory; symlinks followed): those files would appear next to a device node.
+IMUCAL_EXPORT Expected<void> check_derivable(const NamedPath& given, const std::string& what);
+
 /// Refuses an output that is one of `inputs` or another of `outputs`: the same device and
 /// inode when the file exists, else the same normalised path ("-" is stdout). Two outputs to
 /// the same character device (/dev/null) are allowed. The error names both files.

@@ -33,6 +33,15 @@ std::string describe(const NamedPath& p) { return p.role + " " + (p.path == "-" 
 
 }  // namespace
 
+Expected<void> check_derivable(const NamedPath& given, const std::string& what) {
+  if (given.path == "-") return make_error(ErrorCode::kInvalidArgument, given.role + " -: " + what + " needs a file name, not standard output");
+  struct stat st {};
+  if (::stat(resolve_symlinks(given.path).c_str(), &st) != 0 || S_ISREG(st.st_mode)) return {};  // new or regular
+  return make_error(ErrorCode::kInvalidArgument, describe(given) + " is not a regular file (" +
+                                                     (S_ISDIR(st.st_mode) ? "a directory" : S_ISCHR(st.st_mode) ? "a character device" : S_ISFIFO(st.st_mode) ? "a FIFO" : "not a plain file") +
+                                                     "): " + what + "; give a regular file name");
+}
+
 Expected<void> check_distinct_outputs(const std::vector<NamedPath>& inputs, const std::vector<NamedPath>& outputs) {
   std::vector<FileKey> in_keys, out_keys;
   for (const NamedPath& p : inputs) in_keys.push_back(key_of(p.path));
