@@ -186,8 +186,23 @@ py::dict stream_dict(const SensorId& id, StreamArrays&& a, const std::vector<Str
   return d;
 }
 
+// Everything a reader pushes, with the vehicle's attitude by source (a flight log's).
+class LogBuffer final : public SampleBuffer {
+ public:
+  struct Track {
+    std::vector<std::int64_t> t_us;
+    std::vector<double> q;  // row-major (n, 4): w, x, y, z, body to NED
+  };
+  void on_attitude(const AttitudeSample& a) override {
+    Track& t = attitude[std::string(a.source)];
+    t.t_us.push_back(a.t_us);
+    for (double c : {a.body_to_ned.w(), a.body_to_ned.x(), a.body_to_ned.y(), a.body_to_ned.z()}) t.q.push_back(c);
+  }
+  std::map<std::string, Track> attitude;
+};
+
 py::dict read_log_py(const std::string& path, const std::string& format) {
-  SampleBuffer buf;
+  LogBuffer buf;
   std::map<std::pair<int, int>, StreamArrays> by;
   bool none = true;
   auto f = without_gil([&] {
@@ -214,6 +229,15 @@ py::dict read_log_py(const std::string& path, const std::string& format) {
     fixes.append(d);
   }
   out["fixes"] = fixes;
+  py::dict attitude;
+  for (auto& [source, t] : buf.attitude) {
+    const auto n = static_cast<py::ssize_t>(t.t_us.size());
+    py::dict d;
+    d["t_us"] = owned_array(std::move(t.t_us), {n});
+    d["q"] = owned_array(std::move(t.q), {n, 4});
+    attitude[py::str(source)] = d;
+  }
+  out["attitude"] = attitude;
   out["warnings"] = py::cast(buf.warnings());
   return out;
 }
@@ -386,7 +410,8 @@ PYBIND11_MODULE(_imucal, m) {
         "Calibrates a recorded file as imucal-batch does; the result document (dict) of docs/json-schema.md. Options by name: "
         "sensors=['accel', 'mag'], format, accel_model, mag_model, lat_deg and lon_deg, alt_m, date, gravity_mps2, field_gauss.");
   m.def("read_log", &read_log_py, py::arg("path"), py::arg("format") = "",
-        "Reads any log imucal-batch reads: {format, streams: [{sensor, instance, source, calibrated, t_us, values}], params, info, fixes, warnings}.");
+        "Reads any log imucal-batch reads: {format, streams: [{sensor, instance, source, calibrated, t_us, values}], params, info, fixes, "
+        "attitude: {source: {t_us, q (n, 4: w, x, y, z, body to NED)}}, warnings}.");
   m.def("expected_field", &expected_field_py, py::arg("lat_deg"), py::arg("lon_deg"), py::arg("alt_m") = 0.0, py::arg("date") = py::none(),
         py::arg("field_model") = "wmm",
         "The field of the date's WMM epoch (field_model \"wmmhr\": with the crustal field) and normal gravity: F_nT, H_nT, "

@@ -120,6 +120,37 @@ def test_tlog_matches_pymavlink(name, tmp_path):
                 assert list(g[1:]) == pytest.approx([x * scale for x in mid], rel=1e-15, abs=1e-300)
 
 
+@pytest.mark.parametrize("name", ["ardusub_small.tlog", "ardusub_baddata.tlog"])
+def test_tlog_attitude_matches_pymavlink(name):
+    """ATTITUDE (roll, pitch, yaw) as the body-to-NED quaternion Rz(yaw)·Ry(pitch)·Rx(roll), at the
+    vehicle's time_boot_ms, every message pymavlink decodes from the vehicle."""
+    import imucal
+    path = shared("logs", "tlog", name)
+    ms = [m for (t, sysid, _), v in mav_messages(path, ["ATTITUDE"]).items() if sysid != 255 for m in v]
+    got = imucal.read_log(path)["attitude"]
+    if not ms:
+        assert "ATTITUDE" not in got
+        return
+    a = got["ATTITUDE"]
+    by_t = {}
+    for m in ms:
+        by_t.setdefault(m.time_boot_ms * 1000, m)
+    if name == "ardusub_small.tlog":  # a clean log: every message, at the vehicle's time
+        assert list(a["t_us"]) == [m.time_boot_ms * 1000 for m in ms]
+    found = 0
+    for t, q in zip(a["t_us"], a["q"]):
+        m = by_t.get(int(t))
+        if m is None:
+            continue  # baddata: a time continued after a clock jump (a reboot warning says so)
+        found += 1
+        cr, sr = np.cos(m.roll / 2), np.sin(m.roll / 2)
+        cp, sp = np.cos(m.pitch / 2), np.sin(m.pitch / 2)
+        cy, sy = np.cos(m.yaw / 2), np.sin(m.yaw / 2)
+        want = np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+        assert min(np.abs(q - want).max(), np.abs(q + want).max()) < 2e-6
+    assert found >= 0.95 * len(a["t_us"]) and len(a["t_us"]) >= 0.95 * len(by_t)
+
+
 def test_tlog_bad_crcs_are_skipped_and_counted(tmp_path):
     listing, _ = imucal_list(shared("logs", "tlog", "ardusub_baddata.tlog"), tmp_path)
     assert any("bad CRC" in w for w in listing["warnings"]) or listing["streams"]

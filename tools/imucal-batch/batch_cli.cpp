@@ -125,7 +125,7 @@ Expected<void> names_and_position(const CliArgs& a, const Registry& registry, Jo
     p.alt_m = a.alt_m;
     p.source = "user";
     if (!a.date.empty()) {
-      auto y = parse_year(a.date);
+      auto y = parse_model_date(a.date);
       if (!y) return bad(y.error().message);
       p.year = *y;
     }
@@ -134,7 +134,7 @@ Expected<void> names_and_position(const CliArgs& a, const Registry& registry, Jo
     if (!ef) return bad(ef.error().message);
     jo.position = p;
   } else if (!a.date.empty()) {
-    auto y = parse_year(a.date);  // for a position the log's GPS gives
+    auto y = parse_model_date(a.date);  // for a position the log's GPS gives
     if (!y) return bad(y.error().message);
     jo.position_year = *y;
   }

@@ -20,6 +20,7 @@ struct GeoPosition {
   double year = 0;         ///< fractional year (2025.5 = early July 2025); 0 = today
   std::string source;      ///< "user", "gps:<stream>" ...
   std::string date_source = {};  ///< where `year` came from: "user" (--date), "gps:<message>" (its UTC time); "" with year 0: today
+  std::string date_reason = {};  ///< with year 0: why today ("the log has no vehicle time ..."); empty: no --date and no GPS time
 };
 
 /// The field and gravity a calibration should reproduce there.
@@ -32,6 +33,7 @@ struct ExpectedField {
   double year = 0;            ///< fractional year used
   std::string date;           ///< YYYY-MM-DD used
   std::string date_source;    ///< "user", "gps:<message>" (the log's GPS time) or "today"
+  std::string date_reason;    ///< with "today": why the input gave no date (GeoPosition::date_reason); not in the JSON
   std::string model;          ///< the model file used: "wmm2015v2", "wmm2025", "wmmhr2025"
   std::vector<std::string> warnings;  ///< date outside the model's validity, ...
   double F_gauss() const { return F_nT * 1e-5; }
@@ -39,6 +41,11 @@ struct ExpectedField {
 
 /// Parses YYYY-MM-DD (or YYYY-MM, or a fractional year such as 2026.5) into a fractional year.
 IMUCAL_EXPORT Expected<double> parse_year(const std::string& text);
+
+/// A date given by the user (--date) must lie where imucal has a magnetic model: the WMM
+/// epochs cover 2010.0-2030.0 (wmm2010 .. wmm2025); the error names the range. (A log's own
+/// GPS date outside it is extrapolated, with a warning.)
+IMUCAL_EXPORT Expected<double> parse_model_date(const std::string& text);
 
 /// YYYY-MM-DD of a fractional year.
 IMUCAL_EXPORT std::string date_of_year(double year);

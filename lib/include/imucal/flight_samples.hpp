@@ -21,9 +21,11 @@ struct AttitudeSample {
 
 /// Preference among a log's attitude estimates, lower is better: the EKF's own (quaternion, then
 /// Euler angles; EKF3 before EKF2), then ATT (the EKF's output as the controllers saw it), then
-/// AHR2 (the backup DCM), then anything else.
+/// MAVLink's ATTITUDE_QUATERNION and ATTITUDE (the same output streamed; the quaternion has no
+/// gimbal lock), then AHR2 (the backup DCM), then anything else.
 inline int attitude_source_rank(std::string_view s) {
-  constexpr std::string_view order[] = {"vehicle_attitude", "XKQ", "XKQ1", "NKQ", "NKQ1", "XKF1", "NKF1", "EKF1", "ATT", "AHR2"};
+  constexpr std::string_view order[] = {"vehicle_attitude", "XKQ", "XKQ1", "NKQ", "NKQ1", "XKF1", "NKF1", "EKF1", "ATT",
+                                        "ATTITUDE_QUATERNION", "ATTITUDE", "AHR2"};
   for (int i = 0; i < static_cast<int>(std::size(order)); ++i)
     if (s == order[i]) return i;
   return static_cast<int>(std::size(order));

@@ -57,6 +57,7 @@ Expected<ExpectedField> evaluate(const GeoPosition& where, const std::string& na
   f.year = where.year;
   f.date = date_of_year(f.year);
   f.date_source = where.date_source;
+  f.date_reason = where.date_reason;
   try {
     const auto mag = load_model(name, dir);
     if (f.year < mag->MinTime() || f.year > mag->MaxTime()) {
@@ -114,6 +115,17 @@ Expected<double> parse_year(const std::string& text) {
   const double v = std::strtod(text.c_str(), &end);
   if (end != text.c_str() && *end == 0 && v > 1900 && v < 2100) return v;
   return make_error(ErrorCode::kInvalidArgument, "date '" + text + "' is not YYYY-MM-DD, YYYY-MM or a fractional year");
+}
+
+Expected<double> parse_model_date(const std::string& text) {
+  auto y = parse_year(text);
+  if (!y) return y;
+  constexpr double kFirst = 2010.0, kLast = 2030.0;  // wmm2010 from, wmm2025 to (field_model_choice.cpp)
+  if (*y < kFirst || *y > kLast)
+    return make_error(ErrorCode::kInvalidArgument, fmt::format("date '{}' is outside the magnetic models imucal has: the WMM epochs "
+                                                               "cover {} to {} (wmm2010 .. wmm2025)",
+                                                               text, date_of_year(kFirst), date_of_year(kLast)));
+  return y;
 }
 
 Expected<ExpectedField> expected_field(const GeoPosition& where_in, FieldModel model, const std::string& dir) {

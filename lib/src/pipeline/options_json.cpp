@@ -87,7 +87,7 @@ Expected<void> one(const std::string& key, const Json& v, PipelineOptions* o, Ge
   if (key == "date") {
     std::string d;
     if (auto r = set_text(&d); !r) return r;
-    auto y = parse_year(d);
+    auto y = parse_model_date(d);
     if (!y) return bad(key, y.error().message);
     o->position_year = p->year = *y;
     return {};

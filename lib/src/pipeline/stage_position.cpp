@@ -45,7 +45,8 @@ std::optional<GeoPosition> position_from_fixes(const std::vector<GeoFix>& fixes,
 
 // The median UTC time the receivers gave (3D fixes where there are any), as a fractional year;
 // nullopt when no fix carries a plausible time.
-std::optional<std::pair<double, std::string>> date_from_fixes(const std::vector<GeoFix>& fixes, std::vector<std::string>* warnings) {
+std::optional<std::pair<double, std::string>> date_from_fixes(const std::vector<GeoFix>& fixes, std::vector<std::string>* warnings,
+                                                              std::string* rejected) {
   std::vector<double> t;
   std::string source;
   for (int min_fix : {3, 0}) {
@@ -59,6 +60,8 @@ std::optional<std::pair<double, std::string>> date_from_fixes(const std::vector<
   if (t.empty()) return std::nullopt;
   const double year = year_from_utc_us(static_cast<std::int64_t>(detail::median_inplace(t)));
   if (year >= 2000 && year <= 2100) return std::pair{year, "gps:" + source};
+  *rejected = fmt::format("the log's GPS time, {}, was rejected: outside 2000..2100, so not a real date (a receiver without "
+                          "time, or a week-number rollover)", date_of_year(year));
   warnings->push_back(fmt::format("the GPS time gives the date {}, not a plausible one; today is used", date_of_year(year)));
   return std::nullopt;
 }
@@ -67,7 +70,8 @@ std::optional<std::pair<double, std::string>> date_from_fixes(const std::vector<
 // GPS time, then today (year 0).
 void date_the_position(const PipelineRun& run, GeoPosition* where, std::vector<std::string>* warnings) {
   const double given = where->year != 0 ? where->year : run.options.position_year;
-  auto gps = date_from_fixes(run.recording.fixes, warnings);
+  std::string rejected;
+  auto gps = date_from_fixes(run.recording.fixes, warnings, &rejected);
   if (given != 0) {
     where->year = given, where->date_source = "user";
     if (gps && std::abs(gps->first - given) > 1.0 / 365)
@@ -76,6 +80,11 @@ void date_the_position(const PipelineRun& run, GeoPosition* where, std::vector<s
     where->year = gps->first, where->date_source = gps->second;
   } else {
     where->year = 0, where->date_source.clear();  // today
+    // tlog: the fixes are dated by the vehicle's SYSTEM_TIME only; the records' host timestamps
+    // say when a ground station received them (a replayed or copied log keeps its first host's).
+    if (!rejected.empty()) where->date_reason = rejected;
+    else if (run.recording.format == "tlog")
+      where->date_reason = "the log has no vehicle time (no SYSTEM_TIME with a UTC date), and its records' host timestamps are not the vehicle's";
   }
 }
 

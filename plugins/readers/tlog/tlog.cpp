@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 #include <cstring>
 #include <map>
+#include <optional>
 #include <set>
 #include <string>
 
@@ -260,6 +261,23 @@ class TlogReader final : public Reader {
         if (upd & 0x1C0) emit(stream(f.sysid, f.compid, f.msgid, "HIGHRES_IMU", 0, SensorKind::kMag, true), t_us, m);
         break;
       }
+      case 30: case 31: {  // ATTITUDE (roll, pitch, yaw, rad) / ATTITUDE_QUATERNION (q1..q4 = w, x, y, z): body to NED
+        // The vehicle's: not a ground station's, and one (system, component) only (a gimbal's is not the vehicle's).
+        if (f.sysid == 255 || ground_stations_.count(f.sysid)) break;
+        const auto who = std::make_pair(f.sysid, f.compid);
+        if (!attitude_from_) attitude_from_ = who;
+        if (*attitude_from_ != who) break;
+        Eigen::Quaterniond q;
+        if (f.msgid == 30)
+          q = Eigen::AngleAxisd(get<float>(p, 12), Vec3::UnitZ()) * Eigen::AngleAxisd(get<float>(p, 8), Vec3::UnitY()) *
+              Eigen::AngleAxisd(get<float>(p, 4), Vec3::UnitX());
+        else
+          q = Eigen::Quaterniond(get<float>(p, 4), get<float>(p, 8), get<float>(p, 12), get<float>(p, 16));
+        if (!q.coeffs().allFinite() || q.norm() < 0.5) break;  // an all-zero quaternion is no attitude
+        t_us = sample_time_us(f, static_cast<std::int64_t>(get<std::uint32_t>(p, 0)) * 1000);
+        sink_.on_attitude(AttitudeSample{t_us, q.normalized(), f.msgid == 30 ? "ATTITUDE" : "ATTITUDE_QUATERNION"});
+        break;
+      }
       default: break;
     }
   }
@@ -287,6 +305,7 @@ class TlogReader final : public Reader {
   std::uint64_t position_ = 0;  // file offset of the record being handled
   std::int64_t utc_us_ = 0;     // the last SYSTEM_TIME's UTC (a date for the fixes after it)
   std::set<std::uint8_t> ground_stations_;  // systems whose HEARTBEAT says MAV_TYPE_GCS
+  std::optional<std::pair<std::uint8_t, std::uint8_t>> attitude_from_;  // (sys, comp) of the first ATTITUDE*
   std::map<std::tuple<std::uint8_t, std::uint8_t, std::uint32_t>, plugin::DeviceClock> clocks_;  // (sys, comp, msgid)
   std::uint64_t frames_ = 0, bad_crc_ = 0, filtered_ = 0;
   bool fw_said_ = false, ardupilot_ = false;
