@@ -2,11 +2,13 @@
 PX4's formulas of docs/models.md ("Undoing the autopilot's calibration"), written here with numpy, on pyulog's
 decode), one file per sensor instance that imucal reads back without losing a row, exit 0."""
 import json
+import os
 import subprocess
 
 import numpy as np
 
 from conftest import BATCH, shared
+from log_append import SIM
 
 LOG = ("logs", "ulog", "px4_cubeorange_small.ulg")
 
@@ -97,3 +99,14 @@ def test_export_samples_as_logged_and_refusals(tmp_path):
     assert subprocess.run([BATCH, "--export-samples", "-", path], capture_output=True).returncode == 1
     for extra in (["--export", "px4"], ["--report", str(tmp_path / "r.html")]):
         assert subprocess.run([BATCH, "--export-samples", str(out), *extra, path], capture_output=True).returncode == 2
+
+
+def test_several_instances_beside_a_fifo_are_refused(tmp_path):
+    """One file per instance (NAME.1.csv) is derived from the path: beside a FIFO or a device
+    node (/dev/null) that would create files there, so it is refused and nothing is written."""
+    log, fifo = tmp_path / "f3.bin", tmp_path / "pipe"
+    subprocess.run([SIM, "--flight", "30", "--flight-compasses", "3", "-o", str(log)], check=True, capture_output=True)
+    os.mkfifo(fifo)
+    r = subprocess.run([BATCH, "--export-samples", str(fifo), str(log)], capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "not a regular file" in r.stdout + r.stderr
+    assert sorted(os.listdir(tmp_path)) == ["f3.bin", "pipe"]

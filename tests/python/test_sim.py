@@ -51,3 +51,35 @@ def test_bad_sizes_refused(bad, tmp_path):
     r = subprocess.run([SIM, *bad, "-o", str(tmp_path / "x.csv")], capture_output=True, text=True)
     assert r.returncode == 2 and "must" in r.stderr, r.stderr
     assert not (tmp_path / "x.csv").exists()
+
+
+@pytest.mark.parametrize("seconds", ["0", "-5"])
+def test_flight_out_of_range_is_refused(tmp_path, seconds):
+    out = tmp_path / "neg.bin"
+    r = subprocess.run([SIM, "--flight", seconds, "-o", str(out)], capture_output=True, text=True)
+    assert r.returncode == 2 and "--flight" in r.stderr and "out of range" in r.stderr
+    assert not out.exists()
+
+
+def test_flight_summary_counts_what_the_file_holds(tmp_path):
+    from pymavlink import DFReader
+    log = tmp_path / "f3.bin"
+    r = subprocess.run([SIM, "--flight", "60", "--flight-compasses", "3", "-o", str(log)], capture_output=True, text=True, check=True)
+    d = DFReader.DFReader_binary(str(log))
+    n = {}
+    while (m := d.recv_msg()) is not None:
+        n[m.get_type()] = n.get(m.get_type(), 0) + 1
+    mags = sum(v for k, v in n.items() if k.startswith("MAG"))
+    assert f"({mags} MAG from 3 compasses, {n['ATT']} ATT)" in r.stderr, (r.stderr, n)
+
+
+@pytest.mark.parametrize("option", [["--flight-compasses", "2"], ["--flight-attitude", "AHR2"], ["--flight-compasses", "2", "--flight-rotate", "2"]])
+def test_ulog_flight_refuses_what_it_would_ignore(tmp_path, option):
+    out = tmp_path / "x.ulg"
+    r = subprocess.run([SIM, "--flight", "30", *option, "-o", str(out)], capture_output=True, text=True)
+    assert r.returncode == 2 and "DataFlash" in r.stderr and not out.exists(), r.stderr
+
+
+def test_help_names_every_output_format():
+    h = subprocess.run([SIM, "--help"], capture_output=True, text=True).stdout
+    assert "CSV file to write" not in h and "DataFlash" in h and "ULog" in h

@@ -1,4 +1,5 @@
 // imucal-sim: writes a synthetic recording with known calibration errors as imucal CSV.
+#include <algorithm>
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
@@ -119,7 +120,7 @@ struct SimArgs {
 };
 
 void declare_options(CLI::App& app, SimArgs& a) {
-  app.add_option("-o,--out", a.out, "CSV file to write")->required();
+  app.add_option("-o,--out", a.out, "file to write: CSV, or the log --tlog, --ulog-mb, --warmup or --flight makes")->required();
   app.add_option("--poses", a.poses, "still poses: 10 = the course's, other n = spread over the sphere");
   app.add_option("--tumble", a.tumble_s, "tumble duration after the poses, s");
   app.add_option("--rows", a.rows, "make the recording this many rows long (extends the tumble)");
@@ -177,7 +178,7 @@ void declare_options(CLI::App& app, SimArgs& a) {
 int write_or_say(const std::string& path, const std::string& text);
 
 // --flight: a DataFlash log whose magnetometer sees the WMM vector of its place and date.
-int write_flight(const SimArgs& a) {
+int write_flight(const SimArgs& a, const CLI::App& app) {
   if (!(a.out.ends_with(".bin") || a.out.ends_with(".BIN") || a.out.ends_with(".ulg") || a.out.ends_with(".ulog"))) {
     std::fprintf(stderr, "imucal-sim: --flight writes a DataFlash log (-o NAME.bin) or a ULog (-o NAME.ulg), not %s\n", a.out.c_str());
     return 2;
@@ -206,12 +207,29 @@ int write_flight(const SimArgs& a) {
   }
   s.compasses = a.flight_compasses;
   s.second_rotation_id = a.flight_rotate;
+  const bool ulog = a.out.ends_with(".ulg") || a.out.ends_with(".ulog");
+  // The ULog flight has one compass and vehicle_attitude only: refuse what it would ignore.
+  for (const char* o : {"--flight-compasses", "--flight-rotate", "--flight-attitude"})
+    if (ulog && app.count(o)) {
+      std::fprintf(stderr, "imucal-sim: %s goes with a DataFlash flight (-o NAME.bin); the ULog flight has one compass and "
+                           "vehicle_attitude only\n", o);
+      return 2;
+    }
   const sim::FlightRecording r = sim::simulate_flight(s);
   if (!a.truth_out.empty())
     if (int rc = write_or_say(a.truth_out, sim::flight_truth_json(r)); rc != 0) return rc;
-  const bool ulog = a.out.ends_with(".ulg") || a.out.ends_with(".ulog");
   if (int rc = write_or_say(a.out, ulog ? sim::flight_ulog(r, place) : sim::flight_dataflash(r, place)); rc != 0) return rc;
-  std::fprintf(stderr, "imucal-sim: wrote a %.0f s flight (%zu MAG, %zu ATT) to %s\n", a.flight_s, r.mag.size(), r.attitude.size(), a.out.c_str());
+  // What the file holds: DataFlash writes every compass's MAG, and the attitude up to the last MAG.
+  const std::size_t mags = r.mag.size() * (ulog ? 1 : 1 + r.more.size());
+  const std::int64_t last_us = r.mag.empty() ? -1 : r.mag.back().t_us;
+  const auto atts = ulog ? r.attitude.size() : static_cast<std::size_t>(std::count_if(r.attitude.begin(), r.attitude.end(), [&](const AttitudeSample& x) {
+    return x.t_us <= last_us;
+  }));
+  std::string as;
+  for (const std::string& m : ulog ? std::vector<std::string>{"vehicle_attitude"} : a.flight_attitude) as += (as.empty() ? "" : ", ") + m;
+  std::fprintf(stderr, "imucal-sim: wrote a %.0f s flight (%zu %s from %d compass%s, %zu %s%s) to %s\n", a.flight_s, mags,
+               ulog ? "sensor_mag" : "MAG", ulog ? 1 : a.flight_compasses, (ulog ? 1 : a.flight_compasses) == 1 ? "" : "es", atts,
+               ulog || a.flight_attitude.size() == 1 ? "" : "each of ", as.c_str(), a.out.c_str());
   return 0;
 }
 
@@ -329,7 +347,8 @@ std::string csv_text(const std::vector<Sample>& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"imucal-sim: synthetic IMU recording (poses + tumble) with known truth, as CSV"};
+  CLI::App app{"imucal-sim: synthetic IMU recording (poses + tumble) with known truth, as CSV (or a tlog, ULog or DataFlash log:\n"
+               "--tlog, --ulog-mb; --warmup and --flight make other recordings)"};
   SimArgs a;
   declare_options(app, a);
   CLI11_PARSE(app, argc, argv);
@@ -339,7 +358,11 @@ int main(int argc, char** argv) {
   }
   if (a.ulog_mb > 0 && app.count("--rate") == 0) a.rate = 1000;  // what PX4 logs at full rate
   if (a.warmup_s > 0) return write_warmup(a);
-  if (a.flight_s > 0) return write_flight(a);
+  if (app.count("--flight") && !(a.flight_s > 0 && a.flight_s <= 86400)) {  // 0 would fall through to a CSV tumble
+    std::fprintf(stderr, "imucal-sim: --flight %g is out of range: give (0, 86400] s\n", a.flight_s);
+    return 2;
+  }
+  if (a.flight_s > 0) return write_flight(a, app);
   if (app.count("--tcal-active") || app.count("--temp-range") || app.count("--weather")) {
     std::fprintf(stderr, "imucal-sim: --temp-range, --weather and --tcal-active go with --warmup\n");
     return 2;
