@@ -2,13 +2,15 @@
 same run: same streams, same counts, same first/last timestamps, values equal to the last bit
 (floats) or exactly (integers)."""
 import glob
+import json
 import os
 import struct
+import subprocess
 
 import numpy as np
 import pytest
 
-from conftest import imucal_list, shared, stream_of
+from conftest import BATCH, imucal_list, shared, stream_of
 
 ULOGS = ["px4_auavx21_sample.ulg", "px4_cubeorange_small.ulg", "px4_fmuv4pro_appended_multiple.ulg",
          "px4_sitl_tagged_defaults.ulg", "px4_sitl_events.ulg", "px4_fmuv5_short.ulg"]
@@ -149,6 +151,15 @@ def test_tlog_attitude_matches_pymavlink(name):
         want = np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
         assert min(np.abs(q - want).max(), np.abs(q + want).max()) < 2e-6
     assert found >= 0.95 * len(a["t_us"]) and len(a["t_us"]) >= 0.95 * len(by_t)
+
+
+def test_list_counts_the_flight_inputs(tmp_path):
+    path = shared("logs", "tlog", "ardusub_small.tlog")
+    n = sum(len(v) for (t, sysid, _), v in mav_messages(path, ["ATTITUDE"]).items() if sysid != 255)
+    out = tmp_path / "l.json"
+    r = subprocess.run([BATCH, "--list", "--json", str(out), path], capture_output=True, text=True)
+    assert json.load(open(out))["flight_inputs"]["attitude ATTITUDE"] == n and n > 0
+    assert f"attitude ATTITUDE {n}" in r.stdout
 
 
 def test_tlog_bad_crcs_are_skipped_and_counted(tmp_path):

@@ -554,3 +554,54 @@ TEST(TlogWriteRead, SamplesCarryTheVehiclesTimeThroughBurstsAndReboots) {
 
 }  // namespace
 }  // namespace imucal
+
+namespace imucal {
+
+namespace {
+struct AttitudeSink final : imucal::SampleBuffer {
+  std::vector<imucal::AttitudeSample> att;
+  void on_attitude(const imucal::AttitudeSample& a) override { att.push_back(a); }
+};
+}  // namespace
+
+TEST(TlogWriteRead, AttitudeAndAttitudeQuaternionAreTheVehiclesAttitude) {
+  std::string t;
+  auto rec = [&](std::uint64_t ts, const std::vector<std::uint8_t>& frame) {
+    for (int k = 7; k >= 0; --k) t.push_back(static_cast<char>((ts >> (8 * k)) & 0xFF));
+    t.append(reinterpret_cast<const char*>(frame.data()), frame.size());
+  };
+  const std::vector<std::uint8_t> hb = {0, 0, 0, 0, 2, 3, 1, 3, 3};  // ArduPilot
+  rec(1000, mavlink::encode(2, 0, 1, 1, 0, hb));
+  auto attitude = [](std::uint32_t ms, float roll, float pitch, float yaw) {
+    std::vector<std::uint8_t> p(28, 0);
+    std::memcpy(p.data(), &ms, 4), std::memcpy(p.data() + 4, &roll, 4), std::memcpy(p.data() + 8, &pitch, 4), std::memcpy(p.data() + 12, &yaw, 4);
+    return p;
+  };
+  const float h = static_cast<float>(M_PI / 2);
+  rec(2000, mavlink::encode(2, 1, 1, 1, 30, attitude(100, 0, 0, h)));    // yaw 90: the nose points east
+  rec(2000, mavlink::encode(2, 2, 255, 190, 30, attitude(150, h, 0, 0)));  // a ground station's: not the vehicle's
+  rec(3000, mavlink::encode(2, 3, 1, 1, 30, attitude(200, h, 0, 0)));    // roll 90: the right side points down
+  std::vector<std::uint8_t> q(48, 0);
+  const std::uint32_t ms = 250;
+  const float w = std::cos(h / 2), x = 0, y = std::sin(h / 2), z = 0;  // pitch 90 about y: the nose points up
+  std::memcpy(q.data(), &ms, 4), std::memcpy(q.data() + 4, &w, 4), std::memcpy(q.data() + 8, &x, 4), std::memcpy(q.data() + 12, &y, 4),
+      std::memcpy(q.data() + 16, &z, 4);
+  rec(4000, mavlink::encode(2, 4, 1, 1, 31, q));
+  const Registry reg = Registry::with_builtins();
+  AttitudeSink sink;
+  auto r = (*reg.reader("tlog"))->create(sink, {});
+  const auto all = bytes(t);
+  r->feed(all);
+  r->finish();
+  ASSERT_EQ(sink.att.size(), 3u);
+  EXPECT_EQ(sink.att[0].source, "ATTITUDE");
+  EXPECT_EQ(sink.att[0].t_us, 100000);  // the vehicle's time_boot_ms, not the record's host time
+  EXPECT_NEAR((sink.att[0].body_to_ned * Vec3::UnitX() - Vec3::UnitY()).norm(), 0, 1e-6);
+  EXPECT_EQ(sink.att[1].t_us, 200000);
+  EXPECT_NEAR((sink.att[1].body_to_ned * Vec3::UnitY() - Vec3::UnitZ()).norm(), 0, 1e-6);
+  EXPECT_EQ(sink.att[2].source, "ATTITUDE_QUATERNION");
+  EXPECT_EQ(sink.att[2].t_us, 250000);
+  EXPECT_NEAR((sink.att[2].body_to_ned * Vec3::UnitX() - Vec3(0, 0, -1)).norm(), 0, 1e-6);
+}
+
+}  // namespace imucal

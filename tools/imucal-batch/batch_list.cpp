@@ -71,6 +71,12 @@ void list_streams(const Recording& rec, const InputResult& r, const JobOptions& 
   j["parameters"] = params;
   j["warnings"] = r.warnings;
   t += fmt::format("  {} parameters, {} GPS fixes\n", rec.params.size(), rec.fixes.size());
+  // The flight fit's inputs: attitude (each source; the best is used), current, throttle.
+  nlohmann::ordered_json flight = nlohmann::ordered_json::object();
+  std::string ft;
+  for (const auto& [what, n] : rec.flight_inputs) flight[what] = n, ft += fmt::format("{}{} {}", ft.empty() ? "" : ", ", what, n);
+  j["flight_inputs"] = flight;
+  if (!ft.empty()) t += "  flight inputs (messages): " + ft + "\n";
   t += warnings_text(r.input, r.warnings, options.verbose);
   try {
     jr->list_json = j.dump(2) + "\n";

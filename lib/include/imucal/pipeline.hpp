@@ -91,6 +91,7 @@ struct Recording {
   std::string attitude_source;                            ///< the message it came from (the log's best estimate)
   std::vector<CurrentSample> current;                     ///< battery current, time order (keep_samples)
   std::vector<ThrottleSample> throttle;                   ///< motor throttle 0..1, time order (keep_samples)
+  std::map<std::string, std::size_t> flight_inputs;       ///< messages read per flight input ("attitude ATT", "battery current", "throttle")
   ParamSet params;                                        ///< the log's parameters
   std::map<std::string, std::string> log_info;            ///< firmware, version, board, ...
   std::size_t sample_count = 0;

@@ -47,16 +47,19 @@ class RecordingSink final : public SampleBuffer {
   // track); the best is chosen at the end (attitude_source_rank). One current source: the first
   // battery message kind seen.
   void on_attitude(const AttitudeSample& a) override {
+    ++flight_inputs_["attitude " + std::string(a.source)];  // counted for --list, kept or not
     if (!keep_ || !a.body_to_ned.coeffs().allFinite()) return;
     std::vector<AttitudeSample>& v = attitudes_[std::string(a.source)];
     if (!v.empty() && a.t_us <= v.back().t_us) return;
     v.push_back(a);
   }
   void on_current(const CurrentSample& c) override {
+    ++flight_inputs_["battery current"];
     if (!keep_ || !std::isfinite(c.current_a) || (!current_.empty() && c.t_us <= current_.back().t_us)) return;
     current_.push_back(c);
   }
   void on_throttle(const ThrottleSample& t) override {
+    ++flight_inputs_["throttle"];
     if (!keep_ || !std::isfinite(t.throttle) || (!throttle_.empty() && t.t_us <= throttle_.back().t_us)) return;
     throttle_.push_back(t);
   }
@@ -70,6 +73,8 @@ class RecordingSink final : public SampleBuffer {
     return {std::move(best->second), best->first};
   }
   std::vector<ThrottleSample>& throttle() { return throttle_; }
+  /// Messages per flight input ("attitude ATT", "battery current", "throttle"), also without keep.
+  const std::map<std::string, std::size_t>& flight_inputs() const { return flight_inputs_; }
   std::vector<CurrentSample>& current() { return current_; }
   std::map<StreamKey, std::vector<TemperatureReading>>& temperatures() {
     for (auto& [k, a] : temp_avg_) flush(a);
@@ -117,6 +122,7 @@ class RecordingSink final : public SampleBuffer {
   }
   std::map<StreamKey, TempAverage> temp_avg_;
   bool keep_;
+  std::map<std::string, std::size_t> flight_inputs_;
   std::size_t hint_ = 0, count_ = 0;
   std::map<StreamKey, std::vector<Sample>> streams_;
   std::map<StreamKey, StreamSummary> summaries_;

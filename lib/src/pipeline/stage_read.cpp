@@ -78,6 +78,7 @@ void keep_metadata(detail::RecordingSink& sink, Recording* rec) {
   std::tie(rec->attitude, rec->attitude_source) = sink.take_attitude();
   rec->current = std::move(sink.current());
   rec->throttle = std::move(sink.throttle());
+  rec->flight_inputs = sink.flight_inputs();
   rec->params = sink.params();
   rec->log_info = sink.info();
   rec->sample_count = sink.count();
