@@ -214,7 +214,10 @@ std::string param_table(const SensorResult& s) {
   const Calibration& c = s.calibration;
   std::string t = "<p>" + xml_escape(display_params_legend(c)) + "</p>\n<table><tr><th class=\"l\">parameter</th><th>value</th>"
                   "<th>1&sigma;</th><th class=\"l\">unit</th></tr>\n";
-  for (const ParamView& p : display_params(c)) {
+  for (ParamView p : display_params(c)) {
+    // The flight model's interference k: field per ampere or per unit throttle (0..1).
+    if (p.name.rfind("k_", 0) == 0 && s.flight && !s.flight->interference_source.empty())
+      p.unit = c.calibrated_unit + (s.flight->interference_source == "throttle" ? " per unit throttle" : "/A");
     t += "<tr><td class=\"l\">" + xml_escape(p.name) + "</td><td>" + fmt::format("{:.7g}", p.value) + "</td><td>" + fmt::format("{:.3g}", p.sigma) +
          "</td><td class=\"l\">" + xml_escape(p.unit.empty() ? "-" : p.unit) + "</td></tr>\n";
   }

@@ -41,9 +41,9 @@ void method_text(const SensorResult& s, std::back_insert_iterator<std::string> o
 
 bool same_units(const Calibration& c) { return c.raw_unit == c.calibrated_unit; }
 bool counts(const Calibration& c) { return c.raw_unit_kind() == Unit::kCounts; }
-// Parameter kinds by the built-in models' names: offsets b*, scales s* (M_ii = 1 + s),
+// Parameter kinds by the built-in models' names: offsets b* (the flight model's b_x too), scales s* (M_ii = 1 + s),
 // ellipsoid terms e** (M = I + E), cross-axis t** (rad).
-bool is_offset(const std::string& n) { return n.size() == 2 && n[0] == 'b'; }
+bool is_offset(const std::string& n) { return (n.size() == 2 || (n.size() == 3 && n[1] == '_')) && n[0] == 'b'; }  // bx, flight b_x
 bool is_scale(const std::string& n) { return n.size() == 2 && n[0] == 's'; }
 bool is_soft(const std::string& n) { return n.size() == 3 && n[0] == 'e'; }
 bool is_cross(const std::string& n) { return n.size() == 3 && n[0] == 't'; }
