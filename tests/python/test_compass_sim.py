@@ -32,7 +32,9 @@ def test_rotated_compass_found_and_reported(tmp_path, seed, rotation):
     rank = {x["sensor"]: x for x in comp["ranking"]}
     assert rank["mag0"]["trusted"] and rank["mag0"]["priority"] == 1
     assert not rank["mag1"]["trusted"] and rank["mag1"]["priority"] == 0
-    assert "COMPASS_USE2 = 0" in comp["suggestions"]
+    # Judged (calibrated here) and wrongly mounted: disable it; not calibrated here: no verdict,
+    # nothing disabled (the rotation to set is suggested either way).
+    assert ("COMPASS_USE2 = 0" in comp["suggestions"]) == rank["mag1"]["judged"]
     mag0 = next(c for c in r["calibrations"] if c["instance"] == 0)
     assert mag0["heading"]["after"]["rms_deg"] < mag0["heading"]["before"]["rms_deg"]
     assert mag0["method"] == "flight" and mag0["quality"]["heading_error_deg"] is None

@@ -41,8 +41,10 @@ def run_flight(tmp_path, name, seed):
     if not SIM:
         pytest.skip("IMUCAL_SIM is not set")
     log, truth = tmp_path / name, tmp_path / "truth.json"
-    subprocess.run([SIM, "--flight", "300", "--seed", str(seed), "--flight-interference", "throttle",
-                    "--flight-attitude", "XKQ,ATT,AHR2", "-o", str(log), "--truth", str(truth)], check=True, capture_output=True)
+    # A ULog flight logs vehicle_attitude only (imucal-sim refuses --flight-attitude for it).
+    att = [] if name.endswith(".ulg") else ["--flight-attitude", "XKQ,ATT,AHR2"]
+    subprocess.run([SIM, "--flight", "300", "--seed", str(seed), "--flight-interference", "throttle", *att,
+                    "-o", str(log), "--truth", str(truth)], check=True, capture_output=True)
     out = tmp_path / "out"
     subprocess.run([BATCH, "--sensors", "mag", "--export", "px4,ardupilot", "--out", str(out), str(log)], check=True, capture_output=True)
     stem = name.rsplit(".", 1)[0]
