@@ -186,10 +186,22 @@ py::dict stream_dict(const SensorId& id, StreamArrays&& a, const std::vector<Str
   return d;
 }
 
-// SampleBuffer and the motors' throttle (the flight fit's interference when no current is logged).
-struct LogBuffer final : SampleBuffer {
-  std::vector<ThrottleSample> throttle;
+// Everything a reader pushes, with the motors' throttle (the flight fit's interference when no
+// current is logged) and the vehicle's attitude by source (a flight log's).
+class LogBuffer final : public SampleBuffer {
+ public:
+  struct Track {
+    std::vector<std::int64_t> t_us;
+    std::vector<double> q;  // row-major (n, 4): w, x, y, z, body to NED
+  };
+  void on_attitude(const AttitudeSample& a) override {
+    Track& t = attitude[std::string(a.source)];
+    t.t_us.push_back(a.t_us);
+    for (double c : {a.body_to_ned.w(), a.body_to_ned.x(), a.body_to_ned.y(), a.body_to_ned.z()}) t.q.push_back(c);
+  }
   void on_throttle(const ThrottleSample& t) override { throttle.push_back(t); }
+  std::map<std::string, Track> attitude;
+  std::vector<ThrottleSample> throttle;
 };
 
 py::dict read_log_py(const std::string& path, const std::string& format) {
@@ -224,6 +236,15 @@ py::dict read_log_py(const std::string& path, const std::string& format) {
   std::vector<double> tv;
   for (const ThrottleSample& t : buf.throttle) tt.push_back(t.t_us), tv.push_back(t.throttle);
   out["throttle"] = py::dict(py::arg("t_us") = tt, py::arg("throttle") = tv);
+  py::dict attitude;
+  for (auto& [source, t] : buf.attitude) {
+    const auto n = static_cast<py::ssize_t>(t.t_us.size());
+    py::dict d;
+    d["t_us"] = owned_array(std::move(t.t_us), {n});
+    d["q"] = owned_array(std::move(t.q), {n, 4});
+    attitude[py::str(source)] = d;
+  }
+  out["attitude"] = attitude;
   out["warnings"] = py::cast(buf.warnings());
   return out;
 }
@@ -414,7 +435,7 @@ PYBIND11_MODULE(_imucal, m) {
         "document, with combined_inputs and each calibration's combined list. Options as calibrate_file.");
   m.def("read_log", &read_log_py, py::arg("path"), py::arg("format") = "",
         "Reads any log imucal-batch reads: {format, streams: [{sensor, instance, source, calibrated, t_us, values}], params, info, fixes, "
-        "throttle: {t_us, throttle}, warnings}.");
+        "throttle: {t_us, throttle}, attitude: {source: {t_us, q (n, 4: w, x, y, z, body to NED)}}, warnings}.");
   m.def("expected_field", &expected_field_py, py::arg("lat_deg"), py::arg("lon_deg"), py::arg("alt_m") = 0.0, py::arg("date") = py::none(),
         py::arg("field_model") = "wmm",
         "The field of the date's WMM epoch (field_model \"wmmhr\": with the crustal field) and normal gravity: F_nT, H_nT, "

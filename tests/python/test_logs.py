@@ -2,13 +2,15 @@
 same run: same streams, same counts, same first/last timestamps, values equal to the last bit
 (floats) or exactly (integers)."""
 import glob
+import json
 import os
 import struct
+import subprocess
 
 import numpy as np
 import pytest
 
-from conftest import imucal_list, shared, stream_of
+from conftest import BATCH, imucal_list, shared, stream_of
 
 ULOGS = ["px4_auavx21_sample.ulg", "px4_cubeorange_small.ulg", "px4_fmuv4pro_appended_multiple.ulg",
          "px4_sitl_tagged_defaults.ulg", "px4_sitl_events.ulg", "px4_fmuv5_short.ulg"]
@@ -118,6 +120,46 @@ def test_tlog_matches_pymavlink(name, tmp_path):
                 # its interval, n + 0.5 sign(n) (docs/readers.md, tlog), in imucal's units.
                 mid = [(v + 0.5 if v > 0 else v - 0.5 if v < 0 else 0.0) for v in (getattr(m, f) for f in fields)]
                 assert list(g[1:]) == pytest.approx([x * scale for x in mid], rel=1e-15, abs=1e-300)
+
+
+@pytest.mark.parametrize("name", ["ardusub_small.tlog", "ardusub_baddata.tlog"])
+def test_tlog_attitude_matches_pymavlink(name):
+    """ATTITUDE (roll, pitch, yaw) as the body-to-NED quaternion Rz(yaw)·Ry(pitch)·Rx(roll), at the
+    vehicle's time_boot_ms, every message pymavlink decodes from the vehicle."""
+    import imucal
+    path = shared("logs", "tlog", name)
+    ms = [m for (t, sysid, _), v in mav_messages(path, ["ATTITUDE"]).items() if sysid != 255 for m in v]
+    got = imucal.read_log(path)["attitude"]
+    if not ms:
+        assert "ATTITUDE" not in got
+        return
+    a = got["ATTITUDE"]
+    by_t = {}
+    for m in ms:
+        by_t.setdefault(m.time_boot_ms * 1000, m)
+    if name == "ardusub_small.tlog":  # a clean log: every message, at the vehicle's time
+        assert list(a["t_us"]) == [m.time_boot_ms * 1000 for m in ms]
+    found = 0
+    for t, q in zip(a["t_us"], a["q"]):
+        m = by_t.get(int(t))
+        if m is None:
+            continue  # baddata: a time continued after a clock jump (a reboot warning says so)
+        found += 1
+        cr, sr = np.cos(m.roll / 2), np.sin(m.roll / 2)
+        cp, sp = np.cos(m.pitch / 2), np.sin(m.pitch / 2)
+        cy, sy = np.cos(m.yaw / 2), np.sin(m.yaw / 2)
+        want = np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+        assert min(np.abs(q - want).max(), np.abs(q + want).max()) < 2e-6
+    assert found >= 0.95 * len(a["t_us"]) and len(a["t_us"]) >= 0.95 * len(by_t)
+
+
+def test_list_counts_the_flight_inputs(tmp_path):
+    path = shared("logs", "tlog", "ardusub_small.tlog")
+    n = sum(len(v) for (t, sysid, _), v in mav_messages(path, ["ATTITUDE"]).items() if sysid != 255)
+    out = tmp_path / "l.json"
+    r = subprocess.run([BATCH, "--list", "--json", str(out), path], capture_output=True, text=True)
+    assert json.load(open(out))["flight_inputs"]["attitude ATTITUDE"] == n and n > 0
+    assert f"attitude ATTITUDE {n}" in r.stdout
 
 
 def test_tlog_bad_crcs_are_skipped_and_counted(tmp_path):
