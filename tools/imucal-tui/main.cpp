@@ -113,7 +113,13 @@ bool wait_params(Session& session, Source& src, double timeout_s) {
   while (!g_stop && static_cast<double>(wall_us() - t0) * 1e-6 < timeout_s) {
     src.step(session, 20);
     const auto s = session.snapshot();
-    if (s.phase != SessionPhase::kConnecting && s.phase != SessionPhase::kParameters) return true;
+    if (s.phase != SessionPhase::kConnecting && s.phase != SessionPhase::kParameters) {
+      // What a vehicle sends right after its list (PX4's _HASH_CHECK, a value that changed
+      // meanwhile) belongs in the view a backup is taken from: half a second more of the link.
+      const std::int64_t t1 = wall_us();
+      while (!g_stop && wall_us() - t1 < 500000) src.step(session, 20);
+      return true;
+    }
   }
   return false;
 }

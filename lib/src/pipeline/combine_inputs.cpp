@@ -59,57 +59,6 @@ Vec3 field_of(const PipelineRun& run) {
   return Vec3(f.X_nT, f.Y_nT, f.Z_nT) * 1e-5;
 }
 
-// The pooled fit as a result (as stage fit makes a flight fit's).
-SensorResult as_result(const FlightMagResult& f, const PipelineRun& ref, SensorId id) {
-  SensorResult res;
-  Calibration& c = res.calibration;
-  c.sensor = id;
-  c.model = "flight_vector";
-  c.solver = "ceres_huber";
-  c.param_names = f.param_names;
-  c.params = f.params;
-  c.sigma = f.sigma;
-  const auto n = static_cast<Eigen::Index>(f.sigma.size());
-  c.covariance = Eigen::MatrixXd::Zero(n, n);
-  for (Eigen::Index i = 0; i < n; ++i) c.covariance(i, i) = f.sigma[static_cast<std::size_t>(i)] * f.sigma[static_cast<std::size_t>(i)];
-  c.affine = f.affine;
-  c.raw_unit = c.calibrated_unit = "gauss";
-  res.target = Target{ref.result.field->F_gauss(), "gauss", ref.result.field->model, 0};
-  res.samples_used = f.samples_used;
-  res.summary.params = f.params;
-  res.summary.sigma = f.sigma;
-  res.summary.covariance = c.covariance;
-  res.summary.iterations = f.iterations;
-  res.summary.termination = f.converged ? Termination::kConverged : Termination::kMaxIterations;
-  res.summary.message = f.converged ? "converged" : "stopped at the iteration limit";
-  res.warnings = f.warnings;
-  FlightReport& fr = res.flight.emplace();
-  fr.interference_source = f.interference_source;
-  fr.per_unit = f.per_unit_gauss;
-  fr.attitude_source = ref.recording.attitude_source;
-  fr.lag_s = f.lag_s;
-  fr.determined = f.determined;
-  fr.undetermined = f.undetermined;
-  fr.rms_before_gauss = f.rms_before_gauss;
-  fr.rms_after_gauss = f.rms_after_gauss;
-  fr.dropped_fast = f.dropped_fast;
-  res.method = "flight";
-  return res;
-}
-
-Residuals magnitude(const std::vector<Sample>& v, const Affine& a, double target) {
-  Residuals r;
-  double ss = 0;
-  for (const Sample& s : v) {
-    const double e = a.apply(s.value).norm() - target;
-    ss += e * e;
-    r.max = std::max(r.max, std::abs(e));
-  }
-  r.n = v.size();
-  r.rms = v.empty() ? 0 : std::sqrt(ss / static_cast<double>(v.size()));
-  return r;
-}
-
 // One compass of every log pooled: each log's fit alone (its lag, and what it determines
 // alone), then the shared fit at those lags.
 Expected<SensorResult> fit_group(const std::vector<PipelineRun>& runs, const detail::CompassGroup& g) {
@@ -148,7 +97,7 @@ Expected<SensorResult> fit_group(const std::vector<PipelineRun>& runs, const det
   auto pooled = calibrate_mag_flights(inputs, lags);
   const SensorId id = runs[0].plans[g.plan_of[0]].id;
   if (!pooled) return make_error(pooled.error().code, sensor_name(id) + ": " + pooled.error().message);
-  SensorResult res = as_result(*pooled, runs[0], id);
+  SensorResult res = detail::flight_sensor_result(*pooled, runs[0], id);
   // A log alone with the current but the pool on throttle (another log has no current): its
   // σ alone are of another unit; keep them only for the terms both share (b, s).
   for (FlightLogPart& p : parts) p.sigma_alone.resize(std::min(p.sigma_alone.size(), res.calibration.params.size()), 0.0);
@@ -156,9 +105,11 @@ Expected<SensorResult> fit_group(const std::vector<PipelineRun>& runs, const det
   res.warnings.insert(res.warnings.end(), notes.begin(), notes.end());
   res.method_reason = fmt::format("--combine: {} logs pooled", runs.size());
   const Affine none;
-  res.before = magnitude(raw[0], none, res.target.value);
-  res.after = magnitude(raw[0], res.calibration.affine, res.target.value);
-  if (runs[0].plans[g.plan_of[0]].decal) res.autopilot = magnitude(runs[0].recording.stream(id), none, res.target.value);
+  res.before = detail::flight_magnitude_residuals(raw[0], none, res.target.value, runs[0].recording);
+  res.after = detail::flight_magnitude_residuals(raw[0], res.calibration.affine, res.target.value, runs[0].recording,
+                                                 pooled->interference_source, pooled->per_unit_gauss, lags[0]);
+  if (runs[0].plans[g.plan_of[0]].decal)
+    res.autopilot = detail::flight_magnitude_residuals(runs[0].recording.stream(id), none, res.target.value, runs[0].recording);
   return res;
 }
 

@@ -37,10 +37,12 @@ Residuals magnitude_residuals(const std::vector<Sample>& mag, const Affine& a, d
   return r;
 }
 
-SensorResult as_sensor_result(const FlightMagResult& f, const PipelineRun& run, const SensorPlan& plan) {
+}  // namespace
+
+SensorResult flight_sensor_result(const FlightMagResult& f, const PipelineRun& run, SensorId id) {
   SensorResult res;
   Calibration& c = res.calibration;
-  c.sensor = plan.id;
+  c.sensor = id;
   c.model = "flight_vector";
   c.solver = "ceres_huber";
   c.param_names = f.param_names;
@@ -76,9 +78,20 @@ SensorResult as_sensor_result(const FlightMagResult& f, const PipelineRun& run, 
   return res;
 }
 
+namespace {
+
 bool is_coverage_refusal(const Error& e) { return e.message.find("cover only part of the sphere") != std::string::npos; }
 
 }  // namespace
+
+Residuals flight_magnitude_residuals(const std::vector<Sample>& mag, const Affine& a, double target, const Recording& rec,
+                                     const std::string& load_source, const Vec3& k, double lag_s) {
+  std::vector<CurrentSample> u;
+  if (load_source == "current") u = rec.current;
+  if (load_source == "throttle")
+    for (const ThrottleSample& t : rec.throttle) u.push_back({t.t_us, t.throttle});
+  return magnitude_residuals(mag, a, target, u, k, lag_s);
+}
 
 void undo_firmware(const Recording& rec, const FirmwareCalibration& fc, std::vector<Sample>* samples, std::vector<std::string>* notes) {
   if (fc.comp_source.empty()) {
@@ -124,14 +137,13 @@ Expected<SensorResult> fit_mag_flight(const PipelineRun& run, const SensorPlan& 
   fo.threads = run.options.mag.solver_options.threads;
   auto f = calibrate_mag_flight(in, fo);
   if (!f) return make_error(f.error().code, name + ": " + f.error().message);
-  SensorResult res = as_sensor_result(*f, run, plan);
+  SensorResult res = flight_sensor_result(*f, run, plan.id);
   res.warnings.insert(res.warnings.end(), notes.begin(), notes.end());
   res.method_reason = why;
   Affine none;
-  std::string source;
-  const std::vector<CurrentSample> u = interference_input(run.recording.current, run.recording.throttle, &source);
   res.before = magnitude_residuals(raw, none, res.target.value);
-  res.after = magnitude_residuals(raw, res.calibration.affine, res.target.value, u, f->per_unit_gauss, f->lag_s);
+  res.after = flight_magnitude_residuals(raw, res.calibration.affine, res.target.value, run.recording, f->interference_source,
+                                         f->per_unit_gauss, f->lag_s);
   if (plan.decal) res.autopilot = magnitude_residuals(run.recording.stream(plan.id), none, res.target.value);
   return res;
 }

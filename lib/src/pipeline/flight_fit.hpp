@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "imucal/flight_mag.hpp"
 #include "imucal/pipeline.hpp"
 
 namespace imucal::detail {
@@ -12,6 +13,14 @@ namespace imucal::detail {
 /// The firmware calibration undone from `samples` (logged → raw), with its motor/power
 /// compensation at each reading's current or throttle; what was (not) undone goes to `notes`.
 void undo_firmware(const Recording& rec, const FirmwareCalibration& fc, std::vector<Sample>* samples, std::vector<std::string>* notes);
+
+/// A flight fit as a SensorResult (model flight_vector; attitude source and target from `run`).
+SensorResult flight_sensor_result(const FlightMagResult& f, const PipelineRun& run, SensorId id);
+
+/// |M·(raw + b) + k·u(t − lag)| − target over `mag`, u the flight's load ("current",
+/// "throttle"; none: k ignored).
+Residuals flight_magnitude_residuals(const std::vector<Sample>& mag, const Affine& a, double target, const Recording& rec,
+                                     const std::string& load_source = "", const Vec3& k = Vec3::Zero(), double lag_s = 0);
 
 /// The flight calibration of one magnetometer plan, as a SensorResult (method "flight",
 /// method_reason `why`).
