@@ -14,7 +14,7 @@ echo "$(basename "$F"): $(awk "BEGIN{printf \"%.1f\", $(stat -c %s "$F")/1e6}") 
 best() {
   local label=$1 best_ms=999999 line=""; shift
   for _ in $(seq "$N"); do
-    local t; t=$( { /usr/bin/time -f "%e %U %S %M" "$@" >/dev/null 2>/dev/null; } 2>&1 | tail -1)
+    local t; /usr/bin/time -o "$B/bench-data/time.txt" -f "%e %U %S %M" "$@" >/dev/null 2>&1; t=$(tail -1 "$B/bench-data/time.txt")
     local ms; ms=$(awk -v w="${t%% *}" 'BEGIN{printf "%d", w*1000}')
     (( ms < best_ms )) && best_ms=$ms && line=$t
   done

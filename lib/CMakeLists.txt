@@ -14,6 +14,7 @@ add_library(imucal_objects OBJECT
   src/fit/gyro_bias.cpp
   src/fit/flight_mag.cpp
   src/fit/flight_mag_data.cpp
+  src/fit/flight_mag_solve.cpp
   src/detect/hold_tracker.cpp
   src/detect/hold_tracker_parts.cpp
   src/detect/hold_judge.cpp

@@ -25,7 +25,7 @@ imucal_test(contract_test contract/model_contract_test.cpp contract/solver_contr
 imucal_test(recovery_test recovery/recovery_test.cpp recovery/efficiency_test.cpp recovery/hand_session_test.cpp recovery/gyro_test.cpp)
 imucal_test(course_test course/course_test.cpp)
 # One test program per area of lib/src (and of plugins/: readers, exporters).
-imucal_test(fit_test fit/flight_mag_test.cpp fit/flight_lookup_test.cpp fit/flight_combine_test.cpp)
+imucal_test(fit_test fit/flight_mag_test.cpp fit/flight_lookup_test.cpp fit/flight_combine_test.cpp fit/flight_solve_test.cpp)
 imucal_test(detect_test detect/static_detector_test.cpp detect/rejected_readings_test.cpp)
 imucal_test(plugin_support_test plugin_support/algebraic_fit_test.cpp plugin_support/dual_test.cpp)
 imucal_test(judge_test judge/compass_check_test.cpp judge/orientation_test.cpp judge/field_test.cpp judge/field_epochs_test.cpp judge/quality_test.cpp)

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <random>
 
 #include "fit/flight_mag_data.hpp"
@@ -60,4 +61,39 @@ TEST(FlightLookup, TrackRateWithAHintEqualsWithout) {
     EXPECT_NEAR(track.max_rate_rad_s(t - w, t + w, &hint), want, 1e-12 * want) << i;
     EXPECT_NEAR(track.max_rate_rad_s(t - w, t + w), want, 1e-12 * want) << i;
   }
+}
+
+// The walking lookups the fit's passes use give what the searches give, in time order, with
+// jumps back and queries outside the track.
+TEST(FlightLookup, WalkingLookupsEqualTheSearches) {
+  std::mt19937 rng(11);
+  std::vector<AttitudeSample> att;
+  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+  std::int64_t t_att = 0;
+  for (int i = 0; i < 3000; ++i) {
+    // Turns of every speed, so some windows hold a fast interval and some do not.
+    const double turn = rng() % 10 == 0 ? std::uniform_real_distribution<double>(0.05, 0.4)(rng) : std::uniform_real_distribution<double>(0, 0.02)(rng);
+    q = q * Eigen::Quaterniond(Eigen::AngleAxisd(turn, Vec3(0.3, -0.2, 1).normalized()));
+    t_att += 20000 + static_cast<std::int64_t>(rng() % 20000);
+    att.push_back({t_att, q, "ATT"});
+  }
+  const detail::AttitudeTrack track(att);
+  std::size_t at_hint = 0;
+  std::array<std::size_t, 2> fast_hint{0, 0};
+  int fast = 0, slow = 0;
+  double t = -5e5;
+  for (int i = 0; i < 20000; ++i) {
+    const unsigned k = rng() % 50;
+    t += k == 0 ? -3e6 : k == 1 ? 2e7 : std::uniform_real_distribution<double>(0, 3e4)(rng);
+    if (t > static_cast<double>(t_att) + 1e6) t = -1e5;
+    const double w = std::uniform_real_distribution<double>(0, 4e5)(rng);
+    const Eigen::Quaterniond a = track.at(t, &at_hint), b = track.at(t);
+    ASSERT_EQ(a.coeffs(), b.coeffs()) << "query " << i << " at " << t;
+    const double rate = 2.0;
+    const bool want = track.max_rate_rad_s(t - w, t + w) > rate;
+    ASSERT_EQ(track.faster_than(t - w, t + w, rate, &fast_hint), want) << "query " << i << " at " << t << " ± " << w;
+    (want ? fast : slow) += 1;
+  }
+  EXPECT_GT(fast, 1000);  // the test saw both answers often
+  EXPECT_GT(slow, 1000);
 }

@@ -1,55 +1,29 @@
-// The flight (vector) fit of a magnetometer: Ceres with a Huber loss over every kept sample,
-// the lag by a 1-D search (refit per lag, least cost), and the terms the flight determines from
-// the eigen-directions of the information matrix; the others are held at identity/zero (the
-// log's own calibration once decalibrated) and named.
+// The flight (vector) fit of a magnetometer: a Huber fit over every kept sample (Ceres on
+// reweighted moments, fit/flight_mag_solve.hpp), the lag by a 1-D search (refit per lag, least
+// cost), and the terms the flight determines from the eigen-directions of the information
+// matrix; the others are held at the log's own calibration (or identity/zero) and named.
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <map>
-#include <ceres/ceres.h>
 #include <Eigen/Eigenvalues>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
 #include "detail/parallel.hpp"
 #include "fit/flight_mag_data.hpp"
+#include "fit/flight_mag_solve.hpp"
 
 namespace imucal {
 
 namespace {
 
 using detail::FlightPoint;
-constexpr int kParams = 12;  // b(3), s_xx s_yy s_zz s_xy s_xz s_yz, k(3)
-using Params = std::array<double, kParams>;
-using Mask = std::array<bool, kParams>;  // true: free
+constexpr int kParams = detail::kFlightParams;  // b(3), s_xx s_yy s_zz s_xy s_xz s_yz, k(3)
+using Params = detail::FlightParams;
+using Mask = detail::FlightMask;  // true: free
 const std::array<const char*, kParams> kNames = {"b_x", "b_y", "b_z", "s_xx", "s_yy", "s_zz", "s_xy", "s_xz", "s_yz", "k_x", "k_y", "k_z"};
-
-// Solved in the raw frame, raw = M⁻¹·(expected − k·current) − b, because the magnetometer's
-// noise is in raw: a fit of M·(raw + b) to the expected field would take noisy readings as exact
-// and shrink the scale along an axis with little swing (errors in variables).
-template <class T>
-void predict_raw(const T* p, const FlightPoint& f, T* raw) {
-  const T e[3] = {T(f.expected.x()) - p[9] * T(f.current_a), T(f.expected.y()) - p[10] * T(f.current_a),
-                  T(f.expected.z()) - p[11] * T(f.current_a)};
-  const T a = T(1) + p[3], d = T(1) + p[4], g = T(1) + p[5], b = p[6], c = p[7], h = p[8];
-  // The inverse of the symmetric [[a b c] [b d h] [c h g]] by its cofactors.
-  const T c00 = d * g - h * h, c01 = c * h - b * g, c02 = b * h - c * d, c11 = a * g - c * c, c12 = b * c - a * h, c22 = a * d - b * b;
-  const T det = a * c00 + b * c01 + c * c02;
-  const T inv[3][3] = {{c00, c01, c02}, {c01, c11, c12}, {c02, c12, c22}};
-  for (int r = 0; r < 3; ++r) raw[r] = (inv[r][0] * e[0] + inv[r][1] * e[1] + inv[r][2] * e[2]) / det - p[r];
-}
-
-struct Residual {
-  const FlightPoint* f;
-  template <class T>
-  bool operator()(const T* p, T* r) const {
-    T raw[3];
-    predict_raw(p, *f, raw);
-    for (int i = 0; i < 3; ++i) r[i] = raw[i] - T(f->raw[i]);
-    return true;
-  }
-};
 
 Mat3 sym(double xx, double yy, double zz, double xy, double xz, double yz) {
   Mat3 m;
@@ -58,64 +32,20 @@ Mat3 sym(double xx, double yy, double zz, double xy, double xz, double yz) {
 }
 Mat3 m_of(const double* p) { return Mat3::Identity() + sym(p[3], p[4], p[5], p[6], p[7], p[8]); }
 
-Vec3 residual(const double* p, const FlightPoint& f) {
-  double raw[3];
-  predict_raw(p, f, raw);
-  return Vec3(raw[0], raw[1], raw[2]) - f.raw;
-}
-
-struct Fit {
-  Params p{};
-  double cost = 0;  // mean robust cost per sample
-  int iterations = 0;
-  bool converged = false;
-  std::vector<double> cost_history;  // per iteration, mean per sample
-};
-
-// The held terms stay at `start`'s values (the log's calibration).
-Fit solve(const std::vector<FlightPoint>& pts, const Mask& free, double huber, Params start) {
-  ceres::Problem::Options po;
-  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(po);
-  ceres::HuberLoss loss(huber);
-  for (const FlightPoint& f : pts)
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Residual, 3, kParams>(new Residual{&f}), &loss, start.data());
-  std::vector<int> held;
-  for (int i = 0; i < kParams; ++i)
-    if (!free[static_cast<std::size_t>(i)]) held.push_back(i);
-  if (!held.empty()) problem.SetManifold(start.data(), new ceres::SubsetManifold(kParams, held));
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_QR;
-  so.max_num_iterations = 50;
-  // Offsets and the soft iron along z trade against each other: run to the minimum.
-  so.function_tolerance = 1e-12, so.gradient_tolerance = 1e-14, so.parameter_tolerance = 1e-12;
-  so.num_threads = 1;
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  const double per = 1.0 / static_cast<double>(std::max<std::size_t>(pts.size(), 1));
-  Fit fit{start, summary.final_cost * per, static_cast<int>(summary.iterations.size()), summary.termination_type == ceres::CONVERGENCE, {}};
-  for (const ceres::IterationSummary& it : summary.iterations) fit.cost_history.push_back(it.cost * per);
-  return fit;
+// Solved in the raw frame, raw = M⁻¹·(expected − k·current) − b, because the magnetometer's
+// noise is in raw: a fit of M·(raw + b) to the expected field would take noisy readings as exact
+// and shrink the scale along an axis with little swing (errors in variables). The held terms
+// stay at `start`'s values (the log's calibration).
+using Fit = detail::FlightFit;
+Fit solve(const std::vector<FlightPoint>& pts, const Mask& free, double huber, const Params& start) {
+  return detail::solve_flight_huber(pts, free, huber, start);
 }
 
 // Huber-weighted JᵀJ over all 12 parameters, and the residual variance per component.
 std::pair<Eigen::MatrixXd, double> information(const std::vector<FlightPoint>& pts, const Params& p, double huber, int n_free) {
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(kParams, kParams);
-  double ss = 0;
-  for (const FlightPoint& f : pts) {
-    const Vec3 r = residual(p.data(), f);
-    const double w = r.norm() <= huber ? 1.0 : huber / r.norm();
-    Eigen::Matrix<double, 3, kParams> J;
-    for (int j = 0; j < kParams; ++j) {  // central differences: the model is smooth and cheap
-      Params hi = p, lo = p;
-      hi[static_cast<std::size_t>(j)] += 1e-6, lo[static_cast<std::size_t>(j)] -= 1e-6;
-      J.col(j) = (residual(hi.data(), f) - residual(lo.data(), f)) / 2e-6;
-    }
-    A += w * J.transpose() * J;
-    ss += w * r.squaredNorm();
-  }
+  const detail::FlightInformation fi = detail::flight_information(pts, p, huber);
   const double dof = std::max(1.0, 3.0 * static_cast<double>(pts.size()) - n_free);
-  return {A, ss / dof};
+  return {Eigen::MatrixXd(fi.jtj), fi.weighted_ss / dof};
 }
 
 // Holds terms until every direction of the (tolerance-scaled) information matrix has 1σ under
@@ -161,10 +91,10 @@ double search_lag(const FlightMagInput& in, const detail::AttitudeTrack& track, 
   std::map<int, double> cost;  // by lag in steps
   auto evaluate = [&](std::vector<int> steps) {
     std::erase_if(steps, [&](int i) { return i < -n || i > n || cost.count(i); });
-    std::vector<double> c(steps.size());
-    detail::parallel_tasks(steps.size(), o.threads, [&](std::size_t k) {
-      c[k] = solve(detail::flight_points(in, track, few, steps[k] * o.lag_step_s), free, o.huber_gauss, start).cost;
-    });
+    std::vector<double> lags(steps.size()), c(steps.size());
+    for (std::size_t k = 0; k < steps.size(); ++k) lags[k] = steps[k] * o.lag_step_s;
+    const std::vector<std::vector<FlightPoint>> pts = detail::flight_points_at_lags(in, track, few, lags);
+    detail::parallel_tasks(steps.size(), o.threads, [&](std::size_t k) { c[k] = solve(pts[k], free, o.huber_gauss, start).cost; });
     for (std::size_t k = 0; k < steps.size(); ++k) cost[steps[k]] = c[k];
   };
   std::vector<int> coarse;

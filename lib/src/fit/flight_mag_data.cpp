@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "detail/parallel.hpp"
+
 namespace imucal {
 
 Eigen::Quaterniond attitude_from_euler_deg(double roll_deg, double pitch_deg, double yaw_deg) {
@@ -58,12 +60,57 @@ Eigen::Quaterniond AttitudeTrack::at(double t_us) const {
   return q_[i].slerp(f, q_[i + 1]);
 }
 
-double AttitudeTrack::max_rate_rad_s(double t0_us, double t1_us, std::size_t* hint) const {
+std::size_t AttitudeTrack::interval_near(double t_us, std::size_t hint) const {
+  // Galloping out from the hint: a pass in time order costs the log of each step, not of the track.
+  const std::size_t last = t_us_.size() - 2;
+  std::size_t lo = std::min(hint, last), hi = lo;
+  if (t_us_[lo] <= t_us) {
+    std::size_t step = 1;
+    while (hi < last && t_us_[hi + 1] <= t_us) lo = hi + 1, hi = std::min(last, hi + step), step *= 2;
+    if (t_us_[hi] <= t_us && (hi == last || t_us_[hi + 1] > t_us)) return hi;
+  } else {
+    std::size_t step = 1;
+    while (lo > 0 && t_us_[lo] > t_us) hi = lo, lo = lo > step ? lo - step : 0, step *= 2;
+    if (t_us_[lo] > t_us) return 0;
+  }
+  // t_us_[lo] <= t_us < t_us_[hi + 1] (or hi is the last): the bracket's binary search.
+  const auto it = std::upper_bound(t_us_.begin() + static_cast<std::ptrdiff_t>(lo), t_us_.begin() + static_cast<std::ptrdiff_t>(hi) + 1, t_us);
+  return std::clamp<std::size_t>(static_cast<std::size_t>(it - t_us_.begin()) - 1, 0, last);
+}
+
+Eigen::Quaterniond AttitudeTrack::at(double t_us, std::size_t* hint) const {
+  const std::size_t i = interval_near(t_us, *hint);
+  *hint = i;
+  const double f = std::clamp((t_us - t_us_[i]) / (t_us_[i + 1] - t_us_[i]), 0.0, 1.0);
+  return q_[i].slerp(f, q_[i + 1]);
+}
+
+const std::vector<double>& AttitudeTrack::rates() const {
   // A flight's every reading asks about a few intervals: their rates are worked out once.
   if (rate_rad_s_.empty()) {
     rate_rad_s_.resize(q_.size() - 1);
     for (std::size_t i = 0; i + 1 < q_.size(); ++i) rate_rad_s_[i] = q_[i].angularDistance(q_[i + 1]) / ((t_us_[i + 1] - t_us_[i]) * 1e-6);
   }
+  return rate_rad_s_;
+}
+
+bool AttitudeTrack::faster_than(double t0_us, double t1_us, double rate_rad_s, std::array<std::size_t, 2>* hint) const {
+  if (fast_rate_ != rate_rad_s || fast_before_.empty()) {
+    const std::vector<double>& r = rates();
+    fast_before_.assign(r.size() + 1, 0);
+    for (std::size_t i = 0; i < r.size(); ++i) fast_before_[i + 1] = fast_before_[i] + (r[i] > rate_rad_s ? 1u : 0u);
+    fast_rate_ = rate_rad_s;
+  }
+  if (!hint) return false;
+  // The intervals max_rate_rad_s() looks at: from t0's to t1's (at least t0's).
+  const std::size_t i0 = interval_near(t0_us, (*hint)[0]);
+  const std::size_t i1 = std::max(i0, interval_near(t1_us, std::max((*hint)[1], i0)));
+  *hint = {i0, i1};
+  return fast_before_[i1 + 1] > fast_before_[i0];
+}
+
+double AttitudeTrack::max_rate_rad_s(double t0_us, double t1_us, std::size_t* hint) const {
+  rates();
   const std::size_t last = t_us_.size() - 2;
   std::size_t i = 0;
   if (hint && *hint <= last && t_us_[*hint] <= t0_us) {
@@ -124,23 +171,36 @@ double LoadCursor::at(double t_us) {
 
 std::vector<std::size_t> flight_selection(const FlightMagInput& in, const AttitudeTrack& track, const FlightMagOptions& o,
                                           FlightMagResult* result) {
-  std::vector<std::size_t> idx;
   const double margin_us = o.fit_lag ? o.max_lag_s * 1e6 : 0.0;
   const double lo = track.first_us() + margin_us, hi = track.last_us() - margin_us;
-  std::size_t hint = 0;
-  for (std::size_t i = 0; i < in.mag.size(); ++i) {
-    const double t = static_cast<double>(in.mag[i].t_us);
-    if (t < lo || t > hi || !in.mag[i].value.allFinite()) {
-      ++result->dropped_no_attitude;
-      continue;
+  track.faster_than(lo, lo, o.max_rate_rad_s, nullptr);  // its table, before the threads share it
+  // Millions of readings: each half of the log on its own core.
+  struct Part {
+    std::vector<std::size_t> idx;
+    std::size_t no_attitude = 0, fast = 0;
+  };
+  std::array<Part, 2> parts;
+  detail::parallel_chunks(in.mag.size(), std::max(1u, std::min(2u, o.threads)), [&](unsigned part, std::size_t from, std::size_t to) {
+    Part& p = parts[part];
+    p.idx.reserve(to - from);
+    std::array<std::size_t, 2> hint{0, 0};
+    for (std::size_t i = from; i < to; ++i) {
+      const double t = static_cast<double>(in.mag[i].t_us);
+      if (t < lo || t > hi || !in.mag[i].value.allFinite()) {
+        ++p.no_attitude;
+        continue;
+      }
+      // The rate around the reading, over the lag search's window, so no lag sees a fast turn.
+      if (track.faster_than(t - margin_us, t + margin_us, o.max_rate_rad_s, &hint)) {
+        ++p.fast;
+        continue;
+      }
+      p.idx.push_back(i);
     }
-    // The rate around the reading, over the lag search's window, so no lag sees a fast turn.
-    if (track.max_rate_rad_s(t - margin_us, t + margin_us, &hint) > o.max_rate_rad_s) {
-      ++result->dropped_fast;
-      continue;
-    }
-    idx.push_back(i);
-  }
+  });
+  std::vector<std::size_t> idx = std::move(parts[0].idx);
+  idx.insert(idx.end(), parts[1].idx.begin(), parts[1].idx.end());
+  for (const Part& p : parts) result->dropped_no_attitude += p.no_attitude, result->dropped_fast += p.fast;
   if (idx.size() > o.max_samples && o.max_samples > 0) {
     std::vector<std::size_t> thin;
     const double step = static_cast<double>(idx.size()) / static_cast<double>(o.max_samples);
@@ -150,16 +210,35 @@ std::vector<std::size_t> flight_selection(const FlightMagInput& in, const Attitu
   return idx;
 }
 
+std::vector<std::vector<FlightPoint>> flight_points_at_lags(const FlightMagInput& in, const AttitudeTrack& track,
+                                                            const std::vector<std::size_t>& idx, std::span<const double> lags_s) {
+  std::vector<std::vector<FlightPoint>> pts(lags_s.size());
+  for (auto& p : pts) p.reserve(idx.size());
+  std::vector<std::size_t> hint(lags_s.size(), 0);
+  std::vector<LoadCursor> load(lags_s.size(), LoadCursor(in.current));
+  for (std::size_t i : idx) {
+    const Sample& s = in.mag[i];
+    const double t = static_cast<double>(s.t_us);
+    for (std::size_t l = 0; l < lags_s.size(); ++l) {
+      const double t_meas = t - lags_s[l] * 1e6;
+      pts[l].push_back({s.value, track.at(t_meas, &hint[l]).conjugate() * in.field_ned_gauss, load[l].at(t_meas)});
+    }
+  }
+  return pts;
+}
+
 std::vector<FlightPoint> flight_points(const FlightMagInput& in, const AttitudeTrack& track, const std::vector<std::size_t>& idx,
                                        double lag_s) {
   std::vector<FlightPoint> pts;
   pts.reserve(idx.size());
+  std::size_t hint = 0;
+  LoadCursor load(in.current);
   for (std::size_t i : idx) {
     const Sample& s = in.mag[i];
     const double t = static_cast<double>(s.t_us);
     // The reading was taken lag_s before its stamp: attitude and current of that time.
     const double t_meas = t - lag_s * 1e6;
-    pts.push_back({s.value, track.at(t_meas).conjugate() * in.field_ned_gauss, current_at(in.current, t_meas)});
+    pts.push_back({s.value, track.at(t_meas, &hint).conjugate() * in.field_ned_gauss, load.at(t_meas)});
   }
   return pts;
 }

@@ -3,6 +3,7 @@
 // the body frame (the attitude interpolated at the reading's time minus the lag) and the
 // battery current then. Internal to the flight fit.
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -28,12 +29,22 @@ class AttitudeTrack {
   /// The fastest turn rate over the intervals touching [t0, t1], rad/s. `hint` (optional): the
   /// interval found for the previous, earlier query, so a pass in time order walks, not searches.
   double max_rate_rad_s(double t0_us, double t1_us, std::size_t* hint = nullptr) const;
+  /// at(), for a pass in time order: `hint` is the interval of the previous query (start at 0).
+  Eigen::Quaterniond at(double t_us, std::size_t* hint) const;
+  /// Whether max_rate_rad_s(t0, t1) > rate_rad_s, in constant time for a pass in time order
+  /// (`hint`: two intervals kept between calls; start at {0, 0}; null: only build the table, so
+  /// threads can share the track afterwards).
+  bool faster_than(double t0_us, double t1_us, double rate_rad_s, std::array<std::size_t, 2>* hint) const;
 
  private:
   std::size_t interval(double t_us) const;
+  std::size_t interval_near(double t_us, std::size_t hint) const;  // interval(), searched out from hint
+  const std::vector<double>& rates() const;
   std::vector<double> t_us_;
   std::vector<Eigen::Quaterniond> q_;
   mutable std::vector<double> rate_rad_s_;  // per interval, computed at the first max_rate_rad_s()
+  mutable double fast_rate_ = -1;           // the rate fast_before_ counts for
+  mutable std::vector<std::uint32_t> fast_before_;  // intervals faster than fast_rate_ before each
 };
 
 /// Linear interpolation of the current (held at the ends); 0 when there is none.
@@ -59,5 +70,10 @@ std::vector<std::size_t> flight_selection(const FlightMagInput& in, const Attitu
 /// The selected samples with their expected field at `lag_s`.
 std::vector<FlightPoint> flight_points(const FlightMagInput& in, const AttitudeTrack& track, const std::vector<std::size_t>& idx,
                                        double lag_s);
+
+/// flight_points() at each of several lags, in one pass (each reading's attitude is looked up for
+/// every lag while it is in the cache).
+std::vector<std::vector<FlightPoint>> flight_points_at_lags(const FlightMagInput& in, const AttitudeTrack& track,
+                                                            const std::vector<std::size_t>& idx, std::span<const double> lags_s);
 
 }  // namespace imucal::detail

@@ -9,6 +9,7 @@
 #include <fmt/ranges.h>
 
 #include "imucal/flight_mag.hpp"
+#include "detail/parallel.hpp"
 #include "detail/robust_stats.hpp"
 #include "detail/sphere_coverage.hpp"
 #include "fit/flight_mag_data.hpp"
@@ -19,22 +20,40 @@ namespace imucal::detail {
 namespace {
 
 // |M·(raw + b) + k·u(t − lag)| − target: the flight's interference is part of its calibration.
-Residuals magnitude_residuals(const std::vector<Sample>& mag, const Affine& a, double target, const std::vector<CurrentSample>& u = {},
-                              const Vec3& k = Vec3::Zero(), double lag_s = 0) {
+// Millions of readings: in chunks on `threads` cores, each with its own walk through the load.
+Residuals magnitude_residuals(std::span<const Sample> mag, const Affine& a, double target, const std::vector<CurrentSample>& u = {},
+                              const Vec3& k = Vec3::Zero(), double lag_s = 0, unsigned threads = 1) {
+  struct Part {
+    double ss = 0, max = 0;
+  };
+  std::vector<Part> parts(std::max(1u, threads));
+  const bool interference = !u.empty() && !k.isZero();
+  detail::parallel_chunks(mag.size(), threads, [&](unsigned part, std::size_t from, std::size_t to) {
+    Part& p = parts[part];
+    LoadCursor load(u);
+    for (std::size_t i = from; i < to; ++i) {
+      const Sample& s = mag[i];
+      Vec3 c = a.apply(s.value);
+      if (interference) c += k * load.at(static_cast<double>(s.t_us) - lag_s * 1e6);
+      const double e = c.norm() - target;
+      p.ss += e * e;
+      p.max = std::max(p.max, std::abs(e));
+    }
+  });
   Residuals r;
   double ss = 0;
-  const bool interference = !u.empty() && !k.isZero();
-  LoadCursor load(u);
-  for (const Sample& s : mag) {
-    Vec3 c = a.apply(s.value);
-    if (interference) c += k * load.at(static_cast<double>(s.t_us) - lag_s * 1e6);
-    const double e = c.norm() - target;
-    ss += e * e;
-    r.max = std::max(r.max, std::abs(e));
-  }
+  for (const Part& p : parts) ss += p.ss, r.max = std::max(r.max, p.max);
   r.n = mag.size();
   r.rms = mag.empty() ? 0 : std::sqrt(ss / static_cast<double>(mag.size()));
   return r;
+}
+
+std::vector<CurrentSample> load_series(const Recording& rec, const std::string& source) {
+  std::vector<CurrentSample> u;
+  if (source == "current") u = rec.current;
+  if (source == "throttle")
+    for (const ThrottleSample& t : rec.throttle) u.push_back({t.t_us, t.throttle});
+  return u;
 }
 
 }  // namespace
@@ -84,35 +103,28 @@ bool is_coverage_refusal(const Error& e) { return e.message.find("cover only par
 
 }  // namespace
 
-Residuals flight_magnitude_residuals(const std::vector<Sample>& mag, const Affine& a, double target, const Recording& rec,
-                                     const std::string& load_source, const Vec3& k, double lag_s) {
-  std::vector<CurrentSample> u;
-  if (load_source == "current") u = rec.current;
-  if (load_source == "throttle")
-    for (const ThrottleSample& t : rec.throttle) u.push_back({t.t_us, t.throttle});
-  return magnitude_residuals(mag, a, target, u, k, lag_s);
+Residuals flight_magnitude_residuals(std::span<const Sample> mag, const Affine& a, double target, const Recording& rec,
+                                     const std::string& load_source, const Vec3& k, double lag_s, unsigned threads) {
+  return magnitude_residuals(mag, a, target, load_series(rec, load_source), k, lag_s, threads);
 }
 
-void undo_firmware(const Recording& rec, const FirmwareCalibration& fc, std::vector<Sample>* samples, std::vector<std::string>* notes) {
-  if (fc.comp_source.empty()) {
-    for (Sample& s : *samples) s.value = fc.to_raw(s.value);
-    return;
-  }
+void undo_firmware(const Recording& rec, const FirmwareCalibration& fc, std::vector<Sample>* samples, std::vector<std::string>* notes,
+                   unsigned threads) {
   // The compensation the firmware applied at each reading: the log's current or throttle then.
-  std::vector<CurrentSample> u;
-  if (fc.comp_source == "current") u = rec.current;
-  else
-    for (const ThrottleSample& t : rec.throttle) u.push_back({t.t_us, t.throttle});
-  if (u.empty()) {
+  const std::vector<CurrentSample> u = load_series(rec, fc.comp_source);
+  if (!fc.comp_source.empty() && u.empty())
     notes->push_back("the firmware's " + fc.comp_source + "-based compensation is set but the log holds no " + fc.comp_source +
                      ": it is not undone");
-    for (Sample& s : *samples) s.value = fc.to_raw(s.value);
-    return;
-  }
-  LoadCursor load(u);
-  for (Sample& s : *samples) s.value = fc.to_raw(s.value, load.at(static_cast<double>(s.t_us)));
-  notes->push_back("the firmware's " + fc.comp_source + "-based compensation (" + (fc.firmware == Firmware::kPx4 ? "CAL_MAG_COMP_TYP" : "COMPASS_MOTCT") +
-                   ") undone with the log's " + fc.comp_source);
+  detail::parallel_chunks(samples->size(), threads, [&](unsigned, std::size_t from, std::size_t to) {
+    LoadCursor load(u);
+    for (std::size_t i = from; i < to; ++i) {
+      Sample& s = (*samples)[i];
+      s.value = u.empty() ? fc.to_raw(s.value) : fc.to_raw(s.value, load.at(static_cast<double>(s.t_us)));
+    }
+  });
+  if (!u.empty())
+    notes->push_back("the firmware's " + fc.comp_source + "-based compensation (" + (fc.firmware == Firmware::kPx4 ? "CAL_MAG_COMP_TYP" : "COMPASS_MOTCT") +
+                     ") undone with the log's " + fc.comp_source);
 }
 
 Expected<SensorResult> fit_mag_flight(const PipelineRun& run, const SensorPlan& plan, const std::string& why) {
@@ -121,30 +133,36 @@ Expected<SensorResult> fit_mag_flight(const PipelineRun& run, const SensorPlan& 
     return make_error(ErrorCode::kInsufficientData, name + ": the flight fit needs the WMM vector (no GPS fix and no --lat/--lon)");
   if (run.options.mag.raw_unit != "gauss")
     return make_error(ErrorCode::kUnsupported, name + ": the flight fit needs readings in gauss, not " + run.options.mag.raw_unit);
-  std::vector<Sample> raw = run.recording.stream(plan.id);
+  const unsigned threads = run.options.mag.solver_options.threads;
+  const std::vector<Sample>& logged = run.recording.stream(plan.id);
+  std::vector<Sample> undone;
   std::vector<std::string> notes;
-  if (plan.decal) undo_firmware(run.recording, *plan.decal, &raw, &notes);
+  if (plan.decal) {
+    undone = logged;
+    undo_firmware(run.recording, *plan.decal, &undone, &notes, threads);
+  }
+  const std::vector<Sample>& raw = plan.decal ? undone : logged;
   const ExpectedField& fe = *run.result.field;
   FlightMagInput in;
   in.mag = raw, in.attitude = run.recording.attitude, in.current = run.recording.current, in.throttle = run.recording.throttle;
   in.field_ned_gauss = Vec3(fe.X_nT, fe.Y_nT, fe.Z_nT) * 1e-5;
-  if (auto logged = log_mag_calibration(run, plan.id)) {
-    in.log_calibration = logged->affine;
-    in.log_per_unit = logged->per_unit;
-    in.log_per_unit_source = logged->source;
+  if (auto log_cal = log_mag_calibration(run, plan.id)) {
+    in.log_calibration = log_cal->affine;
+    in.log_per_unit = log_cal->per_unit;
+    in.log_per_unit_source = log_cal->source;
   }
   FlightMagOptions fo;
-  fo.threads = run.options.mag.solver_options.threads;
+  fo.threads = threads;
   auto f = calibrate_mag_flight(in, fo);
   if (!f) return make_error(f.error().code, name + ": " + f.error().message);
   SensorResult res = flight_sensor_result(*f, run, plan.id);
   res.warnings.insert(res.warnings.end(), notes.begin(), notes.end());
   res.method_reason = why;
   Affine none;
-  res.before = magnitude_residuals(raw, none, res.target.value);
+  res.before = magnitude_residuals(raw, none, res.target.value, {}, Vec3::Zero(), 0, threads);
   res.after = flight_magnitude_residuals(raw, res.calibration.affine, res.target.value, run.recording, f->interference_source,
-                                         f->per_unit_gauss, f->lag_s);
-  if (plan.decal) res.autopilot = magnitude_residuals(run.recording.stream(plan.id), none, res.target.value);
+                                         f->per_unit_gauss, f->lag_s, threads);
+  if (plan.decal) res.autopilot = magnitude_residuals(logged, none, res.target.value, {}, Vec3::Zero(), 0, threads);
   return res;
 }
 

@@ -2,6 +2,7 @@
 // The magnetometer's flight (vector) fit inside stage fit: the WMM vector of the run's position
 // and date, the log's attitude and battery current, and the sphere fit's fallback in auto.
 
+#include <span>
 #include <string>
 #include <vector>
 
@@ -12,15 +13,17 @@ namespace imucal::detail {
 
 /// The firmware calibration undone from `samples` (logged → raw), with its motor/power
 /// compensation at each reading's current or throttle; what was (not) undone goes to `notes`.
-void undo_firmware(const Recording& rec, const FirmwareCalibration& fc, std::vector<Sample>* samples, std::vector<std::string>* notes);
+void undo_firmware(const Recording& rec, const FirmwareCalibration& fc, std::vector<Sample>* samples, std::vector<std::string>* notes,
+                   unsigned threads = 1);
 
 /// A flight fit as a SensorResult (model flight_vector; attitude source and target from `run`).
 SensorResult flight_sensor_result(const FlightMagResult& f, const PipelineRun& run, SensorId id);
 
 /// |M·(raw + b) + k·u(t − lag)| − target over `mag`, u the flight's load ("current",
 /// "throttle"; none: k ignored).
-Residuals flight_magnitude_residuals(const std::vector<Sample>& mag, const Affine& a, double target, const Recording& rec,
-                                     const std::string& load_source = "", const Vec3& k = Vec3::Zero(), double lag_s = 0);
+Residuals flight_magnitude_residuals(std::span<const Sample> mag, const Affine& a, double target, const Recording& rec,
+                                     const std::string& load_source = "", const Vec3& k = Vec3::Zero(), double lag_s = 0,
+                                     unsigned threads = 1);
 
 /// The flight calibration of one magnetometer plan, as a SensorResult (method "flight",
 /// method_reason `why`).
