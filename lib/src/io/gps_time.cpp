@@ -16,7 +16,7 @@ constexpr std::int64_t kWeek_s = 7 * kDay_s;
 
 // Days since 1970-01-01 of a proleptic Gregorian date (March-based years, so the leap day
 // ends the year).
-std::int64_t days_from_civil(std::int64_t y, int m, int d) {
+constexpr std::int64_t days_from_civil(std::int64_t y, int m, int d) {
   y -= m <= 2 ? 1 : 0;
   const std::int64_t era = (y >= 0 ? y : y - 399) / 400;
   const std::int64_t yoe = y - era * 400;
@@ -49,20 +49,27 @@ constexpr std::array<std::array<int, 2>, 18> kLeaps{{{1981, 7}, {1982, 7}, {1983
                                                      {1991, 1}, {1992, 7}, {1993, 7}, {1994, 7}, {1996, 1}, {1997, 7},
                                                      {1999, 1}, {2006, 1}, {2009, 1}, {2012, 7}, {2015, 7}, {2017, 1}}};
 
+// The same instants in seconds since 1970, worked out once (a log asks per GPS message).
+constexpr std::array<std::int64_t, kLeaps.size()> leap_starts_s() {
+  std::array<std::int64_t, kLeaps.size()> s{};
+  for (std::size_t i = 0; i < kLeaps.size(); ++i) s[i] = days_from_civil(kLeaps[i][0], kLeaps[i][1], 1) * kDay_s;
+  return s;
+}
+constexpr std::array<std::int64_t, kLeaps.size()> kLeapStarts_s = leap_starts_s();
+
 }  // namespace
 
 int gps_minus_utc_s(std::int64_t utc_us) {
   const std::int64_t s = floor_div(utc_us, 1000000);
   int n = 0;
-  for (const auto& [y, m] : kLeaps)
-    if (s >= days_from_civil(y, m, 1) * kDay_s) ++n;
+  for (const std::int64_t start_s : kLeapStarts_s) n += s >= start_s ? 1 : 0;
   return n;
 }
 
 std::int64_t utc_us_from_gps(double week, double ms_of_week) {
   // Week 0 is what receivers log before they know the time; 10000 weeks is beyond 2170.
   if (!(week >= 1 && week < 10000) || !(ms_of_week >= 0 && ms_of_week < kWeek_s * 1000.0)) return 0;
-  const std::int64_t gps_epoch_s = days_from_civil(1980, 1, 6) * kDay_s;
+  constexpr std::int64_t gps_epoch_s = days_from_civil(1980, 1, 6) * kDay_s;
   const std::int64_t gps_us = (gps_epoch_s + static_cast<std::int64_t>(week) * kWeek_s) * 1000000 +
                               static_cast<std::int64_t>(std::llround(ms_of_week * 1000.0));
   // The leap seconds counted at the UTC instant itself: try the count at GPS time, then settle.

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <map>
 #include <span>
+#include <string_view>
 #include <string>
 #include <utility>
 #include <vector>
@@ -17,6 +18,8 @@ namespace imucal::detail {
 class RecordingSink final : public SampleBuffer {
  public:
   explicit RecordingSink(bool keep) : keep_(keep) {}
+  RecordingSink(const RecordingSink&) = delete;  // holds pointers into its own maps
+  RecordingSink& operator=(const RecordingSink&) = delete;
   void on_sample(const Sample& s) override { add(s); }
   void on_samples(std::span<const Sample> v) override {
     for (const Sample& s : v) add(s);
@@ -47,19 +50,21 @@ class RecordingSink final : public SampleBuffer {
   // track); the best is chosen at the end (attitude_source_rank). One current source: the first
   // battery message kind seen.
   void on_attitude(const AttitudeSample& a) override {
-    ++flight_inputs_["attitude " + std::string(a.source)];  // counted for --list, kept or not
+    AttitudeSlot& s = attitude_slot(a.source);
+    ++*s.count;  // counted for --list, kept or not
     if (!keep_ || !a.body_to_ned.coeffs().allFinite()) return;
-    std::vector<AttitudeSample>& v = attitudes_[std::string(a.source)];
+    if (s.kept == nullptr) s.kept = &attitudes_[s.source];
+    std::vector<AttitudeSample>& v = *s.kept;
     if (!v.empty() && a.t_us <= v.back().t_us) return;
     v.push_back(a);
   }
   void on_current(const CurrentSample& c) override {
-    ++flight_inputs_["battery current"];
+    ++counter(&current_count_, "battery current");
     if (!keep_ || !std::isfinite(c.current_a) || (!current_.empty() && c.t_us <= current_.back().t_us)) return;
     current_.push_back(c);
   }
   void on_throttle(const ThrottleSample& t) override {
-    ++flight_inputs_["throttle"];
+    ++counter(&throttle_count_, "throttle");
     if (!keep_ || !std::isfinite(t.throttle) || (!throttle_.empty() && t.t_us <= throttle_.back().t_us)) return;
     throttle_.push_back(t);
   }
@@ -94,6 +99,22 @@ class RecordingSink final : public SampleBuffer {
     T* p = &all[k];
     if (recent.size() < 16) recent.emplace_back(k, p);
     return *p;
+  }
+  // A message per attitude or current: its counter and track found once, not by building a
+  // key string and searching a map each time (std::map's elements stay where they are).
+  struct AttitudeSlot {
+    std::string source;
+    std::size_t* count = nullptr;
+    std::vector<AttitudeSample>* kept = nullptr;  // made at the first kept sample
+  };
+  AttitudeSlot& attitude_slot(std::string_view source) {
+    for (AttitudeSlot& s : attitude_slots_)
+      if (s.source == source) return s;
+    return attitude_slots_.emplace_back(AttitudeSlot{std::string(source), &flight_inputs_["attitude " + std::string(source)], nullptr});
+  }
+  std::size_t& counter(std::size_t** cached, const char* name) {
+    if (*cached == nullptr) *cached = &flight_inputs_[name];
+    return **cached;
   }
   void add(const Sample& s) {
     ++count_;
@@ -134,6 +155,8 @@ class RecordingSink final : public SampleBuffer {
   std::vector<std::pair<StreamKey, std::vector<Sample>*>> recent_streams_;
   std::vector<std::pair<StreamKey, StreamSummary*>> recent_summaries_;
   std::vector<std::pair<StreamKey, TempAverage*>> recent_temps_;
+  std::vector<AttitudeSlot> attitude_slots_;
+  std::size_t *current_count_ = nullptr, *throttle_count_ = nullptr;
 };
 
 }  // namespace imucal::detail

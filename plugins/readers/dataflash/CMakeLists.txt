@@ -1,1 +1,2 @@
-target_sources(imucal_objects PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/dataflash.cpp ${CMAKE_CURRENT_SOURCE_DIR}/dataflash_format.cpp)
+target_sources(imucal_objects PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/dataflash.cpp ${CMAKE_CURRENT_SOURCE_DIR}/dataflash_format.cpp
+               ${CMAKE_CURRENT_SOURCE_DIR}/dataflash_decode.cpp)

@@ -1,12 +1,17 @@
 #include "plugins/readers/dataflash/dataflash.hpp"
 
+#include "plugins/readers/dataflash/dataflash_decode.hpp"
 #include "plugins/readers/dataflash/dataflash_format.hpp"
+#include "plugins/readers/dataflash/dataflash_worker.hpp"
 
 #include <Eigen/LU>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <memory>
+#include <thread>
 #include <tuple>
 #include <string>
 #include <utility>
@@ -88,27 +93,41 @@ class RcouThrottle {
 
 class DataflashReader final : public Reader {
  public:
-  DataflashReader(SampleSink& sink, const ReaderOptions& o) : checks_(sink), sink_(checks_), opt_(o) {}
-
-  void feed(std::span<const std::byte> bytes) override {
-    // 1 MiB slices: memory stays flat however large the file (a 2 GB log is never held).
-    const auto* p = reinterpret_cast<const std::uint8_t*>(bytes.data());
-    for (std::size_t i = 0; i < bytes.size(); i += kSlice) {
-      const std::size_t k = std::min(kSlice, bytes.size() - i);
-      buf_.insert(buf_.end(), p + i, p + i + k);
-      consume();
-      buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(off_));
-      base_ += off_;
-      off_ = 0;
-    }
+  DataflashReader(SampleSink& sink, const ReaderOptions& o) : checks_(sink), sink_(checks_), opt_(o) {
+    threads_ = o.threads == 0 ? std::max(1u, std::thread::hardware_concurrency()) : o.threads;
   }
-  static constexpr std::size_t kSlice = 1 << 20;
+
+  // The caller's bytes are decoded where they are; only a message cut by the chunk's end is
+  // kept (in tail_) and completed from the start of the next chunk.
+  void feed(std::span<const std::byte> bytes) override {
+    const auto* p = reinterpret_cast<const std::uint8_t*>(bytes.data());
+    std::size_t n = bytes.size();
+    while (!tail_.empty() && n > 0) {
+      const std::size_t old = tail_.size(), k = std::min(n, kBridge);
+      tail_.insert(tail_.end(), p, p + k);
+      p += k, n -= k;
+      const std::size_t off = consume(tail_.data(), tail_.size());
+      if (off >= old) {  // past the kept bytes: go on in the caller's
+        const std::size_t back = tail_.size() - off;
+        p -= back, n += back;
+        tail_.clear();
+      } else {
+        tail_.erase(tail_.begin(), tail_.begin() + static_cast<std::ptrdiff_t>(off));
+      }
+    }
+    if (!tail_.empty()) return;
+    const std::size_t off = consume(p, n);
+    tail_.assign(p + off, p + n);
+  }
+  // Bytes of a new chunk appended to the kept ones: more than a message (255) and the next
+  // header, so the kept message is settled within them.
+  static constexpr std::size_t kBridge = 1024;
 
   void finish() override {
     at_end_ = true;
-    consume();
-    if (buf_.size() > off_)
-      sink_.on_error("byte " + std::to_string(base_ + off_) + ": truncated last message (" + std::to_string(buf_.size() - off_) +
+    const std::size_t off = consume(tail_.data(), tail_.size());
+    if (tail_.size() > off)
+      sink_.on_error("byte " + std::to_string(base_) + ": truncated last message (" + std::to_string(tail_.size() - off) +
                          " bytes) dropped",
                      true);
     if (resyncs_ > 0)
@@ -127,58 +146,120 @@ class DataflashReader final : public Reader {
  private:
   static constexpr int kFmt = 128;
   static constexpr int kFmtLength = 89;
+  // Messages decoded per batch: large enough that handing a batch over costs little, small
+  // enough that its decoded numbers stay in cache.
+  static constexpr std::size_t kBatch = 8192;
+  // A chunk this large is decoded on two threads (a small one is not worth the hand-over).
+  static constexpr std::size_t kParallelBytes = 64 << 10;
 
-  void consume() {
-    const std::uint8_t* const data = buf_.data();
-    const std::size_t size = buf_.size();
+  struct Msg {
+    const std::uint8_t* payload;
+    std::uint64_t pos;  // file offset of its header
+    std::uint8_t type;
+  };
+  struct Batch {
+    std::vector<Msg> msgs;
+    std::vector<dataflash::Decoded> decoded;
+    std::atomic<std::size_t> next{0};  // the first message no thread has taken yet
+  };
+  // Messages a thread takes at a time from a batch being decoded.
+  static constexpr std::size_t kShare = 512;
+
+  // One pass over data[0, size) (base_ its file offset): finds the messages (resynchronising on
+  // damage), applies FMTs at once and queues the others, decoded in batches (on the worker when
+  // there is one) and emitted in order; all of it is emitted before it returns. Returns the
+  // bytes used; the rest waits for more data (or is the truncated end).
+  std::size_t consume(const std::uint8_t* data, std::size_t size) {
+    parallel_ = threads_ >= 2 && size >= kParallelBytes;
+    std::size_t off = 0;
     while (true) {
-      if (size - off_ < 3) return;
-      const std::uint8_t* p = data + off_;
+      if (size - off < 3) break;
+      const std::uint8_t* p = data + off;
       if (p[0] != 0xA3 || p[1] != 0x95) {
-        resync();
+        off = resync(data, size, off);
         continue;
       }
       const std::uint8_t id = p[2];
       const int len = id == kFmt ? kFmtLength : length_[id];
       if (len < 3) {  // an unknown id (0) or a damaged FMT's length
-        resync();
+        off = resync(data, size, off);
         continue;
       }
-      if (size - off_ < static_cast<std::size_t>(len)) return;
+      if (size - off < static_cast<std::size_t>(len)) break;
       // No checksums in DataFlash: a message counts only if the next one starts where it ends
       // (or the data end there), otherwise it was damaged and the reader resynchronises.
-      const std::size_t next = off_ + static_cast<std::size_t>(len);
+      const std::size_t next = off + static_cast<std::size_t>(len);
       if (size >= next + 2 && !(data[next] == 0xA3 && data[next + 1] == 0x95)) {
-        resync();
+        off = resync(data, size, off);
         continue;
       }
-      if (size < next + 2 && !at_end_) return;  // wait to see where the next one starts
+      if (size < next + 2 && !at_end_) break;  // wait to see where the next one starts
       in_bad_ = false;
       if (id == kFmt) {
+        drain();  // the queued messages were decoded with the old definition
         fmt(p + 3);
-      } else {
-        checks_.at(base_ + off_);
-        message(id, formats_[id], p + 3);
+      } else if (formats_[id].family != Family::kOther) {
+        scan_.msgs.push_back(Msg{p + 3, base_ + off, id});
+        if (scan_.msgs.size() == kBatch) advance();
       }
-      off_ = next;
+      off = next;
     }
+    drain();
+    base_ += off;
+    return off;
   }
 
-  void resync() {
+  std::size_t resync(const std::uint8_t* data, std::size_t size, std::size_t off) {
     if (resyncs_ == 0 || !in_bad_) {
-      if (resyncs_ == 0) first_bad_ = base_ + off_;
+      if (resyncs_ == 0) first_bad_ = base_ + off;
       ++resyncs_;
       in_bad_ = true;
     }
     // Next A3 95 followed by FMT or a known id.
-    std::size_t i = off_ + 1;
-    while (i + 2 < buf_.size()) {
-      if (buf_[i] == 0xA3 && buf_[i + 1] == 0x95 && (buf_[i + 2] == kFmt || length_[buf_[i + 2]] > 0)) break;
+    std::size_t i = off + 1;
+    while (i + 2 < size) {
+      if (data[i] == 0xA3 && data[i + 1] == 0x95 && (data[i + 2] == kFmt || length_[data[i + 2]] > 0)) break;
       ++i;
     }
-    if (i + 2 >= buf_.size()) i = buf_.size() >= 2 ? buf_.size() - 2 : buf_.size();
-    skipped_ += i - off_;
-    off_ = i;
+    if (i + 2 >= size) i = size >= 2 ? size - 2 : size;
+    skipped_ += i - off;
+    return i;
+  }
+
+  // Decodes what is left of the batch, kShare messages at a time (both threads may run this).
+  void decode(Batch& b) const {
+    const std::size_t n = b.msgs.size();
+    for (std::size_t i0; (i0 = b.next.fetch_add(kShare, std::memory_order_relaxed)) < n;)
+      for (std::size_t i = i0; i < std::min(n, i0 + kShare); ++i) {
+        const Msg& m = b.msgs[i];
+        const Format& f = formats_[m.type];
+        if (dataflash::decoded_off_thread(f)) dataflash::decode(f, m.payload, &b.decoded[i]);
+      }
+  }
+
+  // The scanned batch is decoded on the worker while the one decoded before is emitted; then
+  // this thread helps with the rest of the decoding.
+  void advance() {
+    scan_.decoded.resize(scan_.msgs.size());
+    scan_.next.store(0, std::memory_order_relaxed);
+    if (parallel_ && !worker_) worker_ = std::make_unique<dataflash::Worker>();
+    if (parallel_) worker_->start([this] { decode(scan_); });
+    emit(ready_);
+    decode(scan_);
+    if (parallel_) worker_->wait();
+    std::swap(ready_.msgs, scan_.msgs);
+    std::swap(ready_.decoded, scan_.decoded);
+    scan_.msgs.clear();
+  }
+
+  void drain() {
+    if (!scan_.msgs.empty()) advance();
+    emit(ready_);
+    ready_.msgs.clear();
+  }
+
+  void emit(const Batch& b) {
+    for (std::size_t i = 0; i < b.msgs.size(); ++i) emit(b.msgs[i], b.decoded[i]);
   }
 
   void fmt(const std::uint8_t* p) {
@@ -190,18 +271,6 @@ class DataflashReader final : public Reader {
     formats_[type] = std::move(f);
     ids_[type].clear();
   }
-
-  static std::int64_t time_us(const Format& f, const std::uint8_t* p) {
-    if (f.r.time_us.present()) return plugin::saturate<std::int64_t>(value(f.r.time_us, p));
-    return f.r.time_ms.present() ? plugin::saturate<std::int64_t>(value(f.r.time_ms, p) * 1000) : 0;
-  }
-
-  // Instance: the I column, else the digit in IMU2/MAG3.
-  static int instance(const Format& f, const std::uint8_t* p) {
-    return f.r.inst.present() ? plugin::saturate<int>(value(f.r.inst, p)) : f.name_instance;
-  }
-
-  static Vec3 vec(const std::array<Field, 3>& c, const std::uint8_t* p) { return Vec3(value(c[0], p), value(c[1], p), value(c[2], p)); }
 
   // The stream of (message, instance, kind), announced once; cached per message type.
   SensorId stream(std::uint8_t type, int inst, SensorKind kind, bool calibrated) {
@@ -219,8 +288,15 @@ class DataflashReader final : public Reader {
     return it == params_.end() ? def : it->second;
   }
 
-  void message(std::uint8_t type, const Format& f, const std::uint8_t* p) {
+  static Vec3 vec3(const dataflash::Decoded& d, std::size_t at) { return Vec3(d.v[at], d.v[at + 1], d.v[at + 2]); }
+
+  // What a message gives, in the log's order: from its decoded numbers, or (PARM, MSG, RCOU:
+  // what depends on the log so far) from its bytes.
+  void emit(const Msg& m, const dataflash::Decoded& d) {
+    const Format& f = formats_[m.type];
     const dataflash::Roles& r = f.r;
+    const std::uint8_t* p = m.payload;
+    checks_.at(m.pos);
     switch (f.family) {
       case Family::kOther: return;
       case Family::kParm: {
@@ -239,56 +315,55 @@ class DataflashReader final : public Reader {
         std::size_t k = 0;
         const auto* text = reinterpret_cast<const char*>(p + r.text.offset);
         while (k < 64 && text[k] != 0) ++k;
-        const std::string m(text, k);
-        if (m.rfind("Ardu", 0) == 0 || m.find(" V") != std::string::npos) {
-          sink_.on_info("version", m);
+        const std::string msg(text, k);
+        if (msg.rfind("Ardu", 0) == 0 || msg.find(" V") != std::string::npos) {
+          sink_.on_info("version", msg);
           fw_said_ = true;
         }
         return;
       }
       case Family::kImu: {
-        const int inst = instance(f, p);
-        const std::int64_t t = time_us(f, p);
         // A message type without these columns has no such stream; non-finite readings and
         // time out of order are counted and dropped by checks_.
         if (r.v1[0].present()) {
-          const SensorId id = stream(type, inst, SensorKind::kAccel, true);
-          sink_.on_sample(Sample{t, id, vec(r.v1, p)});
-          if (r.temp.present()) sink_.on_temperature(TemperatureReading{t, id, value(r.temp, p)});
+          const SensorId id = stream(m.type, d.inst, SensorKind::kAccel, true);
+          sink_.on_sample(Sample{d.t_us, id, vec3(d, 0)});
+          if (r.temp.present()) sink_.on_temperature(TemperatureReading{d.t_us, id, d.v[6]});
         }
-        if (r.v2[0].present()) sink_.on_sample(Sample{t, stream(type, inst, SensorKind::kGyro, true), vec(r.v2, p)});
+        if (r.v2[0].present()) sink_.on_sample(Sample{d.t_us, stream(m.type, d.inst, SensorKind::kGyro, true), vec3(d, 3)});
         return;
       }
       case Family::kBaro:
-        if (r.press.present() && r.temp.present())
-          sink_.on_baro(BaroReading{time_us(f, p), instance(f, p), 0, value(r.press, p), value(r.temp, p)});
+        if (r.press.present() && r.temp.present()) sink_.on_baro(BaroReading{d.t_us, d.inst, 0, d.v[0], d.v[1]});
         return;
-      case Family::kAccGyr: {
+      case Family::kAccGyr:
         if (!r.v1[0].present()) return;
-        const std::int64_t t = r.sample_us.present() ? plugin::saturate<std::int64_t>(value(r.sample_us, p)) : time_us(f, p);
-        const SensorKind kind = f.name == "ACC" ? SensorKind::kAccel : SensorKind::kGyro;
-        sink_.on_sample(Sample{t, stream(type, instance(f, p), kind, true), vec(r.v1, p)});
+        sink_.on_sample(Sample{d.t_us, stream(m.type, d.inst, f.is_acc ? SensorKind::kAccel : SensorKind::kGyro, true), vec3(d, 0)});
         return;
-      }
-      case Family::kMag: return mag(type, f, p);
-      case Family::kFlight: return flight_message(f, p);
-      case Family::kGps: return gps(f, p);
+      case Family::kMag: return mag(m.type, d);
+      case Family::kFlight: return flight_message(f, p, d);
+      case Family::kGps:
+        if (d.out) {
+          GeoFix g;
+          g.t_us = d.t_us;
+          g.utc_us = d.utc_us;
+          g.lat_deg = d.v[0], g.lon_deg = d.v[1], g.alt_m = d.v[2];
+          g.fix_type = d.inst;
+          g.source = f.name;
+          sink_.on_fix(g);
+        }
+        return;
     }
   }
 
   // Undo the correction: m = M·(s·(raw + Ofs)) + MO  →  raw = M⁻¹(m − MO)/s − Ofs (mGauss).
-  void mag(std::uint8_t type, const Format& f, const std::uint8_t* p) {
-    const dataflash::Roles& r = f.r;
-    if (!r.v1[0].present()) return;
-    const int inst = instance(f, p);
-    const std::int64_t t = time_us(f, p);
-    const Vec3 m = vec(r.v1, p), ofs = vec(r.v2, p);
-    Vec3 mo = vec(r.v3, p);
-    if (!mo.allFinite()) mo = vec(r.v4, p);
-    const MagUndo& u = mag_undo(inst);
+  void mag(std::uint8_t type, const dataflash::Decoded& d) {
+    if (!formats_[type].r.v1[0].present()) return;
+    const Vec3 m = vec3(d, 0), ofs = vec3(d, 3), mo = vec3(d, 6);
+    const MagUndo& u = mag_undo(d.inst);
     const Vec3 raw_mG = u.m_inv * (m - (mo.allFinite() ? mo : Vec3::Zero())) / u.scale - (ofs.allFinite() ? ofs : Vec3::Zero());
     mag_seen_ = true;
-    sink_.on_sample(Sample{t, stream(type, inst, SensorKind::kMag, false), raw_mG / 1000.0});
+    sink_.on_sample(Sample{d.t_us, stream(type, d.inst, SensorKind::kMag, false), raw_mG / 1000.0});
   }
 
   struct MagUndo {
@@ -321,70 +396,51 @@ class DataflashReader final : public Reader {
     return *u;
   }
 
-  void gps(const Format& f, const std::uint8_t* p) {
-    const dataflash::Roles& r = f.r;
-    GeoFix g;
-    g.t_us = time_us(f, p);
-    // GPS time: GWk/GMS (Copter 3.3 on), or Week/TimeMS with the boot time in T (about 2015).
-    const bool old_week = !r.gwk.present() && r.week.present();
-    if (old_week && r.boot_ms.present()) g.t_us = plugin::saturate<std::int64_t>(value(r.boot_ms, p) * 1000);
-    g.utc_us = old_week ? utc_us_from_gps(value(r.week, p), value(r.time_ms_gps, p)) : utc_us_from_gps(value(r.gwk, p), value(r.gms, p));
-    g.lat_deg = value(r.lat, p);
-    g.lon_deg = value(r.lng, p);
-    g.alt_m = value(r.alt, p);
-    g.fix_type = r.status.present() ? plugin::saturate<int>(value(r.status, p)) : 0;
-    g.source = f.name;
-    if (std::isfinite(g.lat_deg) && std::isfinite(g.lon_deg) && (g.lat_deg != 0 || g.lon_deg != 0)) sink_.on_fix(g);
-  }
-
   // The vehicle's attitude and the motors' load. Attitude: ATT, AHR2 and the EKF's Euler angles
   // (XKF1/NKF1/EKF1: degrees; older logs store centidegrees, which value() scales) or its
   // quaternion (XKQ/NKQ: Q1..Q4 = w, x, y, z, body to NED), core 0 only (the C column, or the
   // "1" of the older per-core names); each tagged with its message so the pipeline keeps the
   // best one. Battery current (BAT: amperes as a float; Copter 3.x CURR: centiamperes in an
   // integer column), first battery only. Throttle: CTUN ThO (0..1), Copter 3.x ThrOut (0..1000).
-  void flight_message(const Format& f, const std::uint8_t* p) {
-    const dataflash::Roles& r = f.r;
-    const std::int64_t t = time_us(f, p);
-    const std::string_view source = f.source;
-    if (r.core.present() && value(r.core, p) != 0) return;  // another EKF core
-    if (source == "ATT" || source == "AHR2" || source == "XKF1" || source == "NKF1" || source == "EKF1") {
-      const double roll = value(r.roll, p), pitch = value(r.pitch, p), yaw = value(r.yaw, p);
-      if (std::isfinite(roll) && std::isfinite(pitch) && std::isfinite(yaw))
-        sink_.on_attitude(AttitudeSample{t, attitude_from_euler_deg(roll, pitch, yaw), source});
-      return;
+  // All but RCOU decoded in dataflash_decode.cpp.
+  void flight_message(const Format& f, const std::uint8_t* p, const dataflash::Decoded& d) {
+    switch (f.flight) {
+      case dataflash::Flight::kRcou: {
+        const dataflash::Roles& r = f.r;
+        const std::int64_t t = dataflash::time_us(f, p);
+        if (r.core.present() && value(r.core, p) != 0) return;  // another EKF core
+        if (!ctun_throttle_) rcou_.add(f, p, t, params_);
+        return;
+      }
+      case dataflash::Flight::kEuler: case dataflash::Flight::kQuaternion:
+        if (d.out) {
+          Eigen::Quaterniond q;
+          q.coeffs() << d.v[0], d.v[1], d.v[2], d.v[3];
+          sink_.on_attitude(AttitudeSample{d.t_us, q, f.source});
+        }
+        return;
+      case dataflash::Flight::kCtun:
+        if (d.out) sink_.on_throttle(ThrottleSample{d.t_us, d.v[0]}), ctun_throttle_ = true;
+        return;
+      case dataflash::Flight::kCurrent:
+        if (d.out) sink_.on_current(CurrentSample{d.t_us, d.v[0]});
+        return;
+      case dataflash::Flight::kNone: return;
     }
-    if (source.find('Q') != std::string_view::npos) {
-      const Eigen::Quaterniond q(value(r.q[0], p), value(r.q[1], p), value(r.q[2], p), value(r.q[3], p));
-      if (q.coeffs().allFinite() && q.norm() > 0.5) sink_.on_attitude(AttitudeSample{t, q.normalized(), source});
-      return;
-    }
-    if (source == "RCOU") {
-      if (!ctun_throttle_) rcou_.add(f, p, t, params_);
-      return;
-    }
-    if (source == "CTUN") {
-      if (!r.throttle.present()) return;
-      const double thr = value(r.throttle, p) * (r.throttle.type == 'f' ? 1.0 : 0.001);
-      if (std::isfinite(thr)) sink_.on_throttle(ThrottleSample{t, std::clamp(thr, 0.0, 1.0)}), ctun_throttle_ = true;
-      return;
-    }
-    if (!r.curr.present() || (r.battery.present() && value(r.battery, p) != 0)) return;
-    const char type = r.curr.type;
-    const bool centi = type == 'h' || type == 'H' || type == 'i' || type == 'I';
-    const double a = value(r.curr, p) * (centi ? 0.01 : 1.0);
-    if (std::isfinite(a)) sink_.on_current(CurrentSample{t, a});
   }
 
   plugin::StreamChecks checks_;  // between the reader and the caller's sink
   SampleSink& sink_;
   ReaderOptions opt_;
-  std::vector<std::uint8_t> buf_;
-  std::size_t off_ = 0;
-  std::uint64_t base_ = 0;
+  unsigned threads_ = 1;
+  std::vector<std::uint8_t> tail_;  // bytes not yet used (a message cut by the chunk's end)
+  std::uint64_t base_ = 0;          // file offset of the data consume() is given
   std::array<Format, 256> formats_;
   std::array<int, 256> length_{};  // 0: no FMT for this id yet
   int defined_ = 0;
+  Batch scan_, ready_;  // being found / decoded, waiting to be emitted
+  bool parallel_ = false;
+  std::unique_ptr<dataflash::Worker> worker_;
   std::array<std::vector<std::tuple<int, SensorKind, SensorId>>, 256> ids_;
   std::map<std::string, double> params_;  // the first value of each
   std::uint64_t params_version_ = 0;      // counts new names: the MAG undo is recomputed then

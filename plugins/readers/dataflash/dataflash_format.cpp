@@ -75,6 +75,7 @@ void resolve(Format* f) {
     f->family = Family::kAccGyr;
     r.v1 = xyz(*f, n == "ACC" ? "Acc" : "Gyr");
     r.sample_us = f->col("SampleUS");
+    f->is_acc = n == "ACC";
   } else if (numbered(n, "MAG")) {
     f->family = Family::kMag;
     digit_instance("MAG");
@@ -84,6 +85,12 @@ void resolve(Format* f) {
   } else if (!flight_source(n).empty()) {
     f->family = Family::kFlight;
     f->source = flight_source(n);
+    const std::string_view s = f->source;
+    if (s == "ATT" || s == "AHR2" || s == "XKF1" || s == "NKF1" || s == "EKF1") f->flight = Flight::kEuler;
+    else if (s.find('Q') != std::string_view::npos) f->flight = Flight::kQuaternion;
+    else if (s == "RCOU") f->flight = Flight::kRcou;
+    else if (s == "CTUN") f->flight = Flight::kCtun;
+    else f->flight = Flight::kCurrent;
     r.core = f->col("C");
     r.roll = f->col("Roll"), r.pitch = f->col("Pitch"), r.yaw = f->col("Yaw");
     r.q = {f->col("Q1"), f->col("Q2"), f->col("Q3"), f->col("Q4")};

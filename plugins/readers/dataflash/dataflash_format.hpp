@@ -59,6 +59,10 @@ inline double value(const Field& c, const std::uint8_t* payload) {
 /// The message families the reader decodes.
 enum class Family : std::uint8_t { kOther, kParm, kMsg, kImu, kBaro, kAccGyr, kMag, kFlight, kGps };
 
+/// What a flight-family message gives: Euler angles (ATT, AHR2, XKF1, NKF1, EKF1), a quaternion
+/// (XKQ, NKQ), the motors' PWM (RCOU), the throttle (CTUN) or the battery current (BAT, CURR).
+enum class Flight : std::uint8_t { kNone, kEuler, kQuaternion, kRcou, kCtun, kCurrent };
+
 /// Columns by role; which ones a family uses is in the reader.
 struct Roles {
   Field time_us, time_ms, inst;
@@ -79,6 +83,8 @@ struct Format {
   Family family = Family::kOther;
   int name_instance = 0;  // the digit in IMU2/MAG3, less one (0 without)
   std::string_view source;  // flight family: the name as a literal (AttitudeSample keeps a view)
+  Flight flight = Flight::kNone;  // flight family: what it gives (resolved once, not per message)
+  bool is_acc = false;            // ACC (else GYR) in the ACC/GYR family
   Roles r;
 
   Field col(std::string_view n) const {
