@@ -198,6 +198,12 @@ class DataflashReader final : public Reader {
       if (id == kFmt) {
         drain();  // the queued messages were decoded with the old definition
         fmt(p + 3);
+      } else if (formats_[id].family == Family::kParm) {
+        // A parameter can change the MAG undo the decoding threads apply: the messages before
+        // it are emitted first, it at once.
+        drain();
+        checks_.at(base_ + off);
+        parm(formats_[id], p + 3);
       } else if (formats_[id].family != Family::kOther) {
         scan_.msgs.push_back(Msg{p + 3, base_ + off, id});
         if (scan_.msgs.size() == kBatch) advance();
@@ -233,7 +239,7 @@ class DataflashReader final : public Reader {
       for (std::size_t i = i0; i < std::min(n, i0 + kShare); ++i) {
         const Msg& m = b.msgs[i];
         const Format& f = formats_[m.type];
-        if (dataflash::decoded_off_thread(f)) dataflash::decode(f, m.payload, &b.decoded[i]);
+        if (dataflash::decoded_off_thread(f)) dataflash::decode(f, m.payload, undo_, &b.decoded[i], wanted_.data());
       }
   }
 
@@ -242,11 +248,13 @@ class DataflashReader final : public Reader {
   void advance() {
     scan_.decoded.resize(scan_.msgs.size());
     scan_.next.store(0, std::memory_order_relaxed);
-    if (parallel_ && !worker_) worker_ = std::make_unique<dataflash::Worker>();
-    if (parallel_) worker_->start([this] { decode(scan_); });
+    refresh_undo();
+    const bool two = parallel_ && scan_.msgs.size() > kShare;
+    if (two && !worker_) worker_ = std::make_unique<dataflash::Worker>();
+    if (two) worker_->start([this] { decode(scan_); });
     emit(ready_);
     decode(scan_);
-    if (parallel_) worker_->wait();
+    if (two) worker_->wait();
     std::swap(ready_.msgs, scan_.msgs);
     std::swap(ready_.decoded, scan_.decoded);
     scan_.msgs.clear();
@@ -299,17 +307,7 @@ class DataflashReader final : public Reader {
     checks_.at(m.pos);
     switch (f.family) {
       case Family::kOther: return;
-      case Family::kParm: {
-        if (!r.name.present() || !r.param_value.present()) return;
-        std::size_t k = 0;
-        const auto* name = reinterpret_cast<const char*>(p + r.name.offset);
-        while (k < 16 && name[k] != 0) ++k;
-        const std::string n(name, k);
-        const double v = value(r.param_value, p);
-        if (params_.emplace(n, v).second) ++params_version_;
-        sink_.on_param(n, v);
-        return;
-      }
+      case Family::kParm: return parm(f, p);  // (emitted by consume())
       case Family::kMsg: {
         if (!r.text.present() || fw_said_) return;
         std::size_t k = 0;
@@ -356,28 +354,52 @@ class DataflashReader final : public Reader {
     }
   }
 
-  // Undo the correction: m = M·(s·(raw + Ofs)) + MO  →  raw = M⁻¹(m − MO)/s − Ofs (mGauss).
-  void mag(std::uint8_t type, const dataflash::Decoded& d) {
-    if (!formats_[type].r.v1[0].present()) return;
-    const Vec3 m = vec3(d, 0), ofs = vec3(d, 3), mo = vec3(d, 6);
-    const MagUndo& u = mag_undo(d.inst);
-    const Vec3 raw_mG = u.m_inv * (m - (mo.allFinite() ? mo : Vec3::Zero())) / u.scale - (ofs.allFinite() ? ofs : Vec3::Zero());
-    mag_seen_ = true;
-    sink_.on_sample(Sample{d.t_us, stream(type, d.inst, SensorKind::kMag, false), raw_mG / 1000.0});
+  void parm(const Format& f, const std::uint8_t* p) {
+    const dataflash::Roles& r = f.r;
+    if (!r.name.present() || !r.param_value.present()) return;
+    std::size_t k = 0;
+    const auto* name = reinterpret_cast<const char*>(p + r.name.offset);
+    while (k < 16 && name[k] != 0) ++k;
+    const std::string n(name, k);
+    const double v = value(r.param_value, p);
+    if (params_.emplace(n, v).second) ++params_version_;
+    sink_.on_param(n, v);
   }
 
-  struct MagUndo {
+  // Undo the correction: m = M·(s·(raw + Ofs)) + MO  →  raw = M⁻¹(m − MO)/s − Ofs (mGauss);
+  // done by decode() when it had the instance's undo, else here.
+  void mag(std::uint8_t type, const dataflash::Decoded& d) {
+    if (!formats_[type].r.v1[0].present()) return;
+    const Vec3 raw_gauss = d.out ? vec3(d, 0) : dataflash::mag_raw_gauss(mag_undo(d.inst), vec3(d, 0), vec3(d, 3), vec3(d, 6));
+    mag_seen_ = true;
+    sink_.on_sample(Sample{d.t_us, stream(type, d.inst, SensorKind::kMag, false), raw_gauss});
+  }
+
+  // The undo of the instances decode() met without one, for the batch about to be decoded
+  // (no PARM inside a batch: the parameters stand for all of it).
+  void refresh_undo() {
+    for (int i = 0; i < dataflash::kUndoInstances; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      if (!wanted_[k].load(std::memory_order_relaxed) || (undo_[k] != nullptr && undo_version_[k] == params_version_)) continue;
+      undo_table_[k] = mag_undo(i);
+      undo_version_[k] = params_version_;
+      undo_[k] = &undo_table_[k];
+    }
+  }
+
+  struct MagUndo : dataflash::MagUndo {
     int inst = 0;
     std::uint64_t version = 0;
-    Mat3 m_inv = Mat3::Identity();
-    double scale = 1;
   };
   // The COMPASS_* parameters of an instance, recomputed only when a new parameter arrived.
   const MagUndo& mag_undo(int inst) {
     MagUndo* u = nullptr;
     for (MagUndo& x : mag_undo_)
       if (x.inst == inst) u = &x;
-    if (u == nullptr) u = &mag_undo_.emplace_back(MagUndo{inst, 0, Mat3::Identity(), 1});
+    if (u == nullptr) {
+      u = &mag_undo_.emplace_back();
+      u->inst = inst;
+    }
     if (u->version == params_version_ + 1) return *u;
     const std::string sfx = inst == 0 ? "" : std::to_string(inst + 1);
     Mat3 M = Mat3::Identity();
@@ -441,6 +463,10 @@ class DataflashReader final : public Reader {
   Batch scan_, ready_;  // being found / decoded, waiting to be emitted
   bool parallel_ = false;
   std::unique_ptr<dataflash::Worker> worker_;
+  std::array<dataflash::MagUndo, dataflash::kUndoInstances> undo_table_;  // what undo_ points to
+  std::array<std::uint64_t, dataflash::kUndoInstances> undo_version_{};   // params_version_ it was made at
+  dataflash::MagUndos undo_{};                                            // read by decode()
+  mutable std::array<std::atomic<bool>, dataflash::kUndoInstances> wanted_{};  // set by decode()
   std::array<std::vector<std::tuple<int, SensorKind, SensorId>>, 256> ids_;
   std::map<std::string, double> params_;  // the first value of each
   std::uint64_t params_version_ = 0;      // counts new names: the MAG undo is recomputed then

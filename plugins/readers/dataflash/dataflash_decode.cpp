@@ -87,7 +87,7 @@ std::int64_t time_us(const Format& f, const std::uint8_t* p) {
   return f.r.time_ms.present() ? plugin::saturate<std::int64_t>(value(f.r.time_ms, p) * 1000) : 0;
 }
 
-void decode(const Format& f, const std::uint8_t* p, Decoded* d) {
+void decode(const Format& f, const std::uint8_t* p, const MagUndos& undo, Decoded* d, std::atomic<bool>* wanted) {
   const Roles& r = f.r;
   d->out = false;
   switch (f.family) {
@@ -114,6 +114,15 @@ void decode(const Format& f, const std::uint8_t* p, Decoded* d) {
       put3(r.v2, p, &d->v[3]);
       put3(r.v3, p, &d->v[6]);
       if (!(std::isfinite(d->v[6]) && std::isfinite(d->v[7]) && std::isfinite(d->v[8]))) put3(r.v4, p, &d->v[6]);
+      if (d->inst < 0 || d->inst >= kUndoInstances) return;
+      const MagUndo* u = undo[static_cast<std::size_t>(d->inst)];
+      if (u == nullptr) {
+        wanted[d->inst].store(true, std::memory_order_relaxed);
+        return;
+      }
+      const Vec3 raw = mag_raw_gauss(*u, Vec3(d->v[0], d->v[1], d->v[2]), Vec3(d->v[3], d->v[4], d->v[5]), Vec3(d->v[6], d->v[7], d->v[8]));
+      d->v[0] = raw.x(), d->v[1] = raw.y(), d->v[2] = raw.z();
+      d->out = true;
       return;
     }
     case Family::kFlight: return flight(f, p, d);
