@@ -119,3 +119,35 @@ TEST(FlightCombine, RefusesALagMissingAndAFlightWithoutAttitude) {
   ASSERT_FALSE(f);
   EXPECT_NE(f.error().message.find("flight 2"), std::string::npos) << f.error().message;
 }
+
+// Two level flights leave s_zz undetermined together too: it stays at the first log's own
+// calibration (not at zero), and the warning says so.
+TEST(FlightCombine, HeldTermsStayAtTheFirstLogsCalibration) {
+  const sim::FlightRecording a = sim::simulate_flight(level(611, 3));
+  const sim::FlightRecording b = sim::simulate_flight(level(611, 4));
+  Affine logged;
+  logged.M = Mat3::Identity();
+  logged.M(2, 2) = 1.04, logged.M(0, 1) = logged.M(1, 0) = 0.01;
+  logged.b = Vec3(0.02, -0.01, 0.03);
+  std::vector<FlightMagInput> in = {input_of(a), input_of(b)};
+  in[0].log_calibration = logged;
+  auto fa = calibrate_mag_flight(in[0]);
+  auto fb = calibrate_mag_flight(in[1]);
+  ASSERT_TRUE(fa && fb);
+  const std::vector<double> lags = {fa->lag_s, fb->lag_s};
+  auto f = calibrate_mag_flights(in, lags);
+  ASSERT_TRUE(f) << f.error().message;
+  ASSERT_TRUE(has(f->undetermined, "s_zz")) << fmt::format("{}", fmt::join(f->determined, ", "));
+  const std::size_t zz = static_cast<std::size_t>(std::find(f->param_names.begin(), f->param_names.end(), "s_zz") - f->param_names.begin());
+  EXPECT_NEAR(f->params[zz], 0.04, 1e-12);
+  EXPECT_TRUE(f->held_at_log);
+  EXPECT_NE(fmt::format("{}", fmt::join(f->warnings, "; ")).find("first log's own calibration"), std::string::npos);
+  // Without a calibration in the first log: identity, and said.
+  std::swap(in[0], in[1]);
+  auto g = calibrate_mag_flights(in, std::vector<double>{fb->lag_s, fa->lag_s});
+  ASSERT_TRUE(g);
+  if (has(g->undetermined, "s_zz")) {
+    EXPECT_EQ(g->params[zz], 0.0);
+  }
+  EXPECT_FALSE(g->held_at_log);
+}

@@ -279,19 +279,26 @@ Expected<FlightMagResult> calibrate_mag_flights(std::span<const FlightMagInput> 
   Mask free;
   free.fill(true);
   if (!r.has_current) free[9] = free[10] = free[11] = false;
-  Fit fit = solve(pts, free, o.huber_gauss, Params{});
+  // Held terms stay at the first flight's own calibration (the vehicle's, when the logs agree).
+  const Params start = log_params(given[0], r.interference_source, &r.held_at_log);
+  Fit fit = solve(pts, free, o.huber_gauss, start);
   const auto [A0, var0] = information(pts, fit.p, o.huber_gauss, 12);
   Mask held = determine(A0, var0, free, o);
+  for (std::size_t i = 0; i < kParams; ++i)
+    if (!held[i]) fit.p[i] = start[i];
   fit = solve(pts, held, o.huber_gauss, fit.p);
   auto [A, var] = information(pts, fit.p, o.huber_gauss, static_cast<int>(std::count(held.begin(), held.end(), true)));
   if (Mask again = determine(A, var, held, o); again != held) {
     held = again;
+    for (std::size_t i = 0; i < kParams; ++i)
+      if (!held[i]) fit.p[i] = start[i];
     fit = solve(pts, held, o.huber_gauss, fit.p);
   }
   r.lag_s = lags_s[0];
   fill(pts, fit, held, o, &r);
   if (!r.undetermined.empty())
-    r.warnings.push_back(fmt::format("the flights together do not determine {}; held at the log's own calibration", fmt::join(r.undetermined, ", ")));
+    r.warnings.push_back(fmt::format("the flights together do not determine {}; held at {}", fmt::join(r.undetermined, ", "),
+                                     r.held_at_log ? "the first log's own calibration" : "no correction (identity, zero: the first log has none the model can hold)"));
   return r;
 }
 

@@ -13,6 +13,7 @@
 #include "imucal/pipeline.hpp"
 #include "pipeline/combine_match.hpp"
 #include "pipeline/flight_fit.hpp"
+#include "pipeline/log_calibration.hpp"
 
 namespace imucal {
 
@@ -77,6 +78,11 @@ Expected<SensorResult> fit_group(const std::vector<PipelineRun>& runs, const det
     FlightMagInput in;
     in.mag = raw[r], in.attitude = run.recording.attitude, in.current = run.recording.current, in.throttle = run.recording.throttle;
     in.field_ned_gauss = field_of(run);
+    if (auto log_cal = detail::log_mag_calibration(run, plan.id)) {
+      in.log_calibration = log_cal->affine;
+      in.log_per_unit = log_cal->per_unit;
+      in.log_per_unit_source = log_cal->source;
+    }
     inputs.push_back(in);
     auto alone = calibrate_mag_flight(inputs.back());
     if (!alone) return make_error(alone.error().code, fmt::format("{}: {}: {}", run.recording.path, sensor_name(plan.id), alone.error().message));
