@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <span>
 #include <cstring>
 #include <thread>
@@ -199,35 +200,49 @@ class CsvReader final : public Reader {
   }
 
   // The common case: every field a plain finite number. Anything else (empty fields, text,
-  // NaN, a wrong count) returns false and takes the careful path that explains it.
-  bool fast_row(std::string_view row, std::int64_t line, ChunkOut* out) const {
+  // NaN, a wrong count) returns nullptr and takes the careful path that explains it. Reads
+  // from `p` to the row's newline (or `end`) in one pass: no separate search for the newline.
+  // Returns where the next row starts.
+  const char* fast_row(const char* p, const char* end, std::int64_t line, ChunkOut* out) const {
     double v[64];
-    const char* p = row.data();
-    const char* end = p + row.size();
     int nf = 0;
     while (true) {
-      if (nf >= 64 || nf >= n_cols_) return false;
+      if (nf >= 64 || nf >= n_cols_) return nullptr;
       if (!wanted_[nf]) {
-        // A column nobody asked for: skip to its end without decoding it (fields are short:
-        // a plain loop beats a memchr call per field).
-        while (p < end && *p != ',') ++p;
+        // A column nobody asked for: skip to its end without decoding it.
+        p = skip_field(p, end);
         ++nf;
         if (p == end) break;
+        if (*p == '\n') {
+          ++p;
+          break;
+        }
         ++p;
         continue;
       }
       while (p < end && *p == ' ') ++p;
       if (p < end && *p == '+') ++p;
       const auto [q, ec] = csv::parse_decimal(p, end, &v[nf]);
-      if (ec != std::errc() || q == p || !std::isfinite(v[nf])) return false;
+      if (ec != std::errc() || q == p || !std::isfinite(v[nf])) return nullptr;
       p = q;
       while (p < end && *p == ' ') ++p;
       ++nf;
       if (p == end) break;
-      if (*p != ',') return false;
+      if (*p == ',') {
+        ++p;
+        continue;
+      }
+      // The row's end: a newline, or a carriage return right before it (CRLF rows).
+      if (*p == '\r' && p + 1 < end && p[1] == '\n') ++p;
+      else if (*p == '\r' && p + 1 == end) {
+        ++p;
+        break;
+      }
+      if (*p != '\n') return nullptr;
       ++p;
+      break;
     }
-    if (nf != n_cols_) return false;
+    if (nf != n_cols_) return nullptr;
     ParsedRow r;
     r.line = line;
     if (map_[0] != kNoColumn) {
@@ -240,7 +255,23 @@ class CsvReader final : public Reader {
       r.groups |= static_cast<std::uint8_t>(1u << g);
     }
     push_row(r, out);
-    return true;
+    return p;
+  }
+
+  // The first ',' or '\n' at or after p (or end). Fields are ~10 bytes: eight at a time
+  // (the classic has-zero-byte test on x ^ ',' and x ^ '\n') beats a byte loop or memchr.
+  static const char* skip_field(const char* p, const char* end) {
+    constexpr std::uint64_t kOnes = 0x0101010101010101ull, kHigh = 0x8080808080808080ull;
+    while (std::endian::native == std::endian::little && end - p >= 8) {
+      std::uint64_t x;
+      std::memcpy(&x, p, 8);
+      const std::uint64_t c = x ^ (kOnes * ','), n = x ^ (kOnes * '\n');
+      const std::uint64_t hit = ((c - kOnes) & ~c & kHigh) | ((n - kOnes) & ~n & kHigh);
+      if (hit != 0) return p + (std::countr_zero(hit) >> 3);  // the lowest hit is exact (little-endian)
+      p += 8;
+    }
+    while (p < end && *p != ',' && *p != '\n') ++p;
+    return p;
   }
 
   // Converts a parsed row into samples (worker side).
@@ -271,7 +302,14 @@ class CsvReader final : public Reader {
     out->sample_line.reserve(text.size() / 30 + 1);
     std::array<std::string_view, 64> fields{};
     std::size_t pos = 0;
+    const char* const text_end = text.data() + text.size();
     while (pos < text.size()) {
+      if (const char* next = fast_row(text.data() + pos, text_end, line, out)) {
+        pos = static_cast<std::size_t>(next - text.data());
+        ++line;
+        ++out->lines;
+        continue;
+      }
       std::size_t nl = text.find('\n', pos);
       const bool unterminated = nl == std::string_view::npos;
       if (unterminated) nl = text.size();
@@ -280,7 +318,6 @@ class CsvReader final : public Reader {
       const std::int64_t this_line = line++;
       ++out->lines;
       if (!row.empty() && row.back() == '\r') row.remove_suffix(1);
-      if (fast_row(row, this_line, out)) continue;
       if (plugin::trim(row).empty()) continue;
       int nf = 0;
       std::size_t fp = 0;
