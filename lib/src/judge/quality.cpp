@@ -70,11 +70,6 @@ struct Icosa {
   }
 };
 
-bool inside(const Vec3& p, const Vec3& q, const Vec3& r, const Vec3& d) {
-  const double e = -1e-12;
-  return p.cross(q).dot(d) >= e && q.cross(r).dot(d) >= e && r.cross(p).dot(d) >= e;
-}
-
 }  // namespace
 
 int motioncal_cell(const Vec3& dir) {
@@ -90,16 +85,44 @@ int motioncal_cell(const Vec3& dir) {
   return 99;
 }
 
+namespace {
+
+// The edge normals of the 20 faces and of their 4 sub-triangles, computed once: a direction
+// is then tested with three dot products per triangle (the same cross products, so the same section).
+struct GeodesicTable {
+  struct Tri {
+    Vec3 n[3];  // p×q, q×r, r×p
+    bool contains(const Vec3& d) const {
+      const double e = -1e-12;
+      return n[0].dot(d) >= e && n[1].dot(d) >= e && n[2].dot(d) >= e;
+    }
+  };
+  struct Face {
+    Tri whole;
+    Tri sub[4];
+  };
+  std::vector<Face> faces;
+  static Tri tri(const Vec3& p, const Vec3& q, const Vec3& r) { return Tri{{p.cross(q), q.cross(r), r.cross(p)}}; }
+  GeodesicTable() {
+    const Icosa ico;
+    for (const auto& f : ico.faces) {
+      const Vec3 &a = ico.v[f[0]], &b = ico.v[f[1]], &c = ico.v[f[2]];
+      const Vec3 mab = (a + b).normalized(), mbc = (b + c).normalized(), mca = (c + a).normalized();
+      faces.push_back(Face{tri(a, b, c), {tri(a, mab, mca), tri(mab, b, mbc), tri(mca, mbc, c), tri(mab, mbc, mca)}});
+    }
+  }
+};
+
+}  // namespace
+
 int geodesic_section(const Vec3& dir) {
-  static const Icosa ico;
+  static const GeodesicTable table;
   const Vec3 d = dir.normalized();
-  for (std::size_t f = 0; f < ico.faces.size(); ++f) {
-    const Vec3 &a = ico.v[ico.faces[f][0]], &b = ico.v[ico.faces[f][1]], &c = ico.v[ico.faces[f][2]];
-    if (!inside(a, b, c, d)) continue;
-    const Vec3 mab = (a + b).normalized(), mbc = (b + c).normalized(), mca = (c + a).normalized();
-    const Vec3* sub[4][3] = {{&a, &mab, &mca}, {&mab, &b, &mbc}, {&mca, &mbc, &c}, {&mab, &mbc, &mca}};
+  for (std::size_t f = 0; f < table.faces.size(); ++f) {
+    const GeodesicTable::Face& face = table.faces[f];
+    if (!face.whole.contains(d)) continue;
     for (int s = 0; s < 4; ++s)
-      if (inside(*sub[s][0], *sub[s][1], *sub[s][2], d)) return static_cast<int>(4 * f) + s;
+      if (face.sub[s].contains(d)) return static_cast<int>(4 * f) + s;
     return static_cast<int>(4 * f) + 3;
   }
   return 0;

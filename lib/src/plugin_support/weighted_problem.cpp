@@ -64,12 +64,65 @@ struct PlainSums {
   double gamma[9] = {};
 };
 
+#if defined(__GNUC__)
+// Four doubles as one value (a ymm register under AVX2, two xmm otherwise): the 45 distinct
+// products of z zᵀ as blocks z[0..3]⊗z[0..3], z[0..3]⊗z[4..7], z[4..7]⊗z[4..7] and z[8]·z, so
+// that the sums stay in registers instead of 81 doubles in memory updated per point.
+typedef double Quad __attribute__((vector_size(32)));
+#endif
+
 #if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
 __attribute__((target_clones("avx2", "default")))
 #endif
 void plain_sums(const Vec3* pts, const double* weights, std::size_t lo, std::size_t hi, const double* M,
                 const double* b, double target, bool deriv, PlainSums* out) {
   PlainSums q;
+#if defined(__GNUC__)
+  // Every entry is the same sum of the same products in the same order as the scalar loop
+  // below: only where the sums are held differs.
+  Quad a00[4] = {}, a01[4] = {}, a11[4] = {}, a08 = {}, a18 = {}, g0 = {}, g1 = {};
+  double a88 = 0, g8 = 0, cost = 0;
+  for (std::size_t i = lo; i < hi; ++i) {
+    const double x0 = pts[i].x() + b[0], x1 = pts[i].y() + b[1], x2 = pts[i].z() + b[2];
+    const double y0 = M[0] * x0 + M[1] * x1 + M[2] * x2;
+    const double y1 = M[3] * x0 + M[4] * x1 + M[5] * x2;
+    const double y2 = M[6] * x0 + M[7] * x1 + M[8] * x2;
+    const double n = std::sqrt(y0 * y0 + y1 * y1 + y2 * y2);
+    const double w = weights != nullptr ? weights[i] : 1.0;
+    const double r = w * (n - target);
+    cost += r * r;
+    if (!deriv || !(n > 0)) continue;
+    const double f = w / n;
+    const double z[9] = {f * x0 * x0, f * x0 * x1, f * x0 * x2, f * x1 * x1, f * x1 * x2,
+                         f * x2 * x2, f * x0,      f * x1,      f * x2};
+    const Quad z0 = {z[0], z[1], z[2], z[3]}, z1 = {z[4], z[5], z[6], z[7]};
+    for (int k = 0; k < 4; ++k) {
+      a00[k] += z[k] * z0;
+      a01[k] += z[k] * z1;
+      a11[k] += z[4 + k] * z1;
+    }
+    a08 += z0 * z[8];
+    a18 += z1 * z[8];
+    a88 += z[8] * z[8];
+    g0 += r * z0;
+    g1 += r * z1;
+    g8 += r * z[8];
+  }
+  q.cost = cost;
+  for (int k = 0; k < 4; ++k) {
+    for (int c = 0; c < 4; ++c) {
+      q.Z[k * 9 + c] = a00[k][c];
+      q.Z[k * 9 + 4 + c] = q.Z[(4 + c) * 9 + k] = a01[k][c];
+      q.Z[(4 + k) * 9 + 4 + c] = a11[k][c];
+    }
+    q.Z[k * 9 + 8] = q.Z[8 * 9 + k] = a08[k];
+    q.Z[(4 + k) * 9 + 8] = q.Z[8 * 9 + 4 + k] = a18[k];
+    q.gamma[k] = g0[k];
+    q.gamma[4 + k] = g1[k];
+  }
+  q.Z[80] = a88;
+  q.gamma[8] = g8;
+#else
   for (std::size_t i = lo; i < hi; ++i) {
     const double x0 = pts[i].x() + b[0], x1 = pts[i].y() + b[1], x2 = pts[i].z() + b[2];
     const double y0 = M[0] * x0 + M[1] * x1 + M[2] * x2;
@@ -87,6 +140,7 @@ void plain_sums(const Vec3* pts, const double* weights, std::size_t lo, std::siz
       for (int c = 0; c < 9; ++c) q.Z[a * 9 + c] += z[a] * z[c];
     for (int k = 0; k < 9; ++k) q.gamma[k] += r * z[k];
   }
+#endif
   *out = q;
 }
 
