@@ -79,6 +79,26 @@ TEST(CsvDecimal, EveryStringParsesToFromCharsBits) {
   }
 }
 
+// Numbers followed by more of the row, as the reader sees them (eight bytes read at a time):
+// digit runs of every length 0..40 next to every byte value, against from_chars.
+TEST(CsvDecimal, DigitRunsBeforeAnyByteParseToFromCharsBits) {
+  std::mt19937_64 rng(17);
+  std::uniform_int_distribution<int> digit(0, 9), len(0, 40), byte(0, 255);
+  for (int i = 0; i < 100000; ++i) {
+    std::string s;
+    if (i % 5 == 0) s += '-';
+    for (int k = len(rng); k > 0; --k) s += static_cast<char>('0' + digit(rng));
+    if (i % 2 == 0) {
+      s += '.';
+      for (int k = len(rng) / 2; k > 0; --k) s += static_cast<char>('0' + digit(rng));
+    }
+    s += static_cast<char>(byte(rng));  // the byte that ends the run (a digit too, sometimes)
+    for (int k = byte(rng) % 12; k > 0; --k) s += i % 3 == 0 ? static_cast<char>(byte(rng)) : static_cast<char>('0' + digit(rng));
+    expect_as_from_chars(s);
+    expect_as_from_chars(s + ",0.0511657,0.1510877\n");
+  }
+}
+
 // 5 MiB of rows (two threads split it) with bad rows, an empty line and a CRLF among them.
 std::string big_csv() {
   std::mt19937_64 rng(3);

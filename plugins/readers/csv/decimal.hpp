@@ -5,11 +5,46 @@
 // same bits std::from_chars gives. Anything else (more digits, a larger exponent, inf, nan,
 // hex) is handed to std::from_chars, so the result is from_chars' in every case; only the
 // common case is quicker (libstdc++'s from_chars was the largest cost of reading a CSV).
+#include <bit>
 #include <charconv>
 #include <cstdint>
+#include <cstring>
 #include <system_error>
 
 namespace imucal::csv {
+
+// Appends the run of decimal digits at q to m (m·10 + d per digit, modulo 2^64 as the plain
+// loop would) and returns its end. Eight bytes at a time where eight can be read: the digits
+// are the bytes before the first one outside '0'..'9', and up to eight of them are combined by
+// three multiplies (pairs, then quads, then the eight: the SWAR method), the same integer the
+// loop gives.
+inline const char* append_digits(const char* q, const char* end, std::uint64_t* m) {
+  constexpr std::uint64_t kOnes = 0x0101010101010101ull, kHigh = 0x8080808080808080ull;
+  static constexpr std::uint64_t kPow10[9] = {1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000};
+  std::uint64_t acc = *m;
+  while (std::endian::native == std::endian::little && end - q >= 8) {
+    std::uint64_t x;
+    std::memcpy(&x, q, 8);
+    const std::uint64_t t = x - kOnes * '0';  // bytes before the first non-digit: their digit values
+    const std::uint64_t non_digit = ((t + kOnes * 0x76) | t) & kHigh;  // a byte >= 10 (the lowest is exact)
+    const int n = non_digit == 0 ? 8 : std::countr_zero(non_digit) >> 3;
+    if (n == 0) break;
+    // The n digits into the top n bytes (zeros before them are leading zero digits).
+    std::uint64_t d = n == 8 ? t : (t << (8 * (8 - n)));
+    d = ((d & 0x0F0F0F0F0F0F0F0Full) * 2561) >> 8;              // byte pairs: 10·a + b
+    d = ((d & 0x00FF00FF00FF00FFull) * 6553601) >> 16;          // pairs of pairs: 100·ab + cd
+    d = ((d & 0x0000FFFF0000FFFFull) * 42949672960001ull) >> 32;  // 10000·abcd + efgh
+    acc = acc * kPow10[n] + d;
+    q += n;
+    if (n < 8) {
+      *m = acc;
+      return q;
+    }
+  }
+  while (q < end && static_cast<unsigned>(*q - '0') < 10) acc = acc * 10 + static_cast<unsigned>(*q++ - '0');
+  *m = acc;
+  return q;
+}
 
 inline std::from_chars_result parse_decimal(const char* p, const char* end, double* out) {
   static constexpr double kPow10[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
@@ -20,11 +55,11 @@ inline std::from_chars_result parse_decimal(const char* p, const char* end, doub
   std::uint64_t m = 0;
   int digits = 0, frac = 0;
   const char* q = p;
-  while (q < end && static_cast<unsigned>(*q - '0') < 10) m = m * 10 + static_cast<unsigned>(*q++ - '0');
+  q = append_digits(q, end, &m);
   digits = static_cast<int>(q - p);
   if (q < end && *q == '.') {
     const char* f = ++q;
-    while (q < end && static_cast<unsigned>(*q - '0') < 10) m = m * 10 + static_cast<unsigned>(*q++ - '0');
+    q = append_digits(q, end, &m);
     frac = static_cast<int>(q - f);
     digits += frac;
   }
