@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "detail/fit_needs.hpp"
+#include "fit/huge_pages.hpp"
 #include "detail/numeric_jacobian.hpp"
 #include "imucal/plugin/algebraic_fit.hpp"
 #include "detail/parallel.hpp"
@@ -141,7 +142,9 @@ std::vector<double> relative_weights(const SensorModel& model, const double* p,
                                      std::span<const Vec3> pts, unsigned threads) {
   const Affine a = model.affine(p);
   const Mat3 Mt = a.M.transpose();
-  std::vector<double> w(pts.size());
+  std::vector<double> w;
+  detail::reserve_in_huge_pages(&w, pts.size());
+  w.resize(pts.size());
   std::vector<double> sums(std::max(1u, threads), 0.0);
   detail::parallel_chunks(pts.size(), std::max(1u, threads), [&](unsigned t, std::size_t lo, std::size_t hi) {
     double sum = 0;
@@ -500,9 +503,9 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   in.solver = options.solver;
   std::vector<Vec3> scaled;
   if (normalized) {
-    scaled.resize(raw.size());
+    detail::reserve_in_huge_pages(&scaled, raw.size());
     const double inv = 1.0 / scale;
-    for (std::size_t i = 0; i < raw.size(); ++i) scaled[i] = raw[i] * inv;
+    for (const Vec3& x : raw) scaled.push_back(x * inv);
     in.points = scaled;
   } else {
     in.points = raw;
@@ -571,7 +574,7 @@ Expected<SensorResult> calibrate_mag(const Registry& registry, std::span<const S
   std::vector<Sample> store;
   const std::span<const Sample> mag = without_impossible(mag_in, SensorKind::kMag, options.raw_unit, &store, &rejected);
   std::vector<Vec3> v;
-  v.reserve(mag.size());
+  detail::reserve_in_huge_pages(&v, mag.size());
   for (const Sample& s : mag) v.push_back(s.value);
   if (v.empty()) return with_rejected(Error{ErrorCode::kInsufficientData, "no magnetometer samples"}, rejected);
   auto res = calibrate_mag_vectors(registry, v, options);
