@@ -32,7 +32,7 @@ imucal_test(judge_test judge/compass_check_test.cpp judge/orientation_test.cpp j
 imucal_test(firmware_test firmware/firmware_params_test.cpp)
 imucal_test(io_test io/output_file_test.cpp io/gps_time_test.cpp)
 imucal_test(readers_test readers/readers_test.cpp readers/log_readers_test.cpp readers/mat_reader_test.cpp
-            readers/csv_parallel_test.cpp)
+            readers/csv_parallel_test.cpp readers/ulog_packed_test.cpp)
 imucal_test(exporters_test exporters/export_test.cpp exporters/thermal_export_test.cpp exporters/interference_export_test.cpp)
 imucal_test(report_test report/result_text_test.cpp report/svg_plot_test.cpp)
 imucal_test(live_unit_test live/live_link_test.cpp live/session_safety_test.cpp)

@@ -2,6 +2,7 @@
 
 #include "batch_cli.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <fmt/format.h>
 #include <iostream>
@@ -246,14 +247,17 @@ Expected<JobOptions> job_options(const CliArgs& a, const CLI::App& app, const Re
   jo.export_dir = !a.out_dir.empty() ? a.out_dir : !a.json_file.empty() ? fs::path(a.json_file).parent_path().string() : ".";
   jo.reader.mat_variable = a.var;
   jo.reader.assumed_period_s = a.period_s;
-  jo.reader.threads = a.jobs > 1 ? 1 : 0;
+  // Each job's own threads (reader, solver): the cores shared out among the jobs.
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  const unsigned per_job = std::max(1u, cores / static_cast<unsigned>(a.jobs));
+  jo.reader.threads = a.jobs > 1 ? per_job : 0;
   jo.format = a.format;
   jo.gyro_file = a.gyro_file;
   SolverOptions so;
   so.robust = jo.accel.solver_options.robust;
   so.robust_scale = a.robust_scale;
   so.max_iterations = a.max_iter;
-  so.threads = a.jobs > 1 ? 1 : std::max(1u, std::thread::hardware_concurrency());
+  so.threads = per_job;
   jo.accel.model = a.accel_model;
   jo.accel.solver = a.solver;
   jo.accel.gravity_mps2 = a.gravity;

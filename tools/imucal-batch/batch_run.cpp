@@ -5,11 +5,13 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
 #include <fmt/format.h>
 #include <iostream>
 #include <mutex>
+#include <numeric>
 #include <thread>
 
 namespace fs = std::filesystem;
@@ -21,6 +23,19 @@ std::vector<JobResult> run_inputs(const Registry& registry, const CliArgs& a, co
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   std::vector<JobResult> results(a.inputs.size());
   std::vector<char> done(a.inputs.size(), 0);
+  // Largest first: a big file started last would run alone at the end while the other jobs idle.
+  // Tables and results stay in input order.
+  std::vector<std::size_t> order(a.inputs.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  if (a.jobs > 1) {
+    std::vector<std::uintmax_t> bytes(a.inputs.size(), 0);
+    for (std::size_t i = 0; i < a.inputs.size(); ++i) {
+      std::error_code ec;
+      const auto n = fs::file_size(a.inputs[i], ec);
+      bytes[i] = ec ? 0 : n;  // unreadable: its error comes from the job
+    }
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return bytes[x] > bytes[y]; });
+  }
   std::atomic<std::size_t> next{0}, finished{0};
   std::mutex out_mu;
   std::size_t printed = 0;
@@ -40,8 +55,9 @@ std::vector<JobResult> run_inputs(const Registry& registry, const CliArgs& a, co
   };
   auto worker = [&] {
     for (;;) {
-      const std::size_t i = next++;
-      if (i >= a.inputs.size()) return;
+      const std::size_t k = next++;
+      if (k >= a.inputs.size()) return;
+      const std::size_t i = order[k];
       auto status = [&](const std::string& stage) {
         if (a.quiet) return;
         std::lock_guard<std::mutex> lk(out_mu);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -21,6 +22,9 @@
 
 namespace imucal {
 namespace {
+
+// sensor_packed() on (tests turn it off to compare every callback with get()'s decode).
+std::atomic<bool> g_packed{true};
 
 constexpr std::uint8_t kMagic[7] = {0x55, 0x4C, 0x6F, 0x67, 0x01, 0x12, 0x35};
 
@@ -113,6 +117,8 @@ struct Topic {
   int motor_count = 0;
   Slot outputs;                                          // actuator_outputs output[n] (PWM, µs)
   int output_count = 0;
+  bool packed = false;          // sensor_*: the common layout (sensor_packed)
+  std::size_t packed_end = 0;   // bytes the packed fields need
   std::optional<SensorId> ids[3];                        // accel, gyro, mag streams (created lazily)
 };
 
@@ -306,6 +312,7 @@ class UlogReader final : public Reader {
       t.z = slot(name, "z");
       if (t.sensor != SensorKind::kMag) t.temp = slot(name, "temperature");
       if (!t.x.ok() || !t.y.ok() || !t.z.ok()) t.kind = Topic::kIgnore;
+      plan_packed(t);
     } else if (name == "sensor_baro") {
       t.kind = Topic::kBaro;
       t.device_id = slot(name, "device_id");
@@ -480,10 +487,39 @@ class UlogReader final : public Reader {
     data_for(it->second, p, n);
   }
 
+  // PX4's own sensor_* layout (uint64 timestamps, uint32 device_id, float readings), whole:
+  // loads without get()'s type switch and bounds check per field, the same conversions (a
+  // quarter of a --list's CPU).
+  void plan_packed(Topic& t) const {
+    auto is = [](const Slot& s, T code) { return s.ok() && s.code == code; };
+    auto absent_or = [&](const Slot& s, T code) { return !s.ok() || s.code == code; };
+    t.packed = packed_on_ && t.kind == Topic::kSensor && is(t.t, T::kU64) &&
+               absent_or(t.t_sample, T::kU64) && absent_or(t.device_id, T::kU32) && is(t.x, T::kF32) && is(t.y, T::kF32) &&
+               is(t.z, T::kF32) && absent_or(t.temp, T::kF32);
+    for (const Slot* s : {&t.t, &t.t_sample, &t.device_id, &t.x, &t.y, &t.z, &t.temp})
+      if (s->ok()) t.packed_end = std::max(t.packed_end, static_cast<std::size_t>(s->offset + code_size(s->code)));
+  }
+  [[gnu::always_inline]] bool sensor_packed(Topic& t, const std::uint8_t* d, std::size_t dn) {
+    if (dn < t.packed_end) return false;  // a short message: get() gives NaN for what is missing
+    auto at = [d](const Slot& s, auto v) {
+      std::memcpy(&v, d + s.offset, sizeof v);
+      return static_cast<double>(v);
+    };
+    const double ts = at(t.t, std::uint64_t{});  // integers: always finite
+    const double tss = t.t_sample.ok() ? at(t.t_sample, std::uint64_t{}) : ts;
+    const std::int64_t t_us = plugin::saturate<std::int64_t>(tss > 0 ? tss : ts);
+    const double dev = t.device_id.ok() ? at(t.device_id, std::uint32_t{}) : 0;
+    const SensorId id = stream(t, 0, t.sensor, plugin::saturate<std::uint32_t>(dev));
+    checks_.on_sample(Sample{t_us, id, Vec3(at(t.x, float{}), at(t.y, float{}), at(t.z, float{}))});
+    if (t.temp.ok()) checks_.on_temperature(TemperatureReading{t_us, id, at(t.temp, float{})});
+    return true;
+  }
+
   void data_for(Topic& t, const std::uint8_t* p, std::size_t n) {
     if (t.kind == Topic::kIgnore) return;
     const std::uint8_t* d = p + 2;
     const std::size_t dn = n - 2;
+    if (t.packed && sensor_packed(t, d, dn)) return;
     const double ts = get(d, dn, t.t);
     if (!std::isfinite(ts)) return;
     const double tss = t.t_sample.ok() ? get(d, dn, t.t_sample) : ts;
@@ -649,6 +685,7 @@ class UlogReader final : public Reader {
     }
   }
 
+  const bool packed_on_ = g_packed.load(std::memory_order_relaxed);
   plugin::StreamChecks checks_;  // between the reader and the caller's sink
   SampleSink& sink_;
   ReaderOptions opt_;
@@ -680,6 +717,8 @@ bool probe(std::span<const std::byte> head) {
 std::unique_ptr<Reader> create(SampleSink& sink, const ReaderOptions& o) { return std::make_unique<UlogReader>(sink, o); }
 
 }  // namespace
+
+void set_ulog_packed_decode_for_tests(bool on) { g_packed.store(on); }
 
 void register_ulog(Registry& registry) {
   registry.add_reader(ReaderInfo{"ulog", "PX4 ULog (.ulg)", &probe, &create});

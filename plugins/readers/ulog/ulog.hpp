@@ -11,4 +11,8 @@
 namespace imucal {
 class Registry;
 void register_ulog(Registry& registry);
+/// Readers created after this call decode sensor_* messages of PX4's usual layout with direct
+/// loads (on, the default) or field by field through the general path (off), for tests that
+/// compare the two.
+void set_ulog_packed_decode_for_tests(bool on);
 }  // namespace imucal
