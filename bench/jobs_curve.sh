@@ -4,7 +4,7 @@
 # - the real logs of ../shared/data/logs, each taken R times (as links under distinct names, so
 #   every one writes its own result): one 3 s log dominates this set;
 # - many similar files: 12 simulated calibration sessions and 12 simulated flights (imucal-sim,
-#   ULog and DataFlash, seeds 1..12) plus the real logs once.
+#   CSV sessions and 300 s DataFlash flights, seeds 1..12) plus the real logs once.
 # Best of `runs`; prints the machine's load average beside the figures, since this machine's
 # two cores are shared. Figures, not asserts.
 # Usage: bench/jobs_curve.sh [build-dir] [repeat] [runs] [jobs...]
@@ -51,9 +51,9 @@ echo "${#inputs[@]} files (${#files[@]} logs of $LOGS x $R), best of $N; $(uptim
 curve "${inputs[@]}"
 similar=()
 for s in $(seq 12); do
-  "$SIM" -o "$TMP/sim/cal_$s.ulg" --ulog-mb 2 --seed "$s" >/dev/null
-  "$SIM" -o "$TMP/sim/flight_$s.bin" --flight 300 --seed "$s" >/dev/null
-  similar+=("$TMP/sim/cal_$s.ulg" "$TMP/sim/flight_$s.bin")
+  "$SIM" -o "$TMP/sim/cal_$s.csv" --seed "$s" >/dev/null 2>&1
+  "$SIM" -o "$TMP/sim/flight_$s.bin" --flight 300 --seed "$s" >/dev/null 2>&1
+  similar+=("$TMP/sim/cal_$s.csv" "$TMP/sim/flight_$s.bin")
 done
 i=0
 for f in "${files[@]}"; do i=$((i + 1)); l="$TMP/sim/real_${i}_$(basename "$f")"; ln -s "$(realpath "$f")" "$l"; similar+=("$l"); done
