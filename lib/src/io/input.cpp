@@ -1,7 +1,6 @@
 #include "imucal/input.hpp"
 
 #include <fcntl.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -115,30 +114,6 @@ struct Fd {
   }
 };
 
-// A read-only mapping of a whole file (data null when mmap fails: then read() as before).
-// Pages already handed to the reader are dropped, so resident memory stays one chunk.
-struct Mapping {
-  const std::byte* data = nullptr;
-  std::size_t size = 0;
-  Mapping(int fd, std::size_t n) : size(n) {
-    void* p = ::mmap(nullptr, n, PROT_READ, MAP_PRIVATE, fd, 0);
-    if (p == MAP_FAILED) return;
-    data = static_cast<const std::byte*>(p);
-    ::madvise(p, n, MADV_SEQUENTIAL);
-  }
-  Mapping(const Mapping&) = delete;
-  Mapping& operator=(const Mapping&) = delete;
-  ~Mapping() {
-    if (data != nullptr) ::munmap(const_cast<std::byte*>(data), size);
-  }
-  void release(std::size_t at, std::size_t len) const {
-    // madvise wants a page-aligned start: round it down (the page before is done too).
-    const std::size_t page = static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
-    const std::size_t from = at / page * page;
-    ::madvise(const_cast<std::byte*>(data) + from, at + len - from, MADV_DONTNEED);
-  }
-};
-
 }  // namespace
 
 Expected<std::string> read_file(const Registry& registry, const std::string& path, SampleSink& sink,
@@ -172,21 +147,6 @@ Expected<std::string> read_file(const Registry& registry, const std::string& pat
   sized.input_bytes = static_cast<std::uint64_t>(st.st_size);
   auto reader = info->create(sink, sized);
   // Readers take any chunking (they keep a partial record between calls).
-  const std::size_t size = static_cast<std::size_t>(st.st_size);
-  if (*n < size) {
-    // A file larger than the first chunk: the rest straight from the page cache, without a copy.
-    if (const Mapping map(f.fd, size); map.data != nullptr) {
-      reader->feed(std::span<const std::byte>(buf.data(), *n));
-      std::vector<std::byte>().swap(buf);
-      for (std::size_t at = *n; at < size; at += kReadChunk) {
-        const std::size_t len = std::min(kReadChunk, size - at);
-        reader->feed(std::span<const std::byte>(map.data + at, len));
-        map.release(at, len);
-      }
-      reader->finish();
-      return info->name;
-    }
-  }
   while (*n > 0) {
     reader->feed(std::span<const std::byte>(buf.data(), *n));
     if (*n < buf.size()) break;
