@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <limits>
 #include <random>
 
 #include "fit/flight_mag_data.hpp"
@@ -59,5 +61,57 @@ TEST(FlightLookup, TrackRateWithAHintEqualsWithout) {
     const double want = brute(t - w, t + w);
     EXPECT_NEAR(track.max_rate_rad_s(t - w, t + w, &hint), want, 1e-12 * want) << i;
     EXPECT_NEAR(track.max_rate_rad_s(t - w, t + w), want, 1e-12 * want) << i;
+  }
+}
+
+// The track looked up in place (a clean stream) or through its kept copy (repeated and
+// backward times, NaN and degenerate quaternions dropped) gives, bit for bit, the slerp of the
+// normalized neighbours of a brute-force filtered copy; the walking lookup equals the search.
+TEST(FlightLookup, TrackAtEqualsTheFilteredSlerp) {
+  for (const bool dirty : {false, true}) {
+    std::mt19937 rng(dirty ? 11 : 5);
+    std::uniform_real_distribution<double> u(-1, 1);
+    std::vector<AttitudeSample> att;
+    std::int64_t t = 5000;
+    for (int i = 0; i < 3000; ++i) {
+      t += 1 + static_cast<std::int64_t>(rng() % 30000);
+      // Not unit length: the track normalizes.
+      Eigen::Quaterniond q(u(rng), u(rng), u(rng), u(rng));
+      if (q.norm() < 0.6) q.coeffs() *= 0.6 / q.norm();
+      std::int64_t ts = t;
+      if (dirty) {
+        const unsigned k = rng() % 40;
+        if (k == 0) ts = att.empty() ? t : att.back().t_us;            // repeated time
+        if (k == 1) ts = t - 100000;                                   // backward
+        if (k == 2) q.coeffs() *= 0.1;                                 // degenerate
+        if (k == 3) q.x() = std::numeric_limits<double>::quiet_NaN();  // not finite
+      }
+      att.push_back({ts, q, "ATT"});
+    }
+    std::vector<std::pair<double, Eigen::Quaterniond>> kept;
+    for (const AttitudeSample& a : att) {
+      if (!kept.empty() && static_cast<double>(a.t_us) <= kept.back().first) continue;
+      if (!a.body_to_ned.coeffs().allFinite() || a.body_to_ned.norm() < 0.5) continue;
+      kept.emplace_back(static_cast<double>(a.t_us), a.body_to_ned.normalized());
+    }
+    ASSERT_EQ(dirty, kept.size() < att.size());
+    const detail::AttitudeTrack track(att);
+    EXPECT_EQ(track.first_us(), kept.front().first);
+    EXPECT_EQ(track.last_us(), kept.back().first);
+    auto brute = [&](double q) {
+      std::size_t i = 0;
+      while (i + 2 < kept.size() && kept[i + 1].first <= q) ++i;
+      const double f = std::clamp((q - kept[i].first) / (kept[i + 1].first - kept[i].first), 0.0, 1.0);
+      return kept[i].second.slerp(f, kept[i + 1].second);
+    };
+    std::size_t hint = 0;
+    double q = kept.front().first;
+    for (int i = 0; i < 4000; ++i) {
+      q += rng() % 30 == 0 ? -1e6 : std::uniform_real_distribution<double>(0, 3e4)(rng);
+      q = std::clamp(q, track.first_us(), track.last_us());
+      const Eigen::Quaterniond want = brute(q);
+      EXPECT_EQ(track.at(q).coeffs(), want.coeffs()) << dirty << " query " << i << " at " << q;
+      EXPECT_EQ(track.at(q, &hint).coeffs(), want.coeffs()) << dirty << " query " << i << " at " << q;
+    }
   }
 }

@@ -37,47 +37,83 @@ std::vector<CurrentSample> interference_input(std::span<const CurrentSample> cur
 
 namespace imucal::detail {
 
+namespace {
+
+// The samples a track skips: non-finite or degenerate quaternions.
+bool usable(const AttitudeSample& a) {
+  const Eigen::Quaterniond& q = a.body_to_ned;
+  if (!q.coeffs().allFinite()) return false;
+  return q.squaredNorm() > 0.2501 || q.norm() >= 0.5;  // the sqrt only near the limit
+}
+
+}  // namespace
+
 AttitudeTrack::AttitudeTrack(std::span<const AttitudeSample> att) {
-  for (const AttitudeSample& a : att) {
-    if (!t_us_.empty() && static_cast<double>(a.t_us) <= t_us_.back()) continue;
-    if (!a.body_to_ned.coeffs().allFinite() || a.body_to_ned.norm() < 0.5) continue;
-    t_us_.push_back(static_cast<double>(a.t_us));
-    q_.push_back(a.body_to_ned.normalized());
+  // Quaternions are normalized where looked up (two per lookup), not here: a clean stream, the
+  // usual case, is then used where it lies, with no copy.
+  std::size_t n = 0;
+  while (n < att.size() && usable(att[n]) && (n == 0 || static_cast<double>(att[n].t_us) > static_cast<double>(att[n - 1].t_us))) ++n;
+  if (n == att.size()) {
+    s_ = att;
+    return;
   }
+  own_.reserve(att.size());
+  own_.assign(att.begin(), att.begin() + static_cast<std::ptrdiff_t>(n));
+  for (std::size_t i = n; i < att.size(); ++i) {
+    const AttitudeSample& a = att[i];
+    if (!own_.empty() && static_cast<double>(a.t_us) <= static_cast<double>(own_.back().t_us)) continue;
+    if (usable(a)) own_.push_back(a);
+  }
+  s_ = own_;
 }
 
 std::size_t AttitudeTrack::interval(double t_us) const {
-  auto it = std::upper_bound(t_us_.begin(), t_us_.end(), t_us);
-  const std::size_t i = static_cast<std::size_t>(it - t_us_.begin());
-  return std::clamp<std::size_t>(i == 0 ? 0 : i - 1, 0, t_us_.size() - 2);
+  auto it = std::upper_bound(s_.begin(), s_.end(), t_us, [](double t, const AttitudeSample& a) { return t < static_cast<double>(a.t_us); });
+  const std::size_t i = static_cast<std::size_t>(it - s_.begin());
+  return std::clamp<std::size_t>(i == 0 ? 0 : i - 1, 0, s_.size() - 2);
 }
 
-Eigen::Quaterniond AttitudeTrack::at(double t_us) const {
-  const std::size_t i = interval(t_us);
-  const double f = std::clamp((t_us - t_us_[i]) / (t_us_[i + 1] - t_us_[i]), 0.0, 1.0);
-  return q_[i].slerp(f, q_[i + 1]);
+// interval(t_us), walking on from *hint when that is at or before t_us (a pass in time order).
+std::size_t AttitudeTrack::walk(double t_us, std::size_t* hint) const {
+  const std::size_t last = s_.size() - 2;
+  std::size_t i = *hint;
+  if (i > last || t(i) > t_us) {
+    i = interval(t_us);
+  } else {
+    for (int k = 0; k < 64 && i < last && t(i + 1) <= t_us; ++k) ++i;
+    if (i < last && t(i + 1) <= t_us) i = interval(t_us);
+  }
+  *hint = i;
+  return i;
 }
+
+Eigen::Quaterniond AttitudeTrack::slerp(std::size_t i, double t_us) const {
+  const double f = std::clamp((t_us - t(i)) / (t(i + 1) - t(i)), 0.0, 1.0);
+  return s_[i].body_to_ned.normalized().slerp(f, s_[i + 1].body_to_ned.normalized());
+}
+
+Eigen::Quaterniond AttitudeTrack::at(double t_us) const { return slerp(interval(t_us), t_us); }
+
+Eigen::Quaterniond AttitudeTrack::at(double t_us, std::size_t* hint) const { return slerp(walk(t_us, hint), t_us); }
 
 double AttitudeTrack::max_rate_rad_s(double t0_us, double t1_us, std::size_t* hint) const {
   // A flight's every reading asks about a few intervals: their rates are worked out once.
   if (rate_rad_s_.empty()) {
-    rate_rad_s_.resize(q_.size() - 1);
-    for (std::size_t i = 0; i + 1 < q_.size(); ++i) rate_rad_s_[i] = q_[i].angularDistance(q_[i + 1]) / ((t_us_[i + 1] - t_us_[i]) * 1e-6);
+    rate_rad_s_.resize(s_.size() - 1);
+    Eigen::Quaterniond q0 = s_[0].body_to_ned.normalized();
+    for (std::size_t i = 0; i + 1 < s_.size(); ++i) {
+      const Eigen::Quaterniond q1 = s_[i + 1].body_to_ned.normalized();
+      rate_rad_s_[i] = q0.angularDistance(q1) / ((t(i + 1) - t(i)) * 1e-6);
+      q0 = q1;
+    }
   }
-  const std::size_t last = t_us_.size() - 2;
-  std::size_t i = 0;
-  if (hint && *hint <= last && t_us_[*hint] <= t0_us) {
-    i = *hint;
-    for (int k = 0; k < 64 && i < last && t_us_[i + 1] <= t0_us; ++k) ++i;
-    if (i < last && t_us_[i + 1] <= t0_us) i = interval(t0_us);
-  } else {
-    i = interval(t0_us);
-  }
-  if (hint) *hint = i;
+  const std::size_t last = s_.size() - 2;
+  std::size_t local = 0;
+  std::size_t i = walk(t0_us, hint ? hint : &local);
   double r = 0;
   for (; i <= last; ++i) {
     r = std::max(r, rate_rad_s_[i]);
-    if (t_us_[i + 1] > t1_us) break;
+    if (t(i + 1) > t1_us) break;
   }
   return r;
 }

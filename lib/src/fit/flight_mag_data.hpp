@@ -16,23 +16,36 @@ struct FlightPoint {
   double current_a = 0;
 };
 
-/// The attitude stream ready for lookups (time order, duplicates dropped).
+/// The attitude stream ready for lookups (time order, duplicates and invalid samples dropped,
+/// quaternions normalized at lookup). A clean stream (the usual case) is looked up where it lies:
+/// building the track is one check pass, no copy. It must outlive the track. Not copyable (it
+/// may point into itself); movable.
 class AttitudeTrack {
  public:
   explicit AttitudeTrack(std::span<const AttitudeSample> att);
-  bool empty() const { return t_us_.size() < 2; }
-  double first_us() const { return t_us_.front(); }
-  double last_us() const { return t_us_.back(); }
+  AttitudeTrack(const AttitudeTrack&) = delete;
+  AttitudeTrack& operator=(const AttitudeTrack&) = delete;
+  AttitudeTrack(AttitudeTrack&&) = default;
+  AttitudeTrack& operator=(AttitudeTrack&&) = default;
+  bool empty() const { return s_.size() < 2; }
+  double first_us() const { return static_cast<double>(s_.front().t_us); }
+  double last_us() const { return static_cast<double>(s_.back().t_us); }
   /// Slerp between the two neighbouring samples; t inside [first_us, last_us].
   Eigen::Quaterniond at(double t_us) const;
+  /// at() for a pass in time order: `hint` is the interval of the previous, earlier query (start
+  /// at 0), so the lookup walks instead of searching. The same values as at().
+  Eigen::Quaterniond at(double t_us, std::size_t* hint) const;
   /// The fastest turn rate over the intervals touching [t0, t1], rad/s. `hint` (optional): the
   /// interval found for the previous, earlier query, so a pass in time order walks, not searches.
   double max_rate_rad_s(double t0_us, double t1_us, std::size_t* hint = nullptr) const;
 
  private:
   std::size_t interval(double t_us) const;
-  std::vector<double> t_us_;
-  std::vector<Eigen::Quaterniond> q_;
+  std::size_t walk(double t_us, std::size_t* hint) const;
+  Eigen::Quaterniond slerp(std::size_t i, double t_us) const;
+  double t(std::size_t i) const { return static_cast<double>(s_[i].t_us); }
+  std::span<const AttitudeSample> s_;  // the samples looked up: the input itself when clean, else own_
+  std::vector<AttitudeSample> own_;     // the kept samples, when the input had some to drop
   mutable std::vector<double> rate_rad_s_;  // per interval, computed at the first max_rate_rad_s()
 };
 

@@ -58,9 +58,10 @@ CompassComparison compare_pair(const CompassInput& a, const CompassInput& b, con
   return compare(a.id, b.id, va, vb, th);
 }
 
-CompassComparison compare_wmm(const CompassInput& a, const CompassReference& ref, const CompassThresholds& th) {
+CompassComparison compare_wmm(const CompassInput& a, const CompassReference& ref, const detail::AttitudeTrack& track,
+                              const CompassThresholds& th) {
   std::vector<std::size_t> idx;
-  std::vector<Vec3> e = detail::reference_vectors(a.calibrated, ref, a.lag_s, kMaxPairs, &idx), va;
+  std::vector<Vec3> e = detail::reference_vectors(a.calibrated, ref, track, a.lag_s, kMaxPairs, &idx), va;
   for (std::size_t i : idx) va.push_back(a.calibrated[i].value);
   return compare(a.id, SensorId{SensorKind::kMag, -1}, va, e, th);
 }
@@ -70,12 +71,12 @@ std::string ap_suffix(int slot) { return slot <= 0 ? std::string() : std::to_str
 int slot_of(const CompassInput& c) { return c.slot >= 0 ? c.slot : c.id.instance; }
 
 RotationCheck rotation_of(const CompassInput& c, std::span<const CompassInput> all, const std::optional<CompassReference>& ref,
-                          const CompassThresholds& th, bool px4) {
+                          const detail::AttitudeTrack* track, const CompassThresholds& th, bool px4) {
   std::vector<Vec3> raw, e;
   std::string from;
   if (ref) {
     std::vector<std::size_t> idx;
-    e = detail::reference_vectors(c.raw, *ref, c.lag_s, kMaxPairs, &idx);
+    e = detail::reference_vectors(c.raw, *ref, *track, c.lag_s, kMaxPairs, &idx);
     for (std::size_t i : idx) raw.push_back(c.raw[i].value);
     from = "wmm";
   } else if (&c != &all.front()) {
@@ -116,15 +117,27 @@ RotationCheck rotation_of(const CompassInput& c, std::span<const CompassInput> a
 
 CompassReport check_compasses(std::span<const CompassInput> compasses, const std::optional<CompassReference>& reference,
                               const std::string& firmware, const CompassThresholds& th) {
+  return detail::check_compasses(compasses, reference, nullptr, firmware, th);
+}
+
+}  // namespace imucal
+
+namespace imucal::detail {
+
+CompassReport check_compasses(std::span<const CompassInput> compasses, const std::optional<CompassReference>& reference,
+                              const AttitudeTrack* given_track, const std::string& firmware, const CompassThresholds& th) {
+  std::optional<AttitudeTrack> own;
+  if (reference && !given_track) own.emplace(reference->attitude);
+  const AttitudeTrack* track = given_track ? given_track : own ? &*own : nullptr;
   CompassReport r;
   r.thresholds = th;
   r.reference = reference ? "wmm" : (compasses.size() > 1 ? sensor_name(compasses.front().id) : "none");
   for (std::size_t i = 0; i < compasses.size(); ++i)
     for (std::size_t j = i + 1; j < compasses.size(); ++j) r.pairs.push_back(compare_pair(compasses[i], compasses[j], th));
   if (reference)
-    for (const CompassInput& c : compasses) r.vs_reference.push_back(compare_wmm(c, *reference, th));
+    for (const CompassInput& c : compasses) r.vs_reference.push_back(compare_wmm(c, *reference, *track, th));
   const bool ap = firmware.empty() || firmware == "ardupilot", px4 = firmware.empty() || firmware == "px4";
-  for (const CompassInput& c : compasses) r.rotations.push_back(rotation_of(c, compasses, reference, th, px4));
+  for (const CompassInput& c : compasses) r.rotations.push_back(rotation_of(c, compasses, reference, track, th, px4));
 
   // Without the WMM vector a compass is judged against the other compasses calibrated here; one
   // not calibrated here (compared as logged) gets no verdict either way.
@@ -220,4 +233,4 @@ CompassReport check_compasses(std::span<const CompassInput> compasses, const std
   return r;
 }
 
-}  // namespace imucal
+}  // namespace imucal::detail

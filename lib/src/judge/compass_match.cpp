@@ -24,17 +24,17 @@ std::vector<std::pair<std::size_t, std::size_t>> match_times(std::span<const Sam
   return out;
 }
 
-std::vector<Vec3> reference_vectors(std::span<const Sample> a, const CompassReference& ref, double lag_s, std::size_t max_points,
-                                    std::vector<std::size_t>* index) {
+std::vector<Vec3> reference_vectors(std::span<const Sample> a, const CompassReference& ref, const AttitudeTrack& track, double lag_s,
+                                    std::size_t max_points, std::vector<std::size_t>* index) {
   std::vector<Vec3> out;
   index->clear();
-  AttitudeTrack track(ref.attitude);
   if (track.empty() || a.empty()) return out;
   const std::size_t stride = subsample_stride(a.size(), max_points);
+  std::size_t hint = 0;
   for (std::size_t i = 0; i < a.size(); i += stride) {
     const double t = static_cast<double>(a[i].t_us) - lag_s * 1e6;
     if (t < track.first_us() || t > track.last_us()) continue;
-    out.push_back(track.at(t).conjugate() * ref.field_ned_gauss);
+    out.push_back(track.at(t, &hint).conjugate() * ref.field_ned_gauss);
     index->push_back(i);
   }
   return out;

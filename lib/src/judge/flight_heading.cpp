@@ -7,6 +7,7 @@
 
 #include "detail/robust_stats.hpp"
 #include "fit/flight_mag_data.hpp"
+#include "judge/flight_heading_track.hpp"
 
 namespace imucal {
 
@@ -37,8 +38,16 @@ double tilt_compensated_heading_deg(const Vec3& field_body, const Eigen::Quatern
 
 HeadingStats heading_against_yaw(std::span<const Sample> field, std::span<const AttitudeSample> attitude, double declination_deg,
                                  double lag_s, HeadingSeries* series, std::size_t series_points) {
+  return detail::heading_against_yaw(field, detail::AttitudeTrack(attitude), declination_deg, lag_s, series, series_points);
+}
+
+}  // namespace imucal
+
+namespace imucal::detail {
+
+HeadingStats heading_against_yaw(std::span<const Sample> field, const AttitudeTrack& track, double declination_deg, double lag_s,
+                                 HeadingSeries* series, std::size_t series_points) {
   HeadingStats st;
-  detail::AttitudeTrack track(attitude);
   if (track.empty() || field.empty()) return st;
   // Mean and RMS over at most kMaxSamples evenly spread readings: a long flight's millions add
   // nothing to two averages but time. The plotted series is a subset of those.
@@ -46,10 +55,11 @@ HeadingStats heading_against_yaw(std::span<const Sample> field, std::span<const 
   const std::size_t every = detail::subsample_stride(field.size(), kMaxSamples);
   const std::size_t stride = every * detail::subsample_stride(field.size() / every + 1, series_points);
   double sum = 0, ss = 0;
+  std::size_t hint = 0;
   for (std::size_t i = 0; i < field.size(); i += every) {
     const double t = static_cast<double>(field[i].t_us) - lag_s * 1e6;
     if (t < track.first_us() || t > track.last_us() || !field[i].value.allFinite()) continue;
-    const Eigen::Quaterniond q = track.at(t);
+    const Eigen::Quaterniond q = track.at(t, &hint);
     const double hd = tilt_compensated_heading_deg(field[i].value, q, declination_deg), yd = yaw_deg_of(q);
     const double e = wrap180(hd - yd);
     sum += e, ss += e * e, ++st.n;
@@ -66,4 +76,4 @@ HeadingStats heading_against_yaw(std::span<const Sample> field, std::span<const 
   return st;
 }
 
-}  // namespace imucal
+}  // namespace imucal::detail

@@ -12,6 +12,8 @@
 #include "imucal/device_slot.hpp"
 #include "imucal/flight_heading.hpp"
 #include "imucal/pipeline.hpp"
+#include "judge/compass_match.hpp"
+#include "judge/flight_heading_track.hpp"
 #include "pipeline/log_calibration.hpp"
 
 namespace imucal::stages {
@@ -63,18 +65,18 @@ std::optional<int> orient_param(const ParamSet& p, int slot) {
 }
 
 void flight_figures(const PipelineRun& run, const SensorResult& s, const std::vector<Sample>& logged, const std::vector<Sample>& cal,
-                    const std::vector<Sample>& raw, const CompassReference& ref, PlotData* pd) {
+                    const std::vector<Sample>& raw, const CompassReference& ref, const detail::AttitudeTrack& track, PlotData* pd) {
   const double lag_us = (s.flight ? s.flight->lag_s : 0.0) * 1e6;
-  detail::AttitudeTrack track(ref.attitude);
   if (track.empty() || cal.empty()) return;
   const std::size_t stride = detail::subsample_stride(cal.size(), kPlotPoints);
   const bool interference = s.flight && !s.flight->interference_source.empty() && s.flight->per_unit.norm() > 0;
   const Vec3 k_dir = interference ? Vec3(s.flight->per_unit.normalized()) : Vec3::Zero();
   const std::vector<CurrentSample> u = interference ? load_of(run.recording, s.flight->interference_source) : std::vector<CurrentSample>{};
+  std::size_t hint = 0;
   for (std::size_t i = 0; i < cal.size(); i += stride) {
     const double t = static_cast<double>(cal[i].t_us) - lag_us;
     if (t < track.first_us() || t > track.last_us()) continue;
-    const Vec3 e = track.at(t).conjugate() * ref.field_ned_gauss;
+    const Vec3 e = track.at(t, &hint).conjugate() * ref.field_ned_gauss;
     const double ts = static_cast<double>(cal[i].t_us - cal.front().t_us) * 1e-6;
     pd->flight_t_s.push_back(ts);
     pd->flight_res_before.push_back((logged[i].value - e).norm());
@@ -180,7 +182,11 @@ void compasses(PipelineRun& run) {
   InputResult& r = run.result;
   const Recording& rec = run.recording;
   std::optional<CompassReference> ref;
-  if (r.field && !rec.attitude.empty()) ref = CompassReference{rec.attitude, Vec3(r.field->X_nT, r.field->Y_nT, r.field->Z_nT) * 1e-5};
+  std::optional<detail::AttitudeTrack> track;  // one for every lookup below
+  if (r.field && !rec.attitude.empty()) {
+    ref = CompassReference{rec.attitude, Vec3(r.field->X_nT, r.field->Y_nT, r.field->Z_nT) * 1e-5};
+    track.emplace(rec.attitude);
+  }
   const std::optional<Firmware> fw = rec.firmware_kind();
   std::vector<CompassInput> inputs;
   for (SensorResult& s : r.calibrations) {
@@ -201,15 +207,15 @@ void compasses(PipelineRun& run) {
       const std::vector<Sample>& logged = flown.empty() ? rec.stream(id) : flown;
       HeadingSeries before, after;
       const bool plots = s.plot.has_value();
-      h.before = heading_against_yaw(logged, rec.attitude, h.declination_deg, c.lag_s, plots ? &before : nullptr, kPlotPoints);
-      h.after = heading_against_yaw(c.calibrated, rec.attitude, h.declination_deg, c.lag_s, plots ? &after : nullptr, kPlotPoints);
+      h.before = detail::heading_against_yaw(logged, *track, h.declination_deg, c.lag_s, plots ? &before : nullptr, kPlotPoints);
+      h.after = detail::heading_against_yaw(c.calibrated, *track, h.declination_deg, c.lag_s, plots ? &after : nullptr, kPlotPoints);
       if (h.after.n > 0) s.heading = h;
       if (plots) {
         s.plot->heading_t_s = after.t_s;
         s.plot->heading_after_deg = after.heading_deg;
         s.plot->heading_log_deg = after.log_yaw_deg;
         s.plot->heading_before_deg = before.heading_deg;
-        flight_figures(run, s, logged, c.calibrated, c.raw, *ref, &*s.plot);
+        flight_figures(run, s, logged, c.calibrated, c.raw, *ref, *track, &*s.plot);
       }
     }
     inputs.push_back(std::move(c));
@@ -226,7 +232,7 @@ void compasses(PipelineRun& run) {
       if (auto o = orient_param(rec.params, c.slot >= 0 ? c.slot : c.id.instance)) c.orient_id = *o, c.orient_known = true;
   if (inputs.size() < 2 && !(ref && inputs.size() == 1)) return;
   const std::string firmware = fw == Firmware::kArduPilot ? "ardupilot" : fw == Firmware::kPx4 ? "px4" : "";
-  r.compasses = check_compasses(inputs, ref, firmware);
+  r.compasses = detail::check_compasses(inputs, ref, track ? &*track : nullptr, firmware);
   r.compasses->notes.insert(r.compasses->notes.begin(), twice.begin(), twice.end());
 }
 
