@@ -56,6 +56,39 @@ std::vector<Sample> calibrated_series(const PipelineRun& run, const SensorResult
   return out;
 }
 
+// The field as the firmware had it in flight, read by sample (no copy of the stream). A
+// calibrated stream is that already; ArduPilot's MAG, whose raw the reader recovered, gets the
+// log's COMPASS_OFS*, DIA*, ODI*, SCALE* and MOT*·u back (log_calibration.hpp). empty():
+// neither, and at() gives the raw readings (the "before").
+class Flown {
+ public:
+  Flown(const PipelineRun& run, SensorId id) : v_(run.recording.stream(id)) {
+    if (run.decal_of(id)) {
+      as_logged_ = true;
+      return;
+    }
+    cal_ = detail::log_mag_calibration(run, id);
+    if (cal_) u_ = load_of(run.recording, cal_->source);
+  }
+  bool empty() const { return !as_logged_ && !cal_; }
+  const std::vector<Sample>& stream() const { return v_; }
+  /// Sample i; `load` walks the load in time order (one cursor per pass).
+  Vec3 at(std::size_t i, detail::LoadCursor* load) const {
+    const Sample& x = v_[i];
+    if (!cal_) return x.value;
+    Vec3 m = cal_->affine.apply(x.value);
+    if (!u_.empty()) m += cal_->per_unit * load->at(static_cast<double>(x.t_us));
+    return m;
+  }
+  detail::LoadCursor cursor() const { return detail::LoadCursor(u_); }
+
+ private:
+  const std::vector<Sample>& v_;
+  bool as_logged_ = false;
+  std::optional<detail::LogMagCalibration> cal_;
+  std::vector<CurrentSample> u_;
+};
+
 // The log's compass rotation parameter for an ArduPilot slot (COMPASS_ORIENT, _ORIENT2, _ORIENT3).
 std::optional<int> orient_param(const ParamSet& p, int slot) {
   const std::string name = slot <= 0 ? "COMPASS_ORIENT" : "COMPASS_ORIENT" + std::to_string(slot + 1);
@@ -64,7 +97,7 @@ std::optional<int> orient_param(const ParamSet& p, int slot) {
   return static_cast<int>(std::lround(it->second));
 }
 
-void flight_figures(const PipelineRun& run, const SensorResult& s, const std::vector<Sample>& logged, const std::vector<Sample>& cal,
+void flight_figures(const PipelineRun& run, const SensorResult& s, const Flown& logged, const std::vector<Sample>& cal,
                     const std::vector<Sample>& raw, const CompassReference& ref, const detail::AttitudeTrack& track, PlotData* pd) {
   const double lag_us = (s.flight ? s.flight->lag_s : 0.0) * 1e6;
   if (track.empty() || cal.empty()) return;
@@ -73,13 +106,14 @@ void flight_figures(const PipelineRun& run, const SensorResult& s, const std::ve
   const Vec3 k_dir = interference ? Vec3(s.flight->per_unit.normalized()) : Vec3::Zero();
   const std::vector<CurrentSample> u = interference ? load_of(run.recording, s.flight->interference_source) : std::vector<CurrentSample>{};
   std::size_t hint = 0;
+  detail::LoadCursor logged_load = logged.cursor();
   for (std::size_t i = 0; i < cal.size(); i += stride) {
     const double t = static_cast<double>(cal[i].t_us) - lag_us;
     if (t < track.first_us() || t > track.last_us()) continue;
     const Vec3 e = track.at(t, &hint).conjugate() * ref.field_ned_gauss;
     const double ts = static_cast<double>(cal[i].t_us - cal.front().t_us) * 1e-6;
     pd->flight_t_s.push_back(ts);
-    pd->flight_res_before.push_back((logged[i].value - e).norm());
+    pd->flight_res_before.push_back((logged.at(i, &logged_load) - e).norm());
     pd->flight_res_after.push_back((cal[i].value - e).norm());
     if (interference) {
       pd->interference_current_a.push_back(detail::current_at(u, t));
@@ -88,21 +122,13 @@ void flight_figures(const PipelineRun& run, const SensorResult& s, const std::ve
   }
 }
 
-// The field as the firmware had it in flight. A calibrated stream is that already; ArduPilot's
-// MAG, whose raw the reader recovered, gets the log's COMPASS_OFS*, DIA*, ODI*, SCALE* and
-// MOT*·u back (log_calibration.hpp). Empty: neither (the raw readings are the "before").
+// Flown's readings as a series: empty when it is empty.
 std::vector<Sample> as_flown(const PipelineRun& run, SensorId id) {
-  const Recording& rec = run.recording;
-  if (run.decal_of(id)) return rec.stream(id);
-  const auto logged = detail::log_mag_calibration(run, id);
-  if (!logged) return {};
-  const std::vector<CurrentSample> u = load_of(rec, logged->source);
-  std::vector<Sample> out = rec.stream(id);
-  detail::LoadCursor load(u);
-  for (Sample& x : out) {
-    x.value = logged->affine.apply(x.value);
-    if (!u.empty()) x.value += logged->per_unit * load.at(static_cast<double>(x.t_us));
-  }
+  const Flown f(run, id);
+  if (f.empty()) return {};
+  std::vector<Sample> out = f.stream();
+  detail::LoadCursor load = f.cursor();
+  for (std::size_t i = 0; i < out.size(); ++i) out[i].value = f.at(i, &load);
   return out;
 }
 
@@ -202,20 +228,22 @@ void compasses(PipelineRun& run) {
     if (ref) {
       HeadingReport h;
       h.declination_deg = r.field->D_deg;
-      std::vector<Sample> flown = as_flown(run, id);
+      const Flown flown(run, id);
       h.before_source = flown.empty() ? "raw" : "log";
-      const std::vector<Sample>& logged = flown.empty() ? rec.stream(id) : flown;
       HeadingSeries before, after;
       const bool plots = s.plot.has_value();
-      h.before = detail::heading_against_yaw(logged, *track, h.declination_deg, c.lag_s, plots ? &before : nullptr, kPlotPoints);
-      h.after = detail::heading_against_yaw(c.calibrated, *track, h.declination_deg, c.lag_s, plots ? &after : nullptr, kPlotPoints);
+      detail::LoadCursor load = flown.cursor();
+      detail::HeadingField fields[] = {{[&](std::size_t i) { return flown.at(i, &load); }, plots ? &before : nullptr, {}},
+                                       {[&](std::size_t i) { return c.calibrated[i].value; }, plots ? &after : nullptr, {}}};
+      detail::headings_against_yaw(flown.stream(), fields, *track, h.declination_deg, c.lag_s, kPlotPoints);
+      h.before = fields[0].stats, h.after = fields[1].stats;
       if (h.after.n > 0) s.heading = h;
       if (plots) {
         s.plot->heading_t_s = after.t_s;
         s.plot->heading_after_deg = after.heading_deg;
         s.plot->heading_log_deg = after.log_yaw_deg;
         s.plot->heading_before_deg = before.heading_deg;
-        flight_figures(run, s, logged, c.calibrated, c.raw, *ref, *track, &*s.plot);
+        flight_figures(run, s, flown, c.calibrated, c.raw, *ref, *track, &*s.plot);
       }
     }
     inputs.push_back(std::move(c));
