@@ -1,5 +1,6 @@
 // Stage judge: coverage, firmware checks, uncertainty in degrees and advice per calibration.
 
+#include "detail/robust_stats.hpp"
 #include "imucal/pipeline.hpp"
 
 namespace imucal::stages {
@@ -15,8 +16,14 @@ std::vector<Vec3> raw_readings(const PipelineRun& run, const SensorResult& s) {
   }
   const std::vector<Sample>& v = run.recording.stream(s.calibration.sensor);
   const FirmwareCalibration* fc = run.decal_of(s.calibration.sensor);
-  raw.reserve(v.size());
-  for (const Sample& x : v) raw.push_back(fc ? fc->to_raw(x.value) : x.value);
+  // assess() reads a magnetometer's readings only through the coverage checks' even thinning
+  // (quality.cpp mag_coverage_checks, 200000 there): the readings it would pick when thinning them again
+  // picks them all, else every reading (no copy of a 1.8M-sample flight).
+  constexpr std::size_t kCoverageSamples = 200000;
+  std::size_t every = detail::subsample_stride(v.size(), kCoverageSamples);
+  if (detail::subsample_stride((v.size() + every - 1) / every, kCoverageSamples) != 1) every = 1;
+  raw.reserve(v.size() / every + 1);
+  for (std::size_t i = 0; i < v.size(); i += every) raw.push_back(fc ? fc->to_raw(v[i].value) : v[i].value);
   return raw;
 }
 
