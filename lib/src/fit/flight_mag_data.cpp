@@ -203,7 +203,7 @@ std::vector<std::size_t> flight_selection(const FlightMagInput& in, const Attitu
   };
   std::array<Part, 2> parts;
   detail::parallel_chunks(in.mag.size(), std::max(1u, std::min(2u, o.threads)), [&](unsigned part, std::size_t from, std::size_t to) {
-    Part& p = parts[part];
+    Part p;  // filled here, moved out once: the parts share a cache line
     p.idx.reserve(to - from);
     std::array<std::size_t, 2> hint{0, 0};
     for (std::size_t i = from; i < to; ++i) {
@@ -219,6 +219,7 @@ std::vector<std::size_t> flight_selection(const FlightMagInput& in, const Attitu
       }
       p.idx.push_back(i);
     }
+    parts[part] = std::move(p);
   });
   std::vector<std::size_t> idx = std::move(parts[0].idx);
   idx.insert(idx.end(), parts[1].idx.begin(), parts[1].idx.end());

@@ -29,7 +29,7 @@ Residuals magnitude_residuals(std::span<const Sample> mag, const Affine& a, doub
   std::vector<Part> parts(std::max(1u, threads));
   const bool interference = !u.empty() && !k.isZero();
   detail::parallel_chunks(mag.size(), threads, [&](unsigned part, std::size_t from, std::size_t to) {
-    Part& p = parts[part];
+    Part p;  // summed here, stored once: the parts share a cache line
     LoadCursor load(u);
     for (std::size_t i = from; i < to; ++i) {
       const Sample& s = mag[i];
@@ -39,6 +39,7 @@ Residuals magnitude_residuals(std::span<const Sample> mag, const Affine& a, doub
       p.ss += e * e;
       p.max = std::max(p.max, std::abs(e));
     }
+    parts[part] = p;
   });
   Residuals r;
   double ss = 0;
