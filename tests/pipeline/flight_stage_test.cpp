@@ -130,6 +130,34 @@ TEST(FlightStage, Px4UlogFlightWithCurrentOrThrottle) {
   }
 }
 
+// A PX4 compass whose parameters turn it into the body frame (CAL_MAG0_ROT 4, yaw 180°) is not
+// fitted from the flight (its decalibrated readings are in the compass's axes): a clear refusal
+// naming the parameter, not a fit of sensor-frame readings to body-frame vectors.
+TEST(FlightStage, ARotatedPx4CompassIsRefusedNotFitted) {
+  for (const int rot : {-1, 0, 4}) {
+    sim::FlightSpec s;
+    s.seed = 33;
+    s.px4_mag_rot = rot;
+    sim::FlightRecording rec;
+    const std::string path = write_flight("flight_rot" + std::to_string(rot + 1) + ".ulg", s, &rec);
+    Registry reg = Registry::with_builtins();
+    PipelineOptions o;
+    o.sensors = {SensorKind::kMag};
+    auto r = calibrate_input(reg, path, o);
+    ASSERT_TRUE(r) << r.error().message;
+    if (rot != 4) {
+      ASSERT_EQ(r->calibrations.size(), 1u) << rot;
+      EXPECT_EQ(r->calibrations[0].method, "flight");
+      continue;
+    }
+    EXPECT_TRUE(r->calibrations.empty());
+    ASSERT_FALSE(r->failures.empty());
+    const std::string& m = r->failures[0].error.message;
+    EXPECT_NE(m.find("turns this compass 180 deg"), std::string::npos) << m;
+    EXPECT_NE(m.find("CAL_MAG0_ROT = 4"), std::string::npos) << m;
+  }
+}
+
 // A firmware's compensation in the logged stream is undone with the current at each reading
 // (interpolated), or left with a note when the log has no current.
 TEST(FlightStage, UndoFirmwareTakesTheCompensationOut) {

@@ -69,6 +69,7 @@ FlightRecording simulate_flight(const FlightSpec& s) {
   }
   r.mag_device_id = s.mag_device_id;
   r.throttle_log = s.throttle_log;
+  r.px4_mag_rot = s.px4_mag_rot;
   r.attitude_messages = s.attitude_messages;
   r.wrong_yaw_deg = s.wrong_yaw_deg;
   r.field_ned_gauss = s.field_ned_gauss;

@@ -41,6 +41,9 @@ struct FlightSpec {
   /// Where the throttle is logged (no current): "" the default (CTUN ThO, PX4 actuator_motors),
   /// "RCOU" (the motors' PWM, no CTUN) or "actuator_outputs" (PX4: PWM, no actuator_motors).
   std::string throttle_log;
+  /// PX4 ULog only: the CAL_MAG0_ROT written (the readings stay in the body frame; a test of
+  /// what imucal does with a compass its parameters say is rotated).
+  int px4_mag_rot = -1;
 };
 
 /// The errors the magnetometer was given: raw = (I+S)⁻¹(B_body − k·u) − b, stamped lag late; u
@@ -75,6 +78,7 @@ struct FlightRecording {
   Vec3 field_ned_gauss = Vec3::Zero();   ///< the field the magnetometers saw (NED)
   std::uint32_t mag_device_id = 0;       ///< FlightSpec's
   std::string throttle_log;              ///< FlightSpec's
+  int px4_mag_rot = -1;                  ///< FlightSpec's
 };
 
 FlightRecording simulate_flight(const FlightSpec& spec);

@@ -175,7 +175,7 @@ std::string flight_ulog(const FlightRecording& r, const FlightPlace& place) {
   const std::uint32_t mag_id = r.mag_device_id ? r.mag_device_id : 396809;  // default: an IST8310 on I2C bus 3
   u.key_value('I', "char[3] sys_name", "PX4");
   u.param<std::int32_t>("int32_t", "CAL_MAG0_ID", static_cast<std::int32_t>(mag_id));
-  u.param<std::int32_t>("int32_t", "CAL_MAG0_ROT", -1);
+  u.param<std::int32_t>("int32_t", "CAL_MAG0_ROT", r.px4_mag_rot);
   u.param<std::int32_t>("int32_t", "SENS_BOARD_ROT", 0);
   u.param<std::int32_t>("int32_t", "CAL_MAG_COMP_TYP", 0);
   const bool thr = r.current.empty();

@@ -37,8 +37,23 @@ Mat3 m_of(const double* p) { return Mat3::Identity() + sym(p[3], p[4], p[5], p[6
 // and shrink the scale along an axis with little swing (errors in variables). The held terms
 // stay at `start`'s values (the log's calibration).
 using Fit = detail::FlightFit;
-Fit solve(const std::vector<FlightPoint>& pts, const Mask& free, double huber, const Params& start) {
-  return detail::solve_flight_huber(pts, free, huber, start);
+Fit solve(const std::vector<FlightPoint>& pts, const Mask& free, double huber, const Params& start,
+          const detail::FlightPrior* prior = nullptr) {
+  return detail::solve_flight_huber(pts, free, huber, start, prior);
+}
+
+// The fits with every term free (before the holds are known) pull weakly to the start: σ a
+// thousand tolerances in units of the Huber scale, so a term the flight sees moves freely (its
+// σ is below its tolerance) and one it does not see stays put instead of running off along a
+// flat valley to absurd values (a vehicle standing still: soft iron 97, offsets 8 gauss).
+detail::FlightPrior weak_prior(const Params& start, const FlightMagOptions& o, double tol_load) {
+  detail::FlightPrior pr;
+  pr.start = start;
+  for (std::size_t i = 0; i < kParams; ++i) {
+    const double tol = i < 3 ? o.tol_offset_gauss : i < 9 ? o.tol_soft : tol_load;
+    pr.inv_sigma[i] = o.huber_gauss / (1000 * tol);
+  }
+  return pr;
 }
 
 // Huber-weighted JᵀJ over all 12 parameters, and the residual variance per component.
@@ -206,7 +221,8 @@ Expected<FlightMagResult> calibrate_mag_flight(const FlightMagInput& given, cons
   const Params start = log_params(in, r.interference_source, &r.held_at_log);
   // The first fit, which only says what the flight determines, on a subsample; the information
   // on every kept sample.
-  Fit fit = solve(detail::flight_points(in, track, evenly(idx, 4000), 0.0), free, o.huber_gauss, start);
+  const detail::FlightPrior prior = weak_prior(start, o, o.tol_current_gauss_per_a);
+  Fit fit = solve(detail::flight_points(in, track, evenly(idx, 4000), 0.0), free, o.huber_gauss, start, &prior);
   std::vector<FlightPoint> pts = detail::flight_points(in, track, idx, 0.0);
   const auto [A0, var0] = information(pts, fit.p, o.huber_gauss, 12);
   Mask held = determine(A0, var0, free, o);
@@ -281,7 +297,8 @@ Expected<FlightMagResult> calibrate_mag_flights(std::span<const FlightMagInput> 
   if (!r.has_current) free[9] = free[10] = free[11] = false;
   // Held terms stay at the first flight's own calibration (the vehicle's, when the logs agree).
   const Params start = log_params(given[0], r.interference_source, &r.held_at_log);
-  Fit fit = solve(pts, free, o.huber_gauss, start);
+  const detail::FlightPrior prior = weak_prior(start, o, o.tol_current_gauss_per_a);
+  Fit fit = solve(pts, free, o.huber_gauss, start, &prior);
   const auto [A0, var0] = information(pts, fit.p, o.huber_gauss, 12);
   Mask held = determine(A0, var0, free, o);
   for (std::size_t i = 0; i < kParams; ++i)

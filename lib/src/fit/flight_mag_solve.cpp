@@ -45,6 +45,7 @@ constexpr Entry kJ[3][kP] = {
 struct Moments {
   double zz[5][5] = {};  // Σ w z zᵀ
   double rz[3][5] = {};  // Σ w raw zᵀ
+  double raw_ss = 0;     // Σ w |raw|²
   double huber = 0;      // Σ ½ρ(|r|²)
   double weighted_ss = 0;
 };
@@ -67,6 +68,7 @@ Moments pass(std::span<const FlightPoint> pts, const double* lin, double h) {
       m.huber += h * n - 0.5 * h2;
     }
     m.weighted_ss += w * n2;
+    m.raw_ss += w * f.raw.squaredNorm();
     const double z[5] = {e0, e1, e2, u, 1.0};
     const double raw[3] = {f.raw.x(), f.raw.y(), f.raw.z()};
     for (int a = 0; a < 5; ++a) {
@@ -112,6 +114,7 @@ MatP linear_jacobian(const FlightParams& p) {
 struct ReducedCost {
   MatP W;
   VecP c;
+  double rest = 0;  // √ of the cost no parameter can remove, so Ceres' relative tolerances see the whole cost
   template <class T>
   bool operator()(const T* p, T* res) const {
     T lin[kP];
@@ -121,6 +124,7 @@ struct ReducedCost {
       for (int j = 0; j < kP; ++j) s += W(k, j) * lin[j];
       res[k] = s;
     }
+    res[kP] = T(rest);
     return true;
   }
 };
@@ -134,7 +138,8 @@ ReducedCost reduce(const Moments& m) {
   const MatP As = d.asDiagonal() * A * d.asDiagonal();
   Eigen::SelfAdjointEigenSolver<MatP> es(As);
   const double top = es.eigenvalues().maxCoeff();
-  ReducedCost rc{MatP::Zero(), VecP::Zero()};
+  ReducedCost rc{MatP::Zero(), VecP::Zero(), 0};
+  double removable = 0;  // Σ (vᵀDg)²/λ: what the parameters can take off Σ w|raw|²
   for (int k = 0; k < kP; ++k) {
     const double l = es.eigenvalues()[k];
     if (!(l > 1e-13 * top)) continue;
@@ -142,14 +147,27 @@ ReducedCost reduce(const Moments& m) {
     // With x = D⁻¹θ' the cost is xᵀ(DAD)x − 2(Dg)ᵀx: the row is √λ·vᵀ·D⁻¹ (it maps θ').
     rc.W.row(k) = std::sqrt(l) * (v.array() / d.array()).matrix().transpose();
     rc.c[k] = v.dot((d.array() * g.array()).matrix()) / std::sqrt(l);
+    removable += rc.c[k] * rc.c[k];
   }
+  rc.rest = std::sqrt(std::max(0.0, m.raw_ss - removable));
   return rc;
 }
 
-FlightParams solve_weighted(const Moments& m, const FlightMask& free, const FlightParams& from) {
+// A weak pull of the free terms towards `start` (residual (θ − start)/σ, σ per parameter).
+struct PriorCost {
+  FlightParams start, inv_sigma;
+  template <class T>
+  bool operator()(const T* p, T* res) const {
+    for (int i = 0; i < kP; ++i) res[i] = (p[i] - T(start[static_cast<std::size_t>(i)])) * inv_sigma[static_cast<std::size_t>(i)];
+    return true;
+  }
+};
+
+FlightParams solve_weighted(const Moments& m, const FlightMask& free, const FlightParams& from, const FlightPrior* prior) {
   FlightParams p = from;
   ceres::Problem problem;
-  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReducedCost, kP, kP>(new ReducedCost(reduce(m))), nullptr, p.data());
+  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReducedCost, kP + 1, kP>(new ReducedCost(reduce(m))), nullptr, p.data());
+  if (prior) problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorCost, kP, kP>(new PriorCost{prior->start, prior->inv_sigma}), nullptr, p.data());
   std::vector<int> held;
   for (int i = 0; i < kP; ++i)
     if (!free[static_cast<std::size_t>(i)]) held.push_back(i);
@@ -176,7 +194,18 @@ Vec3 flight_predict_raw(const FlightParams& p, const FlightPoint& f) {
               lin[4] * e0 + lin[5] * e1 + lin[2] * e2 - lin[8] * u - lin[11]);
 }
 
-FlightFit solve_flight_huber(std::span<const FlightPoint> pts, const FlightMask& free, double huber_gauss, const FlightParams& start) {
+double prior_cost(const FlightPrior* prior, const FlightParams& p) {
+  if (!prior) return 0;
+  double c = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double r = (p[i] - prior->start[i]) * prior->inv_sigma[i];
+    c += 0.5 * r * r;
+  }
+  return c;
+}
+
+FlightFit solve_flight_huber(std::span<const FlightPoint> pts, const FlightMask& free, double huber_gauss, const FlightParams& start,
+                             const FlightPrior* prior) {
   const double per = 1.0 / static_cast<double>(std::max<std::size_t>(pts.size(), 1));
   FlightFit fit;
   fit.p = start;
@@ -186,20 +215,21 @@ FlightFit solve_flight_huber(std::span<const FlightPoint> pts, const FlightMask&
   fit.cost_history.push_back(m.huber * per);
   constexpr int kMaxPasses = 100;
   for (int it = 0; it < kMaxPasses; ++it) {
-    const FlightParams next = solve_weighted(m, free, fit.p);
+    const FlightParams next = solve_weighted(m, free, fit.p, prior);
     to_linear(next.data(), lin);
     const Moments mn = pass(pts, lin, huber_gauss);
     ++fit.iterations;
     // Each pass minimises a quadratic bound of the Huber cost that touches it at the last point,
     // so the cost cannot rise but by rounding: then the last point is the minimum.
-    if (!(mn.huber <= m.huber)) {
+    const double before = m.huber + prior_cost(prior, fit.p), after = mn.huber + prior_cost(prior, next);
+    if (!(after <= before)) {
       fit.converged = true;
       break;
     }
-    const double gain = m.huber - mn.huber;
+    const double gain = before - after;
     fit.p = next, m = mn;
     fit.cost_history.push_back(m.huber * per);
-    if (gain <= 1e-13 * m.huber) {
+    if (gain <= 1e-13 * after) {
       fit.converged = true;
       break;
     }

@@ -34,8 +34,16 @@ struct FlightFit {
   std::vector<double> cost_history;  // per pass, mean per point, from the start
 };
 
-/// The Huber minimum from `start`; held terms keep start's values.
-FlightFit solve_flight_huber(std::span<const FlightPoint> pts, const FlightMask& free, double huber_gauss, const FlightParams& start);
+/// A weak Gaussian pull towards `start` (1/σ per parameter): for a fit with every term free on a
+/// flight that leaves some unseen, whose minimum otherwise runs off along the unseen directions.
+struct FlightPrior {
+  FlightParams start{}, inv_sigma{};
+};
+
+/// The Huber minimum from `start` (plus the prior's cost, when given); held terms keep start's
+/// values.
+FlightFit solve_flight_huber(std::span<const FlightPoint> pts, const FlightMask& free, double huber_gauss, const FlightParams& start,
+                             const FlightPrior* prior = nullptr);
 
 /// Huber-weighted JᵀJ over the 12 parameters at p (weights from the residuals at p), and the
 /// weighted residual sum of squares.

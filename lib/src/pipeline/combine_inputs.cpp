@@ -71,6 +71,8 @@ Expected<SensorResult> fit_group(const std::vector<PipelineRun>& runs, const det
   for (std::size_t r = 0; r < runs.size(); ++r) {
     const PipelineRun& run = runs[r];
     const SensorPlan& plan = run.plans[g.plan_of[r]];
+    if (auto no = detail::flight_frame_refusal(run, plan))
+      return make_error(no->code, fmt::format("{}: {}: {}", run.recording.path, sensor_name(plan.id), no->message));
     raw[r] = run.recording.stream(plan.id);
     std::vector<std::string> n;
     if (plan.decal) detail::undo_firmware(run.recording, *plan.decal, &raw[r], &n);

@@ -3,16 +3,21 @@
 
 #include "pipeline/flight_fit.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <Eigen/SVD>
 #include <optional>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "imucal/device_slot.hpp"
+#include "imucal/firmware_params.hpp"
 #include "imucal/flight_mag.hpp"
 #include "detail/parallel.hpp"
 #include "detail/robust_stats.hpp"
 #include "detail/sphere_coverage.hpp"
 #include "fit/flight_mag_data.hpp"
+#include "pipeline/combine_match.hpp"
 #include "pipeline/log_calibration.hpp"
 
 namespace imucal::detail {
@@ -128,8 +133,58 @@ void undo_firmware(const Recording& rec, const FirmwareCalibration& fc, std::vec
                      ") undone with the log's " + fc.comp_source);
 }
 
+namespace {
+
+// The angle of a rotation code (PX4's and ArduPilot's list); 180 for a code outside it.
+double rot_turn_deg(int code) {
+  auto R = rotation_from_enum(code);
+  if (!R) return 180;
+  return std::acos(std::clamp((R->trace() - 1) / 2, -1.0, 1.0)) * 180 / M_PI;
+}
+
+Error rotated_compass(double turn_deg, const std::string& which) {
+  return Error{ErrorCode::kUnsupported,
+               fmt::format("the firmware turns this compass {:.0f} deg into the body frame ({}); the flight fit compares the readings "
+                           "in the compass's own axes with the field in the body frame and does not handle a rotated compass: "
+                           "calibrate it with a tumble (--method sphere)",
+                           turn_deg, which)};
+}
+
+}  // namespace
+
+std::optional<Error> flight_frame_refusal(const PipelineRun& run, const SensorPlan& plan) {
+  const Recording& rec = run.recording;
+  if (plan.decal && plan.decal->forward.M.allFinite()) {
+    // Undone, the readings are in the compass's axes: the rotation part of logged = R·S·(raw −
+    // off) is the polar factor U·Vᵀ of R·S (S positive).
+    const Eigen::JacobiSVD<Mat3> svd(plan.decal->forward.M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const Mat3 R = svd.matrixU() * svd.matrixV().transpose();
+    const double turn_deg = std::acos(std::clamp((R.trace() - 1) / 2, -1.0, 1.0)) * 180 / M_PI;
+    // Small board offsets (SENS_BOARD_X_OFF...) are a degree or two; rotation codes 45° steps.
+    if (R.determinant() < 0 || turn_deg >= 10)
+      return rotated_compass(turn_deg, plan.decal->firmware == Firmware::kPx4 ? "PX4 CAL_MAGn_ROT / SENS_BOARD_ROT" : "its orientation");
+    return std::nullopt;
+  }
+  // PX4's raw sensor_mag is in the compass's axes too: the slot's CAL_MAGn_ROT (-1: internal, the
+  // board's SENS_BOARD_ROT) turns it into the body frame.
+  if (rec.firmware_kind() != Firmware::kPx4) return std::nullopt;
+  const int slot = slot_of_device(rec.params, Firmware::kPx4, SensorKind::kMag, compass_device_id(rec, plan.id));
+  if (slot < 0) return std::nullopt;
+  auto param = [&](const std::string& n, double dflt) {
+    auto it = rec.params.find(n);
+    return it == rec.params.end() || !std::isfinite(it->second) ? dflt : it->second;
+  };
+  const std::string rot_name = "CAL_MAG" + std::to_string(slot) + "_ROT";
+  const long rot = std::lround(param(rot_name, -1));
+  const long board = std::lround(param("SENS_BOARD_ROT", 0));
+  if (rot > 0) return rotated_compass(rot_turn_deg(static_cast<int>(rot)), fmt::format("PX4 {} = {}", rot_name, rot));
+  if (rot < 0 && board != 0) return rotated_compass(rot_turn_deg(static_cast<int>(board)), fmt::format("PX4 {} = -1, internal: SENS_BOARD_ROT = {}", rot_name, board));
+  return std::nullopt;
+}
+
 Expected<SensorResult> fit_mag_flight(const PipelineRun& run, const SensorPlan& plan, const std::string& why) {
   const std::string name = sensor_name(plan.id);
+  if (auto no = flight_frame_refusal(run, plan)) return make_error(no->code, name + ": " + no->message);
   if (!run.result.field)
     return make_error(ErrorCode::kInsufficientData, name + ": the flight fit needs the WMM vector (no GPS fix and no --lat/--lon)");
   if (run.options.mag.raw_unit != "gauss")

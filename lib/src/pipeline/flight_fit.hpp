@@ -2,6 +2,7 @@
 // The magnetometer's flight (vector) fit inside stage fit: the WMM vector of the run's position
 // and date, the log's attitude and battery current, and the sphere fit's fallback in auto.
 
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -15,6 +16,12 @@ namespace imucal::detail {
 /// compensation at each reading's current or throttle; what was (not) undone goes to `notes`.
 void undo_firmware(const Recording& rec, const FirmwareCalibration& fc, std::vector<Sample>* samples, std::vector<std::string>* notes,
                    unsigned threads = 1);
+
+/// Why the flight fit cannot take this compass (nullopt: it can): readings in the compass's own
+/// axes when the firmware turns them into the body frame (a calibration undone whose rotation is
+/// not identity; PX4's raw sensor_mag with CAL_MAGn_ROT, or SENS_BOARD_ROT for an internal one),
+/// which the fit would compare with the field in the body frame.
+std::optional<Error> flight_frame_refusal(const PipelineRun& run, const SensorPlan& plan);
 
 /// A flight fit as a SensorResult (model flight_vector; attitude source and target from `run`).
 SensorResult flight_sensor_result(const FlightMagResult& f, const PipelineRun& run, SensorId id);
