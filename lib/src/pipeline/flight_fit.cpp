@@ -162,7 +162,7 @@ std::optional<Error> flight_frame_refusal(const PipelineRun& run, const SensorPl
     const double turn_deg = std::acos(std::clamp((R.trace() - 1) / 2, -1.0, 1.0)) * 180 / M_PI;
     // Small board offsets (SENS_BOARD_X_OFF...) are a degree or two; rotation codes 45° steps.
     if (R.determinant() < 0 || turn_deg >= 10)
-      return rotated_compass(turn_deg, plan.decal->firmware == Firmware::kPx4 ? "PX4 CAL_MAGn_ROT / SENS_BOARD_ROT" : "its orientation");
+      return rotated_compass(turn_deg, plan.decal->firmware == Firmware::kPx4 ? "PX4 CAL_MAGn_ROT / SENS_BOARD_ROT" : "ArduPilot COMPASS_ORIENTn / AHRS_ORIENTATION");
     return std::nullopt;
   }
   // PX4's raw sensor_mag is in the compass's axes too: the slot's CAL_MAGn_ROT (-1: internal, the
@@ -293,7 +293,10 @@ Expected<SensorResult> flight_after_refusal(const PipelineRun& run, const Sensor
                                                                           "vehicle hardly turned; --method flight forces it)",
                                                                           fmt::join(flight->flight->determined, ", ")));
   if (flight) return flight;
-  return make_error(refusal.code, refusal.message + "; the flight fit was tried too: " + flight.error().message);
+  // The sensor is named once, by the caller: not again inside the flight fit's reason.
+  std::string why = flight.error().message;
+  if (const std::string name = sensor_name(plan.id) + ": "; why.starts_with(name)) why.erase(0, name.size());
+  return make_error(refusal.code, refusal.message + "; the flight fit was tried too: " + why);
 }
 
 }  // namespace imucal::detail
