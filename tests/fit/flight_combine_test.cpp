@@ -146,8 +146,7 @@ TEST(FlightCombine, HeldTermsStayAtTheFirstLogsCalibration) {
   std::swap(in[0], in[1]);
   auto g = calibrate_mag_flights(in, std::vector<double>{fb->lag_s, fa->lag_s});
   ASSERT_TRUE(g);
-  if (has(g->undetermined, "s_zz")) {
-    EXPECT_EQ(g->params[zz], 0.0);
-  }
+  ASSERT_TRUE(has(g->undetermined, "s_zz"));
+  EXPECT_EQ(g->params[zz], 0.0);
   EXPECT_FALSE(g->held_at_log);
 }

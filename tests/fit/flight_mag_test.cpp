@@ -171,3 +171,40 @@ TEST(FlightMag, HeldTermsStayAtTheLogsCalibration) {
   EXPECT_FALSE(g->held_at_log);
   EXPECT_DOUBLE_EQ(g->params[5], 0.0);
 }
+
+// The reading selection runs in two halves on two threads for long flights, and the lag search's
+// solves in parallel: the result is the one thread's, bit for bit.
+TEST(FlightMag, TwoThreadsGiveWhatOneGives) {
+  sim::FlightSpec s;
+  s.seed = 41, s.duration_s = 900;  // 45 000 readings: above the size the selection splits at
+  const sim::FlightRecording r = sim::simulate_flight(s);
+  ASSERT_GT(r.mag.size(), 40000u);
+  FlightMagInput in;
+  in.mag = r.mag, in.attitude = r.attitude, in.current = r.current, in.field_ned_gauss = s.field_ned_gauss, in.throttle = r.throttle;
+  FlightMagOptions one;
+  one.max_rate_rad_s = 0.1;  // so the turns drop some readings on either side of the split
+  FlightMagOptions two = one;
+  two.threads = 2;
+  auto a = calibrate_mag_flight(in, one);
+  auto b = calibrate_mag_flight(in, two);
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ(a->params, b->params);
+  EXPECT_EQ(a->sigma, b->sigma);
+  EXPECT_EQ(a->lag_s, b->lag_s);
+  EXPECT_EQ(a->dropped_fast, b->dropped_fast);
+  EXPECT_EQ(a->dropped_no_attitude, b->dropped_no_attitude);
+  EXPECT_EQ(a->samples_used, b->samples_used);
+  EXPECT_GT(a->dropped_fast, 0u);  // the split counted something on both sides
+}
+
+// Non-finite currents are left out, not carried into the fit as a NaN cost that looks converged.
+TEST(FlightMag, NonFiniteCurrentsAreLeftOut) {
+  sim::FlightSpec s;
+  s.seed = 43;
+  sim::FlightRecording r = sim::simulate_flight(s);
+  ASSERT_GT(r.current.size(), 10u);
+  for (std::size_t i = 0; i < r.current.size(); i += 7) r.current[i].current_a = std::nan("");
+  const FlightMagResult f = fit(r, s);
+  EXPECT_TRUE(f.converged);
+  for (double p : f.params) EXPECT_TRUE(std::isfinite(p));
+}

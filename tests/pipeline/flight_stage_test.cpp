@@ -229,3 +229,31 @@ TEST(FlightStage, MethodSphereKeepsTheRefusal) {
   ASSERT_EQ(r->failures.size(), 1u);
   EXPECT_NE(r->failures[0].error.message.find("cover only part of the sphere"), std::string::npos);
 }
+
+// The stage's passes over every reading (firmware undone, magnitude residuals) in chunks on two
+// threads give the one thread's figures (sums in another order: equal to rounding).
+TEST(FlightStage, TwoThreadsGiveWhatOneGives) {
+  sim::FlightSpec s;
+  s.seed = 45, s.duration_s = 900;
+  sim::FlightRecording rec;
+  const std::string path = write_flight("flight_threads.bin", s, &rec);
+  Registry reg = Registry::with_builtins();
+  std::vector<SensorResult> got;
+  for (unsigned threads : {1u, 2u}) {
+    PipelineOptions o;
+    o.sensors = {SensorKind::kMag};
+    o.mag.solver_options.threads = threads;
+    auto r = calibrate_input(reg, path, o);
+    ASSERT_TRUE(r && r->calibrations.size() == 1u);
+    got.push_back(r->calibrations[0]);
+  }
+  ASSERT_GT(got[0].before.n, 40000u);
+  EXPECT_EQ(got[0].calibration.params, got[1].calibration.params);
+  EXPECT_NEAR(got[0].before.rms, got[1].before.rms, 1e-12 * got[0].before.rms);
+  EXPECT_NEAR(got[0].after.rms, got[1].after.rms, 1e-12 * got[0].after.rms);
+  EXPECT_EQ(got[0].after.max, got[1].after.max);
+  ASSERT_EQ(got[0].autopilot.has_value(), got[1].autopilot.has_value());
+  if (got[0].autopilot) {
+    EXPECT_NEAR(got[0].autopilot->rms, got[1].autopilot->rms, 1e-12 * got[0].autopilot->rms);
+  }
+}

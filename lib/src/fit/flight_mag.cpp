@@ -270,7 +270,9 @@ Expected<FlightMagResult> calibrate_mag_flights(std::span<const FlightMagInput> 
         if (std::isfinite(t.throttle)) u[j].push_back({t.t_us, t.throttle});
     o.tol_current_gauss_per_a = o.tol_throttle_gauss;
   } else if (all_current) {
-    for (std::size_t j = 0; j < given.size(); ++j) u[j].assign(given[j].current.begin(), given[j].current.end());
+    for (std::size_t j = 0; j < given.size(); ++j)
+      for (const CurrentSample& c : given[j].current)
+        if (std::isfinite(c.current_a)) u[j].push_back(c);
   } else {
     r.warnings.push_back("some flight logs neither current nor throttle: the pooled fit has no interference term");
   }

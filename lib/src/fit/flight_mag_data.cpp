@@ -3,6 +3,7 @@
 #include "fit/flight_mag_data.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 
 #include "detail/parallel.hpp"
@@ -27,7 +28,10 @@ std::vector<CurrentSample> interference_input(std::span<const CurrentSample> cur
   std::vector<CurrentSample> u;
   if (!current.empty() && (current_varies || throttle.empty())) {
     *source = "current";
-    return {current.begin(), current.end()};
+    for (const CurrentSample& c : current)
+      if (std::isfinite(c.current_a)) u.push_back(c);
+    if (u.empty()) source->clear();
+    return u;
   }
   for (const ThrottleSample& t : throttle)
     if (std::isfinite(t.throttle)) u.push_back({t.t_us, t.throttle});
@@ -122,7 +126,8 @@ const std::vector<double>& AttitudeTrack::rates() const {
 }
 
 bool AttitudeTrack::faster_than(double t0_us, double t1_us, double rate_rad_s, std::array<std::size_t, 2>* hint) const {
-  if (fast_rate_ != rate_rad_s || fast_before_.empty()) {
+  // Compared by bits: a NaN rate is one table too (not a rebuild per call, which threads share).
+  if (fast_before_.empty() || std::bit_cast<std::uint64_t>(fast_rate_) != std::bit_cast<std::uint64_t>(rate_rad_s)) {
     const std::vector<double>& r = rates();
     fast_before_.assign(r.size() + 1, 0);
     for (std::size_t i = 0; i < r.size(); ++i) fast_before_[i + 1] = fast_before_[i] + (r[i] > rate_rad_s ? 1u : 0u);

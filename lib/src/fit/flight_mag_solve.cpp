@@ -163,7 +163,7 @@ struct PriorCost {
   }
 };
 
-FlightParams solve_weighted(const Moments& m, const FlightMask& free, const FlightParams& from, const FlightPrior* prior) {
+FlightParams solve_weighted(const Moments& m, const FlightMask& free, const FlightParams& from, const FlightPrior* prior, bool* ok) {
   FlightParams p = from;
   ceres::Problem problem;
   problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReducedCost, kP + 1, kP>(new ReducedCost(reduce(m))), nullptr, p.data());
@@ -180,8 +180,8 @@ FlightParams solve_weighted(const Moments& m, const FlightMask& free, const Flig
   so.num_threads = 1;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
-
-  return p;
+  if (!summary.IsSolutionUsable()) *ok = false;
+  return summary.IsSolutionUsable() ? p : from;
 }
 
 }  // namespace
@@ -213,12 +213,15 @@ FlightFit solve_flight_huber(std::span<const FlightPoint> pts, const FlightMask&
   to_linear(fit.p.data(), lin);
   Moments m = pass(pts, lin, huber_gauss);
   fit.cost_history.push_back(m.huber * per);
+  if (!std::isfinite(m.huber)) return fit;  // a non-finite reading or start: not converged
   constexpr int kMaxPasses = 100;
   for (int it = 0; it < kMaxPasses; ++it) {
-    const FlightParams next = solve_weighted(m, free, fit.p, prior);
+    bool ok = true;
+    const FlightParams next = solve_weighted(m, free, fit.p, prior, &ok);
+    if (!ok) break;  // Ceres found no usable step: not converged
     to_linear(next.data(), lin);
     const Moments mn = pass(pts, lin, huber_gauss);
-    ++fit.iterations;
+    if (!std::isfinite(mn.huber)) break;
     // Each pass minimises a quadratic bound of the Huber cost that touches it at the last point,
     // so the cost cannot rise but by rounding: then the last point is the minimum.
     const double before = m.huber + prior_cost(prior, fit.p), after = mn.huber + prior_cost(prior, next);
@@ -226,6 +229,7 @@ FlightFit solve_flight_huber(std::span<const FlightPoint> pts, const FlightMask&
       fit.converged = true;
       break;
     }
+    ++fit.iterations;
     const double gain = before - after;
     fit.p = next, m = mn;
     fit.cost_history.push_back(m.huber * per);

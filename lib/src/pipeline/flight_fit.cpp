@@ -168,7 +168,8 @@ std::optional<Error> flight_frame_refusal(const PipelineRun& run, const SensorPl
   // PX4's raw sensor_mag is in the compass's axes too: the slot's CAL_MAGn_ROT (-1: internal, the
   // board's SENS_BOARD_ROT) turns it into the body frame.
   if (rec.firmware_kind() != Firmware::kPx4) return std::nullopt;
-  const int slot = slot_of_device(rec.params, Firmware::kPx4, SensorKind::kMag, compass_device_id(rec, plan.id));
+  // The slot holding the stream's device id, else the stream's instance (as the exports take it).
+  const int slot = calibrated_slot(rec.params, Firmware::kPx4, SensorKind::kMag, compass_device_id(rec, plan.id), plan.id.instance);
   if (slot < 0) return std::nullopt;
   auto param = [&](const std::string& n, double dflt) {
     auto it = rec.params.find(n);
