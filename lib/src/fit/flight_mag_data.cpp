@@ -257,18 +257,7 @@ std::vector<std::vector<FlightPoint>> flight_points_at_lags(const FlightMagInput
 
 std::vector<FlightPoint> flight_points(const FlightMagInput& in, const AttitudeTrack& track, const std::vector<std::size_t>& idx,
                                        double lag_s) {
-  std::vector<FlightPoint> pts;
-  pts.reserve(idx.size());
-  std::size_t hint = 0;
-  LoadCursor load(in.current);
-  for (std::size_t i : idx) {
-    const Sample& s = in.mag[i];
-    const double t = static_cast<double>(s.t_us);
-    // The reading was taken lag_s before its stamp: attitude and current of that time.
-    const double t_meas = t - lag_s * 1e6;
-    pts.push_back({s.value, track.at(t_meas, &hint).conjugate() * in.field_ned_gauss, load.at(t_meas)});
-  }
-  return pts;
+  return std::move(flight_points_at_lags(in, track, idx, std::span<const double>(&lag_s, 1)).front());
 }
 
 }  // namespace imucal::detail

@@ -54,15 +54,15 @@ Residuals magnitude_residuals(std::span<const Sample> mag, const Affine& a, doub
   return r;
 }
 
+}  // namespace
+
 std::vector<CurrentSample> load_series(const Recording& rec, const std::string& source) {
+  if (source == "current") return rec.current;
   std::vector<CurrentSample> u;
-  if (source == "current") u = rec.current;
   if (source == "throttle")
     for (const ThrottleSample& t : rec.throttle) u.push_back({t.t_us, t.throttle});
   return u;
 }
-
-}  // namespace
 
 SensorResult flight_sensor_result(const FlightMagResult& f, const PipelineRun& run, SensorId id) {
   SensorResult res;

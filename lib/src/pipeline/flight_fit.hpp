@@ -23,6 +23,10 @@ void undo_firmware(const Recording& rec, const FirmwareCalibration& fc, std::vec
 /// which the fit would compare with the field in the body frame.
 std::optional<Error> flight_frame_refusal(const PipelineRun& run, const SensorPlan& plan);
 
+/// The load the interference follows: the battery current (A, "current") or the throttle (0..1,
+/// "throttle"); empty for any other source.
+std::vector<CurrentSample> load_series(const Recording& rec, const std::string& source);
+
 /// A flight fit as a SensorResult (model flight_vector; attitude source and target from `run`).
 SensorResult flight_sensor_result(const FlightMagResult& f, const PipelineRun& run, SensorId id);
 

@@ -14,6 +14,7 @@
 #include "imucal/pipeline.hpp"
 #include "judge/compass_match.hpp"
 #include "judge/flight_heading_track.hpp"
+#include "pipeline/flight_fit.hpp"
 #include "pipeline/log_calibration.hpp"
 
 namespace imucal::stages {
@@ -22,22 +23,13 @@ namespace {
 
 constexpr std::size_t kPlotPoints = 3000;
 
-// The load the interference follows: the battery current (A) or the throttle (0..1).
-std::vector<CurrentSample> load_of(const Recording& rec, const std::string& source) {
-  if (source == "current") return rec.current;
-  std::vector<CurrentSample> u;
-  if (source == "throttle")
-    for (const ThrottleSample& t : rec.throttle) u.push_back({t.t_us, t.throttle});
-  return u;
-}
-
 // The new calibration on the decalibrated readings, with the flight's interference term.
 std::vector<Sample> calibrated_series(const PipelineRun& run, const SensorResult& s, std::vector<Sample>* raw_out) {
   const SensorId id = s.calibration.sensor;
   const std::vector<Sample>& v = run.recording.stream(id);
   const FirmwareCalibration* fc = run.decal_of(id);
   const bool interference = s.flight && !s.flight->interference_source.empty();
-  const std::vector<CurrentSample> u = interference ? load_of(run.recording, s.flight->interference_source) : std::vector<CurrentSample>{};
+  const std::vector<CurrentSample> u = interference ? detail::load_series(run.recording, s.flight->interference_source) : std::vector<CurrentSample>{};
   detail::LoadCursor load(u);
   std::vector<Sample> out;
   out.reserve(v.size());
@@ -68,7 +60,7 @@ class Flown {
       return;
     }
     cal_ = detail::log_mag_calibration(run, id);
-    if (cal_) u_ = load_of(run.recording, cal_->source);
+    if (cal_) u_ = detail::load_series(run.recording, cal_->source);
   }
   bool empty() const { return !as_logged_ && !cal_; }
   const std::vector<Sample>& stream() const { return v_; }
@@ -104,7 +96,7 @@ void flight_figures(const PipelineRun& run, const SensorResult& s, const Flown& 
   const std::size_t stride = detail::subsample_stride(cal.size(), kPlotPoints);
   const bool interference = s.flight && !s.flight->interference_source.empty() && s.flight->per_unit.norm() > 0;
   const Vec3 k_dir = interference ? Vec3(s.flight->per_unit.normalized()) : Vec3::Zero();
-  const std::vector<CurrentSample> u = interference ? load_of(run.recording, s.flight->interference_source) : std::vector<CurrentSample>{};
+  const std::vector<CurrentSample> u = interference ? detail::load_series(run.recording, s.flight->interference_source) : std::vector<CurrentSample>{};
   std::size_t hint = 0;
   detail::LoadCursor logged_load = logged.cursor();
   for (std::size_t i = 0; i < cal.size(); i += stride) {

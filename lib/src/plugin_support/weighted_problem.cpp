@@ -71,6 +71,25 @@ struct PlainSums {
 typedef double Quad __attribute__((vector_size(32)));
 #endif
 
+// One point's weighted residual r = w·(|M·(x + b)| − target) and, when the derivative is wanted
+// and defined, its 9 terms z (both paths of plain_sums, the same arithmetic).
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+inline bool point_terms(const Vec3& p, double w, const double* M, const double* b, double target, bool deriv, double* r, double* z) {
+  const double x0 = p.x() + b[0], x1 = p.y() + b[1], x2 = p.z() + b[2];
+  const double y0 = M[0] * x0 + M[1] * x1 + M[2] * x2;
+  const double y1 = M[3] * x0 + M[4] * x1 + M[5] * x2;
+  const double y2 = M[6] * x0 + M[7] * x1 + M[8] * x2;
+  const double n = std::sqrt(y0 * y0 + y1 * y1 + y2 * y2);
+  *r = w * (n - target);
+  if (!deriv || !(n > 0)) return false;
+  const double f = w / n;
+  z[0] = f * x0 * x0, z[1] = f * x0 * x1, z[2] = f * x0 * x2, z[3] = f * x1 * x1, z[4] = f * x1 * x2;
+  z[5] = f * x2 * x2, z[6] = f * x0, z[7] = f * x1, z[8] = f * x2;
+  return true;
+}
+
 #if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
 __attribute__((target_clones("avx2", "default")))
 #endif
@@ -83,18 +102,10 @@ void plain_sums(const Vec3* pts, const double* weights, std::size_t lo, std::siz
   Quad a00[4] = {}, a01[4] = {}, a11[4] = {}, a08 = {}, a18 = {}, g0 = {}, g1 = {};
   double a88 = 0, g8 = 0, cost = 0;
   for (std::size_t i = lo; i < hi; ++i) {
-    const double x0 = pts[i].x() + b[0], x1 = pts[i].y() + b[1], x2 = pts[i].z() + b[2];
-    const double y0 = M[0] * x0 + M[1] * x1 + M[2] * x2;
-    const double y1 = M[3] * x0 + M[4] * x1 + M[5] * x2;
-    const double y2 = M[6] * x0 + M[7] * x1 + M[8] * x2;
-    const double n = std::sqrt(y0 * y0 + y1 * y1 + y2 * y2);
-    const double w = weights != nullptr ? weights[i] : 1.0;
-    const double r = w * (n - target);
+    double r, z[9];
+    const bool has_z = point_terms(pts[i], weights != nullptr ? weights[i] : 1.0, M, b, target, deriv, &r, z);
     cost += r * r;
-    if (!deriv || !(n > 0)) continue;
-    const double f = w / n;
-    const double z[9] = {f * x0 * x0, f * x0 * x1, f * x0 * x2, f * x1 * x1, f * x1 * x2,
-                         f * x2 * x2, f * x0,      f * x1,      f * x2};
+    if (!has_z) continue;
     const Quad z0 = {z[0], z[1], z[2], z[3]}, z1 = {z[4], z[5], z[6], z[7]};
     for (int k = 0; k < 4; ++k) {
       a00[k] += z[k] * z0;
@@ -124,18 +135,10 @@ void plain_sums(const Vec3* pts, const double* weights, std::size_t lo, std::siz
   q.gamma[8] = g8;
 #else
   for (std::size_t i = lo; i < hi; ++i) {
-    const double x0 = pts[i].x() + b[0], x1 = pts[i].y() + b[1], x2 = pts[i].z() + b[2];
-    const double y0 = M[0] * x0 + M[1] * x1 + M[2] * x2;
-    const double y1 = M[3] * x0 + M[4] * x1 + M[5] * x2;
-    const double y2 = M[6] * x0 + M[7] * x1 + M[8] * x2;
-    const double n = std::sqrt(y0 * y0 + y1 * y1 + y2 * y2);
-    const double w = weights != nullptr ? weights[i] : 1.0;
-    const double r = w * (n - target);
+    double r, z[9];
+    const bool has_z = point_terms(pts[i], weights != nullptr ? weights[i] : 1.0, M, b, target, deriv, &r, z);
     q.cost += r * r;
-    if (!deriv || !(n > 0)) continue;
-    const double f = w / n;
-    const double z[9] = {f * x0 * x0, f * x0 * x1, f * x0 * x2, f * x1 * x1, f * x1 * x2,
-                         f * x2 * x2, f * x0,      f * x1,      f * x2};
+    if (!has_z) continue;
     for (int a = 0; a < 9; ++a)
       for (int c = 0; c < 9; ++c) q.Z[a * 9 + c] += z[a] * z[c];
     for (int k = 0; k < 9; ++k) q.gamma[k] += r * z[k];
