@@ -125,6 +125,30 @@ TEST(InterferenceExport, Px4CompInGaussPerKiloampereAndGauss) {
   }
 }
 
+// A compass the firmware turns into the body frame (ROTATION_ROLL_90, ROTATION_YAW_45 and a
+// board trim): the fit's M, b, k are in the compass's axes. PX4 corrects in those axes and turns
+// after (body = R·S·(raw + p·c − off)); ArduPilot turns first and corrects in the body frame
+// (body = D·(R·raw + OFS) + MOT·u). Either file through its firmware's formula gives
+// R·(M·(raw + b) + k·u).
+TEST(InterferenceExport, ARotatedCompassIsWrittenInEachFirmwaresFrame) {
+  const Mat3 roll_90 = Eigen::AngleAxisd(M_PI / 2, Vec3::UnitX()).toRotationMatrix();
+  const Mat3 yaw_45_trim = Eigen::AngleAxisd(0.03, Vec3::UnitY()).toRotationMatrix() * Eigen::AngleAxisd(M_PI / 4, Vec3::UnitZ()).toRotationMatrix();
+  for (const Mat3& R : {roll_90, yaw_45_trim})
+    for (const std::string source : {"current", "throttle"}) {
+      SensorResult s = flight_result(1, source, 9);
+      s.calibration.frame.body_from_raw = R;
+      s.calibration.frame.source = "test";
+      const ParamSet ap = exported(with({s}), "ardupilot"), px4 = exported(with({s}), "px4");
+      for (const Vec3& raw : kRaw)
+        for (double u : {0.0, 0.35, 1.0, 25.0}) {
+          const double thr = source == "throttle" ? u : 0.5, cur = source == "current" ? u : 10.0;
+          const Vec3 want = R * imucal_field(s, raw, u);
+          expect_close(ardupilot_field_gauss(ap, "2", R * raw, thr, cur), want, "ardupilot " + source);
+          expect_close(R * px4_field(px4, 1, raw, thr, cur), want, "px4 " + source);
+        }
+    }
+}
+
 TEST(InterferenceExport, NoInterferenceWritesNoCompensation) {
   SensorResult s = flight_result(0, "current", 3);
   s.flight->interference_source.clear();

@@ -38,6 +38,7 @@ struct Pulls {
 FlightMagResult fit(const sim::FlightRecording& r, const sim::FlightSpec& s) {
   FlightMagInput in;
   in.mag = r.mag, in.attitude = r.attitude, in.current = r.current, in.field_ned_gauss = s.field_ned_gauss, in.throttle = r.throttle;
+  in.body_from_raw = sim::px4_body_from_compass(s);
   auto res = calibrate_mag_flight(in);
   if (res) {
     EXPECT_EQ(res->interference_source, s.interference);
@@ -90,6 +91,20 @@ TEST(FlightMag, BankedTurnsDetermineEverything) {
   sim::FlightSpec s;
   s.bank_deg = 35, s.pitch_deg = 12, s.soft_iron_zz = true;
   check_pulls(s, 20, {});
+}
+
+// A compass mounted turned (its readings and errors in its own axes; the firmware's rotation
+// given): the truth in the compass's axes. Rolled 90° on a banked flight, everything; turned 45°
+// in yaw with a board trim of a degree or two in level flight, s_zz stays unseen as unturned.
+TEST(FlightMag, ARotatedCompassIsFittedInItsOwnAxes) {
+  sim::FlightSpec banked;
+  banked.bank_deg = 35, banked.pitch_deg = 12, banked.soft_iron_zz = true;
+  banked.px4_mag_rot = 16;  // ROTATION_ROLL_90
+  check_pulls(banked, 20, {});
+  sim::FlightSpec level;
+  level.px4_mag_rot = 1;  // ROTATION_YAW_45
+  level.px4_board_off_deg = Vec3(1.5, -0.75, 2.0);
+  check_pulls(level, 20, {"s_zz"});
 }
 
 // No current logged: the interference follows the throttle (gauss per unit throttle 0..1).
@@ -170,6 +185,22 @@ TEST(FlightMag, HeldTermsStayAtTheLogsCalibration) {
   ASSERT_TRUE(g.has_value());
   EXPECT_FALSE(g->held_at_log);
   EXPECT_DOUBLE_EQ(g->params[5], 0.0);
+  // ... unless that rotation is the compass's mounting: the firmware's R·(I + S) holds at S.
+  sim::FlightSpec rolled = s;
+  rolled.px4_mag_rot = 16;  // ROTATION_ROLL_90
+  const Mat3 R = sim::px4_body_from_compass(rolled);
+  const sim::FlightRecording rr = sim::simulate_flight(rolled);
+  in.mag = rr.mag, in.attitude = rr.attitude, in.current = rr.current;
+  in.body_from_raw = R;
+  logged.M = Mat3::Identity();
+  logged.M(1, 1) = 1.04, logged.M(0, 2) = logged.M(2, 0) = 0.01;
+  logged.M = R * logged.M;
+  in.log_calibration = logged;
+  auto h = calibrate_mag_flight(in);
+  ASSERT_TRUE(h.has_value()) << h.error().message;
+  ASSERT_EQ(h->undetermined, std::vector<std::string>{"s_yy"});
+  EXPECT_TRUE(h->held_at_log);
+  EXPECT_NEAR(h->params[4], 0.04, 1e-12);
 }
 
 // The reading selection runs in two halves on two threads for long flights, and the lag search's

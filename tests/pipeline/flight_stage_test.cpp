@@ -6,12 +6,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fmt/format.h>
 #include <fstream>
 
 #include "flight_log.hpp"
 #include "imucal/firmware_params.hpp"
 #include "imucal/gps_time.hpp"
 #include "imucal/pipeline.hpp"
+#include "imucal/registry.hpp"
+#include "imucal/compass_check.hpp"
 #include "pipeline/flight_fit.hpp"
 
 using namespace imucal;
@@ -130,31 +133,57 @@ TEST(FlightStage, Px4UlogFlightWithCurrentOrThrottle) {
   }
 }
 
-// A PX4 compass whose parameters turn it into the body frame (CAL_MAG0_ROT 4, yaw 180°) is not
-// fitted from the flight (its decalibrated readings are in the compass's axes): a clear refusal
-// naming the parameter, not a fit of sensor-frame readings to body-frame vectors.
-TEST(FlightStage, ARotatedPx4CompassIsRefusedNotFitted) {
-  for (const int rot : {-1, 0, 4}) {
+// A PX4 compass mounted turned: its readings (and errors) in its own axes, CAL_MAG0_ROT (or,
+// internal, SENS_BOARD_ROT) and a board trim saying how. The fit takes the rotation from the
+// parameters: the truth within 3σ in the compass's axes, the rotation in the result equal to the
+// simulator's, the heading against the log's yaw good in the body frame, the compass check
+// finding no wrong mounting, and CAL_MAG0_* through PX4's formula giving the calibrated field.
+TEST(FlightStage, ARotatedPx4CompassIsFittedInItsOwnAxes) {
+  struct Case {
+    int rot, board_rot;
+    Vec3 trim_deg;
+  };
+  for (const Case& k : {Case{0, 0, Vec3::Zero()}, Case{4, 0, Vec3::Zero()}, Case{-1, 16, Vec3::Zero()}, Case{2, 0, Vec3(1.5, -0.75, 2.0)}}) {
     sim::FlightSpec s;
     s.seed = 33;
-    s.px4_mag_rot = rot;
+    // Banked: level flight leaves the vertical axis's scale unseen, and which axis of the compass
+    // is vertical depends on its mounting (the simulator's truth has no soft iron on z only).
+    s.bank_deg = 35, s.pitch_deg = 12, s.soft_iron_zz = true;
+    s.px4_mag_rot = k.rot, s.px4_board_rot = k.board_rot, s.px4_board_off_deg = k.trim_deg;
+    const std::string what = fmt::format("CAL_MAG0_ROT {} SENS_BOARD_ROT {}", k.rot, k.board_rot);
     sim::FlightRecording rec;
-    const std::string path = write_flight("flight_rot" + std::to_string(rot + 1) + ".ulg", s, &rec);
+    const std::string path = write_flight(fmt::format("flight_rot{}_{}.ulg", k.rot + 1, k.board_rot), s, &rec);
     Registry reg = Registry::with_builtins();
     PipelineOptions o;
     o.sensors = {SensorKind::kMag};
     auto r = calibrate_input(reg, path, o);
     ASSERT_TRUE(r) << r.error().message;
-    if (rot != 4) {
-      ASSERT_EQ(r->calibrations.size(), 1u) << rot;
-      EXPECT_EQ(r->calibrations[0].method, "flight");
-      continue;
+    ASSERT_EQ(r->calibrations.size(), 1u) << what << ": " << (r->failures.empty() ? "" : r->failures[0].error.message);
+    const SensorResult& m = r->calibrations[0];
+    EXPECT_EQ(m.method, "flight") << what;
+    expect_truth_within(3, m, rec, what);
+    const Mat3 want = sim::px4_body_from_compass(s);
+    EXPECT_LT((m.calibration.frame.body_from_raw - want).cwiseAbs().maxCoeff(), 1e-6) << what << "\n" << m.calibration.frame.body_from_raw;
+    EXPECT_EQ(m.calibration.frame.source.empty(), want == Mat3::Identity()) << what << ": " << m.calibration.frame.source;
+    ASSERT_TRUE(m.heading) << what;
+    EXPECT_LT(m.heading->after.rms_deg, 3) << what;
+    ASSERT_TRUE(r->compasses) << what;
+    for (const RotationCheck& rc : r->compasses->rotations) EXPECT_FALSE(rc.wrong) << what << ": " << rc.suggestion;
+    // PX4: body = R·S·(raw + p·c − off), S and off of CAL_MAG0_* (written here from PX4's formula).
+    auto text = (*reg.exporter("px4"))->render(*r, {});
+    ASSERT_TRUE(text) << text.error().message;
+    auto p = parse_param_text(*text, "px4");
+    ASSERT_TRUE(p);
+    auto at = [&](const std::string& n) { return p->at("CAL_MAG0_" + n); };
+    Mat3 S;
+    S << at("XSCALE"), at("XODIAG"), at("YODIAG"), at("XODIAG"), at("YSCALE"), at("ZODIAG"), at("YODIAG"), at("ZODIAG"), at("ZSCALE");
+    const Vec3 off(at("XOFF"), at("YOFF"), at("ZOFF")), c(at("XCOMP"), at("YCOMP"), at("ZCOMP"));
+    const double amps = 20;
+    for (const Sample& x : {rec.mag[100], rec.mag[5000]}) {
+      const Vec3 fw = want * (S * (x.value + amps / 1000 * c - off));
+      const Vec3 ours = want * (m.calibration.apply(x.value) + m.flight->per_unit * amps);
+      EXPECT_LT((fw - ours).norm(), 1e-6) << what;
     }
-    EXPECT_TRUE(r->calibrations.empty());
-    ASSERT_FALSE(r->failures.empty());
-    const std::string& m = r->failures[0].error.message;
-    EXPECT_NE(m.find("turns this compass 180 deg"), std::string::npos) << m;
-    EXPECT_NE(m.find("CAL_MAG0_ROT = 4"), std::string::npos) << m;
   }
 }
 

@@ -47,9 +47,12 @@ std::string compasses_text(const InputResult& r) {
       t += fmt::format("    {}: WRONG ROTATION: {:.0f} mG RMS as mounted, {:.0f} mG after {} ({:.1f} times better{}); suggest {}\n",
                        sensor_name(rc.id), 1e3 * rc.rms_current_gauss, 1e3 * rc.rms_best_gauss, best ? best->name : "?", rc.ratio,
                        rc.ambiguous ? ", but another rotation is nearly as good" : "", rc.suggestion);
-    else
+    else if (rc.best_relative_id == 0)
       t += fmt::format("    {}: rotation as mounted fits best of the listed rotations ({:.0f} mG RMS, the next {:.0f} mG)\n", sensor_name(rc.id),
-                       1e3 * rc.rms_current_gauss, 1e3 * (rc.best_relative_id == 0 ? rc.rms_second_gauss : rc.rms_best_gauss));
+                       1e3 * rc.rms_current_gauss, 1e3 * rc.rms_second_gauss);
+    else  // another fits a little better, by less than the check asks of a wrong mounting
+      t += fmt::format("    {}: rotation as mounted is as good as any listed ({:.0f} mG RMS; {} gives {:.0f} mG, too little better to call the mounting wrong)\n",
+                       sensor_name(rc.id), 1e3 * rc.rms_current_gauss, best ? best->name : "?", 1e3 * rc.rms_best_gauss);
   }
   for (const CompassRank& k : c.ranking) {
     if (!k.judged) {  // why says which: not calibrated here, or nothing to compare it with

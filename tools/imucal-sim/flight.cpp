@@ -57,6 +57,14 @@ FlightTruth random_truth(const FlightSpec& s, std::mt19937& rng) {
 
 }  // namespace
 
+Mat3 px4_body_from_compass(const FlightSpec& s) {
+  const SensorRotation* r = ardupilot_rotation(s.px4_mag_rot >= 0 ? s.px4_mag_rot : s.px4_board_rot);
+  const Vec3 o = s.px4_board_off_deg * (M_PI / 180);
+  const Mat3 trim = (Eigen::AngleAxisd(o.z(), Vec3::UnitZ()) * Eigen::AngleAxisd(o.y(), Vec3::UnitY()) * Eigen::AngleAxisd(o.x(), Vec3::UnitX()))
+                        .toRotationMatrix();
+  return trim * (r ? r->matrix() : Mat3::Identity());
+}
+
 FlightRecording simulate_flight(const FlightSpec& s) {
   std::mt19937 rng(s.seed);
   std::normal_distribution<double> g(0.0, 1.0);
@@ -70,6 +78,9 @@ FlightRecording simulate_flight(const FlightSpec& s) {
   r.mag_device_id = s.mag_device_id;
   r.throttle_log = s.throttle_log;
   r.px4_mag_rot = s.px4_mag_rot;
+  r.px4_board_rot = s.px4_board_rot;
+  r.px4_board_off_deg = s.px4_board_off_deg;
+  const Mat3 compass_from_body = px4_body_from_compass(s).transpose();
   r.attitude_messages = s.attitude_messages;
   r.wrong_yaw_deg = s.wrong_yaw_deg;
   r.field_ned_gauss = s.field_ned_gauss;
@@ -80,7 +91,8 @@ FlightRecording simulate_flight(const FlightSpec& s) {
     const Motion m = motion_at(s, t - r.truth.lag_s);           // measured lag earlier
     const Vec3 body = attitude_from_euler_deg(m.roll_deg, m.pitch_deg, m.yaw_deg).conjugate() * s.field_ned_gauss;
     const Vec3 noise(g(rng), g(rng), g(rng));
-    const Vec3 raw = Minv * (body - r.truth.k_gauss_per_unit * m.u(s)) - r.truth.b_gauss + s.mag_noise_gauss * noise;
+    // The first compass's errors are in its own axes (the truth is given there).
+    const Vec3 raw = Minv * (compass_from_body * body - r.truth.k_gauss_per_unit * m.u(s)) - r.truth.b_gauss + s.mag_noise_gauss * noise;
     r.mag.push_back(Sample{static_cast<std::int64_t>(std::llround(t * 1e6)), SensorId{SensorKind::kMag, 0}, raw});
   }
   // Further compasses from their own generator, so the first one's data do not change.

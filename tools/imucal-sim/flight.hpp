@@ -41,10 +41,17 @@ struct FlightSpec {
   /// Where the throttle is logged (no current): "" the default (CTUN ThO, PX4 actuator_motors),
   /// "RCOU" (the motors' PWM, no CTUN) or "actuator_outputs" (PX4: PWM, no actuator_motors).
   std::string throttle_log;
-  /// PX4 ULog only: the CAL_MAG0_ROT written (the readings stay in the body frame; a test of
-  /// what imucal does with a compass its parameters say is rotated).
+  /// PX4 ULog only: the first compass mounted turned, as PX4 describes it: CAL_MAG0_ROT (-1: an
+  /// internal compass, turned by the board's SENS_BOARD_ROT) and the board's level trim
+  /// SENS_BOARD_{X,Y,Z}_OFF (degrees); its readings (and errors) are in its own axes.
   int px4_mag_rot = -1;
+  int px4_board_rot = 0;
+  Vec3 px4_board_off_deg = Vec3::Zero();
 };
+
+/// The rotation a FlightSpec's PX4 parameters give (body = R·compass), built here from the
+/// rotation list and the board trim as roll, pitch, yaw about x, y, z (PX4's Euler order).
+Mat3 px4_body_from_compass(const FlightSpec& s);
 
 /// The errors the magnetometer was given: raw = (I+S)⁻¹(B_body − k·u) − b, stamped lag late; u
 /// the current (A) or the throttle (0..1).
@@ -79,6 +86,8 @@ struct FlightRecording {
   std::uint32_t mag_device_id = 0;       ///< FlightSpec's
   std::string throttle_log;              ///< FlightSpec's
   int px4_mag_rot = -1;                  ///< FlightSpec's
+  int px4_board_rot = 0;                 ///< FlightSpec's
+  Vec3 px4_board_off_deg = Vec3::Zero(); ///< FlightSpec's
 };
 
 FlightRecording simulate_flight(const FlightSpec& spec);

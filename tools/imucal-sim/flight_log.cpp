@@ -174,9 +174,17 @@ std::string flight_ulog(const FlightRecording& r, const FlightPlace& place) {
   UlogOut u;
   const std::uint32_t mag_id = r.mag_device_id ? r.mag_device_id : 396809;  // default: an IST8310 on I2C bus 3
   u.key_value('I', "char[3] sys_name", "PX4");
+  {  // PX4 1.14.0 release (0xMMmmpptt): sensor_mag raw, calibrated in the sensors module
+    std::string v;
+    put<std::uint32_t>(v, 0x010E00FFu);
+    u.key_value('I', "uint32_t ver_sw_release", v);
+  }
   u.param<std::int32_t>("int32_t", "CAL_MAG0_ID", static_cast<std::int32_t>(mag_id));
   u.param<std::int32_t>("int32_t", "CAL_MAG0_ROT", r.px4_mag_rot);
-  u.param<std::int32_t>("int32_t", "SENS_BOARD_ROT", 0);
+  u.param<std::int32_t>("int32_t", "SENS_BOARD_ROT", r.px4_board_rot);
+  u.param<float>("float", "SENS_BOARD_X_OFF", static_cast<float>(r.px4_board_off_deg.x()));
+  u.param<float>("float", "SENS_BOARD_Y_OFF", static_cast<float>(r.px4_board_off_deg.y()));
+  u.param<float>("float", "SENS_BOARD_Z_OFF", static_cast<float>(r.px4_board_off_deg.z()));
   u.param<std::int32_t>("int32_t", "CAL_MAG_COMP_TYP", 0);
   const bool thr = r.current.empty();
   const bool outputs = thr && r.throttle_log == "actuator_outputs";

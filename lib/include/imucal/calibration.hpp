@@ -13,6 +13,16 @@
 namespace imucal {
 
 /// calibrated = M · (raw + b), plus what produced it. Self-contained: no model plugin needed.
+/// How the firmware turns a calibrated reading, still in the sensor's own axes, into the body
+/// frame: PX4's CAL_MAGn_ROT (SENS_BOARD_ROT for an internal compass) with SENS_BOARD_*_OFF,
+/// ArduPilot's COMPASS_ORIENTn (AHRS_ORIENTATION for an internal compass). Identity when the raw
+/// readings are in the body frame already (ArduPilot's DataFlash MAG, a CSV).
+struct SensorFrame {
+  Mat3 body_from_raw = Mat3::Identity();
+  std::string source;  ///< the parameters it comes from ("PX4 CAL_MAG1_ROT = 4"); empty for identity
+  bool identity() const { return body_from_raw == Mat3::Identity(); }
+};
+
 struct Calibration {
   SensorId sensor;
   std::string model;                     ///< model name ("diag_k", ...)
@@ -21,7 +31,8 @@ struct Calibration {
   std::vector<double> params;            ///< native parameters (in the space solved, see `normalized`)
   std::vector<double> sigma;             ///< 1σ of each native parameter
   Eigen::MatrixXd covariance;            ///< of the native parameters
-  Affine affine;                         ///< canonical form in the input's raw units
+  Affine affine;                         ///< canonical form in the input's raw units (and axes)
+  SensorFrame frame;                     ///< body = frame.body_from_raw · affine.apply(raw)
   std::string raw_unit;                  ///< unit of raw readings ("m/s^2", "gauss", "counts")
   std::string calibrated_unit;           ///< unit of calibrated readings ("m/s^2", "normalized")
   /// True when the fit ran on data divided by `normalization` (the course's magnetometer

@@ -102,6 +102,11 @@ struct FirmwareCalibration {
 IMUCAL_EXPORT Expected<FirmwareCalibration> firmware_calibration(const ParamSet& params,
                                                                  SensorId sensor);
 
+/// PX4's rotation of a sensor slot into the body frame (`sensor.instance` the slot): the board
+/// offsets SENS_BOARD_{X,Y,Z}_OFF times Rot(CAL_MAGn_ROT) (CAL_ACCn_ROT, ...), or Rot(SENS_BOARD_ROT)
+/// when that is -1 or absent (an internal sensor). Errors for an unknown rotation code.
+IMUCAL_EXPORT Expected<Mat3> px4_sensor_rotation(const ParamSet& params, SensorId sensor);
+
 /// Rotation matrix of a PX4/ArduPilot/MAVLink sensor-rotation enum value (0..40).
 IMUCAL_EXPORT Expected<Mat3> rotation_from_enum(int value);
 

@@ -2,9 +2,15 @@
 /// @file flight_mag.hpp
 /// Magnetometer calibration from an ordinary flight (the vector method): the expected field of
 /// each sample is the WMM vector (NED) turned into the body frame by the log's attitude, so no
-/// tumble is needed. Model, in the raw (decalibrated) frame:
+/// tumble is needed. Model, in the raw (decalibrated) readings' own axes:
 ///
 ///   calibrated = M · (raw + b) + k · u,   M = I + S, S symmetric
+///   body_from_raw · calibrated = the field in the body frame
+///
+/// body_from_raw is the rotation the firmware turns the compass by (PX4 CAL_MAGn_ROT, ArduPilot
+/// COMPASS_ORIENTn, the board's); b, S, k and their names stay in the compass's axes, which are
+/// the axes of PX4's CAL_MAGn_* (ArduPilot's COMPASS_* are in the body frame: the exporter turns
+/// them).
 ///
 /// with b offsets (gauss), S soft iron (6 terms) and k the interference per unit of u: the
 /// battery current in amperes (gauss/A) or, when no current is logged, the throttle 0..1
@@ -52,16 +58,19 @@ struct FlightMagInput {
   std::span<const CurrentSample> current;
   Vec3 field_ned_gauss = Vec3::Zero();  ///< the WMM vector at the flight's place and date
   std::span<const ThrottleSample> throttle = {};
-  /// The log's own calibration, where the flight's undetermined terms are held: calibrated =
-  /// M·(raw + b) + k·u with M symmetric (a log whose M holds a rotation is held at identity).
+  /// The rotation from the readings' axes into the body frame (identity: they are in the body frame).
+  Mat3 body_from_raw = Mat3::Identity();
+  /// The log's own calibration, where the flight's undetermined terms are held, as the firmware
+  /// applies it: body = M·(raw + b) + k·u, M = body_from_raw·S with S symmetric (a log whose M
+  /// is not that is held at identity).
   std::optional<Affine> log_calibration;
-  Vec3 log_per_unit = Vec3::Zero();  ///< the log's k, gauss per unit of log_per_unit_source
+  Vec3 log_per_unit = Vec3::Zero();  ///< the log's k (body frame), gauss per unit of log_per_unit_source
   std::string log_per_unit_source;   ///< "current", "throttle" or "" (none applied)
 };
 
 struct FlightMagResult {
-  Affine affine;                          ///< M and b
-  Vec3 per_unit_gauss = Vec3::Zero();     ///< k, gauss per ampere or per unit throttle
+  Affine affine;                          ///< M and b (the readings' axes)
+  Vec3 per_unit_gauss = Vec3::Zero();     ///< k, gauss per ampere or per unit throttle (the readings' axes)
   bool has_current = false;               ///< the interference term was part of the model
   std::string interference_source;        ///< "current", "throttle", or "" (none)
   double lag_s = 0;                       ///< magnetometer time minus attitude time

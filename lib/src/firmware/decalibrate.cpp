@@ -26,6 +26,14 @@ struct Lookup {
 
 Expected<Mat3> rot(int value) { return rotation_from_enum(value); }
 
+// Board offsets · Rot(pre + "ROT"), or Rot(SENS_BOARD_ROT) for -1 (an internal sensor).
+Expected<Mat3> px4_rotation(const Lookup& L, const std::string& pre) {
+  const int r = plugin::saturate<int>(L.get(pre + "ROT", -1));
+  auto R = rot(r < 0 ? plugin::saturate<int>(L.get("SENS_BOARD_ROT", 0)) : r);
+  if (!R) return R.error();
+  return Mat3(euler_deg(L.get("SENS_BOARD_X_OFF", 0), L.get("SENS_BOARD_Y_OFF", 0), L.get("SENS_BOARD_Z_OFF", 0)) * *R);
+}
+
 Expected<FirmwareCalibration> px4(const ParamSet& params, SensorId id) {
   FirmwareCalibration fc;
   fc.firmware = Firmware::kPx4;
@@ -60,12 +68,10 @@ Expected<FirmwareCalibration> px4(const ParamSet& params, SensorId id) {
   } else if (id.kind == SensorKind::kGyro && L.get("TC_G_ENABLE", 0) != 0) {
     fc.warnings.push_back("TC_G_ENABLE is set: the thermal offset is not undone");
   }
-  const int r = plugin::saturate<int>(L.get(pre + "ROT", -1));
-  auto R = rot(r < 0 ? plugin::saturate<int>(L.get("SENS_BOARD_ROT", 0)) : r);
+  auto R = px4_rotation(L, pre);
   if (!R) return R.error();
-  const Mat3 board = euler_deg(L.get("SENS_BOARD_X_OFF", 0), L.get("SENS_BOARD_Y_OFF", 0), L.get("SENS_BOARD_Z_OFF", 0));
   // logged = R·S·(raw − off)  (accel: S diagonal, i.e. (raw − off) ⊙ k).
-  fc.forward.M = board * *R * S;
+  fc.forward.M = *R * S;
   fc.forward.b = -off;
   return fc;
 }
@@ -140,6 +146,12 @@ Expected<FirmwareCalibration> ardupilot(const ParamSet& params, SensorId id) {
 }
 
 }  // namespace
+
+Expected<Mat3> px4_sensor_rotation(const ParamSet& params, SensorId sensor) {
+  std::vector<std::string> used;
+  const char* kind = sensor.kind == SensorKind::kAccel ? "CAL_ACC" : sensor.kind == SensorKind::kGyro ? "CAL_GYRO" : "CAL_MAG";
+  return px4_rotation(Lookup{params, &used}, kind + std::to_string(sensor.instance) + "_");
+}
 
 Expected<FirmwareCalibration> firmware_calibration(const ParamSet& params, SensorId sensor) {
   bool has_px4 = false, has_ap = false;

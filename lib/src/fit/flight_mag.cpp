@@ -170,18 +170,20 @@ void fill(const std::vector<FlightPoint>& pts, const Fit& fit, const Mask& free,
   r->converged = fit.converged;
 }
 
-// The log's calibration as parameters (held terms stay there); zero (identity) without one or
-// when its M is not a symmetric soft iron (it holds a rotation the model cannot express).
+// The log's calibration as parameters in the readings' axes (held terms stay there); zero
+// (identity) without one or when, its rotation taken out, M is not a symmetric soft iron.
 Params log_params(const FlightMagInput& in, const std::string& source, bool* held_at_log) {
   Params p{};
   *held_at_log = false;
   if (!in.log_calibration) return p;
-  const Mat3& M = in.log_calibration->M;
+  const bool turned = in.body_from_raw != Mat3::Identity();
+  const Mat3 M = turned ? Mat3(in.body_from_raw.transpose() * in.log_calibration->M) : in.log_calibration->M;
   if (!M.allFinite() || (M - M.transpose()).norm() > 1e-9 * M.norm() || (M - Mat3::Identity()).norm() > 0.5) return p;
   const Vec3& b = in.log_calibration->b;
   p = {b.x(), b.y(), b.z(), M(0, 0) - 1, M(1, 1) - 1, M(2, 2) - 1, M(0, 1), M(0, 2), M(1, 2), 0, 0, 0};
+  const Vec3 k = turned ? Vec3(in.body_from_raw.transpose() * in.log_per_unit) : in.log_per_unit;
   if (!source.empty() && source == in.log_per_unit_source)
-    for (int i = 0; i < 3; ++i) p[static_cast<std::size_t>(9 + i)] = in.log_per_unit[i];
+    for (int i = 0; i < 3; ++i) p[static_cast<std::size_t>(9 + i)] = k[i];
   *held_at_log = true;
   return p;
 }

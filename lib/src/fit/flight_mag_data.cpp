@@ -244,12 +244,16 @@ std::vector<std::vector<FlightPoint>> flight_points_at_lags(const FlightMagInput
   for (auto& p : pts) p.reserve(idx.size());
   std::vector<std::size_t> hint(lags_s.size(), 0);
   std::vector<LoadCursor> load(lags_s.size(), LoadCursor(in.current));
+  // The field in the compass's own axes: the body frame's turned back by the firmware's rotation.
+  const bool turned = in.body_from_raw != Mat3::Identity();
+  const Mat3 raw_from_body = in.body_from_raw.transpose();
   for (std::size_t i : idx) {
     const Sample& s = in.mag[i];
     const double t = static_cast<double>(s.t_us);
     for (std::size_t l = 0; l < lags_s.size(); ++l) {
       const double t_meas = t - lags_s[l] * 1e6;
-      pts[l].push_back({s.value, track.at(t_meas, &hint[l]).conjugate() * in.field_ned_gauss, load[l].at(t_meas)});
+      const Vec3 e_body = track.at(t_meas, &hint[l]).conjugate() * in.field_ned_gauss;
+      pts[l].push_back({s.value, turned ? Vec3(raw_from_body * e_body) : e_body, load[l].at(t_meas)});
     }
   }
   return pts;

@@ -13,7 +13,7 @@ namespace imucal::detail {
 
 struct FlightPoint {
   Vec3 raw = Vec3::Zero();        ///< gauss, decalibrated
-  Vec3 expected = Vec3::Zero();   ///< gauss, body frame
+  Vec3 expected = Vec3::Zero();   ///< gauss, in the raw readings' axes (body frame turned back by body_from_raw)
   double current_a = 0;
 };
 

@@ -67,12 +67,21 @@ Expected<SensorResult> fit_group(const std::vector<PipelineRun>& runs, const det
   std::vector<FlightMagInput> inputs;
   std::vector<double> lags;
   std::vector<FlightLogPart> parts;
+  std::vector<SensorFrame> frames;
   std::vector<std::string> notes;
   for (std::size_t r = 0; r < runs.size(); ++r) {
     const PipelineRun& run = runs[r];
     const SensorPlan& plan = run.plans[g.plan_of[r]];
-    if (auto no = detail::flight_frame_refusal(run, plan))
-      return make_error(no->code, fmt::format("{}: {}: {}", run.recording.path, sensor_name(plan.id), no->message));
+    auto frame = detail::raw_frame(run, plan.id);
+    if (!frame) return make_error(frame.error().code, fmt::format("{}: {}: {}", run.recording.path, sensor_name(plan.id), frame.error().message));
+    // One fit in the compass's axes: every log must turn them into the body frame alike.
+    if (r > 0 && (frame->body_from_raw - frames[0].body_from_raw).cwiseAbs().maxCoeff() > 1e-6)
+      return make_error(ErrorCode::kInvalidArgument,
+                        fmt::format("{}: {}: the firmware turns this compass otherwise than in {} ({} against {}): --combine pools logs "
+                                    "of one mounting; combine the logs after the change alone",
+                                    run.recording.path, sensor_name(plan.id), runs[0].recording.path,
+                                    frame->source.empty() ? "no rotation" : frame->source, frames[0].source.empty() ? "no rotation" : frames[0].source));
+    frames.push_back(*frame);
     raw[r] = run.recording.stream(plan.id);
     std::vector<std::string> n;
     if (plan.decal) detail::undo_firmware(run.recording, *plan.decal, &raw[r], &n);
@@ -80,6 +89,7 @@ Expected<SensorResult> fit_group(const std::vector<PipelineRun>& runs, const det
     FlightMagInput in;
     in.mag = raw[r], in.attitude = run.recording.attitude, in.current = run.recording.current, in.throttle = run.recording.throttle;
     in.field_ned_gauss = field_of(run);
+    in.body_from_raw = frame->body_from_raw;
     if (auto log_cal = detail::log_mag_calibration(run, plan.id)) {
       in.log_calibration = log_cal->affine;
       in.log_per_unit = log_cal->per_unit;
@@ -106,6 +116,7 @@ Expected<SensorResult> fit_group(const std::vector<PipelineRun>& runs, const det
   const SensorId id = runs[0].plans[g.plan_of[0]].id;
   if (!pooled) return make_error(pooled.error().code, sensor_name(id) + ": " + pooled.error().message);
   SensorResult res = detail::flight_sensor_result(*pooled, runs[0], id);
+  res.calibration.frame = frames[0];
   // A log alone with the current but the pool on throttle (another log has no current): its
   // σ alone are of another unit; keep them only for the terms both share (b, s).
   for (FlightLogPart& p : parts) p.sigma_alone.resize(std::min(p.sigma_alone.size(), res.calibration.params.size()), 0.0);

@@ -133,59 +133,10 @@ void undo_firmware(const Recording& rec, const FirmwareCalibration& fc, std::vec
                      ") undone with the log's " + fc.comp_source);
 }
 
-namespace {
-
-// The angle of a rotation code (PX4's and ArduPilot's list); 180 for a code outside it.
-double rot_turn_deg(int code) {
-  auto R = rotation_from_enum(code);
-  if (!R) return 180;
-  return std::acos(std::clamp((R->trace() - 1) / 2, -1.0, 1.0)) * 180 / M_PI;
-}
-
-Error rotated_compass(double turn_deg, const std::string& which) {
-  return Error{ErrorCode::kUnsupported,
-               fmt::format("the firmware turns this compass {:.0f} deg into the body frame ({}); the flight fit compares the readings "
-                           "in the compass's own axes with the field in the body frame and does not handle a rotated compass: "
-                           "calibrate it with a tumble (--method sphere)",
-                           turn_deg, which)};
-}
-
-}  // namespace
-
-std::optional<Error> flight_frame_refusal(const PipelineRun& run, const SensorPlan& plan) {
-  const Recording& rec = run.recording;
-  if (plan.decal && plan.decal->forward.M.allFinite()) {
-    // Undone, the readings are in the compass's axes: the rotation part of logged = R·S·(raw −
-    // off) is the polar factor U·Vᵀ of R·S (S positive).
-    const Eigen::JacobiSVD<Mat3> svd(plan.decal->forward.M, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    const Mat3 R = svd.matrixU() * svd.matrixV().transpose();
-    const double turn_deg = std::acos(std::clamp((R.trace() - 1) / 2, -1.0, 1.0)) * 180 / M_PI;
-    // Small board offsets (SENS_BOARD_X_OFF...) are a degree or two; rotation codes 45° steps.
-    if (R.determinant() < 0 || turn_deg >= 10)
-      return rotated_compass(turn_deg, plan.decal->firmware == Firmware::kPx4 ? "PX4 CAL_MAGn_ROT / SENS_BOARD_ROT" : "ArduPilot COMPASS_ORIENTn / AHRS_ORIENTATION");
-    return std::nullopt;
-  }
-  // PX4's raw sensor_mag is in the compass's axes too: the slot's CAL_MAGn_ROT (-1: internal, the
-  // board's SENS_BOARD_ROT) turns it into the body frame.
-  if (rec.firmware_kind() != Firmware::kPx4) return std::nullopt;
-  // The slot holding the stream's device id, else the stream's instance (as the exports take it).
-  const int slot = calibrated_slot(rec.params, Firmware::kPx4, SensorKind::kMag, compass_device_id(rec, plan.id), plan.id.instance);
-  if (slot < 0) return std::nullopt;
-  auto param = [&](const std::string& n, double dflt) {
-    auto it = rec.params.find(n);
-    return it == rec.params.end() || !std::isfinite(it->second) ? dflt : it->second;
-  };
-  const std::string rot_name = "CAL_MAG" + std::to_string(slot) + "_ROT";
-  const long rot = std::lround(param(rot_name, -1));
-  const long board = std::lround(param("SENS_BOARD_ROT", 0));
-  if (rot > 0) return rotated_compass(rot_turn_deg(static_cast<int>(rot)), fmt::format("PX4 {} = {}", rot_name, rot));
-  if (rot < 0 && board != 0) return rotated_compass(rot_turn_deg(static_cast<int>(board)), fmt::format("PX4 {} = -1, internal: SENS_BOARD_ROT = {}", rot_name, board));
-  return std::nullopt;
-}
-
 Expected<SensorResult> fit_mag_flight(const PipelineRun& run, const SensorPlan& plan, const std::string& why) {
   const std::string name = sensor_name(plan.id);
-  if (auto no = flight_frame_refusal(run, plan)) return make_error(no->code, name + ": " + no->message);
+  auto frame = raw_frame(run, plan.id);
+  if (!frame) return make_error(frame.error().code, name + ": " + frame.error().message);
   if (!run.result.field)
     return make_error(ErrorCode::kInsufficientData, name + ": the flight fit needs the WMM vector (no GPS fix and no --lat/--lon)");
   if (run.options.mag.raw_unit != "gauss")
@@ -203,6 +154,7 @@ Expected<SensorResult> fit_mag_flight(const PipelineRun& run, const SensorPlan& 
   FlightMagInput in;
   in.mag = raw, in.attitude = run.recording.attitude, in.current = run.recording.current, in.throttle = run.recording.throttle;
   in.field_ned_gauss = Vec3(fe.X_nT, fe.Y_nT, fe.Z_nT) * 1e-5;
+  in.body_from_raw = frame->body_from_raw;
   if (auto log_cal = log_mag_calibration(run, plan.id)) {
     in.log_calibration = log_cal->affine;
     in.log_per_unit = log_cal->per_unit;
@@ -213,6 +165,7 @@ Expected<SensorResult> fit_mag_flight(const PipelineRun& run, const SensorPlan& 
   auto f = calibrate_mag_flight(in, fo);
   if (!f) return make_error(f.error().code, name + ": " + f.error().message);
   SensorResult res = flight_sensor_result(*f, run, plan.id);
+  res.calibration.frame = *frame;
   res.warnings.insert(res.warnings.end(), notes.begin(), notes.end());
   res.method_reason = why;
   Affine none;
@@ -267,6 +220,9 @@ Expected<SensorResult> fit_mag_by_method(const PipelineRun& run, const SensorPla
     if (auto cap = attitude_cap(run, plan)) return flight_after_refusal(run, plan, *cap);
   auto res = calibrate_mag(*run.registry, all, mo);
   if (res) {
+    // The fit is in the readings' axes, which the firmware turns into the body frame.
+    auto frame = raw_frame(run, plan.id);
+    if (frame) res->calibration.frame = *frame;
     res->method_reason = method == "sphere" ? "--method sphere" : "the samples cover the sphere";
     if (plan.decal && !plan.decal->comp_source.empty())
       res->warnings.push_back("the firmware's " + plan.decal->comp_source + "-based compensation is not undone by the sphere fit (the flight fit undoes it)");

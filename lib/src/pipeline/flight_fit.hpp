@@ -17,12 +17,6 @@ namespace imucal::detail {
 void undo_firmware(const Recording& rec, const FirmwareCalibration& fc, std::vector<Sample>* samples, std::vector<std::string>* notes,
                    unsigned threads = 1);
 
-/// Why the flight fit cannot take this compass (nullopt: it can): readings in the compass's own
-/// axes when the firmware turns them into the body frame (a calibration undone whose rotation is
-/// not identity; PX4's raw sensor_mag with CAL_MAGn_ROT, or SENS_BOARD_ROT for an internal one),
-/// which the fit would compare with the field in the body frame.
-std::optional<Error> flight_frame_refusal(const PipelineRun& run, const SensorPlan& plan);
-
 /// The load the interference follows: the battery current (A, "current") or the throttle (0..1,
 /// "throttle"); empty for any other source.
 std::vector<CurrentSample> load_series(const Recording& rec, const std::string& source);

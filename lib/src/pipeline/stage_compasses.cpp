@@ -23,7 +23,8 @@ namespace {
 
 constexpr std::size_t kPlotPoints = 3000;
 
-// The new calibration on the decalibrated readings, with the flight's interference term.
+// The new calibration on the decalibrated readings, with the flight's interference term, and
+// the decalibrated readings, both turned into the body frame as the firmware turns them.
 std::vector<Sample> calibrated_series(const PipelineRun& run, const SensorResult& s, std::vector<Sample>* raw_out) {
   const SensorId id = s.calibration.sensor;
   const std::vector<Sample>& v = run.recording.stream(id);
@@ -31,18 +32,21 @@ std::vector<Sample> calibrated_series(const PipelineRun& run, const SensorResult
   const bool interference = s.flight && !s.flight->interference_source.empty();
   const std::vector<CurrentSample> u = interference ? detail::load_series(run.recording, s.flight->interference_source) : std::vector<CurrentSample>{};
   detail::LoadCursor load(u);
+  const bool turned = !s.calibration.frame.identity();
+  const Mat3& R = s.calibration.frame.body_from_raw;
   std::vector<Sample> out;
   out.reserve(v.size());
   raw_out->reserve(v.size());
   for (const Sample& x : v) {
     Sample raw = x;
     if (fc) raw.value = fc->to_raw(x.value);
-    raw_out->push_back(raw);
     Sample c = raw;
     c.value = s.calibration.apply(raw.value);
     // The reading was taken lag_s before its stamp (the flight fit's model): the current then.
     if (interference)
       c.value += s.flight->per_unit * load.at(static_cast<double>(x.t_us) - s.flight->lag_s * 1e6);
+    if (turned) raw.value = R * raw.value, c.value = R * c.value;
+    raw_out->push_back(raw);
     out.push_back(c);
   }
   return out;
@@ -81,21 +85,27 @@ class Flown {
   std::vector<CurrentSample> u_;
 };
 
-// The log's compass rotation parameter for an ArduPilot slot (COMPASS_ORIENT, _ORIENT2, _ORIENT3).
-std::optional<int> orient_param(const ParamSet& p, int slot) {
-  const std::string name = slot <= 0 ? "COMPASS_ORIENT" : "COMPASS_ORIENT" + std::to_string(slot + 1);
+// The log's rotation parameter of an external compass's slot: ArduPilot's COMPASS_ORIENT,
+// _ORIENT2, _ORIENT3; PX4's CAL_MAGn_ROT (-1, an internal compass: none).
+std::optional<int> orient_param(const ParamSet& p, std::optional<Firmware> fw, int slot) {
+  if (fw != Firmware::kArduPilot && fw != Firmware::kPx4) return std::nullopt;
+  const std::string name = fw == Firmware::kPx4 ? "CAL_MAG" + std::to_string(slot) + "_ROT"
+                           : slot <= 0         ? "COMPASS_ORIENT"
+                                               : "COMPASS_ORIENT" + std::to_string(slot + 1);
   auto it = p.find(name);
-  if (it == p.end() || !std::isfinite(it->second)) return std::nullopt;
+  if (it == p.end() || !std::isfinite(it->second) || it->second < 0) return std::nullopt;
   return static_cast<int>(std::lround(it->second));
 }
 
+// `cal` in the body frame (calibrated_series).
 void flight_figures(const PipelineRun& run, const SensorResult& s, const Flown& logged, const std::vector<Sample>& cal,
-                    const std::vector<Sample>& raw, const CompassReference& ref, const detail::AttitudeTrack& track, PlotData* pd) {
+                    const CompassReference& ref, const detail::AttitudeTrack& track, PlotData* pd) {
   const double lag_us = (s.flight ? s.flight->lag_s : 0.0) * 1e6;
   if (track.empty() || cal.empty()) return;
   const std::size_t stride = detail::subsample_stride(cal.size(), kPlotPoints);
   const bool interference = s.flight && !s.flight->interference_source.empty() && s.flight->per_unit.norm() > 0;
-  const Vec3 k_dir = interference ? Vec3(s.flight->per_unit.normalized()) : Vec3::Zero();
+  const Vec3 k_body = interference ? Vec3(s.calibration.frame.body_from_raw * s.flight->per_unit) : Vec3::Zero();
+  const Vec3 k_dir = interference ? Vec3(k_body.normalized()) : Vec3::Zero();
   const std::vector<CurrentSample> u = interference ? detail::load_series(run.recording, s.flight->interference_source) : std::vector<CurrentSample>{};
   std::size_t hint = 0;
   detail::LoadCursor logged_load = logged.cursor();
@@ -108,8 +118,10 @@ void flight_figures(const PipelineRun& run, const SensorResult& s, const Flown& 
     pd->flight_res_before.push_back((logged.at(i, &logged_load) - e).norm());
     pd->flight_res_after.push_back((cal[i].value - e).norm());
     if (interference) {
-      pd->interference_current_a.push_back(detail::current_at(u, t));
-      pd->interference_error_gauss.push_back((e - s.calibration.apply(raw[i].value)).dot(k_dir));
+      // The field error the interference term takes out: calibrated without k·u, against e.
+      const double u_t = detail::current_at(u, t);
+      pd->interference_current_a.push_back(u_t);
+      pd->interference_error_gauss.push_back((e - (cal[i].value - k_body * u_t)).dot(k_dir));
     }
   }
 }
@@ -140,8 +152,13 @@ CompassInput failed_input(const PipelineRun& run, const SensorFailure& f) {
   c.id = f.sensor;
   const FirmwareCalibration* fc = run.decal_of(f.sensor);
   c.raw = run.recording.stream(f.sensor);
-  if (fc)
-    for (Sample& x : c.raw) x.value = fc->to_raw(x.value);
+  auto frame = detail::raw_frame(run, f.sensor);
+  const bool turned = frame && !frame->identity();
+  if (fc || turned)
+    for (Sample& x : c.raw) {
+      if (fc) x.value = fc->to_raw(x.value);
+      if (turned) x.value = frame->body_from_raw * x.value;
+    }
   c.calibrated = as_flown(run, f.sensor);
   if (c.calibrated.empty()) c.calibrated = c.raw;
   c.failed = failure_reason(f);
@@ -235,7 +252,7 @@ void compasses(PipelineRun& run) {
         s.plot->heading_after_deg = after.heading_deg;
         s.plot->heading_log_deg = after.log_yaw_deg;
         s.plot->heading_before_deg = before.heading_deg;
-        flight_figures(run, s, flown, c.calibrated, c.raw, *ref, *track, &*s.plot);
+        flight_figures(run, s, flown, c.calibrated, *ref, *track, &*s.plot);
       }
     }
     inputs.push_back(std::move(c));
@@ -248,8 +265,7 @@ void compasses(PipelineRun& run) {
   const std::vector<std::string> twice = one_per_device(rec, &inputs);
   std::sort(inputs.begin(), inputs.end(), [](const CompassInput& a, const CompassInput& b) { return a.id.instance < b.id.instance; });
   for (CompassInput& c : inputs)
-    if (fw == Firmware::kArduPilot)
-      if (auto o = orient_param(rec.params, c.slot >= 0 ? c.slot : c.id.instance)) c.orient_id = *o, c.orient_known = true;
+    if (auto o = orient_param(rec.params, fw, c.slot >= 0 ? c.slot : c.id.instance)) c.orient_id = *o, c.orient_known = true;
   if (inputs.size() < 2 && !(ref && inputs.size() == 1)) return;
   const std::string firmware = fw == Firmware::kArduPilot ? "ardupilot" : fw == Firmware::kPx4 ? "px4" : "";
   r.compasses = detail::check_compasses(inputs, ref, track ? &*track : nullptr, firmware);

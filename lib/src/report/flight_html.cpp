@@ -97,7 +97,7 @@ std::string compasses_section(const InputResult& r) {
     const CompassRank& k = c.ranking[i];
     const RotationCheck* rc = i < c.rotations.size() ? &c.rotations[i] : nullptr;
     std::string rot = "-";
-    if (rc && rc->samples) rot = rc->wrong ? "<b>wrong</b>: " + xml_escape(rc->suggestion) : "as mounted fits best";
+    if (rc && rc->samples) rot = rc->wrong ? "<b>wrong</b>: " + xml_escape(rc->suggestion) : rc->best_relative_id == 0 ? "as mounted fits best" : "as mounted is as good as any";
     o += fmt::format("<tr><td class=\"l\">{}</td><td class=\"l\">{}</td><td>{}</td><td>{:.1f}</td><td class=\"l\">{}</td><td class=\"l\">{}</td></tr>\n",
                      sensor_name(k.id), !k.judged ? "no verdict" : k.trusted ? "yes" : "<b>no</b>", k.priority ? std::to_string(k.priority) : "-", 1e3 * k.quality_gauss,
                      rot, xml_escape(k.why));

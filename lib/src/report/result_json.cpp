@@ -111,6 +111,7 @@ json sensor_json(const SensorResult& s) {
   j["solver"] = c.solver;
   j["M"] = mat(c.affine.M);
   j["b"] = vec(c.affine.b);
+  if (!c.frame.identity()) j["frame"] = {{"body_from_raw", mat(c.frame.body_from_raw)}, {"source", c.frame.source}};
   j["raw_unit"] = c.raw_unit;
   j["calibrated_unit"] = c.calibrated_unit;
   json params = json::object(), sigma = json::object();
@@ -237,6 +238,16 @@ Expected<SensorResult> calibration_from_json(const json& c, std::size_t k) {
     for (int q = 0; q < 3; ++q) cal.affine.M(r, q) = c.at("M").at(static_cast<std::size_t>(r)).at(static_cast<std::size_t>(q)).get<double>();
   }
   if (!cal.affine.M.allFinite() || !cal.affine.b.allFinite()) return make_error(ErrorCode::kInvalidArgument, where + ": M and b must be finite");
+  if (c.contains("frame")) {
+    const json& f = c.at("frame");
+    for (int r = 0; r < 3; ++r)
+      for (int q = 0; q < 3; ++q)
+        cal.frame.body_from_raw(r, q) = f.at("body_from_raw").at(static_cast<std::size_t>(r)).at(static_cast<std::size_t>(q)).get<double>();
+    cal.frame.source = f.value("source", std::string());
+    const Mat3& R = cal.frame.body_from_raw;
+    if (!R.allFinite() || (R * R.transpose() - Mat3::Identity()).cwiseAbs().maxCoeff() > 1e-6 || R.determinant() < 0)
+      return make_error(ErrorCode::kInvalidArgument, where + ".frame.body_from_raw: not a rotation (orthonormal, determinant +1)");
+  }
   cal.raw_unit = c.at("raw_unit").get<std::string>();
   cal.calibrated_unit = c.at("calibrated_unit").get<std::string>();
   cal.normalized = c.value("normalized", false);

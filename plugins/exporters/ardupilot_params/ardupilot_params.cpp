@@ -43,7 +43,8 @@ std::string motor_lines(const SensorResult& s, const std::string& n, std::string
   if (!motct->empty() && *motct != type) out += "# COMPASS_MOT" + n + "_*: fitted per " + src + ", but COMPASS_MOTCT is already " + *motct + "\n";
   if (motct->empty()) *motct = type;
   const char* ax[3] = {"X", "Y", "Z"};
-  for (int i = 0; i < 3; ++i) out += "COMPASS_MOT" + n + "_" + ax[i] + "," + detail::num(1000 * s.flight->per_unit(i)) + "\n";
+  const Vec3 k = s.calibration.frame.identity() ? s.flight->per_unit : Vec3(s.calibration.frame.body_from_raw * s.flight->per_unit);
+  for (int i = 0; i < 3; ++i) out += "COMPASS_MOT" + n + "_" + ax[i] + "," + detail::num(1000 * k(i)) + "\n";
   return out;
 }
 
@@ -133,9 +134,17 @@ class ArduPilotExporter final : public Exporter {
       if (!slots.insert(id_name).second)
         return make_error(ErrorCode::kUnsupported, "two calibrations for the same ArduPilot slot (" + id_name + "): export them one at a time");
       const std::string n = inst == 0 ? "" : std::to_string(inst + 1);
-      const Affine& a = p->affine;
+      Affine a = p->affine;
       const char* ax[3] = {"X", "Y", "Z"};
       auto line = [&](const std::string& name, double v) { out += name + "," + detail::num(v) + "\n"; };
+      // ArduPilot turns the compass into the body frame first and corrects there: body =
+      // D·(R·raw + OFS) = (R·M·Rᵀ)·(R·raw + R·b) for the fit's M, b in the compass's axes.
+      if (const SensorFrame& f = s.calibration.frame; !acc && !f.identity()) {
+        const Mat3& R = f.body_from_raw;
+        a.M = R * a.M * R.transpose();
+        a.b = R * a.b;
+        out += "# COMPASS_*" + n + ": in the body frame, the compass turned by " + f.source + "\n";
+      }
       if (!p->exact) out += "# projected: " + p->what + "\n";
       if (!slot.note.empty()) out += "# " + id_name + ": " + slot.note + "\n";
       // The slot applies to the sensor whose device id it holds.
