@@ -187,6 +187,34 @@ TEST(FlightStage, ARotatedPx4CompassIsFittedInItsOwnAxes) {
   }
 }
 
+// A PX4 compass mounted otherwise than its CAL_MAG0_ROT says: the compass check finds the
+// rotation that agrees with the WMM vector and suggests the CAL_MAG0_ROT of the mounting
+// (relative to the rotation the firmware applies, so a wrong 2 for a true 4 gives 4).
+TEST(FlightStage, AWronglySetPx4RotationIsFoundAndTheRightOneSuggested) {
+  for (const auto& [mounted, logged] : {std::pair{2, 0}, std::pair{4, 2}, std::pair{0, 6}}) {
+    sim::FlightSpec s;
+    s.seed = 34;
+    s.bank_deg = 35, s.pitch_deg = 12;
+    s.px4_mag_rot = mounted, s.px4_mag_rot_logged = logged;
+    sim::FlightRecording rec;
+    const std::string path = write_flight(fmt::format("flight_wrongrot{}_{}.ulg", mounted, logged), s, &rec);
+    Registry reg = Registry::with_builtins();
+    PipelineOptions o;
+    o.sensors = {SensorKind::kMag};
+    auto r = calibrate_input(reg, path, o);
+    ASSERT_TRUE(r) << r.error().message;
+    ASSERT_TRUE(r->compasses);
+    ASSERT_EQ(r->compasses->rotations.size(), 1u);
+    const RotationCheck& rc = r->compasses->rotations[0];
+    const std::string what = fmt::format("mounted {} logged {}", mounted, logged);
+    EXPECT_TRUE(rc.wrong) << what;
+    EXPECT_EQ(rc.current_orient_id, logged) << what;
+    ASSERT_TRUE(rc.suggested_orient_id) << what << ": " << rc.suggestion;
+    EXPECT_EQ(*rc.suggested_orient_id, mounted) << what << ": " << rc.suggestion;
+    EXPECT_NE(rc.suggestion.find(fmt::format("CAL_MAG0_ROT = {}", mounted)), std::string::npos) << rc.suggestion;
+  }
+}
+
 // A firmware's compensation in the logged stream is undone with the current at each reading
 // (interpolated), or left with a note when the log has no current.
 TEST(FlightStage, UndoFirmwareTakesTheCompensationOut) {

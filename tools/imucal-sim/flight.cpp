@@ -79,6 +79,7 @@ FlightRecording simulate_flight(const FlightSpec& s) {
   r.throttle_log = s.throttle_log;
   r.px4_mag_rot = s.px4_mag_rot;
   r.px4_board_rot = s.px4_board_rot;
+  r.px4_mag_rot_logged = s.px4_mag_rot_logged;
   r.px4_board_off_deg = s.px4_board_off_deg;
   const Mat3 compass_from_body = px4_body_from_compass(s).transpose();
   r.attitude_messages = s.attitude_messages;

@@ -47,6 +47,8 @@ struct FlightSpec {
   int px4_mag_rot = -1;
   int px4_board_rot = 0;
   Vec3 px4_board_off_deg = Vec3::Zero();
+  /// The CAL_MAG0_ROT the log says (-2: px4_mag_rot, the mounting): a compass set up wrong.
+  int px4_mag_rot_logged = -2;
 };
 
 /// The rotation a FlightSpec's PX4 parameters give (body = R·compass), built here from the
@@ -87,6 +89,7 @@ struct FlightRecording {
   std::string throttle_log;              ///< FlightSpec's
   int px4_mag_rot = -1;                  ///< FlightSpec's
   int px4_board_rot = 0;                 ///< FlightSpec's
+  int px4_mag_rot_logged = -2;           ///< FlightSpec's
   Vec3 px4_board_off_deg = Vec3::Zero(); ///< FlightSpec's
 };
 

@@ -180,7 +180,7 @@ std::string flight_ulog(const FlightRecording& r, const FlightPlace& place) {
     u.key_value('I', "uint32_t ver_sw_release", v);
   }
   u.param<std::int32_t>("int32_t", "CAL_MAG0_ID", static_cast<std::int32_t>(mag_id));
-  u.param<std::int32_t>("int32_t", "CAL_MAG0_ROT", r.px4_mag_rot);
+  u.param<std::int32_t>("int32_t", "CAL_MAG0_ROT", r.px4_mag_rot_logged == -2 ? r.px4_mag_rot : r.px4_mag_rot_logged);
   u.param<std::int32_t>("int32_t", "SENS_BOARD_ROT", r.px4_board_rot);
   u.param<float>("float", "SENS_BOARD_X_OFF", static_cast<float>(r.px4_board_off_deg.x()));
   u.param<float>("float", "SENS_BOARD_Y_OFF", static_cast<float>(r.px4_board_off_deg.y()));

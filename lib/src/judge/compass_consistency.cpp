@@ -71,7 +71,7 @@ std::string ap_suffix(int slot) { return slot <= 0 ? std::string() : std::to_str
 int slot_of(const CompassInput& c) { return c.slot >= 0 ? c.slot : c.id.instance; }
 
 RotationCheck rotation_of(const CompassInput& c, std::span<const CompassInput> all, const std::optional<CompassReference>& ref,
-                          const detail::AttitudeTrack* track, const CompassThresholds& th, bool px4) {
+                          const detail::AttitudeTrack* track, const CompassThresholds& th, bool ap, bool px4) {
   std::vector<Vec3> raw, e;
   std::string from;
   if (ref) {
@@ -92,6 +92,14 @@ RotationCheck rotation_of(const CompassInput& c, std::span<const CompassInput> a
   const SensorRotation* cur = ardupilot_rotation(c.orient_id);
   const SensorRotation* rel = ardupilot_rotation(rc.best_relative_id);
   const int slot = slot_of(c);
+  if (!ap) {  // PX4 alone: CAL_MAGn_ROT, whose list is ArduPilot's up to 40
+    const SensorRotation* s = cur ? ardupilot_rotation_of(rel->matrix() * cur->matrix()) : nullptr;
+    if (s && s->id <= 40)
+      rc.suggested_orient_id = s->id, rc.suggestion = fmt::format("CAL_MAG{}_ROT = {} ({})", slot, s->id, s->name);
+    else
+      rc.suggestion = fmt::format("rotate by {} after CAL_MAG{}_ROT = {} (no rotation PX4 lists is both)", rel->name, slot, c.orient_id);
+    return rc;
+  }
   if (slot >= kArduPilotSlots) {  // ArduPilot has no COMPASS_ORIENT4: the rotation in words, PX4's CAL_MAG3_ROT
     rc.suggestion = fmt::format("rotate by {} (ArduPilot has no rotation parameter for a fourth compass)", rel->name);
     const SensorRotation* s = cur ? ardupilot_rotation_of(rel->matrix() * cur->matrix()) : nullptr;
@@ -137,7 +145,7 @@ CompassReport check_compasses(std::span<const CompassInput> compasses, const std
   if (reference)
     for (const CompassInput& c : compasses) r.vs_reference.push_back(compare_wmm(c, *reference, *track, th));
   const bool ap = firmware.empty() || firmware == "ardupilot", px4 = firmware.empty() || firmware == "px4";
-  for (const CompassInput& c : compasses) r.rotations.push_back(rotation_of(c, compasses, reference, track, th, px4));
+  for (const CompassInput& c : compasses) r.rotations.push_back(rotation_of(c, compasses, reference, track, th, ap, px4));
 
   // Without the WMM vector a compass is judged against the other compasses calibrated here; one
   // not calibrated here (compared as logged) gets no verdict either way.
@@ -227,7 +235,8 @@ CompassReport check_compasses(std::span<const CompassInput> compasses, const std
   for (const RotationCheck& rc : r.rotations)
     if (rc.wrong) r.suggestions.push_back(rc.suggestion);
   if (std::any_of(r.rotations.begin(), r.rotations.end(), [](const RotationCheck& rc) { return rc.wrong; }))
-    r.notes.push_back("COMPASS_ORIENTn applies to external compasses; an internal one follows AHRS_ORIENTATION");
+    r.notes.push_back(ap ? "COMPASS_ORIENTn applies to external compasses; an internal one follows AHRS_ORIENTATION"
+                         : "CAL_MAGn_ROT applies to external compasses; an internal one (CAL_MAGn_ROT = -1) follows SENS_BOARD_ROT");
   if (r.rotations.size() && std::any_of(r.rotations.begin(), r.rotations.end(), [](const RotationCheck& rc) { return rc.wrong; }))
     r.notes.push_back("after changing a rotation, calibrate that compass again: its offsets and soft iron live in the rotated frame");
   return r;
