@@ -72,3 +72,25 @@ def test_ardupilot_export_has_the_device_ids(tmp_path):
     # An ArduPilot device id means nothing to PX4 (other device-type numbers): not written there.
     px4 = open(tmp_path / "sub.params").read()
     assert "CAL_ACC0_XOFF" in px4 and "CAL_ACC0_ID\t" not in px4 and "ardupilot's numbering" in px4
+
+
+def test_an_old_px4_vehicle_magnetometer_is_the_primary_compass(tmp_path):
+    """PX4 1.11 logs one vehicle_magnetometer without a device id: the voted primary compass. Its
+    readings (read by pyulog) equal one sensor_mag instance's; that instance's device id is the
+    compass imucal takes it for (CAL_MAG_PRIME's slot, not slot 0's)."""
+    import numpy as np
+    from pyulog import ULog
+    path = shared("logs", "ulog", "px4_cubeorange_small.ulg")
+    u = ULog(path)
+    vm = [d for d in u.data_list if d.name == "vehicle_magnetometer"][0].data
+    vm_mean = np.array([np.mean(vm[f"magnetometer_ga[{i}]"]) for i in range(3)])
+    gap = {}
+    for d in (d for d in u.data_list if d.name == "sensor_mag"):
+        m = np.array([np.mean(d.data[a]) for a in "xyz"])
+        gap[int(d.data["device_id"][0])] = float(np.linalg.norm(m - vm_mean))
+    same = min(gap, key=gap.get)
+    assert gap[same] < 0.01 < min(v for k, v in gap.items() if k != same), gap
+    out = tmp_path / "r.json"
+    subprocess.run([BATCH, "--sensors", "mag", "--json", str(out), path], capture_output=True, text=True)
+    notes = json.load(open(out))["compasses"]["notes"]
+    assert any(f"device id {same}" in n and "mag0" in n for n in notes), notes

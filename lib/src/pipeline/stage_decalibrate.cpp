@@ -70,6 +70,11 @@ void from_log(PipelineRun& run, SensorPlan& plan) {
 namespace imucal {
 int log_slot(const Recording& rec, const StreamInfo& si) {
   const Firmware f = rec.firmware_kind().value_or(Firmware::kArduPilot);
+  // PX4 before 1.12 logs one vehicle_magnetometer without a device id: the primary compass's
+  // (CAL_MAG_PRIME; in px4_cubeorange_small.ulg it equals that compass's sensor_mag), not slot 0's.
+  if (f == Firmware::kPx4 && si.device_id == 0 && si.source == "vehicle_magnetometer" && si.source_instance == 0)
+    if (auto it = rec.params.find("CAL_MAG_PRIME"); it != rec.params.end() && it->second > 0 && it->second < 4294967296.0)
+      if (const int s = slot_of_device(rec.params, f, SensorKind::kMag, static_cast<std::uint32_t>(it->second)); s >= 0) return s;
   return calibrated_slot(rec.params, f, si.id.kind, si.device_id, si.source_instance);
 }
 }  // namespace imucal
