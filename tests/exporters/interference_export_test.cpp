@@ -149,6 +149,27 @@ TEST(InterferenceExport, ARotatedCompassIsWrittenInEachFirmwaresFrame) {
     }
 }
 
+// A result read back from its JSON (what Python's export and a ground station hold) exports
+// the same files: the compass's frame, the interference and what the flight determined survive.
+TEST(InterferenceExport, AResultReadBackFromJsonExportsTheSameFiles) {
+  SensorResult s = flight_result(1, "current", 11);
+  s.calibration.frame.body_from_raw = Eigen::AngleAxisd(M_PI / 2, Vec3::UnitX()).toRotationMatrix();
+  s.calibration.frame.source = "ArduPilot AHRS_ORIENTATION = 16 (ROTATION_ROLL_90) (internal compass)";
+  const InputResult r = with({s});
+  auto back = result_from_json(to_json(r));
+  ASSERT_TRUE(back) << back.error().message;
+  ASSERT_EQ(back->calibrations.size(), 1u);
+  EXPECT_TRUE(back->calibrations[0].calibration.frame.body_from_raw.isApprox(s.calibration.frame.body_from_raw, 1e-15));
+  EXPECT_EQ(back->calibrations[0].calibration.frame.source, s.calibration.frame.source);
+  const Registry reg = Registry::with_builtins();
+  for (const char* fw : {"ardupilot", "px4"}) {
+    auto direct = (*reg.exporter(fw))->render(r, {}), again = (*reg.exporter(fw))->render(*back, {});
+    ASSERT_TRUE(direct && again) << fw;
+    EXPECT_EQ(*direct, *again) << fw;
+    EXPECT_TRUE(direct->find(std::string(fw) == "px4" ? "CAL_MAG1_XCOMP" : "COMPASS_MOT2_X") != std::string::npos) << *direct;
+  }
+}
+
 TEST(InterferenceExport, NoInterferenceWritesNoCompensation) {
   SensorResult s = flight_result(0, "current", 3);
   s.flight->interference_source.clear();

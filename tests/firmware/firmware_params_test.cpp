@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "imucal/compass_check.hpp"
 #include "imucal/imucal.hpp"
 
 namespace imucal {
@@ -221,6 +222,22 @@ TEST(DecalParams, RotationCodesMustBeWholeAndValuesPlausible) {
       "SENS_BOARD_Y_OFF -1.5\nCAL_MAG0_ID 396809\nSYS_AUTOSTART 4001\nANY_OTHER 1e30\n", "ok.param"));
   ASSERT_TRUE(ok) << ok.error().message;
   EXPECT_EQ(ok->firmwares, (std::vector<Firmware>{Firmware::kPx4, Firmware::kArduPilot}));
+}
+
+// The decalibration's table (PX4's list) and the compass check's (ArduPilot's, written from its
+// rotate()) agree on every code both list, but 38: PX4 has roll 90, pitch 68, yaw 293, ArduPilot
+// 90, 68.8, 293.3 (its ArduPilot decalibration takes ArduPilot's).
+TEST(Rotations, ThePx4AndArduPilotListsAgree) {
+  for (int code = 0; code <= 40; ++code) {
+    auto px4 = rotation_from_enum(code);
+    const SensorRotation* ap = ardupilot_rotation(code);
+    ASSERT_TRUE(px4 && ap) << code;
+    const double gap = (*px4 - ap->matrix()).cwiseAbs().maxCoeff();
+    if (code == 38)
+      EXPECT_GT(gap, 0.005) << code;
+    else
+      EXPECT_LT(gap, 1e-12) << code << " " << ap->name;
+  }
 }
 
 TEST(Rotations, EnumMatchesHandWrittenMatrices) {

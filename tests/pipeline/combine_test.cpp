@@ -154,3 +154,15 @@ TEST(CombineInputs, Px4FlightsCombineToo) {
   ASSERT_TRUE(m.device);
   EXPECT_EQ(m.device->device_id, 396809u);
 }
+
+// One fit is made in the compass's own axes: logs whose firmware turns the compass differently
+// (CAL_MAG0_ROT changed between flights) are refused, naming both rotations.
+TEST(CombineInputs, LogsOfDifferentMountingsAreRefused) {
+  sim::FlightSpec a = banked_steady(903, 5), b = banked_steady(903, 6);
+  a.px4_mag_rot = 0, b.px4_mag_rot = 2;
+  const std::string pa = write_flight("combine_rot0.ulg", a), pb = write_flight("combine_rot2.ulg", b);
+  auto r = calibrate_combined(Registry::with_builtins(), {pa, pb}, mag_flight());
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("turns this compass otherwise"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("CAL_MAG0_ROT = 2"), std::string::npos) << r.error().message;
+}

@@ -187,6 +187,42 @@ TEST(FlightStage, ARotatedPx4CompassIsFittedInItsOwnAxes) {
   }
 }
 
+// Where the log does not say how PX4 turned a rotated compass, the flight fit refuses it with
+// the reason: PX4 before 1.12 (the driver calibrated sensor_mag), or a device id in no
+// CAL_MAGn_ID on a turned board (internal: the board's rotation; external: none). An unturned
+// compass of PX4 1.11 is fitted, with the note that its readings were calibrated already.
+TEST(FlightStage, AnUnknownPx4MountingIsRefusedWithTheReason) {
+  struct Case {
+    std::uint32_t version, slot_id;
+    int rot, board_rot;
+    std::string want;
+  };
+  for (const Case& k : {Case{0x010B02FFu, 0, 4, 0, "PX4 1.11.2: before 1.12"}, Case{0x010E00FFu, 4242, -1, 4, "is in no CAL_MAGn_ID"},
+                        Case{0x010B02FFu, 0, 0, 0, ""}}) {
+    sim::FlightSpec s;
+    s.seed = 35;
+    s.bank_deg = 35, s.pitch_deg = 12, s.soft_iron_zz = true;
+    s.px4_version = k.version, s.px4_slot_id = k.slot_id, s.px4_mag_rot = k.rot, s.px4_board_rot = k.board_rot;
+    sim::FlightRecording rec;
+    const std::string path = write_flight(fmt::format("flight_unknown_{:x}_{}_{}.ulg", k.version, k.slot_id, k.rot + 1), s, &rec);
+    Registry reg = Registry::with_builtins();
+    PipelineOptions o;
+    o.sensors = {SensorKind::kMag};
+    o.mag_method = "flight";
+    auto r = calibrate_input(reg, path, o);
+    ASSERT_TRUE(r) << r.error().message;
+    if (k.want.empty()) {
+      ASSERT_EQ(r->calibrations.size(), 1u) << (r->failures.empty() ? "" : r->failures[0].error.message);
+      const auto& w = r->calibrations[0].warnings;
+      EXPECT_TRUE(std::any_of(w.begin(), w.end(), [](const std::string& x) { return x.find("calibrated sensor_mag in the driver") != std::string::npos; }));
+      continue;
+    }
+    ASSERT_TRUE(r->calibrations.empty()) << k.want;
+    ASSERT_EQ(r->failures.size(), 1u);
+    EXPECT_NE(r->failures[0].error.message.find(k.want), std::string::npos) << r->failures[0].error.message;
+  }
+}
+
 // A PX4 compass mounted otherwise than its CAL_MAG0_ROT says: the compass check finds the
 // rotation that agrees with the WMM vector and suggests the CAL_MAG0_ROT of the mounting
 // (relative to the rotation the firmware applies, so a wrong 2 for a true 4 gives 4).

@@ -80,6 +80,8 @@ FlightRecording simulate_flight(const FlightSpec& s) {
   r.px4_mag_rot = s.px4_mag_rot;
   r.px4_board_rot = s.px4_board_rot;
   r.px4_mag_rot_logged = s.px4_mag_rot_logged;
+  r.px4_version = s.px4_version;
+  r.px4_slot_id = s.px4_slot_id;
   r.px4_board_off_deg = s.px4_board_off_deg;
   const Mat3 compass_from_body = px4_body_from_compass(s).transpose();
   r.attitude_messages = s.attitude_messages;

@@ -49,6 +49,8 @@ struct FlightSpec {
   Vec3 px4_board_off_deg = Vec3::Zero();
   /// The CAL_MAG0_ROT the log says (-2: px4_mag_rot, the mounting): a compass set up wrong.
   int px4_mag_rot_logged = -2;
+  std::uint32_t px4_version = 0x010E00FFu;  ///< ver_sw_release (0xMMmmpptt): 1.14.0
+  std::uint32_t px4_slot_id = 0;            ///< CAL_MAG0_ID (0: the compass's device id)
 };
 
 /// The rotation a FlightSpec's PX4 parameters give (body = R·compass), built here from the
@@ -90,6 +92,8 @@ struct FlightRecording {
   int px4_mag_rot = -1;                  ///< FlightSpec's
   int px4_board_rot = 0;                 ///< FlightSpec's
   int px4_mag_rot_logged = -2;           ///< FlightSpec's
+  std::uint32_t px4_version = 0x010E00FFu;  ///< FlightSpec's
+  std::uint32_t px4_slot_id = 0;            ///< FlightSpec's
   Vec3 px4_board_off_deg = Vec3::Zero(); ///< FlightSpec's
 };
 

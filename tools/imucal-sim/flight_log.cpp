@@ -174,12 +174,12 @@ std::string flight_ulog(const FlightRecording& r, const FlightPlace& place) {
   UlogOut u;
   const std::uint32_t mag_id = r.mag_device_id ? r.mag_device_id : 396809;  // default: an IST8310 on I2C bus 3
   u.key_value('I', "char[3] sys_name", "PX4");
-  {  // PX4 1.14.0 release (0xMMmmpptt): sensor_mag raw, calibrated in the sensors module
+  {  // 0xMMmmpptt; from 1.12 sensor_mag is raw, calibrated in the sensors module
     std::string v;
-    put<std::uint32_t>(v, 0x010E00FFu);
+    put<std::uint32_t>(v, r.px4_version);
     u.key_value('I', "uint32_t ver_sw_release", v);
   }
-  u.param<std::int32_t>("int32_t", "CAL_MAG0_ID", static_cast<std::int32_t>(mag_id));
+  u.param<std::int32_t>("int32_t", "CAL_MAG0_ID", static_cast<std::int32_t>(r.px4_slot_id ? r.px4_slot_id : mag_id));
   u.param<std::int32_t>("int32_t", "CAL_MAG0_ROT", r.px4_mag_rot_logged == -2 ? r.px4_mag_rot : r.px4_mag_rot_logged);
   u.param<std::int32_t>("int32_t", "SENS_BOARD_ROT", r.px4_board_rot);
   u.param<float>("float", "SENS_BOARD_X_OFF", static_cast<float>(r.px4_board_off_deg.x()));

@@ -8,6 +8,7 @@
 #include <string_view>
 #include <vector>
 
+#include "imucal/calibration.hpp"
 #include "imucal/expected.hpp"
 #include "imucal/export.hpp"
 #include "imucal/sensor_model.hpp"
@@ -79,6 +80,7 @@ struct FirmwareCalibration {
   Firmware firmware = Firmware::kPx4;
   SensorId sensor;
   Affine forward;                    ///< logged = forward.M · (raw + forward.b)
+  std::string rotation_source;       ///< the parameters of the rotation in forward.M ("PX4 CAL_MAG0_ROT = 4 (ROTATION_YAW_180)")
   std::vector<std::string> used;     ///< parameters read
   std::vector<std::string> warnings; ///< terms that could not be undone (thermal, motor comp)
   /// The firmware's motor/power compensation, u·c with u the battery current (A) or the throttle
@@ -104,8 +106,9 @@ IMUCAL_EXPORT Expected<FirmwareCalibration> firmware_calibration(const ParamSet&
 
 /// PX4's rotation of a sensor slot into the body frame (`sensor.instance` the slot): the board
 /// offsets SENS_BOARD_{X,Y,Z}_OFF times Rot(CAL_MAGn_ROT) (CAL_ACCn_ROT, ...), or Rot(SENS_BOARD_ROT)
-/// when that is -1 or absent (an internal sensor). Errors for an unknown rotation code.
-IMUCAL_EXPORT Expected<Mat3> px4_sensor_rotation(const ParamSet& params, SensorId sensor);
+/// when that is -1 or absent (an internal sensor), with the parameters named. Errors for an
+/// unknown rotation code.
+IMUCAL_EXPORT Expected<SensorFrame> px4_sensor_frame(const ParamSet& params, SensorId sensor);
 
 /// Rotation matrix of a PX4/ArduPilot/MAVLink sensor-rotation enum value (0..40).
 IMUCAL_EXPORT Expected<Mat3> rotation_from_enum(int value);

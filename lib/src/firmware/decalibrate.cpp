@@ -1,7 +1,9 @@
 // The firmwares' calibration formulas (docs/models.md, "Undoing the autopilot's calibration") as affine maps, so that
 // undoing them is Affine::invert.
 #include <cmath>
+#include <fmt/format.h>
 
+#include "imucal/compass_check.hpp"
 #include "imucal/plugin/numeric.hpp"
 #include "imucal/firmware_params.hpp"
 
@@ -26,12 +28,35 @@ struct Lookup {
 
 Expected<Mat3> rot(int value) { return rotation_from_enum(value); }
 
-// Board offsets · Rot(pre + "ROT"), or Rot(SENS_BOARD_ROT) for -1 (an internal sensor).
-Expected<Mat3> px4_rotation(const Lookup& L, const std::string& pre) {
+std::string rotation_text(int code) {
+  const SensorRotation* r = ardupilot_rotation(code);
+  return r ? fmt::format("{} ({})", code, r->name) : std::to_string(code);
+}
+
+// Board offsets · Rot(pre + "ROT"), or Rot(SENS_BOARD_ROT) for -1 (an internal sensor), and the
+// parameters it comes from.
+Expected<SensorFrame> px4_rotation(const Lookup& L, const std::string& pre) {
   const int r = plugin::saturate<int>(L.get(pre + "ROT", -1));
-  auto R = rot(r < 0 ? plugin::saturate<int>(L.get("SENS_BOARD_ROT", 0)) : r);
-  if (!R) return R.error();
-  return Mat3(euler_deg(L.get("SENS_BOARD_X_OFF", 0), L.get("SENS_BOARD_Y_OFF", 0), L.get("SENS_BOARD_Z_OFF", 0)) * *R);
+  const int board = plugin::saturate<int>(L.get("SENS_BOARD_ROT", 0));
+  auto R = rot(r < 0 ? board : r);
+  if (!R) return make_error(R.error().code, (r < 0 ? "SENS_BOARD_ROT: " : pre + "ROT: ") + R.error().message);
+  const double x = L.get("SENS_BOARD_X_OFF", 0), y = L.get("SENS_BOARD_Y_OFF", 0), z = L.get("SENS_BOARD_Z_OFF", 0);
+  SensorFrame f;
+  f.body_from_raw = euler_deg(x, y, z) * *R;
+  f.source = r >= 0 ? fmt::format("PX4 {}ROT = {}", pre, rotation_text(r))
+                    : fmt::format("PX4 {}ROT = -1 (internal): SENS_BOARD_ROT = {}", pre, rotation_text(board));
+  if (x != 0 || y != 0 || z != 0) f.source += fmt::format(", SENS_BOARD_X/Y/Z_OFF = {:g}, {:g}, {:g} deg", x, y, z);
+  return f;
+}
+
+// ArduPilot's own rotation list (its ROTATION_ROLL_90_PITCH_68_YAW_293 is not PX4's).
+Expected<Mat3> ap_rot(int code, const std::string& param) {
+  const SensorRotation* r = ardupilot_rotation(code);
+  if (!r) return make_error(ErrorCode::kUnsupported, fmt::format("{} = {}: not one of ArduPilot's listed rotations 0..43", param, code));
+  Mat3 R = r->matrix();
+  for (int i = 0; i < 9; ++i)
+    if (std::abs(R.data()[i]) < 1e-12) R.data()[i] = 0;
+  return R;
 }
 
 Expected<FirmwareCalibration> px4(const ParamSet& params, SensorId id) {
@@ -71,7 +96,8 @@ Expected<FirmwareCalibration> px4(const ParamSet& params, SensorId id) {
   auto R = px4_rotation(L, pre);
   if (!R) return R.error();
   // logged = R·S·(raw − off)  (accel: S diagonal, i.e. (raw − off) ⊙ k).
-  fc.forward.M = *R * S;
+  fc.forward.M = R->body_from_raw * S;
+  fc.rotation_source = R->source;
   fc.forward.b = -off;
   return fc;
 }
@@ -88,7 +114,7 @@ Expected<FirmwareCalibration> ardupilot(const ParamSet& params, SensorId id) {
     // logged = Rot(AHRS_ORIENTATION)·(raw − GYROFFS); the gyro has no stored scale.
     const std::string o = id.instance == 0 ? "INS_GYROFFS_" : "INS_GYR" + n + "OFFS_";
     if (!L.has(o + "X")) return make_error(ErrorCode::kNotFound, "no " + o + "X parameters for gyro" + std::to_string(id.instance));
-    auto R = rot(plugin::saturate<int>(L.get("AHRS_ORIENTATION", 0)));
+    auto R = ap_rot(plugin::saturate<int>(L.get("AHRS_ORIENTATION", 0)), "AHRS_ORIENTATION");
     if (!R) return R.error();
     fc.forward.M = *R;
     fc.forward.b = -Vec3(L.get(o + "X", 0), L.get(o + "Y", 0), L.get(o + "Z", 0));
@@ -104,7 +130,7 @@ Expected<FirmwareCalibration> ardupilot(const ParamSet& params, SensorId id) {
       fc.warnings.push_back(s + "* are zero (\"not calibrated\"): taken as 1");
       k = Vec3::Ones();
     }
-    auto R = rot(plugin::saturate<int>(L.get("AHRS_ORIENTATION", 0)));
+    auto R = ap_rot(plugin::saturate<int>(L.get("AHRS_ORIENTATION", 0)), "AHRS_ORIENTATION");
     if (!R) return R.error();
     // logged = Rot(AHRS_ORIENTATION)·((raw − OFFS) ⊙ SCAL).
     fc.forward.M = *R * k.asDiagonal();
@@ -137,8 +163,11 @@ Expected<FirmwareCalibration> ardupilot(const ParamSet& params, SensorId id) {
   const std::string ext = id.instance == 0 ? "COMPASS_EXTERNAL" : "COMPASS_EXTERN" + n;
   const std::string ori = id.instance == 0 ? "COMPASS_ORIENT" : "COMPASS_ORIENT" + n;
   const bool external = L.get(ext, 0) != 0;
-  auto R = rot(plugin::saturate<int>(external ? L.get(ori, 0) : L.get("AHRS_ORIENTATION", 0)));
+  const int code = plugin::saturate<int>(external ? L.get(ori, 0) : L.get("AHRS_ORIENTATION", 0));
+  auto R = ap_rot(code, external ? ori : "AHRS_ORIENTATION");
   if (!R) return R.error();
+  fc.rotation_source = external ? fmt::format("ArduPilot {} = {}", ori, rotation_text(code))
+                                : fmt::format("ArduPilot AHRS_ORIENTATION = {} (internal compass)", rotation_text(code));
   // logged_mG = M·(s·(R·raw_mG + OFS)); in gauss: (s·M·R)·(raw + Rᵀ·OFS/1000).
   fc.forward.M = s * M * *R;
   fc.forward.b = R->transpose() * off_mG / 1000.0;
@@ -147,7 +176,7 @@ Expected<FirmwareCalibration> ardupilot(const ParamSet& params, SensorId id) {
 
 }  // namespace
 
-Expected<Mat3> px4_sensor_rotation(const ParamSet& params, SensorId sensor) {
+Expected<SensorFrame> px4_sensor_frame(const ParamSet& params, SensorId sensor) {
   std::vector<std::string> used;
   const char* kind = sensor.kind == SensorKind::kAccel ? "CAL_ACC" : sensor.kind == SensorKind::kGyro ? "CAL_GYRO" : "CAL_MAG";
   return px4_rotation(Lookup{params, &used}, kind + std::to_string(sensor.instance) + "_");

@@ -177,8 +177,11 @@ Params log_params(const FlightMagInput& in, const std::string& source, bool* hel
   *held_at_log = false;
   if (!in.log_calibration) return p;
   const bool turned = in.body_from_raw != Mat3::Identity();
-  const Mat3 M = turned ? Mat3(in.body_from_raw.transpose() * in.log_calibration->M) : in.log_calibration->M;
-  if (!M.allFinite() || (M - M.transpose()).norm() > 1e-9 * M.norm() || (M - Mat3::Identity()).norm() > 0.5) return p;
+  const Mat3 Mr = turned ? Mat3(in.body_from_raw.transpose() * in.log_calibration->M) : in.log_calibration->M;
+  // Symmetric to 1e-6 (a trim below raw_frame's threshold may remain), held at its symmetric part.
+  if (!Mr.allFinite() || (Mr - Mr.transpose()).norm() > 1e-6 * Mr.norm() || (Mr - Mat3::Identity()).norm() > 0.5) return p;
+  // (the trim's cos leaves 1 − 1e-16 on the diagonal: a soft iron of exactly none)
+  const Mat3 M = Mat3::Identity() + Mat3((Mr + Mr.transpose()) / 2 - Mat3::Identity()).unaryExpr([](double v) { return std::abs(v) < 1e-12 ? 0.0 : v; });
   const Vec3& b = in.log_calibration->b;
   p = {b.x(), b.y(), b.z(), M(0, 0) - 1, M(1, 1) - 1, M(2, 2) - 1, M(0, 1), M(0, 2), M(1, 2), 0, 0, 0};
   const Vec3 k = turned ? Vec3(in.body_from_raw.transpose() * in.log_per_unit) : in.log_per_unit;

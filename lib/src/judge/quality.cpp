@@ -457,15 +457,19 @@ void mag_radius_checks(const Judging& j, Quality* q) {
 // Offsets against both firmwares' limits, and ArduPilot's DIA/ODI after the scalar scale is taken out.
 void mag_offset_checks(const Judging& j, Quality* q) {
   const Affine& a = j.a;
+  // ArduPilot corrects after turning the compass into the body frame: its COMPASS_OFS and DIA/ODI
+  // are R·b and R·M·Rᵀ (as exported); PX4's CAL_MAGn_* stay in the compass's axes.
+  Affine ap = a;
+  if (const SensorFrame& f = j.cal.frame; !f.identity()) ap.M = f.body_from_raw * a.M * f.body_from_raw.transpose(), ap.b = f.body_from_raw * a.b;
   for (int i = 0; i < 3; ++i) {
-    const double ofs_mG = 1000 * a.b(i);
+    const double ofs_mG = 1000 * ap.b(i);
     const std::string X(1, static_cast<char>('X' + i)), x(1, static_cast<char>('x' + i));
     add(q, "offset_" + x, Firmware::kArduPilot, ofs_mG, "mGauss", "|OFS| < 1800 (COMPASS_OFFS_MAX)",
         std::abs(ofs_mG) < 1800, "COMPASS_OFS" + ap_n(slot_in(j, Firmware::kArduPilot)) + "_" + X + " " + fmt::format("{:.0f}", ofs_mG) + " mGauss");
     add(q, "offset_" + x, Firmware::kPx4, -a.b(i), "gauss", "|OFF| < 1.3 (saturation warning)", std::abs(a.b(i)) < 1.3,
         "CAL_MAG" + std::to_string(slot_in(j, Firmware::kPx4)) + "_" + X + "OFF " + fmt::format("{:.3f}", -a.b(i)) + " G");
   }
-  const Mat3 Ms = a.M * (j.cal.normalized ? j.r.target.mean_norm : 1.0);
+  const Mat3 Ms = ap.M * (j.cal.normalized ? j.r.target.mean_norm : 1.0);
   const double sc = std::cbrt(Ms.determinant());
   const Mat3 D = Ms / (sc > 0 ? sc : 1);
   bool diag_ok = true;

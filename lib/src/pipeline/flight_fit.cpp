@@ -166,6 +166,7 @@ Expected<SensorResult> fit_mag_flight(const PipelineRun& run, const SensorPlan& 
   if (!f) return make_error(f.error().code, name + ": " + f.error().message);
   SensorResult res = flight_sensor_result(*f, run, plan.id);
   res.calibration.frame = *frame;
+  if (auto old = px4_precalibrated_note(run.recording, plan.id)) res.warnings.push_back(*old);
   res.warnings.insert(res.warnings.end(), notes.begin(), notes.end());
   res.method_reason = why;
   Affine none;
@@ -221,8 +222,12 @@ Expected<SensorResult> fit_mag_by_method(const PipelineRun& run, const SensorPla
   auto res = calibrate_mag(*run.registry, all, mo);
   if (res) {
     // The fit is in the readings' axes, which the firmware turns into the body frame.
-    auto frame = raw_frame(run, plan.id);
-    if (frame) res->calibration.frame = *frame;
+    if (auto frame = raw_frame(run, plan.id))
+      res->calibration.frame = *frame;
+    else
+      res->warnings.push_back("how the firmware turns this compass into the body frame is not known (" + frame.error().message +
+                              "): its axes are taken as the body's by the compass check, the heading and the ArduPilot export");
+    if (auto old = px4_precalibrated_note(run.recording, plan.id)) res->warnings.push_back(*old);
     res->method_reason = method == "sphere" ? "--method sphere" : "the samples cover the sphere";
     if (plan.decal && !plan.decal->comp_source.empty())
       res->warnings.push_back("the firmware's " + plan.decal->comp_source + "-based compensation is not undone by the sphere fit (the flight fit undoes it)");

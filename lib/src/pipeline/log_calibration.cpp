@@ -8,7 +8,6 @@
 #include <Eigen/SVD>
 #include <fmt/format.h>
 
-#include "imucal/compass_check.hpp"
 #include "imucal/device_slot.hpp"
 #include "imucal/firmware_params.hpp"
 #include "pipeline/combine_match.hpp"
@@ -17,15 +16,33 @@ namespace imucal::detail {
 
 namespace {
 
-double param_or(const ParamSet& p, const std::string& n, double dflt) {
-  auto it = p.find(n);
-  return it == p.end() || !std::isfinite(it->second) ? dflt : it->second;
+// PX4's sensor_mag as the reader gives it (not a calibrated stream).
+bool px4_sensor_mag(const Recording& rec, SensorId id) {
+  if (rec.firmware_kind() != Firmware::kPx4) return false;
+  auto it = rec.info.find(stream_key(id));
+  return it != rec.info.end() && !it->second.calibrated;
 }
 
-// The PX4 calibration slot of a magnetometer stream: the one holding its device id, else its
-// instance (as the exports take it).
+// PX4 1.12 or later: sensor_mag raw, in the compass's own axes, before CAL_MAGn_* and the
+// rotation (the sensors module applies both). Before, the driver applied the offsets and scales.
+bool px4_since_1_12(const Recording& rec) {
+  auto v = rec.log_info.find("version");
+  int major = 0, minor = 0;
+  if (v == rec.log_info.end() || std::sscanf(v->second.c_str(), "%d.%d", &major, &minor) != 2) return false;
+  return major > 1 || (major == 1 && minor >= 12);
+}
+
+std::string px4_version_text(const Recording& rec) {
+  auto v = rec.log_info.find("version");
+  return v == rec.log_info.end() || v->second.empty() ? std::string("a PX4 log without a version") : "PX4 " + v->second;
+}
+
+// The PX4 calibration slot of a raw sensor_mag: the one holding its device id; a stream without
+// a device id: its instance; -1: its id is in no CAL_MAGn_ID (PX4 keeps no calibration for it).
 int px4_slot(const Recording& rec, SensorId id) {
-  return calibrated_slot(rec.params, Firmware::kPx4, SensorKind::kMag, compass_device_id(rec, id), id.instance);
+  const std::uint32_t dev = compass_device_id(rec, id);
+  if (dev == 0) return id.instance;
+  return slot_of_device(rec.params, Firmware::kPx4, SensorKind::kMag, dev);
 }
 
 // logged = M·(raw + u·c_raw + b) + u·c_logged, as k after M.
@@ -33,46 +50,9 @@ LogMagCalibration of_firmware(const FirmwareCalibration& fc) {
   return {fc.forward, fc.comp_logged_per_unit + fc.forward.M * fc.comp_raw_per_unit, fc.comp_source};
 }
 
-std::string rotation_text(long code) {
-  const SensorRotation* r = ardupilot_rotation(static_cast<int>(code));
-  return r ? fmt::format("{} ({})", code, r->name) : std::to_string(code);
-}
-
-// Which parameters turn the compass: "PX4 CAL_MAG1_ROT = 4 (ROTATION_YAW_180)".
-std::string frame_source(const Recording& rec, SensorId id, Firmware fw) {
-  const ParamSet& p = rec.params;
-  if (fw == Firmware::kPx4) {
-    const int slot = px4_slot(rec, id);
-    const std::string rot = "CAL_MAG" + std::to_string(slot) + "_ROT";
-    const long r = std::lround(param_or(p, rot, -1));
-    std::string s = r >= 0 ? fmt::format("PX4 {} = {}", rot, rotation_text(r))
-                           : fmt::format("PX4 {} = -1 (internal): SENS_BOARD_ROT = {}", rot, rotation_text(std::lround(param_or(p, "SENS_BOARD_ROT", 0))));
-    const double x = param_or(p, "SENS_BOARD_X_OFF", 0), y = param_or(p, "SENS_BOARD_Y_OFF", 0), z = param_or(p, "SENS_BOARD_Z_OFF", 0);
-    if (x != 0 || y != 0 || z != 0) s += fmt::format(", SENS_BOARD_X/Y/Z_OFF = {:g}, {:g}, {:g} deg", x, y, z);
-    return s;
-  }
-  const std::string n = id.instance == 0 ? "" : std::to_string(id.instance + 1);
-  const bool external = param_or(p, id.instance == 0 ? "COMPASS_EXTERNAL" : "COMPASS_EXTERN" + n, 0) != 0;
-  if (external) return fmt::format("ArduPilot COMPASS_ORIENT{} = {}", n, rotation_text(std::lround(param_or(p, "COMPASS_ORIENT" + n, 0))));
-  return fmt::format("ArduPilot AHRS_ORIENTATION = {} (internal compass)", rotation_text(std::lround(param_or(p, "AHRS_ORIENTATION", 0))));
-}
-
-// A raw sensor_mag of PX4 1.12 or later: its readings in the compass's own axes, before
-// CAL_MAGn_* and the rotation. Earlier versions calibrated it in the driver (PX4 1.11's
-// sensor_mag and vehicle_magnetometer agree), so nothing is known of its frame.
-bool px4_raw_stream(const Recording& rec, SensorId id) {
-  if (rec.firmware_kind() != Firmware::kPx4) return false;
-  auto it = rec.info.find(stream_key(id));
-  if (it == rec.info.end() || it->second.calibrated) return false;
-  auto v = rec.log_info.find("version");
-  int major = 0, minor = 0;
-  if (v == rec.log_info.end() || std::sscanf(v->second.c_str(), "%d.%d", &major, &minor) != 2) return false;
-  return major > 1 || (major == 1 && minor >= 12);
-}
-
-// PX4's CAL_MAGn_* of a raw sensor_mag's slot.
+// PX4's CAL_MAGn_* of a raw sensor_mag's slot (1.12 or later).
 std::optional<FirmwareCalibration> px4_raw_calibration(const Recording& rec, SensorId id) {
-  if (!px4_raw_stream(rec, id)) return std::nullopt;
+  if (!px4_sensor_mag(rec, id) || !px4_since_1_12(rec)) return std::nullopt;
   const int slot = px4_slot(rec, id);
   if (slot < 0) return std::nullopt;
   auto fc = firmware_calibration(rec.params, SensorId{SensorKind::kMag, slot});
@@ -80,42 +60,66 @@ std::optional<FirmwareCalibration> px4_raw_calibration(const Recording& rec, Sen
   return *fc;
 }
 
+bool near_identity(const Mat3& R) { return (R - Mat3::Identity()).cwiseAbs().maxCoeff() < 1e-6; }
+
+// The frame of PX4's raw sensor_mag from its slot's parameters, or why it is not known.
+Expected<SensorFrame> px4_raw_frame(const Recording& rec, SensorId id) {
+  const int slot = px4_slot(rec, id);
+  // No slot: PX4 turns an internal compass by the board's rotation and an external one not at
+  // all; only when the board is not turned do both agree.
+  auto f = px4_sensor_frame(rec.params, SensorId{SensorKind::kMag, slot >= 0 ? slot : 1000});
+  if (!f) return make_error(f.error().code, "its rotation: " + f.error().message);
+  if (near_identity(f->body_from_raw)) return SensorFrame{};
+  if (slot < 0)
+    return make_error(ErrorCode::kUnsupported,
+                      fmt::format("its device id {} is in no CAL_MAGn_ID: PX4 keeps no calibration for it and turns it by the board's "
+                                  "rotation ({}) if it is internal, not at all if external; the log does not say which",
+                                  compass_device_id(rec, id), f->source));
+  if (!px4_since_1_12(rec))
+    return make_error(ErrorCode::kUnsupported,
+                      fmt::format("{}: before 1.12 the driver calibrated sensor_mag and the rotation ({}) applied after it differed "
+                                  "between versions; its axes are not known well enough for the flight fit",
+                                  px4_version_text(rec), f->source));
+  return *f;
+}
+
 }  // namespace
+
+std::optional<std::string> px4_precalibrated_note(const Recording& rec, SensorId id) {
+  if (!px4_sensor_mag(rec, id) || px4_since_1_12(rec) || rec.log_info.find("version") == rec.log_info.end()) return std::nullopt;
+  return px4_version_text(rec) + " calibrated sensor_mag in the driver (CAL_MAGn offsets and scales already applied): this calibration "
+                                 "is the remainder on top of the vehicle's, not one to write in its place";
+}
 
 Expected<SensorFrame> raw_frame(const PipelineRun& run, SensorId id) {
   SensorFrame f;
   const Recording& rec = run.recording;
   Mat3 R = Mat3::Identity();
-  std::optional<Firmware> fw;
   if (const FirmwareCalibration* fc = run.decal_of(id)) {
     if (!fc->forward.M.allFinite()) return f;
     // logged = R·S·(raw + b) (PX4) or S·R·(raw + b) (ArduPilot), S symmetric positive: R is the
     // polar factor U·Vᵀ of M either way.
     const Eigen::JacobiSVD<Mat3> svd(fc->forward.M, Eigen::ComputeFullU | Eigen::ComputeFullV);
     R = svd.matrixU() * svd.matrixV().transpose();
-    fw = fc->firmware;
     if (R.determinant() < 0)
       return make_error(ErrorCode::kUnsupported, "the log's calibration mirrors the compass's axes (its matrix has a negative "
                                                  "determinant): no rotation turns it into the body frame");
-  } else if (px4_raw_stream(rec, id)) {
-    // PX4's raw sensor_mag: the slot's rotation, whether or not the slot holds offsets.
-    const int slot = px4_slot(rec, id);
-    if (slot < 0) return f;
-    auto r = px4_sensor_rotation(rec.params, SensorId{SensorKind::kMag, slot});
-    if (!r) return make_error(r.error().code, "its rotation: " + r.error().message);
-    R = *r, fw = Firmware::kPx4;
+    f.source = fc->rotation_source;
+  } else if (px4_sensor_mag(rec, id)) {
+    auto p = px4_raw_frame(rec, id);
+    if (!p) return p.error();
+    R = p->body_from_raw, f.source = p->source;
   } else {
     return f;  // a calibrated stream as logged, ArduPilot's MAG (the reader's raw): the body frame
   }
   // A soft iron alone, or a trim too small to matter (PX4 SITL's SENS_BOARD_X_OFF 1e-6 deg).
-  if ((R - Mat3::Identity()).cwiseAbs().maxCoeff() < 1e-6) return f;
+  if (near_identity(R)) return SensorFrame{};
   // The rotation codes' 0 and ±1 exactly (the SVD leaves 1e-16s).
   f.body_from_raw = R.unaryExpr([](double v) {
     for (double exact : {0.0, 1.0, -1.0})
       if (std::abs(v - exact) < 1e-12) return exact;
     return v;
   });
-  f.source = frame_source(rec, id, *fw);
   return f;
 }
 

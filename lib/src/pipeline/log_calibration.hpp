@@ -29,4 +29,8 @@ std::optional<LogMagCalibration> log_mag_calibration(const PipelineRun& run, Sen
 /// the body frame. An error when the calibration mirrors the axes (no rotation does).
 Expected<SensorFrame> raw_frame(const PipelineRun& run, SensorId id);
 
+/// PX4 before 1.12 applied CAL_MAGn_* to sensor_mag in the driver: a calibration from it is the
+/// remainder on top of the vehicle's (the note to give), nothing for other streams and logs.
+std::optional<std::string> px4_precalibrated_note(const Recording& rec, SensorId id);
+
 }  // namespace imucal::detail

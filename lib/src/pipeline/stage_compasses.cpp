@@ -65,13 +65,15 @@ class Flown {
     }
     cal_ = detail::log_mag_calibration(run, id);
     if (cal_) u_ = detail::load_series(run.recording, cal_->source);
+    // No calibration known: the raw readings, turned into the body frame as the firmware would.
+    if (auto f = detail::raw_frame(run, id); !cal_ && f && !f->identity()) turn_ = f->body_from_raw;
   }
   bool empty() const { return !as_logged_ && !cal_; }
   const std::vector<Sample>& stream() const { return v_; }
   /// Sample i; `load` walks the load in time order (one cursor per pass).
   Vec3 at(std::size_t i, detail::LoadCursor* load) const {
     const Sample& x = v_[i];
-    if (!cal_) return x.value;
+    if (!cal_) return turn_ ? Vec3(*turn_ * x.value) : x.value;
     Vec3 m = cal_->affine.apply(x.value);
     if (!u_.empty()) m += cal_->per_unit * load->at(static_cast<double>(x.t_us));
     return m;
@@ -83,6 +85,7 @@ class Flown {
   bool as_logged_ = false;
   std::optional<detail::LogMagCalibration> cal_;
   std::vector<CurrentSample> u_;
+  std::optional<Mat3> turn_;
 };
 
 // The log's rotation parameter of an external compass's slot: ArduPilot's COMPASS_ORIENT,
@@ -154,6 +157,14 @@ CompassInput failed_input(const PipelineRun& run, const SensorFailure& f) {
   c.raw = run.recording.stream(f.sensor);
   auto frame = detail::raw_frame(run, f.sensor);
   const bool turned = frame && !frame->identity();
+  // Its axes unknown (how the firmware turns it): compared as logged, no rotation searched.
+  if (!frame) {
+    c.calibrated = as_flown(run, f.sensor);
+    if (c.calibrated.empty()) c.calibrated = c.raw;
+    c.raw.clear();
+    c.failed = failure_reason(f);
+    return c;
+  }
   if (fc || turned)
     for (Sample& x : c.raw) {
       if (fc) x.value = fc->to_raw(x.value);
@@ -231,6 +242,7 @@ void compasses(PipelineRun& run) {
     c.id = id;
     c.calibrated = calibrated_series(run, s, &c.raw);
     if (c.calibrated.empty()) continue;
+    if (!detail::raw_frame(run, id)) c.raw.clear();  // its axes unknown: no rotation to search against
     c.lag_s = s.flight ? s.flight->lag_s : 0.0;
     c.fit_rms_gauss = s.flight ? s.flight->rms_after_gauss : s.after.rms;
     find_device(rec, fw, &c);

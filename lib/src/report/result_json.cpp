@@ -269,6 +269,24 @@ Expected<SensorResult> calibration_from_json(const json& c, std::size_t k) {
     ds.source = d.value("source", std::string());
     s.device = ds;
   }
+  // A flight fit's interference, lag and determined terms: what the exporters write as
+  // COMPASS_MOT* / CAL_MAGn_*COMP.
+  s.method = c.value("method", std::string());
+  if (s.method == "flight") {
+    FlightReport& f = s.flight.emplace();
+    if (c.contains("interference") && c.at("interference").is_object()) {
+      const json& i = c.at("interference");
+      f.interference_source = i.at("source").get<std::string>();
+      if (f.interference_source != "current" && f.interference_source != "throttle")
+        return make_error(ErrorCode::kInvalidArgument, where + ".interference.source: '" + f.interference_source + "' is not current or throttle");
+      for (int a = 0; a < 3; ++a) f.per_unit(a) = i.at("per_unit").at(static_cast<std::size_t>(a)).get<double>();
+      if (!f.per_unit.allFinite()) return make_error(ErrorCode::kInvalidArgument, where + ".interference.per_unit must be finite");
+    }
+    f.lag_s = c.value("lag_s", 0.0);
+    f.attitude_source = c.value("attitude_source", std::string());
+    if (c.contains("determined")) f.determined = c.at("determined").get<std::vector<std::string>>();
+    if (c.contains("undetermined")) f.undetermined = c.at("undetermined").get<std::vector<std::string>>();
+  }
   return s;
 }
 

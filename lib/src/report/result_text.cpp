@@ -12,7 +12,11 @@ namespace {
 
 // A magnetometer's method and why; a flight fit's lag, interference and the terms it held.
 void method_text(const SensorResult& s, std::back_insert_iterator<std::string> out) {
-  if (s.calibration.sensor.kind != SensorKind::kMag || s.method != "flight") return;
+  if (s.calibration.sensor.kind != SensorKind::kMag) return;
+  if (const SensorFrame& f = s.calibration.frame; !f.identity())
+    fmt::format_to(out, "    frame: the firmware turns this compass into the body frame ({}); M, b and k below are in the compass's own axes\n",
+                   f.source.empty() ? "a rotation" : f.source);
+  if (s.method != "flight") return;
   fmt::format_to(out, "    method {}: {}\n", s.method, s.method_reason);
   if (!s.flight) return;
   const FlightReport& f = *s.flight;
