@@ -40,8 +40,9 @@ struct SphereCoverage {
 IMUCAL_EXPORT int motioncal_cell(const Vec3& direction);
 /// Section index (0..79) of a direction on the 80-section geodesic grid.
 IMUCAL_EXPORT int geodesic_section(const Vec3& direction);
-/// Coverage of calibrated magnetometer vectors.
-IMUCAL_EXPORT SphereCoverage sphere_coverage(std::span<const Vec3> calibrated);
+/// Coverage of calibrated magnetometer vectors (the per-direction work on `threads` threads;
+/// the result does not depend on their number).
+IMUCAL_EXPORT SphereCoverage sphere_coverage(std::span<const Vec3> calibrated, unsigned threads = 1);
 
 /// One check, with the value, the threshold and who applies it.
 struct Check {
@@ -79,6 +80,7 @@ struct QualityContext {
   /// The sensor's firmware slot from the log: the check messages name its parameters
   /// (CAL_MAG1_XOFF, COMPASS_OFS2_X); without it, the sensor's instance.
   std::optional<DeviceSlot> device;
+  unsigned threads = 1;  ///< for the per-sample coverage work (results do not depend on it)
 };
 
 /// Computes coverage, checks, uncertainty in degrees and advice for one calibrated sensor.

@@ -4,12 +4,14 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <fmt/format.h>
 
 #include "imucal/calibrate.hpp"
 #include "imucal/registry.hpp"
 
 #include "detail/numeric_jacobian.hpp"
+#include "detail/parallel.hpp"
 #include "detail/robust_stats.hpp"
 
 namespace imucal {
@@ -128,20 +130,30 @@ int geodesic_section(const Vec3& dir) {
   return 0;
 }
 
-SphereCoverage sphere_coverage(std::span<const Vec3> cal) {
+SphereCoverage sphere_coverage(std::span<const Vec3> cal, unsigned threads) {
   SphereCoverage c;
   if (cal.empty()) return c;
+  // The cell and section of each direction (asin, atan2, the face search: most of the cost) on
+  // `threads` threads; the sums below stay one pass in order, so every figure is as serial.
+  std::vector<std::uint8_t> cell(cal.size()), section(cal.size());
+  detail::parallel_chunks(cal.size(), threads, [&](unsigned, std::size_t lo, std::size_t hi) {
+    for (std::size_t i = lo; i < hi; ++i) {
+      cell[i] = static_cast<std::uint8_t>(motioncal_cell(cal[i]));
+      section[i] = static_cast<std::uint8_t>(geodesic_section(cal[i]));
+    }
+  });
   std::array<Vec3, 100> sum;
   sum.fill(Vec3::Zero());
   double mean = 0;
   for (const Vec3& v : cal) mean += v.norm();
   mean /= static_cast<double>(cal.size());
   double var = 0;
-  for (const Vec3& v : cal) {
-    const int k = motioncal_cell(v);
+  for (std::size_t i = 0; i < cal.size(); ++i) {
+    const Vec3& v = cal[i];
+    const int k = cell[i];
     ++c.cells[k];
     sum[k] += v;
-    c.geodesic[geodesic_section(v)] = true;
+    c.geodesic[section[i]] = true;
     var += std::pow(v.norm() - mean, 2);
   }
   c.variance_pct = 100 * std::sqrt(var / static_cast<double>(cal.size())) / mean;
@@ -413,7 +425,7 @@ void mag_coverage_checks(const Judging& j, std::span<const Vec3> raw, Quality* q
   std::vector<Vec3> c;
   const std::size_t stride = detail::subsample_stride(raw.size(), 200000);
   for (std::size_t i = 0; i < raw.size(); i += stride) c.push_back(j.a.apply(raw[i]));
-  q->sphere = sphere_coverage(c);
+  q->sphere = sphere_coverage(c, j.ctx.threads);
   // Fit error: the residual of |c| against the target, relative (MotionCal's own number is
   // its solver's eigenvalue error, which this replaces).
   q->sphere->fit_error_pct = 100 * j.r.after.rms / j.t_fit;

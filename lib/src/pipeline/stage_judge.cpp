@@ -1,5 +1,7 @@
 // Stage judge: coverage, firmware checks, uncertainty in degrees and advice per calibration.
 
+#include <algorithm>
+
 #include "detail/robust_stats.hpp"
 #include "imucal/pipeline.hpp"
 
@@ -34,6 +36,7 @@ void judge(PipelineRun& run) {
   QualityContext qc;
   qc.field = r.field;
   qc.registry = run.registry;
+  qc.threads = std::max(1u, run.options.mag.solver_options.threads);
   if (r.dip) qc.measured_inclination_deg = r.dip->mean_deg - 90;
   for (SensorResult& s : r.calibrations) {
     if (s.calibration.sensor.kind == SensorKind::kGyro) continue;
