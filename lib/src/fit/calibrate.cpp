@@ -503,9 +503,14 @@ Expected<SensorResult> calibrate_mag_vectors(const Registry& registry, std::span
   in.solver = options.solver;
   std::vector<Vec3> scaled;
   if (normalized) {
+    // Filled on the solver's threads: most of a 24 MB copy's cost is the kernel faulting its
+    // pages in, which each thread then does for its own half.
     detail::reserve_in_huge_pages(&scaled, raw.size());
+    scaled.resize(raw.size());  // Eigen's vectors are left uninitialised: no pass of its own
     const double inv = 1.0 / scale;
-    for (const Vec3& x : raw) scaled.push_back(x * inv);
+    detail::parallel_chunks(raw.size(), threads, [&](unsigned, std::size_t lo, std::size_t hi) {
+      for (std::size_t i = lo; i < hi; ++i) scaled[i] = raw[i] * inv;
+    });
     in.points = scaled;
   } else {
     in.points = raw;
@@ -575,7 +580,10 @@ Expected<SensorResult> calibrate_mag(const Registry& registry, std::span<const S
   const std::span<const Sample> mag = without_impossible(mag_in, SensorKind::kMag, options.raw_unit, &store, &rejected);
   std::vector<Vec3> v;
   detail::reserve_in_huge_pages(&v, mag.size());
-  for (const Sample& s : mag) v.push_back(s.value);
+  v.resize(mag.size());  // uninitialised (Eigen): filled below on the solver's threads, as the fit's copy
+  detail::parallel_chunks(mag.size(), std::max(1u, options.solver_options.threads), [&](unsigned, std::size_t lo, std::size_t hi) {
+    for (std::size_t i = lo; i < hi; ++i) v[i] = mag[i].value;
+  });
   if (v.empty()) return with_rejected(Error{ErrorCode::kInsufficientData, "no magnetometer samples"}, rejected);
   auto res = calibrate_mag_vectors(registry, v, options);
   if (!res) return with_rejected(res.error(), rejected);
