@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <random>
 #include <regex>
 #include <Eigen/Geometry>
@@ -34,6 +35,32 @@ TEST(Coverage, AHemisphereLeavesHalfTheCellsEmpty) {
   const SphereCoverage c = sphere_coverage(half);
   EXPECT_NEAR(c.gaps_pct, 50, 1);
   EXPECT_NEAR(c.geodesic_hit, 40, 8);
+}
+
+// On two threads the per-direction work is split, the sums not: the figures are the serial
+// ones to the bit, and the cell counts are each direction's own cell (counted here one by one).
+TEST(Coverage, TwoThreadsGiveTheSerialFigures) {
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> n01;
+  std::vector<Vec3> v;
+  for (int i = 0; i < 60000; ++i) {
+    const Vec3 u = Vec3(n01(rng), n01(rng), n01(rng) * 0.3 + 0.8).normalized();  // a lopsided cover
+    v.push_back(u * (0.5 + 0.01 * n01(rng)) + Vec3(0.02, -0.01, 0.0));
+  }
+  std::array<int, 100> cells{};
+  std::array<bool, 80> sections{};
+  for (const Vec3& x : v) ++cells[motioncal_cell(x)], sections[geodesic_section(x)] = true;
+  const SphereCoverage one = sphere_coverage(v, 1), two = sphere_coverage(v, 2);
+  EXPECT_EQ(two.cells, cells);
+  EXPECT_EQ(two.geodesic, sections);
+  EXPECT_EQ(one.cells, two.cells);
+  EXPECT_EQ(one.geodesic, two.geodesic);
+  EXPECT_EQ(std::memcmp(&one.variance_pct, &two.variance_pct, sizeof(double)), 0);
+  EXPECT_EQ(std::memcmp(&one.wobble_pct, &two.wobble_pct, sizeof(double)), 0);
+  EXPECT_EQ(std::memcmp(&one.gaps_pct, &two.gaps_pct, sizeof(double)), 0);
+  EXPECT_EQ(one.occupied, two.occupied);
+  EXPECT_EQ(one.geodesic_hit, two.geodesic_hit);
+  EXPECT_GT(one.gaps_pct, 0);  // lopsided: some cells empty, so the figures are not trivial
 }
 
 TEST(Quality, UnitsErrorIsFlaggedAgainstTheWmm) {
