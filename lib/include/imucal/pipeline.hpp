@@ -66,7 +66,15 @@ struct StreamSummary {
   std::size_t count = 0;
   std::int64_t first_us = 0, last_us = 0;
   Vec3 ref = Vec3::Zero(), sum = Vec3::Zero(), sq = Vec3::Zero();  ///< about the first reading
-  IMUCAL_EXPORT void add(const Sample& s);
+  /// Inline: a listing adds every sample of the log.
+  void add(const Sample& s) {
+    if (count == 0) first_us = s.t_us, ref = s.value;
+    last_us = s.t_us;
+    const Vec3 d = s.value - ref;
+    sum += d;
+    sq += d.cwiseProduct(d);
+    ++count;
+  }
   IMUCAL_EXPORT Vec3 mean() const;
   IMUCAL_EXPORT Vec3 sd() const;  ///< sample standard deviation per axis
   double rate_hz() const {

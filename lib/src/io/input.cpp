@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <memory>
+#include <string_view>
 #include <vector>
 
 namespace imucal {
@@ -91,14 +93,20 @@ namespace {
 
 // Bytes handed to a reader at a time: memory stays flat whatever the file's size (a 300 MB CSV
 // mapped whole and parsed in one piece peaked at 700 MB), and a chunk is still big enough for
-// the CSV reader to split it across threads.
+// the CSV and DataFlash readers to split it across threads.
 constexpr std::size_t kReadChunk = 8u << 20;
+// Readers that decode on one thread get chunks that stay in the L2 cache from the copy out of
+// the page cache to the decode (8 MB chunks made a 51 MB ULog's --list 3 ms slower, and every
+// page of the buffer was faulted in).
+constexpr std::size_t kSerialChunk = 512u << 10;
 
-// Reads until `buf` is full or the file ends; the count, or an error.
-Expected<std::size_t> read_full(int fd, std::vector<std::byte>* buf, const std::string& path) {
-  std::size_t got = 0;
-  while (got < buf->size()) {
-    const ssize_t n = ::read(fd, buf->data() + got, buf->size() - got);
+std::size_t chunk_for(std::string_view reader) { return reader == "ulog" ? kSerialChunk : kReadChunk; }
+
+// Reads into buf[from..to) until it is full or the file ends; the end of the data, or an error.
+Expected<std::size_t> read_full(int fd, std::byte* buf, std::size_t from, std::size_t to, const std::string& path) {
+  std::size_t got = from;
+  while (got < to) {
+    const ssize_t n = ::read(fd, buf + got, to - got);
     if (n < 0 && errno == EINTR) continue;
     if (n < 0) return make_error(ErrorCode::kIo, path + ": read failed at byte " + std::to_string(got) + ": " + std::strerror(errno));
     if (n == 0) break;
@@ -127,8 +135,11 @@ Expected<std::string> read_file(const Registry& registry, const std::string& pat
   if (::fstat(f.fd, &st) != 0) return make_error(ErrorCode::kIo, path + ": cannot stat: " + std::strerror(errno));
   if (st.st_size == 0) return make_error(ErrorCode::kFormat, path + ": the file is empty");
   ::posix_fadvise(f.fd, 0, 0, POSIX_FADV_SEQUENTIAL);
-  std::vector<std::byte> buf(std::min<std::size_t>(kReadChunk, static_cast<std::size_t>(st.st_size) + 1));
-  auto n = read_full(f.fd, &buf, path);
+  // Not zero-filled: only the pages a read writes are touched.
+  const std::size_t cap = std::min<std::size_t>(kReadChunk, static_cast<std::size_t>(st.st_size) + 1);
+  std::unique_ptr<std::byte[]> buf(new std::byte[cap]);
+  // The first piece names the format, which then sets the chunk size.
+  auto n = read_full(f.fd, buf.get(), 0, std::min(cap, kSerialChunk), path);
   if (!n) return n.error();
   if (*n == 0) return make_error(ErrorCode::kFormat, path + ": the file is empty");
 
@@ -138,9 +149,14 @@ Expected<std::string> read_file(const Registry& registry, const std::string& pat
     if (!r) return r.error();
     info = *r;
   } else {
-    auto r = registry.detect(std::span<const std::byte>(buf.data(), std::min<std::size_t>(*n, 4096)));
+    auto r = registry.detect(std::span<const std::byte>(buf.get(), std::min<std::size_t>(*n, 4096)));
     if (!r) return make_error(r.error().code, path + ": " + r.error().message);
     info = *r;
+  }
+  const std::size_t chunk = std::min(cap, chunk_for(info->name));
+  if (*n == std::min(cap, kSerialChunk) && chunk > *n) {
+    n = read_full(f.fd, buf.get(), *n, chunk, path);  // the rest of a first big chunk
+    if (!n) return n.error();
   }
   sink.on_format(info->name);
   ReaderOptions sized = options;
@@ -148,9 +164,9 @@ Expected<std::string> read_file(const Registry& registry, const std::string& pat
   auto reader = info->create(sink, sized);
   // Readers take any chunking (they keep a partial record between calls).
   while (*n > 0) {
-    reader->feed(std::span<const std::byte>(buf.data(), *n));
-    if (*n < buf.size()) break;
-    n = read_full(f.fd, &buf, path);
+    reader->feed(std::span<const std::byte>(buf.get(), *n));
+    if (*n < chunk) break;
+    n = read_full(f.fd, buf.get(), 0, chunk, path);
     if (!n) return n.error();
   }
   reader->finish();

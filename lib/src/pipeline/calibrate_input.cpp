@@ -7,15 +7,6 @@
 
 namespace imucal {
 
-void StreamSummary::add(const Sample& s) {
-  if (count == 0) first_us = s.t_us, ref = s.value;
-  last_us = s.t_us;
-  const Vec3 d = s.value - ref;
-  sum += d;
-  sq += d.cwiseProduct(d);
-  ++count;
-}
-
 Vec3 StreamSummary::mean() const { return count ? Vec3(ref + sum / static_cast<double>(count)) : Vec3::Zero(); }
 
 Vec3 StreamSummary::sd() const {

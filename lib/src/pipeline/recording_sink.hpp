@@ -3,6 +3,7 @@
 // regrouping), or only running statistics when samples are not kept (memory stays flat).
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <span>
@@ -29,7 +30,7 @@ class RecordingSink final : public SampleBuffer {
   // a second, and the thermometer's own noise averages out). Kept for listings too.
   void on_temperature(const TemperatureReading& r) override {
     if (!std::isfinite(r.temp_degc)) return;
-    TempAverage& a = slot(temp_avg_, recent_temps_, stream_key(r.id));  // a reading per sample: no map look-up
+    TempAverage& a = slot(temp_avg_, direct_temps_, stream_key(r.id));  // a reading per sample: no map look-up
     if (a.seen && r.t_us <= a.last_us) return;
     a.seen = true;
     if (a.n == 0) a.first_us = r.t_us, a.id = r.id;
@@ -91,13 +92,17 @@ class RecordingSink final : public SampleBuffer {
   std::size_t count() const { return count_; }
 
  private:
-  // Interleaved topics switch stream every sample: a short list of recent ones beats a map.
+  // Interleaved topics switch stream every sample: the first instances of each kind by index
+  // (a pointer table), only others by a map search.
+  static constexpr int kDirect = 16;
   template <class T>
-  T& slot(std::map<StreamKey, T>& all, std::vector<std::pair<StreamKey, T*>>& recent, const StreamKey& k) {
-    for (auto& [key, p] : recent)
-      if (key == k) return *p;
-    T* p = &all[k];
-    if (recent.size() < 16) recent.emplace_back(k, p);
+  using Direct = std::array<std::array<T*, kDirect>, 3>;
+  template <class T>
+  static T& slot(std::map<StreamKey, T>& all, Direct<T>& direct, const StreamKey& k) {
+    const bool small = static_cast<unsigned>(k.first) < 3 && static_cast<unsigned>(k.second) < static_cast<unsigned>(kDirect);
+    if (!small) return all[k];
+    T*& p = direct[static_cast<std::size_t>(k.first)][static_cast<std::size_t>(k.second)];
+    if (p == nullptr) p = &all[k];
     return *p;
   }
   // A message per attitude or current: its counter and track found once, not by building a
@@ -120,10 +125,10 @@ class RecordingSink final : public SampleBuffer {
     ++count_;
     const StreamKey k = stream_key(s.id);
     if (!keep_) {
-      slot(summaries_, recent_summaries_, k).add(s);
+      slot(summaries_, direct_summaries_, k).add(s);
       return;
     }
-    std::vector<Sample>& v = slot(streams_, recent_streams_, k);
+    std::vector<Sample>& v = slot(streams_, direct_streams_, k);
     if (v.empty() && hint_ > 0) v.reserve(hint_);
     v.push_back(s);
   }
@@ -152,9 +157,9 @@ class RecordingSink final : public SampleBuffer {
   std::map<std::string, std::vector<AttitudeSample>> attitudes_;
   std::vector<CurrentSample> current_;
   std::vector<ThrottleSample> throttle_;
-  std::vector<std::pair<StreamKey, std::vector<Sample>*>> recent_streams_;
-  std::vector<std::pair<StreamKey, StreamSummary*>> recent_summaries_;
-  std::vector<std::pair<StreamKey, TempAverage*>> recent_temps_;
+  Direct<std::vector<Sample>> direct_streams_{};
+  Direct<StreamSummary> direct_summaries_{};
+  Direct<TempAverage> direct_temps_{};
   std::vector<AttitudeSlot> attitude_slots_;
   std::size_t *current_count_ = nullptr, *throttle_count_ = nullptr;
 };

@@ -24,7 +24,7 @@ std::string hz(double v) { return v >= 100 ? fmt::format("{:.0f}", v) : fmt::for
 
 }  // namespace
 
-StreamChecks::Stream& StreamChecks::stream(SensorId id) {
+StreamChecks::Stream& StreamChecks::grow(SensorId id) {
   auto& v = streams_[std::min<int>(static_cast<int>(id.kind), 2)];
   const std::size_t i = static_cast<std::size_t>(std::clamp(id.instance, 0, 65535));
   if (i >= v.size()) {
@@ -45,21 +45,6 @@ void StreamChecks::on_stream(const StreamInfo& info) {
   stream(info.id).label = fmt::format("{}{} ({}{})", to_string(info.id.kind), info.id.instance, info.source,
                                       info.source_instance ? fmt::format(" #{}", info.source_instance) : std::string());
   out_.on_stream(info);
-}
-
-bool StreamChecks::admit(const Sample& s) {
-  Stream& st = stream(s.id);
-  if (!s.value.allFinite()) {
-    if (st.not_finite++ == 0) st.first_not_finite_at = position_;
-    return false;
-  }
-  if (st.kept > 0 && s.t_us <= st.last_us) {
-    reject_time(st, s);
-    return false;
-  }
-  if (st.kept++ == 0) st.first_us = s.t_us;
-  st.last_us = s.t_us;
-  return true;
 }
 
 void StreamChecks::reject_time(Stream& st, const Sample& s) {

@@ -296,7 +296,7 @@ class UlogReader final : public Reader {
     t.size = resolve(name);
     if (t.size < 0) {
       sink_.on_error("topic " + name + ": its format cannot be resolved; ignored", true);
-      topics_[msg_id] = t;
+      keep_topic(msg_id, t);
       return;
     }
     t.t = slot(name, "timestamp");
@@ -354,9 +354,13 @@ class UlogReader final : public Reader {
       t.fix = slot(name, "fix_type");
       t.utc = slot(name, "time_utc_usec");
     }
-    topics_[msg_id] = t;
-    last_topic_ = nullptr;
-    last_topic_id_ = -1;
+    keep_topic(msg_id, t);
+  }
+  void keep_topic(int msg_id, const Topic& t) {
+    Topic& kept = topics_[msg_id] = t;
+    const auto i = static_cast<std::size_t>(msg_id);
+    if (i >= by_id_.size()) by_id_.resize(i + 1, nullptr);
+    by_id_[i] = &kept;  // std::map's elements stay where they are
   }
 
   // The vehicle's attitude (q: w, x, y, z, body to NED), the first battery's current (A) and the
@@ -473,18 +477,13 @@ class UlogReader final : public Reader {
     if (n < 2) return;
     std::uint16_t msg_id = 0;
     std::memcpy(&msg_id, p, 2);
-    if (last_topic_id_ == msg_id && last_topic_ != nullptr) {
-      data_for(*last_topic_, p, n);
-      return;
-    }
-    auto it = topics_.find(msg_id);
-    if (it == topics_.end()) {
+    // Topics interleave message by message: a table by msg_id, not a map search each time.
+    Topic* t = msg_id < by_id_.size() ? by_id_[msg_id] : nullptr;
+    if (t == nullptr) {
       if (unknown_ids_++ == 0) sink_.on_error("byte " + std::to_string(abs) + ": data for an unsubscribed msg_id; skipped", true);
       return;
     }
-    last_topic_id_ = msg_id;
-    last_topic_ = &it->second;
-    data_for(it->second, p, n);
+    data_for(*t, p, n);
   }
 
   // PX4's own sensor_* layout (uint64 timestamps, uint32 device_id, float readings), whole:
@@ -665,8 +664,7 @@ class UlogReader final : public Reader {
         std::uint16_t id = 0;
         std::memcpy(&id, p, 2);
         topics_.erase(id);
-        last_topic_ = nullptr;
-        last_topic_id_ = -1;
+        if (id < by_id_.size()) by_id_[id] = nullptr;
         break;
       }
       case 'D':
@@ -703,8 +701,7 @@ class UlogReader final : public Reader {
   std::size_t next_append_ = 0;
   std::map<std::string, Format> formats_;
   std::map<int, Topic> topics_;
-  int last_topic_id_ = -1;
-  Topic* last_topic_ = nullptr;
+  std::vector<Topic*> by_id_;  // msg_id -> its entry in topics_ (nullptr: not subscribed)
   plugin::StreamIds<std::tuple<std::string, int, int>> streams_;
   std::int64_t last_combined_mag_t_ = -1;
   std::uint64_t dropouts_ = 0, dropout_ms_ = 0, unknown_ids_ = 0;

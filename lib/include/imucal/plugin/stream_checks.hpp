@@ -26,7 +26,21 @@ class IMUCAL_EXPORT StreamChecks final : public SampleSink {
   void at(std::uint64_t position) { position_ = position; }
   /// True when `s` is finite and later than the last kept sample of its stream (it is then
   /// counted as kept); otherwise the drop is counted, and the first few are reported.
-  bool admit(const Sample& s);
+  /// Inline: it runs for every sample of every reader.
+  bool admit(const Sample& s) {
+    Stream& st = stream(s.id);
+    if (!s.value.allFinite()) {
+      if (st.not_finite++ == 0) st.first_not_finite_at = position_;
+      return false;
+    }
+    if (st.kept > 0 && s.t_us <= st.last_us) {
+      reject_time(st, s);
+      return false;
+    }
+    if (st.kept++ == 0) st.first_us = s.t_us;
+    st.last_us = s.t_us;
+    return true;
+  }
   /// A rate the source states for stream `id` (e.g. tlog MESSAGE_INTERVAL), Hz.
   void claim_rate(SensorId id, double rate_hz, std::string_view source);
   /// Summaries: drops per stream, rates far below the kind's fastest stream or the claim.
@@ -65,7 +79,12 @@ class IMUCAL_EXPORT StreamChecks final : public SampleSink {
     double claimed_hz = 0;
     std::string claim_source;
   };
-  Stream& stream(SensorId id);
+  Stream& stream(SensorId id) {
+    auto& v = streams_[static_cast<int>(id.kind) < 2 ? static_cast<int>(id.kind) : 2];
+    const auto i = static_cast<std::size_t>(id.instance);  // a negative one is huge: grow() clamps it
+    return i < v.size() ? v[i] : grow(id);
+  }
+  Stream& grow(SensorId id);
   const Stream* find(SensorId id) const;
   void reject_time(Stream& st, const Sample& s);
 
