@@ -232,6 +232,58 @@ TEST(UlogWriteRead, TruncationAtEveryByteNeverCrashesAndKeepsThePrefix) {
   EXPECT_EQ(prev, 18u);
 }
 
+
+// A msg_id is looked up in a table: removing a subscription ('R') stops its data, a new
+// subscription under the same id (another topic instance) starts a new stream, and data for an
+// id never subscribed (one past the table too) is skipped and reported once, at its byte.
+TEST(UlogWriteRead, RemovedAndReusedMsgIdsAndUnsubscribedData) {
+  std::string s("\x55\x4c\x6f\x67\x01\x12\x35\x01", 8);
+  put<std::uint64_t>(&s, 0);
+  ulog_msg(&s, 'F', "sensor_accel:uint64_t timestamp;uint32_t device_id;float x;float y;float z");
+  auto add = [&](int multi, std::uint16_t id) {
+    std::string a;
+    a.push_back(static_cast<char>(multi));
+    put<std::uint16_t>(&a, id);
+    a += "sensor_accel";
+    ulog_msg(&s, 'A', a);
+  };
+  std::uint64_t t = 1000;
+  auto data = [&](std::uint16_t id, std::uint32_t dev) {
+    std::string d;
+    put<std::uint16_t>(&d, id);
+    put<std::uint64_t>(&d, t += 1000);
+    put<std::uint32_t>(&d, dev);
+    for (float v : {0.0f, 0.0f, -9.8f}) put<float>(&d, v);
+    ulog_msg(&s, 'D', d);
+  };
+  add(0, 5);
+  for (int k = 0; k < 3; ++k) data(5, 11);
+  std::string r;
+  put<std::uint16_t>(&r, 5);
+  ulog_msg(&s, 'R', r);
+  const std::size_t first_orphan = s.size();
+  data(5, 11);
+  data(300, 11);
+  add(1, 5);
+  for (int k = 0; k < 4; ++k) data(5, 22);
+  for (std::size_t chunk : {std::size_t{1} << 20, std::size_t{5}}) {
+    const SampleBuffer b = read_as("ulog", s, chunk);
+    EXPECT_TRUE(b.fatal().empty()) << b.fatal();
+    ASSERT_EQ(b.streams().size(), 2u) << chunk;
+    EXPECT_EQ(b.streams()[0].device_id, 11u);
+    EXPECT_EQ(b.streams()[1].device_id, 22u);
+    EXPECT_EQ(b.streams()[1].source_instance, 1);
+    std::size_t n0 = 0, n1 = 0;
+    for (const Sample& x : b.samples()) (x.id.instance == 0 ? n0 : n1)++;
+    EXPECT_EQ(n0, 3u) << chunk;
+    EXPECT_EQ(n1, 4u) << chunk;
+    std::size_t said = 0;
+    for (const auto& w : b.warnings()) said += w.find("unsubscribed msg_id") != std::string::npos;
+    EXPECT_EQ(said, 1u);
+    EXPECT_NE(all_warnings(b).find("byte " + std::to_string(first_orphan) + ": data for an unsubscribed msg_id"), std::string::npos)
+        << all_warnings(b);
+  }
+}
 TEST(UlogWriteRead, HostileFormatsAreHarmless) {
   std::string s("\x55\x4c\x6f\x67\x01\x12\x35\x01", 8);
   put<std::uint64_t>(&s, 0);

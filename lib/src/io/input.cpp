@@ -98,7 +98,7 @@ constexpr std::size_t kReadChunk = 8u << 20;
 // Readers that decode on one thread get chunks that stay in the L2 cache from the copy out of
 // the page cache to the decode (8 MB chunks made a 51 MB ULog's --list 3 ms slower, and every
 // page of the buffer was faulted in).
-constexpr std::size_t kSerialChunk = 512u << 10;
+constexpr std::size_t kSerialChunk = 256u << 10;
 
 std::size_t chunk_for(std::string_view reader) { return reader == "ulog" ? kSerialChunk : kReadChunk; }
 

@@ -100,10 +100,15 @@ class RecordingSink final : public SampleBuffer {
   template <class T>
   static T& slot(std::map<StreamKey, T>& all, Direct<T>& direct, const StreamKey& k) {
     const bool small = static_cast<unsigned>(k.first) < 3 && static_cast<unsigned>(k.second) < static_cast<unsigned>(kDirect);
-    if (!small) return all[k];
-    T*& p = direct[static_cast<std::size_t>(k.first)][static_cast<std::size_t>(k.second)];
-    if (p == nullptr) p = &all[k];
-    return *p;
+    T** p = small ? &direct[static_cast<std::size_t>(k.first)][static_cast<std::size_t>(k.second)] : nullptr;
+    return p != nullptr && *p != nullptr ? **p : find_slot(all, p, k);
+  }
+  // The map search, out of line: the per-sample callers stay small.
+  template <class T>
+  [[gnu::noinline]] static T& find_slot(std::map<StreamKey, T>& all, T** direct, const StreamKey& k) {
+    T& t = all[k];
+    if (direct != nullptr) *direct = &t;
+    return t;
   }
   // A message per attitude or current: its counter and track found once, not by building a
   // key string and searching a map each time (std::map's elements stay where they are).
@@ -128,6 +133,10 @@ class RecordingSink final : public SampleBuffer {
       slot(summaries_, direct_summaries_, k).add(s);
       return;
     }
+    keep(s, k);
+  }
+  // Out of line: the listing's path above stays small (no registers saved for a reallocation).
+  [[gnu::noinline]] void keep(const Sample& s, const StreamKey& k) {
     std::vector<Sample>& v = slot(streams_, direct_streams_, k);
     if (v.empty() && hint_ > 0) v.reserve(hint_);
     v.push_back(s);
@@ -139,7 +148,7 @@ class RecordingSink final : public SampleBuffer {
     std::size_t n = 0;
     bool seen = false;
   };
-  void flush(TempAverage& a) {
+  [[gnu::noinline]] void flush(TempAverage& a) {
     if (a.n == 0) return;
     const double n = static_cast<double>(a.n);
     const double mid_us = static_cast<double>(a.first_us) + a.t_sum / n;

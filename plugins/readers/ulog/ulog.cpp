@@ -458,7 +458,10 @@ class UlogReader final : public Reader {
   }
 
   SensorId stream(Topic& t, int which, SensorKind kind, std::uint32_t device) {
-    if (t.ids[which]) return *t.ids[which];
+    return t.ids[which] ? *t.ids[which] : new_stream(t, which, kind, device);
+  }
+  // Once per stream: out of the per-message path.
+  [[gnu::noinline]] SensorId new_stream(Topic& t, int which, SensorKind kind, std::uint32_t device) {
     t.ids[which] = streams_.get(std::make_tuple(t.name, t.multi_id, which),
                                 StreamInfo{SensorId{kind, 0}, t.name, t.multi_id, device, t.calibrated}, sink_);
     return *t.ids[which];
@@ -502,13 +505,16 @@ class UlogReader final : public Reader {
     if (dn < t.packed_end) return false;  // a short message: get() gives NaN for what is missing
     auto at = [d](const Slot& s, auto v) {
       std::memcpy(&v, d + s.offset, sizeof v);
-      return static_cast<double>(v);
+      return v;
     };
-    const double ts = at(t.t, std::uint64_t{});  // integers: always finite
-    const double tss = t.t_sample.ok() ? at(t.t_sample, std::uint64_t{}) : ts;
-    const std::int64_t t_us = plugin::saturate<std::int64_t>(tss > 0 ? tss : ts);
-    const double dev = t.device_id.ok() ? at(t.device_id, std::uint32_t{}) : 0;
-    const SensorId id = stream(t, 0, t.sensor, plugin::saturate<std::uint32_t>(dev));
+    const std::uint64_t ts = at(t.t, std::uint64_t{});
+    const std::uint64_t tss = t.t_sample.ok() ? at(t.t_sample, std::uint64_t{}) : ts;
+    const std::uint64_t pick = tss > 0 ? tss : ts;
+    // saturate(double(pick)) as get() has it, without the conversions where a double is exact.
+    const std::int64_t t_us =
+        pick < (std::uint64_t{1} << 53) ? static_cast<std::int64_t>(pick) : plugin::saturate<std::int64_t>(static_cast<double>(pick));
+    // A uint32 device_id is itself after the round trip through double.
+    const SensorId id = t.ids[0] ? *t.ids[0] : new_stream(t, 0, t.sensor, t.device_id.ok() ? at(t.device_id, std::uint32_t{}) : 0);
     checks_.on_sample(Sample{t_us, id, Vec3(at(t.x, float{}), at(t.y, float{}), at(t.z, float{}))});
     if (t.temp.ok()) checks_.on_temperature(TemperatureReading{t_us, id, at(t.temp, float{})});
     return true;
