@@ -4,6 +4,7 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <map>
 #include <optional>
@@ -195,25 +196,30 @@ class UlogReader final : public Reader {
     while (!failed_) {
       const std::uint64_t abs = abs0 + off;
       // Appended data: a message that would run past the next appended offset was cut there.
-      while (next_append_ < appended_.size() && abs >= appended_[next_append_]) ++next_append_;
+      while (abs >= next_cut_) ++next_append_, update_cut();
       if (n - off < 3) return off;
       std::uint16_t size = 0;
       std::memcpy(&size, data + off, 2);
       const std::uint8_t type = data[off + 2];
       const std::uint64_t end = abs + 3 + size;
-      if (next_append_ < appended_.size() && end > appended_[next_append_]) {
+      if (end > next_cut_) {
         sink_.on_error("byte " + std::to_string(abs) + ": message cut by appended data at byte " +
-                           std::to_string(appended_[next_append_]) + "; resuming there",
+                           std::to_string(next_cut_) + "; resuming there",
                        true);
-        skip_to_ = appended_[next_append_];
-        ++next_append_;
+        skip_to_ = next_cut_;
+        ++next_append_, update_cut();
         const std::uint64_t k = std::min<std::uint64_t>(n - off, skip_to_ - abs);
         off += static_cast<std::size_t>(k);
         if (off == n) return n;
         continue;
       }
       if (n - off < 3u + size) return off;
-      handle(type, data + off + 3, size, abs);
+      if (type == 'D') {  // nearly every message: decoded here, not through handle()'s switch
+        checks_.at(abs);
+        data_message(data + off + 3, size, abs);
+      } else {
+        handle(type, data + off + 3, size, abs);
+      }
       off += 3u + size;
     }
     return n;
@@ -476,7 +482,7 @@ class UlogReader final : public Reader {
     return read_code(p + o, s.code);
   }
 
-  void data(const std::uint8_t* p, std::size_t n, std::uint64_t abs) {
+  [[gnu::always_inline]] void data_message(const std::uint8_t* p, std::size_t n, std::uint64_t abs) {
     if (n < 2) return;
     std::uint16_t msg_id = 0;
     std::memcpy(&msg_id, p, 2);
@@ -486,6 +492,8 @@ class UlogReader final : public Reader {
       if (unknown_ids_++ == 0) sink_.on_error("byte " + std::to_string(abs) + ": data for an unsubscribed msg_id; skipped", true);
       return;
     }
+    // PX4's usual sensor_* messages decoded here, in the message loop; the rest out of line.
+    if (t->packed && sensor_packed(*t, p + 2, n - 2)) return;
     data_for(*t, p, n);
   }
 
@@ -520,11 +528,10 @@ class UlogReader final : public Reader {
     return true;
   }
 
-  void data_for(Topic& t, const std::uint8_t* p, std::size_t n) {
+  [[gnu::noinline]] void data_for(Topic& t, const std::uint8_t* p, std::size_t n) {
     if (t.kind == Topic::kIgnore) return;
     const std::uint8_t* d = p + 2;
     const std::size_t dn = n - 2;
-    if (t.packed && sensor_packed(t, d, dn)) return;
     const double ts = get(d, dn, t.t);
     if (!std::isfinite(ts)) return;
     const double tss = t.t_sample.ok() ? get(d, dn, t.t_sample) : ts;
@@ -650,7 +657,7 @@ class UlogReader final : public Reader {
           for (int k = 0; k < 3; ++k) {
             std::uint64_t o = 0;
             std::memcpy(&o, p + 16 + 8 * k, 8);
-            if (o != 0) appended_.push_back(o);
+            if (o != 0) appended_.push_back(o), update_cut();
           }
         }
         break;
@@ -673,10 +680,6 @@ class UlogReader final : public Reader {
         if (id < by_id_.size()) by_id_[id] = nullptr;
         break;
       }
-      case 'D':
-        checks_.at(abs);
-        data(p, n, abs);
-        break;
       case 'O': {
         if (n < 2) return;
         std::uint16_t ms = 0;
@@ -705,6 +708,9 @@ class UlogReader final : public Reader {
   int version_ = 0;
   std::vector<std::uint64_t> appended_;
   std::size_t next_append_ = 0;
+  // appended_[next_append_], or none: one compare per message instead of two vector look-ups.
+  std::uint64_t next_cut_ = UINT64_MAX;
+  void update_cut() { next_cut_ = next_append_ < appended_.size() ? appended_[next_append_] : UINT64_MAX; }
   std::map<std::string, Format> formats_;
   std::map<int, Topic> topics_;
   std::vector<Topic*> by_id_;  // msg_id -> its entry in topics_ (nullptr: not subscribed)
