@@ -11,7 +11,8 @@
 /* 2: SampleSink::on_temperature and on_baro (thermal compensation). */
 /* 3: SampleSink::on_attitude and on_current (flight calibration of the compass). */
 /* 4: SampleSink::on_throttle, AttitudeSample::source (the log's attitude estimates apart). */
-#define IMUCAL_PLUGIN_ABI_VERSION 4u
+/* 5: StreamChecks::admit and StreamSummary::add inline (a plugin built before calls symbols that are gone). */
+#define IMUCAL_PLUGIN_ABI_VERSION 5u
 
 #ifdef __cplusplus
 extern "C" {
