@@ -4,6 +4,7 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <map>
 #include <optional>
@@ -195,25 +196,30 @@ class UlogReader final : public Reader {
     while (!failed_) {
       const std::uint64_t abs = abs0 + off;
       // Appended data: a message that would run past the next appended offset was cut there.
-      while (next_append_ < appended_.size() && abs >= appended_[next_append_]) ++next_append_;
+      while (abs >= next_cut_) ++next_append_, update_cut();
       if (n - off < 3) return off;
       std::uint16_t size = 0;
       std::memcpy(&size, data + off, 2);
       const std::uint8_t type = data[off + 2];
       const std::uint64_t end = abs + 3 + size;
-      if (next_append_ < appended_.size() && end > appended_[next_append_]) {
+      if (end > next_cut_) {
         sink_.on_error("byte " + std::to_string(abs) + ": message cut by appended data at byte " +
-                           std::to_string(appended_[next_append_]) + "; resuming there",
+                           std::to_string(next_cut_) + "; resuming there",
                        true);
-        skip_to_ = appended_[next_append_];
-        ++next_append_;
+        skip_to_ = next_cut_;
+        ++next_append_, update_cut();
         const std::uint64_t k = std::min<std::uint64_t>(n - off, skip_to_ - abs);
         off += static_cast<std::size_t>(k);
         if (off == n) return n;
         continue;
       }
       if (n - off < 3u + size) return off;
-      handle(type, data + off + 3, size, abs);
+      if (type == 'D') {  // nearly every message: decoded here, not through handle()'s switch
+        checks_.at(abs);
+        data_message(data + off + 3, size, abs);
+      } else {
+        handle(type, data + off + 3, size, abs);
+      }
       off += 3u + size;
     }
     return n;
@@ -296,7 +302,7 @@ class UlogReader final : public Reader {
     t.size = resolve(name);
     if (t.size < 0) {
       sink_.on_error("topic " + name + ": its format cannot be resolved; ignored", true);
-      topics_[msg_id] = t;
+      keep_topic(msg_id, t);
       return;
     }
     t.t = slot(name, "timestamp");
@@ -354,9 +360,13 @@ class UlogReader final : public Reader {
       t.fix = slot(name, "fix_type");
       t.utc = slot(name, "time_utc_usec");
     }
-    topics_[msg_id] = t;
-    last_topic_ = nullptr;
-    last_topic_id_ = -1;
+    keep_topic(msg_id, t);
+  }
+  void keep_topic(int msg_id, const Topic& t) {
+    Topic& kept = topics_[msg_id] = t;
+    const auto i = static_cast<std::size_t>(msg_id);
+    if (i >= by_id_.size()) by_id_.resize(i + 1, nullptr);
+    by_id_[i] = &kept;  // std::map's elements stay where they are
   }
 
   // The vehicle's attitude (q: w, x, y, z, body to NED), the first battery's current (A) and the
@@ -454,7 +464,10 @@ class UlogReader final : public Reader {
   }
 
   SensorId stream(Topic& t, int which, SensorKind kind, std::uint32_t device) {
-    if (t.ids[which]) return *t.ids[which];
+    return t.ids[which] ? *t.ids[which] : new_stream(t, which, kind, device);
+  }
+  // Once per stream: out of the per-message path.
+  [[gnu::noinline]] SensorId new_stream(Topic& t, int which, SensorKind kind, std::uint32_t device) {
     t.ids[which] = streams_.get(std::make_tuple(t.name, t.multi_id, which),
                                 StreamInfo{SensorId{kind, 0}, t.name, t.multi_id, device, t.calibrated}, sink_);
     return *t.ids[which];
@@ -469,22 +482,19 @@ class UlogReader final : public Reader {
     return read_code(p + o, s.code);
   }
 
-  void data(const std::uint8_t* p, std::size_t n, std::uint64_t abs) {
+  [[gnu::always_inline]] void data_message(const std::uint8_t* p, std::size_t n, std::uint64_t abs) {
     if (n < 2) return;
     std::uint16_t msg_id = 0;
     std::memcpy(&msg_id, p, 2);
-    if (last_topic_id_ == msg_id && last_topic_ != nullptr) {
-      data_for(*last_topic_, p, n);
-      return;
-    }
-    auto it = topics_.find(msg_id);
-    if (it == topics_.end()) {
+    // Topics interleave message by message: a table by msg_id, not a map search each time.
+    Topic* t = msg_id < by_id_.size() ? by_id_[msg_id] : nullptr;
+    if (t == nullptr) {
       if (unknown_ids_++ == 0) sink_.on_error("byte " + std::to_string(abs) + ": data for an unsubscribed msg_id; skipped", true);
       return;
     }
-    last_topic_id_ = msg_id;
-    last_topic_ = &it->second;
-    data_for(it->second, p, n);
+    // PX4's usual sensor_* messages decoded here, in the message loop; the rest out of line.
+    if (t->packed && sensor_packed(*t, p + 2, n - 2)) return;
+    data_for(*t, p, n);
   }
 
   // PX4's own sensor_* layout (uint64 timestamps, uint32 device_id, float readings), whole:
@@ -503,23 +513,25 @@ class UlogReader final : public Reader {
     if (dn < t.packed_end) return false;  // a short message: get() gives NaN for what is missing
     auto at = [d](const Slot& s, auto v) {
       std::memcpy(&v, d + s.offset, sizeof v);
-      return static_cast<double>(v);
+      return v;
     };
-    const double ts = at(t.t, std::uint64_t{});  // integers: always finite
-    const double tss = t.t_sample.ok() ? at(t.t_sample, std::uint64_t{}) : ts;
-    const std::int64_t t_us = plugin::saturate<std::int64_t>(tss > 0 ? tss : ts);
-    const double dev = t.device_id.ok() ? at(t.device_id, std::uint32_t{}) : 0;
-    const SensorId id = stream(t, 0, t.sensor, plugin::saturate<std::uint32_t>(dev));
+    const std::uint64_t ts = at(t.t, std::uint64_t{});
+    const std::uint64_t tss = t.t_sample.ok() ? at(t.t_sample, std::uint64_t{}) : ts;
+    const std::uint64_t pick = tss > 0 ? tss : ts;
+    // saturate(double(pick)) as get() has it, without the conversions where a double is exact.
+    const std::int64_t t_us =
+        pick < (std::uint64_t{1} << 53) ? static_cast<std::int64_t>(pick) : plugin::saturate<std::int64_t>(static_cast<double>(pick));
+    // A uint32 device_id is itself after the round trip through double.
+    const SensorId id = t.ids[0] ? *t.ids[0] : new_stream(t, 0, t.sensor, t.device_id.ok() ? at(t.device_id, std::uint32_t{}) : 0);
     checks_.on_sample(Sample{t_us, id, Vec3(at(t.x, float{}), at(t.y, float{}), at(t.z, float{}))});
     if (t.temp.ok()) checks_.on_temperature(TemperatureReading{t_us, id, at(t.temp, float{})});
     return true;
   }
 
-  void data_for(Topic& t, const std::uint8_t* p, std::size_t n) {
+  [[gnu::noinline]] void data_for(Topic& t, const std::uint8_t* p, std::size_t n) {
     if (t.kind == Topic::kIgnore) return;
     const std::uint8_t* d = p + 2;
     const std::size_t dn = n - 2;
-    if (t.packed && sensor_packed(t, d, dn)) return;
     const double ts = get(d, dn, t.t);
     if (!std::isfinite(ts)) return;
     const double tss = t.t_sample.ok() ? get(d, dn, t.t_sample) : ts;
@@ -645,7 +657,7 @@ class UlogReader final : public Reader {
           for (int k = 0; k < 3; ++k) {
             std::uint64_t o = 0;
             std::memcpy(&o, p + 16 + 8 * k, 8);
-            if (o != 0) appended_.push_back(o);
+            if (o != 0) appended_.push_back(o), update_cut();
           }
         }
         break;
@@ -665,14 +677,9 @@ class UlogReader final : public Reader {
         std::uint16_t id = 0;
         std::memcpy(&id, p, 2);
         topics_.erase(id);
-        last_topic_ = nullptr;
-        last_topic_id_ = -1;
+        if (id < by_id_.size()) by_id_[id] = nullptr;
         break;
       }
-      case 'D':
-        checks_.at(abs);
-        data(p, n, abs);
-        break;
       case 'O': {
         if (n < 2) return;
         std::uint16_t ms = 0;
@@ -701,10 +708,12 @@ class UlogReader final : public Reader {
   int version_ = 0;
   std::vector<std::uint64_t> appended_;
   std::size_t next_append_ = 0;
+  // appended_[next_append_], or none: one compare per message instead of two vector look-ups.
+  std::uint64_t next_cut_ = UINT64_MAX;
+  void update_cut() { next_cut_ = next_append_ < appended_.size() ? appended_[next_append_] : UINT64_MAX; }
   std::map<std::string, Format> formats_;
   std::map<int, Topic> topics_;
-  int last_topic_id_ = -1;
-  Topic* last_topic_ = nullptr;
+  std::vector<Topic*> by_id_;  // msg_id -> its entry in topics_ (nullptr: not subscribed)
   plugin::StreamIds<std::tuple<std::string, int, int>> streams_;
   std::int64_t last_combined_mag_t_ = -1;
   std::uint64_t dropouts_ = 0, dropout_ms_ = 0, unknown_ids_ = 0;
