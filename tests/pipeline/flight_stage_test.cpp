@@ -34,13 +34,17 @@ std::string write_flight(const std::string& name, const sim::FlightSpec& s0, sim
   return path;
 }
 
-// The flight's magnetometer result read back through the pipeline (method forced).
-SensorResult flight_result(const std::string& path) {
-  Registry reg = Registry::with_builtins();
+// The magnetometers of a log through the pipeline (method "" : auto).
+Expected<InputResult> run_mag(const std::string& path, const std::string& method = "") {
   PipelineOptions o;
   o.sensors = {SensorKind::kMag};
-  o.mag_method = "flight";
-  auto r = calibrate_input(reg, path, o);
+  if (!method.empty()) o.mag_method = method;
+  return calibrate_input(Registry::with_builtins(), path, o);
+}
+
+// The flight's magnetometer result read back through the pipeline (method forced).
+SensorResult flight_result(const std::string& path) {
+  auto r = run_mag(path, "flight");
   EXPECT_TRUE(r) << r.error().message;
   if (!r || r->calibrations.size() != 1) {
     ADD_FAILURE() << (r && !r->failures.empty() ? r->failures[0].error.message : "no calibration");
@@ -153,10 +157,7 @@ TEST(FlightStage, ARotatedPx4CompassIsFittedInItsOwnAxes) {
     const std::string what = fmt::format("CAL_MAG0_ROT {} SENS_BOARD_ROT {}", k.rot, k.board_rot);
     sim::FlightRecording rec;
     const std::string path = write_flight(fmt::format("flight_rot{}_{}.ulg", k.rot + 1, k.board_rot), s, &rec);
-    Registry reg = Registry::with_builtins();
-    PipelineOptions o;
-    o.sensors = {SensorKind::kMag};
-    auto r = calibrate_input(reg, path, o);
+    auto r = run_mag(path);
     ASSERT_TRUE(r) << r.error().message;
     ASSERT_EQ(r->calibrations.size(), 1u) << what << ": " << (r->failures.empty() ? "" : r->failures[0].error.message);
     const SensorResult& m = r->calibrations[0];
@@ -170,6 +171,7 @@ TEST(FlightStage, ARotatedPx4CompassIsFittedInItsOwnAxes) {
     ASSERT_TRUE(r->compasses) << what;
     for (const RotationCheck& rc : r->compasses->rotations) EXPECT_FALSE(rc.wrong) << what << ": " << rc.suggestion;
     // PX4: body = R·S·(raw + p·c − off), S and off of CAL_MAG0_* (written here from PX4's formula).
+    const Registry reg = Registry::with_builtins();
     auto text = (*reg.exporter("px4"))->render(*r, {});
     ASSERT_TRUE(text) << text.error().message;
     auto p = parse_param_text(*text, "px4");
@@ -205,11 +207,7 @@ TEST(FlightStage, AnUnknownPx4MountingIsRefusedWithTheReason) {
     s.px4_version = k.version, s.px4_slot_id = k.slot_id, s.px4_mag_rot = k.rot, s.px4_board_rot = k.board_rot;
     sim::FlightRecording rec;
     const std::string path = write_flight(fmt::format("flight_unknown_{:x}_{}_{}.ulg", k.version, k.slot_id, k.rot + 1), s, &rec);
-    Registry reg = Registry::with_builtins();
-    PipelineOptions o;
-    o.sensors = {SensorKind::kMag};
-    o.mag_method = "flight";
-    auto r = calibrate_input(reg, path, o);
+    auto r = run_mag(path, "flight");
     ASSERT_TRUE(r) << r.error().message;
     if (k.want.empty()) {
       ASSERT_EQ(r->calibrations.size(), 1u) << (r->failures.empty() ? "" : r->failures[0].error.message);
@@ -234,10 +232,7 @@ TEST(FlightStage, AWronglySetPx4RotationIsFoundAndTheRightOneSuggested) {
     s.px4_mag_rot = mounted, s.px4_mag_rot_logged = logged;
     sim::FlightRecording rec;
     const std::string path = write_flight(fmt::format("flight_wrongrot{}_{}.ulg", mounted, logged), s, &rec);
-    Registry reg = Registry::with_builtins();
-    PipelineOptions o;
-    o.sensors = {SensorKind::kMag};
-    auto r = calibrate_input(reg, path, o);
+    auto r = run_mag(path);
     ASSERT_TRUE(r) << r.error().message;
     ASSERT_TRUE(r->compasses);
     ASSERT_EQ(r->compasses->rotations.size(), 1u);
